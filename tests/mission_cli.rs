@@ -31,9 +31,9 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The paper scenario with a smaller budget (fast in debug builds) and a
-/// vehicle slow enough for a 100 m map, so the planned mission can pass.
-fn mission_toml(dir: &Path, vehicle: &str) -> PathBuf {
+/// The paper scenario with a smaller budget (fast in debug builds) and, if
+/// given, another `[vehicle]` section.
+fn mission_toml(dir: &Path, vehicle: Option<&str>) -> PathBuf {
     let paper = std::fs::read_to_string(repo().join("missions/paper.toml")).unwrap();
     let mut doc: toml::Table = toml::from_str(&paper).unwrap();
     let planner = doc
@@ -43,8 +43,10 @@ fn mission_toml(dir: &Path, vehicle: &str) -> PathBuf {
         .as_table_mut()
         .unwrap()
         .insert("iterations".into(), toml::Value::Integer(60));
-    let vehicle: toml::Table = toml::from_str(vehicle).unwrap();
-    doc.insert("vehicle".into(), toml::Value::Table(vehicle));
+    if let Some(vehicle) = vehicle {
+        let vehicle: toml::Table = toml::from_str(vehicle).unwrap();
+        doc.insert("vehicle".into(), toml::Value::Table(vehicle));
+    }
     let path = dir.join("test.toml");
     std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
     path
@@ -132,7 +134,7 @@ fn wpl_rows(path: &Path) -> Vec<Vec<String>> {
 #[test]
 fn plan_writes_a_mission_that_check_passes_and_a_broken_copy_fails() {
     let dir = tempfile::tempdir().unwrap();
-    let toml = mission_toml(dir.path(), LENIENT);
+    let toml = mission_toml(dir.path(), Some(LENIENT));
     let out = dhole(
         &[
             "plan",
@@ -236,12 +238,49 @@ fn plan_writes_a_mission_that_check_passes_and_a_broken_copy_fails() {
 }
 
 #[test]
+fn missions_planned_with_the_paper_vehicle_pass_their_check() {
+    // paper.toml's own limits (2 m/s, 135 deg turns, 60 deg slopes):
+    // turn-backs are cut, steep legs slowed, margins repaired, so what
+    // `dhole plan` writes passes `dhole check` in every file.
+    let dir = tempfile::tempdir().unwrap();
+    let toml = mission_toml(dir.path(), None);
+    let toml = toml.to_str().unwrap();
+    for seed in ["1", "2", "3", "4"] {
+        let out = dhole(
+            &["plan", toml, "--seed", seed, "--out", seed, "--no-render"],
+            dir.path(),
+        );
+        assert_eq!(code(&out), 0, "{}", text(&out));
+        assert!(
+            !text(&out).contains("warning: the mission fails its check"),
+            "seed {seed}: {}",
+            text(&out)
+        );
+        let plan = read_json(&dir.path().join(seed).join("plan.json"));
+        assert_eq!(plan["mission_check"]["passed"], true, "seed {seed}");
+        // Every slowed leg is a DO_CHANGE_SPEED in the files.
+        let slowed = plan["mission_check"]["slowed_legs"].as_array().unwrap();
+        let wpl = std::fs::read_to_string(dir.path().join(seed).join("mission.waypoints")).unwrap();
+        let changes = wpl
+            .lines()
+            .filter(|l| l.split('\t').nth(3) == Some("178"))
+            .count();
+        assert_eq!(changes > 0, !slowed.is_empty(), "seed {seed}: {wpl}");
+        for f in ["plan.json", "mission.plan", "mission.waypoints"] {
+            let path = format!("{seed}/{f}");
+            let c = dhole(&["check", &path, "--mission", toml], dir.path());
+            assert_eq!(code(&c), 0, "seed {seed} {f}: {}", text(&c));
+        }
+    }
+}
+
+#[test]
 fn plan_and_check_agree() {
     // With the default (fast, 10 m/s) vehicle the paper map's climbs are
     // usually too steep; whatever the verdict, plan, plan.json and check
     // must tell the same story. `dhole plan` itself succeeds either way.
     let dir = tempfile::tempdir().unwrap();
-    let toml = mission_toml(dir.path(), "");
+    let toml = mission_toml(dir.path(), Some(""));
     let out = dhole(
         &[
             "plan",
@@ -315,7 +354,7 @@ fn check_refuses_unreadable_input_with_exit_2() {
 #[test]
 fn export_writes_every_format_and_refuses_px4_terrain() {
     let dir = tempfile::tempdir().unwrap();
-    let toml = mission_toml(dir.path(), LENIENT);
+    let toml = mission_toml(dir.path(), Some(LENIENT));
     let out = dhole(
         &[
             "plan",

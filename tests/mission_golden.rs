@@ -40,6 +40,7 @@ fn mission() -> Mission {
         items: vec![
             Item::Takeoff {
                 at: p(10.0, 10.0, 10.5, 0.5),
+                lift_m: 0.0,
             },
             Item::ChangeSpeed { speed_mps: 3.0 },
             Item::Waypoint {

@@ -234,6 +234,21 @@ impl PlanMission {
             p.repair.max_lift(),
             p.repair.total_lift()
         )?;
+        if p.sampled.cut > 0 {
+            writeln!(
+                out,
+                "turn-backs       {} waypoint(s) cut where the path turned by more than the turn limit",
+                p.sampled.cut
+            )?;
+        }
+        if let Some(slowest) = p.slowed.iter().map(|s| s.1).reduce(f64::min) {
+            writeln!(
+                out,
+                "steep legs       {} flown below cruise speed (DO_CHANGE_SPEED, slowest {:.1} m/s)",
+                p.slowed.len(),
+                slowest
+            )?;
+        }
         for u in &p.repair.unresolved {
             writeln!(out, "repair failed    {u}")?;
         }

@@ -12,7 +12,8 @@
 //! What is judged, and against what:
 //! - spacing: consecutive flight points >= d_min apart (straight-line);
 //! - slope: climb and descent angle of each leg, and the vertical rate the
-//!   leg needs at the horizontal cruise speed, within the vehicle limits;
+//!   leg needs at its horizontal speed (the cruise speed, or the last
+//!   DO_CHANGE_SPEED before it), within the vehicle limits;
 //! - clearance: each leg sampled at <= 1 m keeps >= h_safe above the terrain
 //!   and, inside an obstacle cylinder, >= h_safe above its top; a leg that
 //!   touches the start or the goal is held to the lower of h_safe and that
@@ -342,9 +343,45 @@ pub(crate) fn leg_intervals(a: MapPoint, b: MapPoint, step: f64) -> usize {
 }
 
 /// Judge a mission.
+/// Change of heading at `b` between the legs `a`-`b` and `b`-`c`, degrees;
+/// `None` when either leg is vertical (it has no heading). Turns are
+/// changes of heading: the vertical kink at a hilltop is the climb and
+/// descent rules' business.
+pub(crate) fn heading_change_deg(a: MapPoint, b: MapPoint, c: MapPoint) -> Option<f64> {
+    let d1 = [b.x - a.x, b.y - a.y];
+    let d2 = [c.x - b.x, c.y - b.y];
+    let n1 = d1[0].hypot(d1[1]);
+    let n2 = d2[0].hypot(d2[1]);
+    if n1 < 1e-6 || n2 < 1e-6 {
+        return None;
+    }
+    let cos = ((d1[0] * d2[0] + d1[1] * d2[1]) / (n1 * n2)).clamp(-1.0, 1.0);
+    Some(cos.acos().to_degrees())
+}
+
+/// The horizontal speed each leg between consecutive flight points is
+/// flown at: the cruise speed until a DO_CHANGE_SPEED, which takes effect
+/// on the leg after the flight point it follows (the autopilot runs DO
+/// items once it has reached the previous waypoint).
+pub(crate) fn leg_speeds(mission: &Mission, pts: &[FlightPoint], cruise: f64) -> Vec<f64> {
+    pts.windows(2)
+        .map(|w| {
+            mission.items[..w[1].index]
+                .iter()
+                .rev()
+                .find_map(|i| match i {
+                    Item::ChangeSpeed { speed_mps } if *speed_mps > 0.0 => Some(*speed_mps),
+                    _ => None,
+                })
+                .unwrap_or(cruise)
+        })
+        .collect()
+}
+
 pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport {
     let v = &rules.vehicle;
     let pts = flight_points(mission);
+    let speeds = leg_speeds(mission, &pts, v.cruise_speed);
     let mut out = Vec::new();
     let mut min_clear = f64::INFINITY;
     let mut min_item = 0;
@@ -406,8 +443,9 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
         let h = a.at.horizontal_distance(b.at);
         let dz = b.at.z - a.at.z;
         let angle = dz.atan2(h).to_degrees();
+        let speed = speeds[leg];
         let rate = if h > 0.0 {
-            v.cruise_speed * dz.abs() / h
+            speed * dz.abs() / h
         } else {
             f64::INFINITY
         };
@@ -427,7 +465,7 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
                     rule: Rule::ClimbRate,
                     measured: rate,
                     limit: v.max_climb_rate,
-                    detail: format!("{from} at {} m/s", v.cruise_speed),
+                    detail: format!("{from} at {speed} m/s"),
                 });
             }
         } else if dz < 0.0 {
@@ -446,7 +484,7 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
                     rule: Rule::DescentRate,
                     measured: rate,
                     limit: v.max_descent_rate,
-                    detail: format!("{from} at {} m/s", v.cruise_speed),
+                    detail: format!("{from} at {speed} m/s"),
                 });
             }
         }
@@ -492,18 +530,10 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
         }
     }
 
-    // Turns are changes of heading: the vertical kink at a hilltop is the
-    // climb and descent rules' business. Vertical legs have no heading.
     for w in pts.windows(3) {
-        let d1 = [w[1].at.x - w[0].at.x, w[1].at.y - w[0].at.y];
-        let d2 = [w[2].at.x - w[1].at.x, w[2].at.y - w[1].at.y];
-        let n1 = d1[0].hypot(d1[1]);
-        let n2 = d2[0].hypot(d2[1]);
-        if n1 < 1e-6 || n2 < 1e-6 {
+        let Some(turn) = heading_change_deg(w[0].at, w[1].at, w[2].at) else {
             continue;
-        }
-        let cos = ((d1[0] * d2[0] + d1[1] * d2[1]) / (n1 * n2)).clamp(-1.0, 1.0);
-        let turn = cos.acos().to_degrees();
+        };
         if turn > v.max_turn_angle_deg + EPS {
             out.push(Violation {
                 item: w[1].item,
@@ -578,7 +608,10 @@ mod tests {
         )
         .unwrap();
         let pos = |p: [f64; 3]| Position::new(MapPoint::from_array(p), Hill.height(p[0], p[1]));
-        let mut items = vec![Item::Takeoff { at: pos(points[0]) }];
+        let mut items = vec![Item::Takeoff {
+            at: pos(points[0]),
+            lift_m: 0.0,
+        }];
         items.extend(points[1..].iter().map(|&p| Item::Waypoint {
             at: pos(p),
             lift_m: 0.0,
@@ -654,6 +687,29 @@ mod tests {
         // 30 m up over 10 m: 71.6 deg > 60, and 6 m/s at 2 m/s cruise > 2.5.
         assert!(rules_hit.contains(&Rule::ClimbAngle), "{:#?}", r.violations);
         assert!(rules_hit.contains(&Rule::ClimbRate), "{:#?}", r.violations);
+    }
+
+    #[test]
+    fn rates_are_judged_at_the_commanded_speed() {
+        // Down 10 m over 10 m: 2 m/s vertical at 2 m/s, 1.5 m/s at 1.5.
+        let mut m = mission(&[[0.0, 0.0, 30.0], [10.0, 0.0, 30.0], [20.0, 0.0, 20.0]]);
+        let rules = rules();
+        let rate = |m: &Mission| {
+            check(m, &world(), &rules)
+                .violations
+                .into_iter()
+                .filter(|v| v.rule == Rule::DescentRate)
+                .count()
+        };
+        assert_eq!(rate(&m), 1);
+        // A change after a waypoint applies from the leg that starts there.
+        m.items.insert(2, Item::ChangeSpeed { speed_mps: 1.5 });
+        assert_eq!(rate(&m), 0);
+        // An earlier, faster one holds until then, and after it if removed.
+        m.items.insert(1, Item::ChangeSpeed { speed_mps: 3.0 });
+        assert_eq!(rate(&m), 0);
+        m.items.remove(3);
+        assert_eq!(rate(&m), 1);
     }
 
     #[test]

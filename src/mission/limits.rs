@@ -86,6 +86,10 @@ pub struct VehicleConfig {
     pub loiter_time_s: f64,
     /// Insert a DO_CHANGE_SPEED to `cruise_speed` after takeoff.
     pub change_speed: bool,
+    /// Fly a leg that would climb or descend faster than the rate limits
+    /// at cruise speed more slowly (a DO_CHANGE_SPEED before it, and back
+    /// after it) instead of raising waypoints to make it shallower.
+    pub slow_steep_legs: bool,
     /// Waypoint acceptance radius written to param2, metres.
     pub acceptance_radius: f64,
     /// Firmware the mission files are written for.
@@ -109,6 +113,7 @@ impl Default for VehicleConfig {
             ending: Ending::Land,
             loiter_time_s: 10.0,
             change_speed: false,
+            slow_steep_legs: true,
             acceptance_radius: 1.0,
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
@@ -199,8 +204,8 @@ impl VehicleConfig {
         self.d_min.unwrap_or(planner_d_min)
     }
 
-    /// Largest climb gradient dz/dh a leg may have: the tighter of the
-    /// climb angle and the climb rate at cruise speed.
+    /// Largest climb gradient dz/dh a leg may have at cruise speed: the
+    /// tighter of the climb angle and the climb rate at cruise speed.
     pub fn max_climb_gradient(&self) -> f64 {
         self.max_climb_angle_deg
             .to_radians()
@@ -208,12 +213,26 @@ impl VehicleConfig {
             .min(self.max_climb_rate / self.cruise_speed)
     }
 
-    /// Largest descent gradient -dz/dh a leg may have.
+    /// Largest descent gradient -dz/dh a leg may have at cruise speed.
     pub fn max_descent_gradient(&self) -> f64 {
         self.max_descent_angle_deg
             .to_radians()
             .tan()
             .min(self.max_descent_rate / self.cruise_speed)
+    }
+
+    /// Largest (climb, descent) gradients the geometry of a leg must keep:
+    /// with `slow_steep_legs` the angles alone (the rates are kept by
+    /// flying the leg slower), else those at cruise speed.
+    pub fn leg_gradients(&self) -> (f64, f64) {
+        if self.slow_steep_legs {
+            (
+                self.max_climb_angle_deg.to_radians().tan(),
+                self.max_descent_angle_deg.to_radians().tan(),
+            )
+        } else {
+            (self.max_climb_gradient(), self.max_descent_gradient())
+        }
     }
 }
 

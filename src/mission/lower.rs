@@ -112,7 +112,9 @@ pub fn lower(
         let index = i + 1;
         let name = item.name();
         let raw = match *item {
-            Item::Takeoff { at } => positioned(&at, 22, [0.0, 0.0, 0.0, f32::NAN], index, &name)?,
+            Item::Takeoff { at, .. } => {
+                positioned(&at, 22, [0.0, 0.0, 0.0, f32::NAN], index, &name)?
+            }
             Item::Waypoint { at, .. } => {
                 positioned(&at, 16, [0.0, accept, 0.0, f32::NAN], index, &name)?
             }
@@ -200,6 +202,7 @@ mod tests {
             items: vec![
                 Item::Takeoff {
                     at: p(10.0, 10.0, 10.0, 0.0),
+                    lift_m: 0.0,
                 },
                 Item::ChangeSpeed { speed_mps: 3.0 },
                 Item::Waypoint {

@@ -28,6 +28,7 @@ pub mod plan_json;
 pub mod raw;
 pub mod repair;
 pub mod sampling;
+pub mod speed;
 pub mod wpl;
 
 use raw::RawMission;

@@ -171,6 +171,8 @@ pub enum Item {
     Takeoff {
         /// Where the climb ends.
         at: Position,
+        /// How far margin repair raised it above the start, metres.
+        lift_m: f64,
     },
     /// Fly a straight leg to `at` (MAV_CMD_NAV_WAYPOINT).
     Waypoint {
@@ -213,7 +215,7 @@ impl Item {
     /// The item's position, if it has one.
     pub fn position(&self) -> Option<Position> {
         match *self {
-            Item::Takeoff { at } | Item::Waypoint { at, .. } | Item::Land { at } => Some(at),
+            Item::Takeoff { at, .. } | Item::Waypoint { at, .. } | Item::Land { at } => Some(at),
             Item::LoiterTime { at, .. } => Some(at),
             Item::Other { at, .. } => at,
             Item::ChangeSpeed { .. } | Item::ReturnToLaunch => None,
@@ -223,7 +225,9 @@ impl Item {
     /// Lift recorded by margin repair, metres (0 for items it never moves).
     pub fn lift_m(&self) -> f64 {
         match *self {
-            Item::Waypoint { lift_m, .. } | Item::LoiterTime { lift_m, .. } => lift_m,
+            Item::Takeoff { lift_m, .. }
+            | Item::Waypoint { lift_m, .. }
+            | Item::LoiterTime { lift_m, .. } => lift_m,
             _ => 0.0,
         }
     }
@@ -339,7 +343,7 @@ impl Mission {
                     at.map.x = here.map.x;
                     at.map.y = here.map.y;
                     at.ground = here.ground;
-                    Item::Takeoff { at }
+                    Item::Takeoff { at, lift_m: 0.0 }
                 }
                 (16, Some(at)) => {
                     if acceptance.is_none() && it.params[1].is_finite() {
@@ -463,7 +467,7 @@ mod tests {
         };
         let m = Mission::from_raw(&raw, a, &|_, _| 3.0).unwrap();
         assert!(
-            matches!(m.items[0], Item::Takeoff { at } if at.map.x == 10.0 && (at.map.z - 10.5).abs() < 1e-3)
+            matches!(m.items[0], Item::Takeoff { at, .. } if at.map.x == 10.0 && (at.map.z - 10.5).abs() < 1e-3)
         );
         for i in 1..4 {
             let p = m.items[i].position().unwrap();

@@ -1,6 +1,7 @@
 //! From an optimised plan to a flyable mission, in one place: sample the
-//! spline into waypoints, build the mission around them, repair the
-//! clearance margins, check the result, and lower it for a firmware. `dhole
+//! spline into waypoints (cutting out turn-backs), build the mission around
+//! them, repair the clearance margins, slow down for steep legs, check the
+//! result, and lower it for a firmware. `dhole
 //! plan` and `dhole export` both go through here, so what is written is
 //! always what was checked.
 
@@ -8,10 +9,11 @@ use super::check::{check, check_firmware, CheckReport, Rules, World};
 use super::limits::{AltitudeReference, LimitsError, VehicleConfig};
 use super::lower::{lower, records, LowerError};
 use super::model::{Anchor, ImportError, MapPoint, Mission};
-use super::plan_json::{CheckSummary, WaypointRecord};
+use super::plan_json::{CheckSummary, SlowedLeg, WaypointRecord};
 use super::raw::{Firmware, RawHome, RawMission};
 use super::repair::{repair, RepairReport};
 use super::sampling::{build_mission, sample_curve, Sampled, SamplingError};
+use super::speed::slow_steep_legs;
 use crate::frames::FrameError;
 use crate::plan::PlanFile;
 use crate::terrain::{Surface, Terrain};
@@ -49,6 +51,8 @@ pub struct Planned {
     pub sampled: Sampled,
     /// What margin repair did.
     pub repair: RepairReport,
+    /// (item, speed m/s) of the legs flown below cruise speed.
+    pub slowed: Vec<(usize, f64)>,
     /// The check of the repaired mission.
     pub check: CheckReport,
     /// Altitude reference of `raw`.
@@ -110,11 +114,21 @@ pub fn plan_mission(
             z: p.z,
         }
     };
-    let sampled = sample_curve(&curve, rules.d_min, vehicle.chord_tolerance)?;
+    let sampled = sample_curve(
+        &curve,
+        rules.d_min,
+        vehicle.chord_tolerance,
+        vehicle.max_turn_angle_deg,
+    )?;
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut mission = build_mission(&sampled.points, vehicle, anchor, &ground);
     let world = world_of(&terrain);
     let repair = repair(&mut mission, &world, rules.h_safe, vehicle);
+    let slowed = if vehicle.slow_steep_legs {
+        slow_steep_legs(&mut mission, vehicle)
+    } else {
+        Vec::new()
+    };
     let mut check = check(&mission, &world, &rules);
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
@@ -127,6 +141,7 @@ pub fn plan_mission(
         records,
         sampled,
         repair,
+        slowed,
         check,
         alt_ref,
     })
@@ -147,6 +162,12 @@ impl Planned {
             min_clearance_item: self.check.min_clearance_item,
             legs: self.check.legs,
             max_chord_error_m: self.sampled.max_chord_error,
+            turnbacks_cut: self.sampled.cut,
+            slowed_legs: self
+                .slowed
+                .iter()
+                .map(|&(item, speed_mps)| SlowedLeg { item, speed_mps })
+                .collect(),
             total_lift_m: self.repair.total_lift(),
             max_lift_m: self.repair.max_lift(),
             unresolved: self.repair.unresolved.clone(),
@@ -180,7 +201,8 @@ pub fn recorded_mission(
     if let Some(recs) = &plan.waypoints {
         for (item, rec) in m.items.iter_mut().zip(recs) {
             match item {
-                super::model::Item::Waypoint { lift_m, .. }
+                super::model::Item::Takeoff { lift_m, .. }
+                | super::model::Item::Waypoint { lift_m, .. }
                 | super::model::Item::LoiterTime { lift_m, .. } => *lift_m = rec.lift_m,
                 _ => {}
             }

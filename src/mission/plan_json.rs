@@ -154,6 +154,13 @@ pub struct CheckSummary {
     pub legs: usize,
     /// Largest distance of a leg from the spline, metres.
     pub max_chord_error_m: f64,
+    /// Waypoints cut where the sampled path turned back by more than the
+    /// turn limit.
+    #[serde(default)]
+    pub turnbacks_cut: usize,
+    /// Legs flown below cruise speed to keep the climb and descent rates.
+    #[serde(default)]
+    pub slowed_legs: Vec<SlowedLeg>,
     /// Sum of the repair lifts, metres.
     pub total_lift_m: f64,
     /// Largest single repair lift, metres.
@@ -162,6 +169,15 @@ pub struct CheckSummary {
     pub unresolved: Vec<String>,
     /// Altitude reference of the exported items.
     pub alt_ref: super::limits::AltitudeReference,
+}
+
+/// A leg flown below cruise speed (`mission_check.slowed_legs`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SlowedLeg {
+    /// Item number the leg ends at.
+    pub item: usize,
+    /// Horizontal speed commanded for it, m/s.
+    pub speed_mps: f64,
 }
 
 /// What is wrong with the mission part of a plan.json.

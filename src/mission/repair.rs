@@ -6,8 +6,12 @@
 //! a little below h_safe, and a straight leg between two waypoints on the
 //! spline can cut a little deeper still. Only altitudes change here; the
 //! horizontal track stays the optimised one. The start and the goal are the
-//! user's fixed points and never move (the legs touching them are held to
-//! the lower of h_safe and their own clearance, as `check` does).
+//! user's fixed points: clearance fixes never move them (the legs touching
+//! them are held to the lower of h_safe and their own clearance, as `check`
+//! does). Only a climb or descent steeper than the limits may raise them,
+//! where the vehicle still passes through the point: the top of the
+//! TAKEOFF (the vertical climb goes through the start) and a goal followed
+//! by a LAND below it (the vertical descent goes through the goal).
 //!
 //! Every constraint is a lower bound that only grows when some altitude is
 //! raised: a leg sample needs `(1 - t) z_a + t z_b >= required(t)`, a climb
@@ -18,7 +22,9 @@
 //! optimum lies on a line through the upper hull of the deficits, solved
 //! exactly over those candidate lines.
 
-use super::check::{ceiling, flight_points, leg_intervals, leg_margin, World, SAMPLE_STEP_M};
+use super::check::{
+    ceiling, flight_points, leg_intervals, leg_margin, FlightPoint, World, SAMPLE_STEP_M,
+};
 use super::limits::VehicleConfig;
 use super::model::{Item, Mission};
 
@@ -169,27 +175,37 @@ pub fn repair(
                 )
         })
         .collect();
-    let mut z: Vec<f64> = pts0.iter().map(|p| p.at.z).collect();
-    let margins: Vec<f64> = (0..last)
-        .map(|leg| leg_margin(world, h_safe, &pts0, leg))
+    // Slope limits may also raise the top of the TAKEOFF (the vertical
+    // climb still passes through the start) and a goal that is followed by
+    // a LAND below it (the vertical descent still passes through the goal).
+    let spreadable: Vec<bool> = (0..pts0.len())
+        .map(|i| {
+            movable[i]
+                || (i == 0 && matches!(mission.items[pts0[0].index], Item::Takeoff { .. }))
+                || (i == last
+                    && matches!(
+                        mission.items.get(pts0[last].index + 1),
+                        Some(Item::Land { .. })
+                    ))
+        })
         .collect();
-    // Required heights per leg sample depend only on (x, y), which never
-    // change; sample each leg at the repair step and at the check's step.
-    let required: Vec<Vec<(f64, f64)>> = (0..last)
+    let mut z: Vec<f64> = pts0.iter().map(|p| p.at.z).collect();
+    // Obstacle-surface heights along each leg depend only on (x, y), which
+    // never change; sample each leg at the repair step.
+    let ceilings: Vec<Vec<(f64, f64)>> = (0..last)
         .map(|leg| {
             let (a, b) = (pts0[leg].at, pts0[leg + 1].at);
-            let mut ts: Vec<f64> = Vec::new();
             let n = leg_intervals(a, b, REPAIR_STEP_M);
-            ts.extend((0..=n).map(|k| k as f64 / n as f64));
-            ts.into_iter()
-                .map(|t| {
+            (0..=n)
+                .map(|k| {
+                    let t = k as f64 / n as f64;
                     let p = a.lerp(b, t);
-                    (t, ceiling(world, p.x, p.y).0 + margins[leg])
+                    (t, ceiling(world, p.x, p.y).0)
                 })
                 .collect()
         })
         .collect();
-    let (g_up, g_down) = (vehicle.max_climb_gradient(), vehicle.max_descent_gradient());
+    let (g_up, g_down) = vehicle.leg_gradients();
     // Cumulative horizontal distance along the flight points.
     let mut hc = vec![0.0; pts0.len()];
     for i in 0..last {
@@ -199,9 +215,25 @@ pub fn repair(
 
     for _round in 0..MAX_ROUNDS {
         let mut changed = false;
+        // The clearance a leg touching the start or goal is held to follows
+        // that point's own clearance, which grows if it was raised.
+        let now: Vec<FlightPoint> = pts0
+            .iter()
+            .zip(&z)
+            .map(|(p, &z)| FlightPoint {
+                at: super::model::MapPoint { z, ..p.at },
+                ..*p
+            })
+            .collect();
+        let margins: Vec<f64> = (0..last)
+            .map(|leg| leg_margin(world, h_safe, &now, leg))
+            .collect();
         for leg in 0..last {
             let (a, b) = (pts0[leg].at, pts0[leg + 1].at);
-            let mut samples = required[leg].clone();
+            let mut samples: Vec<(f64, f64)> = ceilings[leg]
+                .iter()
+                .map(|&(t, c)| (t, c + margins[leg]))
+                .collect();
             // Also the check's own samples of the leg as it now stands.
             let now_a = super::model::MapPoint { z: z[leg], ..a };
             let now_b = super::model::MapPoint { z: z[leg + 1], ..b };
@@ -252,18 +284,19 @@ pub fn repair(
             if z[i] >= z[i + 1] - g_up * (hc[i + 1] - hc[i]) - 1e-9 {
                 continue;
             }
-            let fixed = (0..=i).rev().find(|&j| !movable[j]).unwrap_or(0);
-            let short = z[i + 1] - g_up * (hc[i + 1] - hc[fixed]) - z[fixed];
-            if short > 1e-9 {
-                note(
-                    &mut stuck,
-                    format!("climb {i}"),
-                    format!(
-                        "the climb into item {} is steeper than the limit (gradient {:.2}) and cannot be spread: item {} would have to be {:.2} m higher",
-                        pts0[i + 1].item, g_up, pts0[fixed].item, short
-                    ),
-                );
-                continue;
+            if let Some(fixed) = (0..=i).rev().find(|&j| !spreadable[j]) {
+                let short = z[i + 1] - g_up * (hc[i + 1] - hc[fixed]) - z[fixed];
+                if short > 1e-9 {
+                    note(
+                        &mut stuck,
+                        format!("climb {i}"),
+                        format!(
+                            "the climb into item {} is steeper than the limit (gradient {:.2}) and cannot be spread: item {} would have to be {:.2} m higher",
+                            pts0[i + 1].item, g_up, pts0[fixed].item, short
+                        ),
+                    );
+                    continue;
+                }
             }
             z[i] = z[i + 1] - (g_up * (hc[i + 1] - hc[i]) - SLOPE_SLACK_M).max(0.0);
             changed = true;
@@ -272,18 +305,19 @@ pub fn repair(
             if z[i + 1] >= z[i] - g_down * (hc[i + 1] - hc[i]) - 1e-9 {
                 continue;
             }
-            let fixed = (i + 1..=last).find(|&j| !movable[j]).unwrap_or(last);
-            let short = z[i] - g_down * (hc[fixed] - hc[i]) - z[fixed];
-            if short > 1e-9 {
-                note(
-                    &mut stuck,
-                    format!("descent {i}"),
-                    format!(
-                        "the descent from item {} is steeper than the limit (gradient {:.2}) and cannot be spread: item {} would have to be {:.2} m higher",
-                        pts0[i].item, g_down, pts0[fixed].item, short
-                    ),
-                );
-                continue;
+            if let Some(fixed) = (i + 1..=last).find(|&j| !spreadable[j]) {
+                let short = z[i] - g_down * (hc[fixed] - hc[i]) - z[fixed];
+                if short > 1e-9 {
+                    note(
+                        &mut stuck,
+                        format!("descent {i}"),
+                        format!(
+                            "the descent from item {} is steeper than the limit (gradient {:.2}) and cannot be spread: item {} would have to be {:.2} m higher",
+                            pts0[i].item, g_down, pts0[fixed].item, short
+                        ),
+                    );
+                    continue;
+                }
             }
             z[i + 1] = z[i] - (g_down * (hc[i + 1] - hc[i]) - SLOPE_SLACK_M).max(0.0);
             changed = true;
@@ -300,7 +334,9 @@ pub fn repair(
             continue;
         }
         match &mut mission.items[p.index] {
-            Item::Waypoint { at, lift_m } | Item::LoiterTime { at, lift_m, .. } => {
+            Item::Takeoff { at, lift_m }
+            | Item::Waypoint { at, lift_m }
+            | Item::LoiterTime { at, lift_m, .. } => {
                 at.map.z = z[i];
                 *lift_m += lift;
                 report.lifted.push((p.item, lift));
@@ -358,7 +394,10 @@ mod tests {
         )
         .unwrap();
         let pos = |p: [f64; 3]| Position::new(MapPoint::from_array(p), Hill.height(p[0], p[1]));
-        let mut items = vec![Item::Takeoff { at: pos(points[0]) }];
+        let mut items = vec![Item::Takeoff {
+            at: pos(points[0]),
+            lift_m: 0.0,
+        }];
         items.extend(points[1..].iter().map(|&p| Item::Waypoint {
             at: pos(p),
             lift_m: 0.0,
@@ -461,11 +500,16 @@ mod tests {
             [80.0, 10.0, 30.0],
             [100.0, 10.0, 30.0],
         ]);
+        // Without slowing down, the climb must keep the rate at cruise speed.
         let rules = Rules {
             h_safe: 10.0,
             d_min: 5.0,
-            vehicle: vehicle(),
+            vehicle: VehicleConfig {
+                slow_steep_legs: false,
+                ..vehicle()
+            },
         };
+        let mut slowed = m.clone();
         let rep = repair(&mut m, &world, 10.0, &rules.vehicle);
         assert!(rep.unresolved.is_empty(), "{:?}", rep.unresolved);
         let after = check(&m, &world, &rules);
@@ -474,20 +518,34 @@ mod tests {
             rep.lifted.iter().any(|&(item, _)| item == 3),
             "earlier waypoints rise too: {rep:?}"
         );
+        // Allowed to slow down, only the angle limit spreads the climb and
+        // the steep legs are flown slower: less lift, and the check passes.
+        let rules = Rules {
+            vehicle: vehicle(),
+            ..rules
+        };
+        let rep_slow = repair(&mut slowed, &world, 10.0, &rules.vehicle);
+        assert!(
+            rep_slow.total_lift() < rep.total_lift(),
+            "{rep_slow:?} vs {rep:?}"
+        );
+        assert!(!crate::mission::speed::slow_steep_legs(&mut slowed, &rules.vehicle).is_empty());
+        let after = check(&slowed, &world, &rules);
+        assert!(after.passed(), "{:#?}", after.violations);
     }
 
     #[test]
-    fn an_unspreadable_descent_into_the_goal_lifts_nothing() {
+    fn a_steep_descent_into_the_goal_raises_it_only_above_a_landing() {
         // From 40 m down to a 10 m goal over 30 m horizontally: at a 0.75
         // descent gradient that needs 40 m of run; raising the waypoints in
         // between would only move the steep part onto the goal.
-        let mut m = mission(&[
+        let points = [
             [0.0, 10.0, 10.0],
             [10.0, 10.0, 40.0],
             [20.0, 10.0, 30.0],
             [30.0, 10.0, 20.0],
             [40.0, 10.0, 10.0],
-        ]);
+        ];
         let world = World {
             surface: &Hill,
             obstacles: &[],
@@ -496,11 +554,55 @@ mod tests {
         let v = VehicleConfig {
             cruise_speed: 2.0,
             max_climb_rate: 10.0,
+            slow_steep_legs: false,
             ..Default::default()
         };
+        // Ending at the goal (no LAND): the goal stays and nothing on the
+        // descent rises (the too-steep climb out of the start is spread by
+        // raising the takeoff).
+        let mut m = mission(&points);
+        m.items.pop();
         let rep = repair(&mut m, &world, 10.0, &v);
-        assert!(rep.lifted.is_empty(), "{rep:?}");
+        assert!(rep.lifted.iter().all(|&(item, _)| item == 1), "{rep:?}");
         assert!(rep.unresolved.iter().any(|u| u.contains("descent from item 2") && u.contains("item 5 would have to be")), "{rep:?}");
+        // Landing there: the goal may be reached higher (the vertical
+        // descent still passes through it), and the descent spreads.
+        let mut m = mission(&points);
+        let rep = repair(&mut m, &world, 10.0, &v);
+        assert!(rep.unresolved.is_empty(), "{rep:?}");
+        assert!(rep.lifted.iter().any(|&(item, _)| item == 5), "{rep:?}");
+        let rules = Rules {
+            h_safe: 10.0,
+            d_min: 5.0,
+            vehicle: v,
+        };
+        let after = check(&m, &world, &rules);
+        assert!(after.passed(), "{:#?}", after.violations);
+    }
+
+    #[test]
+    fn a_climb_too_steep_out_of_the_start_raises_the_takeoff() {
+        // 10 m up to 30 m within 10 m: steeper than 60 degrees; only the
+        // takeoff can absorb it (a vertical climb over the start).
+        let mut m = mission(&[[0.0, 10.0, 10.0], [10.0, 10.0, 30.0], [30.0, 10.0, 30.0]]);
+        let world = World {
+            surface: &Hill,
+            obstacles: &[],
+            map_size: [100.0, 100.0],
+        };
+        let rules = Rules {
+            h_safe: 10.0,
+            d_min: 5.0,
+            vehicle: vehicle(),
+        };
+        let rep = repair(&mut m, &world, 10.0, &rules.vehicle);
+        assert!(rep.unresolved.is_empty(), "{rep:?}");
+        assert_eq!(rep.lifted.len(), 1, "{rep:?}");
+        assert_eq!(rep.lifted[0].0, 1);
+        assert!(matches!(m.items[0], Item::Takeoff { lift_m, .. } if lift_m > 2.0));
+        crate::mission::speed::slow_steep_legs(&mut m, &rules.vehicle);
+        let after = check(&m, &world, &rules);
+        assert!(after.passed(), "{:#?}", after.violations);
     }
 
     #[test]

@@ -13,6 +13,7 @@
 //! configured ending (LAND below the goal, RTL, or LOITER_TIME at the goal
 //! in place of its waypoint).
 
+use super::check::heading_change_deg;
 use super::limits::{Ending, VehicleConfig};
 use super::model::{Anchor, Item, MapPoint, Mission, Position};
 
@@ -30,6 +31,8 @@ pub struct Sampled {
     pub max_chord_error: f64,
     /// Arc length of the curve, metres.
     pub arc_length: f64,
+    /// Waypoints cut where the polyline turned by more than the limit.
+    pub cut: usize,
 }
 
 /// Why waypoints cannot be sampled.
@@ -56,11 +59,14 @@ pub fn distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
 }
 
 /// Sample waypoints on `curve` (u in [0, 1] -> map point) with consecutive
-/// waypoints at least `d_min` apart and legs within `chord_tol` of the curve.
+/// waypoints at least `d_min` apart and legs within `chord_tol` of the curve,
+/// then cut out the waypoints where the polyline would turn by more than
+/// `max_turn_deg` (180 keeps them all).
 pub fn sample_curve(
     curve: &dyn Fn(f64) -> MapPoint,
     d_min: f64,
     chord_tol: f64,
+    max_turn_deg: f64,
 ) -> Result<Sampled, SamplingError> {
     if !d_min.is_finite() || d_min < 0.0 {
         return Err(SamplingError::BadSetting(format!(
@@ -153,6 +159,7 @@ pub fn sample_curve(
             }
         }
     }
+    let cut = cut_turnbacks(&dense, &mut idx, max_turn_deg, d_min);
     let max_chord_error = idx
         .windows(2)
         .map(|w| {
@@ -166,7 +173,47 @@ pub fn sample_curve(
         points: idx.iter().map(|&k| dense[k]).collect(),
         max_chord_error,
         arc_length: arc[n - 1],
+        cut,
     })
+}
+
+/// Drop the waypoints (indices into `dense`) where the polyline turns by
+/// more than `max_turn_deg`, worst first, keeping the first and the last
+/// and the spacing `d_min` between the rest. Such turns come from a small
+/// loop or hairpin of the spline, which an autopilot would fly as a stop
+/// and a reversal; the shortcut leg replaces it (margin repair then keeps
+/// it clear of the terrain like any other leg). Returns how many went.
+fn cut_turnbacks(dense: &[MapPoint], idx: &mut Vec<usize>, max_turn_deg: f64, d_min: f64) -> usize {
+    let mut cut = 0;
+    loop {
+        let worst = (1..idx.len().saturating_sub(1))
+            .filter_map(|k| {
+                heading_change_deg(dense[idx[k - 1]], dense[idx[k]], dense[idx[k + 1]])
+                    .map(|turn| (k, turn))
+            })
+            .filter(|&(_, turn)| turn > max_turn_deg)
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((k, _)) = worst else {
+            return cut;
+        };
+        idx.remove(k);
+        cut += 1;
+        // The joined leg may be shorter than d_min: drop its far end, or
+        // its near end when the far end is the goal.
+        while let Some(j) = (0..idx.len() - 1)
+            .find(|&j| dense[idx[j]].horizontal_distance(dense[idx[j + 1]]) < d_min)
+        {
+            let drop = if j + 2 < idx.len() {
+                j + 1
+            } else if j > 0 {
+                j
+            } else {
+                break;
+            };
+            idx.remove(drop);
+            cut += 1;
+        }
+    }
 }
 
 /// The curve at parameters dense enough that no two samples are more than
@@ -208,7 +255,10 @@ pub fn build_mission(
     let pos = |p: MapPoint| Position::new(p, ground(p.x, p.y));
     let mut items = Vec::with_capacity(points.len() + 3);
     if let Some(&start) = points.first() {
-        items.push(Item::Takeoff { at: pos(start) });
+        items.push(Item::Takeoff {
+            at: pos(start),
+            lift_m: 0.0,
+        });
     }
     if vehicle.change_speed {
         items.push(Item::ChangeSpeed {
@@ -309,7 +359,7 @@ mod tests {
     #[test]
     fn arc_sampling_meets_spacing_and_chord_tolerance() {
         let curve = arc(50.0);
-        let s = sample_curve(&curve, 5.0, 0.5).unwrap();
+        let s = sample_curve(&curve, 5.0, 0.5, 180.0).unwrap();
         check_invariants(&s, &curve, 5.0, 0.5);
         // A chord of a circle of radius r with sagitta 0.5 m is
         // 2 sqrt(2 r 0.5) = 14.1 m: the legs should be near that, not 5 m.
@@ -324,8 +374,8 @@ mod tests {
     #[test]
     fn tighter_tolerance_gives_more_waypoints() {
         let curve = arc(50.0);
-        let loose = sample_curve(&curve, 1.0, 1.0).unwrap();
-        let tight = sample_curve(&curve, 1.0, 0.1).unwrap();
+        let loose = sample_curve(&curve, 1.0, 1.0, 180.0).unwrap();
+        let tight = sample_curve(&curve, 1.0, 0.1, 180.0).unwrap();
         check_invariants(&tight, &curve, 1.0, 0.1);
         assert!(tight.points.len() > loose.points.len());
     }
@@ -337,7 +387,7 @@ mod tests {
             y: 0.0,
             z: 20.0,
         };
-        let s = sample_curve(&line, 5.0, 0.5).unwrap();
+        let s = sample_curve(&line, 5.0, 0.5, 180.0).unwrap();
         assert_eq!(s.points.len(), 2);
         assert!(s.max_chord_error < 1e-9);
     }
@@ -346,7 +396,7 @@ mod tests {
     fn spacing_wins_over_tolerance_on_a_tight_curve() {
         // Radius 3 m: within 5 m of arc the chord error exceeds 0.5 m.
         let curve = arc(3.0);
-        let s = sample_curve(&curve, 2.0, 0.05).unwrap();
+        let s = sample_curve(&curve, 2.0, 0.05, 180.0).unwrap();
         for w in s.points.windows(2) {
             assert!(w[0].horizontal_distance(w[1]) >= 2.0 - 1e-9);
         }
@@ -376,30 +426,65 @@ mod tests {
                 let p = spline.point(u);
                 MapPoint { x: p.x, y: p.y, z: p.z }
             };
-            let s = sample_curve(&curve, d_min, tol).unwrap();
+            let s = sample_curve(&curve, d_min, tol, 180.0).unwrap();
             proptest::prop_assert!(s.points[0].distance(curve(0.0)) < 1e-9);
             proptest::prop_assert!(s.points.last().unwrap().distance(curve(1.0)) < 1e-9);
             for w in s.points.windows(2) {
                 proptest::prop_assert!(w[0].horizontal_distance(w[1]) >= d_min - 1e-9);
             }
-            let free = sample_curve(&curve, 0.0, tol).unwrap();
+            let free = sample_curve(&curve, 0.0, tol, 180.0).unwrap();
             proptest::prop_assert!(free.max_chord_error <= tol + 1e-9, "{}", free.max_chord_error);
             proptest::prop_assert!(free.points.len() >= s.points.len());
         }
     }
 
     #[test]
+    fn turn_backs_are_cut_keeping_start_goal_and_spacing() {
+        // East to x = 20, back to x = 14, then east again to x = 50: flown
+        // as sampled, the vehicle would stop and reverse twice.
+        let hairpin = |u: f64| {
+            let x = if u < 0.4 {
+                50.0 * u
+            } else if u < 0.5 {
+                20.0 - 60.0 * (u - 0.4)
+            } else {
+                14.0 + 72.0 * (u - 0.5)
+            };
+            MapPoint { x, y: 0.0, z: 20.0 }
+        };
+        let turns = |s: &Sampled| -> Vec<f64> {
+            s.points
+                .windows(3)
+                .filter_map(|w| heading_change_deg(w[0], w[1], w[2]))
+                .collect()
+        };
+        let kept = sample_curve(&hairpin, 5.0, 0.5, 180.0).unwrap();
+        assert_eq!(kept.cut, 0);
+        assert!(turns(&kept).iter().any(|&t| t > 135.0), "{:?}", kept.points);
+        let s = sample_curve(&hairpin, 5.0, 0.5, 135.0).unwrap();
+        assert!(s.cut > 0);
+        assert!(turns(&s).iter().all(|&t| t <= 135.0), "{:?}", s.points);
+        assert_eq!(s.points[0], hairpin(0.0));
+        assert_eq!(s.points.last().copied(), Some(hairpin(1.0)));
+        for w in s.points.windows(2) {
+            assert!(w[0].horizontal_distance(w[1]) >= 5.0 - 1e-9);
+        }
+        // The chord error is that of the legs actually kept.
+        assert!(s.max_chord_error >= 3.0, "{}", s.max_chord_error);
+    }
+
+    #[test]
     fn bad_settings_are_refused() {
         let curve = arc(10.0);
-        assert!(sample_curve(&curve, 5.0, 0.0).is_err());
-        assert!(sample_curve(&curve, f64::NAN, 0.5).is_err());
+        assert!(sample_curve(&curve, 5.0, 0.0, 180.0).is_err());
+        assert!(sample_curve(&curve, f64::NAN, 0.5, 180.0).is_err());
         let bad = |_u: f64| MapPoint {
             x: f64::NAN,
             y: 0.0,
             z: 0.0,
         };
         assert!(matches!(
-            sample_curve(&bad, 1.0, 0.5),
+            sample_curve(&bad, 1.0, 0.5, 180.0),
             Err(SamplingError::NonFinite(_))
         ));
     }
