@@ -57,6 +57,14 @@ pub fn acos(x: f64) -> f64 {
         let w = ratio(z) * s - PIO2_LO;
         return PI - 2.0 * (s + w);
     }
+    acos_upper(x)
+}
+
+/// arccos(x) for x in [0.5, 1), exactly as [`acos`] computes it there.
+/// Straight-line code (no branches), so a loop over many values
+/// vectorises; path turns of less than 60 degrees all land here.
+#[inline(always)]
+pub fn acos_upper(x: f64) -> f64 {
     let z = (1.0 - x) * 0.5;
     let s = z.sqrt();
     // s split into a high part with a zero low word and a correction.
@@ -90,6 +98,15 @@ mod tests {
             t *= 1.001;
         }
         assert!(worst <= 1, "worst error {worst} ulp");
+    }
+
+    #[test]
+    fn the_upper_branch_is_acos_there() {
+        let n = 100_000;
+        for i in 0..n {
+            let x = 0.5 + 0.5 * i as f64 / n as f64;
+            assert_eq!(acos_upper(x).to_bits(), acos(x).to_bits(), "{x}");
+        }
     }
 
     #[test]

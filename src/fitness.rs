@@ -2,10 +2,14 @@
 //! notes): F = w1*f_len + w2*f_safe + w3*f_smooth + P_loop over the m samples
 //! of the B-spline, plus the d_min repair of control points.
 //!
-//! Evaluation streams over the samples with no allocation: each sample is
-//! built from the precomputed spline basis, checked against the terrain and
-//! the obstacles near it (a coarse cell index keeps that to a few cylinders)
-//! and folded into the running sums.
+//! Evaluation works in passes over the m samples held in stack arrays (no
+//! allocation): build them from the precomputed spline basis, look up the
+//! ground, add the terrain and obstacle penalties (a coarse cell index
+//! keeps the obstacles to a few cylinders per sample), then segment
+//! lengths, turn cosines and angles. Short independent passes keep the
+//! processor busy where one pass per sample waited on its own chain of
+//! lookups; sums are taken in sample order, so the result equals the
+//! one-pass evaluation bit for bit (a test checks this).
 
 use crate::config::MissionConfig;
 use crate::optim::Problem;
@@ -37,6 +41,29 @@ const SHARP_TURN_SHARE: f64 = 0.1;
 
 /// Longest control polygon evaluated without touching the heap.
 const STACK_POLYGON: usize = 16;
+/// Most path samples evaluated without touching the heap.
+const STACK_SAMPLES: usize = 128;
+
+/// Five arrays of N samples on the stack, for one evaluation.
+struct Scratch<const N: usize>([[f64; N]; 5]);
+
+impl<const N: usize> Scratch<N> {
+    fn new() -> Self {
+        Scratch([[0.0; N]; 5])
+    }
+
+    /// The first m entries of each array (m <= N).
+    fn first(&mut self, m: usize) -> [&mut [f64]; 5] {
+        let [x, y, z, a, b] = &mut self.0;
+        [
+            &mut x[..m],
+            &mut y[..m],
+            &mut z[..m],
+            &mut a[..m],
+            &mut b[..m],
+        ]
+    }
+}
 
 /// The fitness and each of its terms (unweighted; `total` applies the weights).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -188,34 +215,45 @@ impl<S: Surface> PathProblem<S> {
     }
 
     /// Safety penalty of one sample: Eqs. 4-9 and the boundary penalty.
-    #[inline(always)]
     pub fn point_penalty(&self, p: [f64; 3]) -> f64 {
+        let ground = self.surface.height(p[0], p[1]);
+        self.add_obstacle_penalties(p, self.terrain_penalty(p, ground))
+    }
+
+    /// Eqs. 4-6 for a sample above ground at `ground` metres, plus the
+    /// boundary penalty. Written without branches: which of Eqs. 4-6
+    /// applies changes from sample to sample (branches would be
+    /// mispredicted); at most one of `low` and `margin` is non-zero, and the
+    /// zero terms leave the sum bit for bit what the branches give.
+    #[inline(always)]
+    fn terrain_penalty(&self, [x, y, z]: [f64; 3], ground: f64) -> f64 {
         let hs = self.params.h_safe;
-        let [x, y, z] = p;
-        let ground = self.surface.height(x, y);
         let delta = z - ground;
-        let mut pen = 0.0;
-        if delta < hs {
-            pen += W_LOW * (hs - delta) * (hs - delta);
-        } else if delta < 1.2 * hs {
-            pen += W_MARGIN * (1.2 * hs - delta) * (1.2 * hs - delta);
-        }
-        let excess = delta - 1.5 * hs;
-        if excess > 0.0 {
-            pen += W_HIGH * excess * excess;
-        }
+        let low = (hs - delta).max(0.0);
+        let margin = if delta >= hs {
+            (1.2 * hs - delta).max(0.0)
+        } else {
+            0.0
+        };
+        let excess = (delta - 1.5 * hs).max(0.0);
+        let mut pen = W_LOW * low * low + W_MARGIN * margin * margin;
+        pen += W_HIGH * excess * excess;
         let inside = x >= 0.0 && x <= self.params.size[0] && y >= 0.0 && y <= self.params.size[1];
         if !inside {
             pen += P_BOUNDARY;
         }
-        let near = match self.cells.at(x, y) {
+        pen
+    }
+
+    /// `pen` plus Eqs. 7-9 for each obstacle near a sample, in turn.
+    #[inline(always)]
+    fn add_obstacle_penalties(&self, p: [f64; 3], pen: f64) -> f64 {
+        let near = match self.cells.at(p[0], p[1]) {
             Some(cyls) => cyls,
             None => &self.obstacles,
         };
-        for o in near {
-            pen += self.obstacle_penalty(o, p);
-        }
-        pen
+        near.iter()
+            .fold(pen, |sum, o| sum + self.obstacle_penalty(o, p))
     }
 
     /// Eqs. 7-9 for one obstacle.
@@ -257,36 +295,81 @@ impl<S: Surface> PathProblem<S> {
             heap = self.polygon(x);
             &heap
         };
-        let sample = |i| self.table.point(i, poly);
-        let mut length = 0.0;
-        let mut safety = 0.0;
+        if m <= STACK_SAMPLES {
+            let mut scratch = Scratch::<STACK_SAMPLES>::new();
+            self.terms_over(poly, scratch.first(m))
+        } else {
+            let mut v = vec![0.0; 5 * m];
+            let mut it = v.chunks_exact_mut(m);
+            let mut next = || it.next().expect("5 chunks");
+            self.terms_over(poly, [next(), next(), next(), next(), next()])
+        }
+    }
+
+    /// The terms over the control polygon `poly`, with five m-long scratch
+    /// arrays [x, y, z, a, b]. Each pass runs over all samples before the
+    /// next and does one short thing, so the work on neighbouring samples
+    /// overlaps (a single pass was bound by the latency of its chain of
+    /// lookups), and every sum is taken in sample order: the result is bit
+    /// for bit that of a single pass.
+    #[inline(always)]
+    fn terms_over(&self, poly: &[[f64; 3]], [xs, ys, zs, a, b]: [&mut [f64]; 5]) -> FitnessTerms {
+        let m = xs.len();
+        for i in 0..m {
+            [xs[i], ys[i], zs[i]] = self.table.point(i, poly);
+        }
+        // a: ground height, then the safety penalty, per sample.
+        for i in 0..m {
+            a[i] = self.surface.height(xs[i], ys[i]);
+        }
+        for i in 0..m {
+            a[i] = self.terrain_penalty([xs[i], ys[i], zs[i]], a[i]);
+        }
+        for i in 0..m {
+            a[i] = self.add_obstacle_penalties([xs[i], ys[i], zs[i]], a[i]);
+        }
+        let safety = a.iter().fold(0.0, |sum, &p| sum + p);
+        // b[i]: length of the segment from sample i - 1 to sample i.
+        for i in 1..m {
+            let v = [xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]];
+            b[i] = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        }
+        let length = b.iter().skip(1).fold(0.0, |sum, &l| sum + l);
+        // a[i]: cosine of the turn at sample i - 1 (Eq. 12); NaN where a
+        // segment has zero length (no direction: contributes nothing).
+        for i in 2..m {
+            let u = [
+                xs[i - 1] - xs[i - 2],
+                ys[i - 1] - ys[i - 2],
+                zs[i - 1] - zs[i - 2],
+            ];
+            let v = [xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]];
+            let (ulen, len) = (b[i - 1], b[i]);
+            a[i] = if ulen > 0.0 && len > 0.0 {
+                ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0)
+            } else {
+                f64::NAN
+            };
+        }
+        // b[i]: the turn angle where it is under 60 degrees (the common
+        // case, in a loop without branches that vectorises), then the
+        // general acos for the rest.
+        for i in 2..m {
+            b[i] = crate::fastmath::acos_upper(a[i]);
+        }
         let mut turn_sum = 0.0;
         let mut sharp = 0usize;
-        let mut prev = sample(0);
-        safety += self.point_penalty(prev);
-        // Previous segment vector and its length.
-        let mut seg_prev: Option<([f64; 3], f64)> = None;
-        for i in 1..m {
-            let p = sample(i);
-            safety += self.point_penalty(p);
-            let v = [p[0] - prev[0], p[1] - prev[1], p[2] - prev[2]];
-            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            length += len;
-            if let Some((u, ulen)) = seg_prev {
-                // Eq. 12: theta between consecutive segments; a zero-length
-                // segment has no direction and contributes nothing.
-                if ulen > 0.0 && len > 0.0 {
-                    let cos =
-                        ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0);
-                    let theta = crate::fastmath::acos(cos);
-                    turn_sum += W_TURN * theta * theta;
-                    if cos < COS_SHARP_TURN {
-                        sharp += 1;
-                    }
-                }
+        for (&cos, &upper) in a.iter().zip(b.iter()).skip(2) {
+            if cos.is_nan() {
+                continue;
             }
-            seg_prev = Some((v, len));
-            prev = p;
+            let theta = if (0.5..1.0).contains(&cos) {
+                upper
+            } else {
+                crate::fastmath::acos(cos)
+            };
+            turn_sum += W_TURN * theta * theta;
+            sharp += usize::from(cos < COS_SHARP_TURN);
         }
         let safety = safety / m as f64;
         let smoothness = if m > 2 {
@@ -617,6 +700,80 @@ mod tests {
                     .map(|o| p.obstacle_penalty(o, q))
                     .sum();
                 assert!((all - culled).abs() < 1e-12, "at {q:?}");
+            }
+        }
+    }
+
+    fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+    }
+
+    /// The fitness as one straightforward pass over the samples, summing
+    /// in sample order: what `terms` must equal bit for bit.
+    fn one_pass<S: Surface>(p: &PathProblem<S>, x: &[f64]) -> FitnessTerms {
+        let pts = p.samples(x);
+        let m = pts.len();
+        let safety: f64 = pts.iter().fold(0.0, |s, &q| s + p.point_penalty(q));
+        let (mut length, mut turn_sum, mut sharp) = (0.0, 0.0, 0usize);
+        for i in 1..m {
+            let v = sub(pts[i], pts[i - 1]);
+            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            length += len;
+            if i >= 2 {
+                let u = sub(pts[i - 1], pts[i - 2]);
+                let ulen = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                if ulen > 0.0 && len > 0.0 {
+                    let cos =
+                        ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0);
+                    let theta = crate::fastmath::acos(cos);
+                    turn_sum += W_TURN * theta * theta;
+                    sharp += usize::from(cos < COS_SHARP_TURN);
+                }
+            }
+        }
+        let (safety, smoothness) = (safety / m as f64, turn_sum / (m - 2) as f64);
+        let ratio = length / p.straight;
+        let looping = ratio > p.params.r_max || sharp as f64 > SHARP_TURN_SHARE * m as f64;
+        let loop_penalty = if looping { W_LOOP * (ratio - 1.0) } else { 0.0 };
+        let w = p.params.weights;
+        FitnessTerms {
+            total: w[0] * length + w[1] * safety + w[2] * smoothness + loop_penalty,
+            length,
+            safety,
+            smoothness,
+            loop_penalty,
+        }
+    }
+
+    #[test]
+    fn staged_evaluation_equals_one_pass_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
+        let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
+        let world = crate::plan::World::new(&cfg).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for samples in [100, 3, 200] {
+            let mut cfg = cfg.clone();
+            cfg.planner.samples = samples;
+            let p = world.problem(&cfg);
+            for k in 0..300 {
+                // Random points in the box, and some bunched near the start
+                // (zero-length segments, sharp turns, loops).
+                let x: Vec<f64> = (0..p.dim())
+                    .map(|i| {
+                        let (lo, hi) = (p.lower()[i], p.upper()[i]);
+                        if k % 3 == 0 {
+                            lo + (hi - lo) * rng.random::<f64>() * 0.05
+                        } else {
+                            rng.random_range(lo..=hi)
+                        }
+                    })
+                    .collect();
+                let (a, b) = (p.terms(&x), one_pass(&p, &x));
+                assert_eq!(a.total.to_bits(), b.total.to_bits(), "{a:?} vs {b:?}");
+                assert_eq!(a.length.to_bits(), b.length.to_bits());
+                assert_eq!(a.safety.to_bits(), b.safety.to_bits());
+                assert_eq!(a.smoothness.to_bits(), b.smoothness.to_bits());
             }
         }
     }

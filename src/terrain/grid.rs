@@ -17,8 +17,11 @@ pub struct Grid {
     /// Largest grid coordinate a lookup may take, just inside the last cell
     /// so the cell index needs no extra clamp.
     gmax: [f64; 2],
-    /// Row-major, `ny + 1` rows of `nx + 1` nodes; x varies fastest.
-    z: Vec<f64>,
+    /// Highest node value, metres.
+    max: f64,
+    /// Per cell (row-major, `ny` rows of `nx`), its corners [z00, z10, z01,
+    /// z11]: a lookup reads one 32-byte block after one bounds check.
+    cells: Vec<[f64; 4]>,
 }
 
 impl Grid {
@@ -34,17 +37,26 @@ impl Grid {
             }
         }
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
+        let row = nx + 1;
+        let cells = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let k = j * row + i;
+                [z[k], z[k + 1], z[k + row], z[k + row + 1]]
+            })
+            .collect();
         Grid {
             nx,
             inv_step: 1.0 / step,
             gmax: [inside(nx), inside(ny)],
-            z,
+            max: z.iter().copied().fold(f64::MIN, f64::max),
+            cells,
         }
     }
 
     /// Highest node value, metres.
     pub fn max(&self) -> f64 {
-        self.z.iter().copied().fold(f64::MIN, f64::max)
+        self.max
     }
 }
 
@@ -59,10 +71,7 @@ impl Surface for Grid {
         let (i, j) = (gx as i64, gy as i64);
         let fx = gx - i as f64;
         let fy = gy - j as f64;
-        let row = self.nx + 1;
-        let k = j as usize * row + i as usize;
-        let cell = &self.z[k..k + row + 2];
-        let (z00, z10, z01, z11) = (cell[0], cell[1], cell[row], cell[row + 1]);
+        let [z00, z10, z01, z11] = self.cells[j as usize * self.nx + i as usize];
         let a = z00 + (z10 - z00) * fx;
         let b = z01 + (z11 - z01) * fx;
         a + (b - a) * fy
