@@ -123,12 +123,20 @@ pub fn plan_mission(
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut mission = build_mission(&sampled.points, vehicle, anchor, &ground);
     let world = world_of(&terrain);
-    let repair = repair(&mut mission, &world, rules.h_safe, vehicle);
+    let mut repair = repair(&mut mission, &world, rules.h_safe, vehicle);
     let slowed = if vehicle.slow_steep_legs {
         slow_steep_legs(&mut mission, vehicle)
     } else {
         Vec::new()
     };
+    if !slowed.is_empty() && !repair.unresolved.is_empty() {
+        // The inserted speed changes renumbered the items: say what is
+        // left in the numbers of the mission as written (a second repair
+        // finds the same problems and nothing more to lift).
+        let again = super::repair::repair(&mut mission, &world, rules.h_safe, vehicle);
+        repair.unresolved = again.unresolved;
+        repair.lifted.extend(again.lifted);
+    }
     let mut check = check(&mission, &world, &rules);
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.

@@ -348,7 +348,7 @@ pub fn repair(
     // nothing to move for it.
     let top = mission.anchor.home_map().z + vehicle.max_alt_above_home;
     for (i, p) in pts0.iter().enumerate() {
-        if z[i] > top + 1e-6 && z[i] > p.at.z {
+        if z[i] > top + 1e-6 && mission.items[p.index].lift_m() > 0.0 {
             stuck.push((
                 format!("altitude {i}"),
                 format!(
@@ -603,6 +603,35 @@ mod tests {
         crate::mission::speed::slow_steep_legs(&mut m, &rules.vehicle);
         let after = check(&m, &world, &rules);
         assert!(after.passed(), "{:#?}", after.violations);
+    }
+
+    #[test]
+    fn a_second_repair_reports_the_same_problems_and_lifts_nothing() {
+        // The hill needs item 3 about 4 m higher, above a 30 m ceiling.
+        let mut m = mission(&[
+            [10.0, 50.0, 10.0],
+            [30.0, 50.0, 30.0],
+            [50.0, 50.0, 36.0],
+            [70.0, 50.0, 30.0],
+            [90.0, 50.0, 16.0],
+        ]);
+        let world = World {
+            surface: &Hill,
+            obstacles: &[],
+            map_size: [100.0, 100.0],
+        };
+        let v = VehicleConfig {
+            max_alt_above_home: 30.0,
+            ..vehicle()
+        };
+        let first = repair(&mut m, &world, 10.0, &v);
+        assert!(
+            first.unresolved.iter().any(|u| u.contains("item 3")),
+            "{first:?}"
+        );
+        let second = repair(&mut m, &world, 10.0, &v);
+        assert_eq!(second.unresolved, first.unresolved);
+        assert!(second.lifted.is_empty(), "{second:?}");
     }
 
     #[test]
