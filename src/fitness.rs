@@ -371,6 +371,26 @@ impl<S: Surface> PathProblem<S> {
             turn_sum += W_TURN * theta * theta;
             sharp += usize::from(cos < COS_SHARP_TURN);
         }
+        self.combine(
+            m,
+            Sums {
+                length,
+                safety,
+                turn_sum,
+                sharp,
+            },
+        )
+    }
+
+    /// Eqs. 2, 10, 13 and 14 from the sums over m samples.
+    #[inline(always)]
+    fn combine(&self, m: usize, sums: Sums) -> FitnessTerms {
+        let Sums {
+            length,
+            safety,
+            turn_sum,
+            sharp,
+        } = sums;
         let safety = safety / m as f64;
         let smoothness = if m > 2 {
             turn_sum / (m - 2) as f64
@@ -389,6 +409,18 @@ impl<S: Surface> PathProblem<S> {
             loop_penalty,
         }
     }
+}
+
+/// The sums an evaluation folds over the samples.
+struct Sums {
+    /// Path length (Eq. 3).
+    length: f64,
+    /// Safety penalties (Eq. 10, before the mean).
+    safety: f64,
+    /// 50 theta^2 over the turns (Eq. 13, before the mean).
+    turn_sum: f64,
+    /// Turns sharper than 120 degrees (Eq. 14).
+    sharp: usize,
 }
 
 impl<S: Surface + Sync> Problem for PathProblem<S> {
@@ -731,18 +763,15 @@ mod tests {
                 }
             }
         }
-        let (safety, smoothness) = (safety / m as f64, turn_sum / (m - 2) as f64);
-        let ratio = length / p.straight;
-        let looping = ratio > p.params.r_max || sharp as f64 > SHARP_TURN_SHARE * m as f64;
-        let loop_penalty = if looping { W_LOOP * (ratio - 1.0) } else { 0.0 };
-        let w = p.params.weights;
-        FitnessTerms {
-            total: w[0] * length + w[1] * safety + w[2] * smoothness + loop_penalty,
-            length,
-            safety,
-            smoothness,
-            loop_penalty,
-        }
+        p.combine(
+            m,
+            Sums {
+                length,
+                safety,
+                turn_sum,
+                sharp,
+            },
+        )
     }
 
     #[test]

@@ -413,6 +413,25 @@ mod tests {
         }
     }
 
+    /// The hill on a 100 m map without obstacles.
+    fn hill_world() -> World<'static> {
+        World {
+            surface: &Hill,
+            obstacles: &[],
+            map_size: [100.0, 100.0],
+        }
+    }
+
+    /// Start, goal and three waypoints across the hill, the middle one
+    /// about 4 m short of h_safe over the top.
+    const OVER_THE_HILL: [[f64; 3]; 5] = [
+        [10.0, 50.0, 10.0],
+        [30.0, 50.0, 30.0],
+        [50.0, 50.0, 36.0],
+        [70.0, 50.0, 30.0],
+        [90.0, 50.0, 16.0],
+    ];
+
     fn vehicle() -> VehicleConfig {
         VehicleConfig {
             cruise_speed: 2.0,
@@ -440,18 +459,8 @@ mod tests {
 
     #[test]
     fn repair_lifts_a_leg_over_the_hill_and_check_passes() {
-        let mut m = mission(&[
-            [10.0, 50.0, 10.0],
-            [30.0, 50.0, 30.0],
-            [50.0, 50.0, 36.0],
-            [70.0, 50.0, 30.0],
-            [90.0, 50.0, 16.0],
-        ]);
-        let world = World {
-            surface: &Hill,
-            obstacles: &[],
-            map_size: [100.0, 100.0],
-        };
+        let mut m = mission(&OVER_THE_HILL);
+        let world = hill_world();
         let rules = Rules {
             h_safe: 10.0,
             d_min: 5.0,
@@ -546,11 +555,7 @@ mod tests {
             [30.0, 10.0, 20.0],
             [40.0, 10.0, 10.0],
         ];
-        let world = World {
-            surface: &Hill,
-            obstacles: &[],
-            map_size: [100.0, 100.0],
-        };
+        let world = hill_world();
         let v = VehicleConfig {
             cruise_speed: 2.0,
             max_climb_rate: 10.0,
@@ -585,11 +590,7 @@ mod tests {
         // 10 m up to 30 m within 10 m: steeper than 60 degrees; only the
         // takeoff can absorb it (a vertical climb over the start).
         let mut m = mission(&[[0.0, 10.0, 10.0], [10.0, 10.0, 30.0], [30.0, 10.0, 30.0]]);
-        let world = World {
-            surface: &Hill,
-            obstacles: &[],
-            map_size: [100.0, 100.0],
-        };
+        let world = hill_world();
         let rules = Rules {
             h_safe: 10.0,
             d_min: 5.0,
@@ -608,18 +609,8 @@ mod tests {
     #[test]
     fn a_second_repair_reports_the_same_problems_and_lifts_nothing() {
         // The hill needs item 3 about 4 m higher, above a 30 m ceiling.
-        let mut m = mission(&[
-            [10.0, 50.0, 10.0],
-            [30.0, 50.0, 30.0],
-            [50.0, 50.0, 36.0],
-            [70.0, 50.0, 30.0],
-            [90.0, 50.0, 16.0],
-        ]);
-        let world = World {
-            surface: &Hill,
-            obstacles: &[],
-            map_size: [100.0, 100.0],
-        };
+        let mut m = mission(&OVER_THE_HILL);
+        let world = hill_world();
         let v = VehicleConfig {
             max_alt_above_home: 30.0,
             ..vehicle()
@@ -638,11 +629,7 @@ mod tests {
     fn impossible_repairs_are_reported() {
         // Start and goal alone, with the hill between them: neither may move.
         let mut m = mission(&[[10.0, 50.0, 10.0], [90.0, 50.0, 10.0]]);
-        let world = World {
-            surface: &Hill,
-            obstacles: &[],
-            map_size: [100.0, 100.0],
-        };
+        let world = hill_world();
         let rep = repair(&mut m, &world, 10.0, &vehicle());
         assert_eq!(rep.unresolved.len(), 1, "{rep:?}");
         assert!(rep.unresolved[0].contains("neither end may be raised"));
