@@ -7,6 +7,9 @@
 //! horizontally than the spacing d_min (consecutive waypoints closer than that make
 //! autopilots stutter; where the two rules conflict, spacing wins and the
 //! leg's chord error is reported). The goal is always the last waypoint.
+//! Where the polyline would then turn by more than the vehicle's turn limit
+//! (a small loop or hairpin of the spline), waypoints are cut until it does
+//! not, and the chord error reported is that of the legs kept.
 //!
 //! The mission around them: TAKEOFF straight up from home to the start,
 //! optionally DO_CHANGE_SPEED to the cruise speed, the waypoints, and the
