@@ -51,6 +51,11 @@ pub enum SamplingError {
 
 /// Distance from `p` to the segment `a`-`b`, metres.
 pub fn distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
+    p.distance(nearest_on_segment(p, a, b))
+}
+
+/// The point of the segment `a`-`b` nearest to `p`.
+fn nearest_on_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> MapPoint {
     let (dx, dy, dz) = (b.x - a.x, b.y - a.y, b.z - a.z);
     let len2 = dx * dx + dy * dy + dz * dz;
     let t = if len2 > 0.0 {
@@ -58,7 +63,24 @@ pub fn distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
     } else {
         0.0
     };
-    p.distance(a.lerp(b, t))
+    a.lerp(b, t)
+}
+
+/// Exactly `distance_to_segment(p, a, b) <= tol`, but decided from the
+/// squared distance wherever that is clear by far more than rounding (the
+/// exact distance goes through `hypot`, the sampler's largest cost).
+fn within_segment(p: MapPoint, a: MapPoint, b: MapPoint, tol: f64) -> bool {
+    let c = nearest_on_segment(p, a, b);
+    let (dx, dy, dz) = (c.x - p.x, c.y - p.y, c.z - p.z);
+    let q = dx * dx + dy * dy + dz * dz;
+    let tol2 = tol * tol;
+    if q < tol2 * (1.0 - 1e-9) {
+        true
+    } else if q > tol2 * (1.0 + 1e-9) {
+        false
+    } else {
+        p.distance(c) <= tol
+    }
 }
 
 /// Sample waypoints on `curve` (u in [0, 1] -> map point) with consecutive
@@ -91,7 +113,7 @@ pub fn sample_curve(
     let chord_ok = |i: usize, j: usize| {
         dense[i + 1..j]
             .iter()
-            .all(|&p| distance_to_segment(p, dense[i], dense[j]) <= chord_tol)
+            .all(|&p| within_segment(p, dense[i], dense[j], chord_tol))
     };
     let mut idx = vec![0usize];
     let mut i = 0;
@@ -474,6 +496,42 @@ mod tests {
         }
         // The chord error is that of the legs actually kept.
         assert!(s.max_chord_error >= 3.0, "{}", s.max_chord_error);
+    }
+
+    #[test]
+    fn the_fast_tolerance_test_agrees_with_the_distance() {
+        let (a, b) = (
+            MapPoint {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            MapPoint {
+                x: 10.0,
+                y: 3.0,
+                z: -2.0,
+            },
+        );
+        for k in 0..20_000 {
+            let f = k as f64 / 20_000.0;
+            let p = MapPoint {
+                x: 12.0 * f - 1.0,
+                y: (37.0 * f).sin() * 2.0,
+                z: (11.0 * f).cos(),
+            };
+            let d = distance_to_segment(p, a, b);
+            // Tolerances at, just around and away from the distance itself.
+            for tol in [
+                d,
+                d * (1.0 + 1e-15),
+                d * (1.0 - 1e-15),
+                d * 1.5,
+                d * 0.5,
+                0.5,
+            ] {
+                assert_eq!(within_segment(p, a, b, tol), d <= tol, "{p:?} {tol}");
+            }
+        }
     }
 
     #[test]

@@ -142,7 +142,19 @@ fn span(degree: usize, knots: &[f64], n: usize, u: f64) -> usize {
 /// de Boor's algorithm (The NURBS Book, Alg. A3.1 in its triangular form).
 fn de_boor(p: usize, t: &[f64], c: &[Vector3<f64>], u: f64) -> Vector3<f64> {
     let k = span(p, t, c.len(), u);
-    let mut d: Vec<Vector3<f64>> = (0..=p).map(|j| c[j + k - p]).collect();
+    // The working points on the stack for the usual degrees (the mission
+    // sampler calls this hundreds of thousands of times).
+    let mut stack = [Vector3::zeros(); 8];
+    let mut heap = Vec::new();
+    let d: &mut [Vector3<f64>] = if p < stack.len() {
+        &mut stack[..=p]
+    } else {
+        heap.resize(p + 1, Vector3::zeros());
+        &mut heap
+    };
+    for (j, dj) in d.iter_mut().enumerate() {
+        *dj = c[j + k - p];
+    }
     for r in 1..=p {
         for j in (r..=p).rev() {
             let lo = t[j + k - p];
