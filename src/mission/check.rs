@@ -342,7 +342,6 @@ pub(crate) fn leg_intervals(a: MapPoint, b: MapPoint, step: f64) -> usize {
     ((a.distance(b) / step).ceil() as usize).clamp(1, 1_000_000)
 }
 
-/// Judge a mission.
 /// Change of heading at `b` between the legs `a`-`b` and `b`-`c`, degrees;
 /// `None` when either leg is vertical (it has no heading). Turns are
 /// changes of heading: the vertical kink at a hilltop is the climb and
@@ -378,6 +377,7 @@ pub(crate) fn leg_speeds(mission: &Mission, pts: &[FlightPoint], cruise: f64) ->
         .collect()
 }
 
+/// Judge a mission.
 pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport {
     let v = &rules.vehicle;
     let pts = flight_points(mission);

@@ -1,9 +1,8 @@
 //! From an optimised plan to a flyable mission, in one place: sample the
 //! spline into waypoints (cutting out turn-backs), build the mission around
 //! them, repair the clearance margins, slow down for steep legs, check the
-//! result, and lower it for a firmware. `dhole
-//! plan` and `dhole export` both go through here, so what is written is
-//! always what was checked.
+//! result, and lower it for a firmware. `dhole plan` and `dhole export`
+//! both go through here, so what is written is always what was checked.
 
 use super::check::{check, check_firmware, CheckReport, Rules, World};
 use super::limits::{AltitudeReference, LimitsError, VehicleConfig};

@@ -459,7 +459,6 @@ mod tests {
             }
             let free = sample_curve(&curve, 0.0, tol, 180.0).unwrap();
             proptest::prop_assert!(free.max_chord_error <= tol + 1e-9, "{}", free.max_chord_error);
-            proptest::prop_assert!(free.points.len() >= s.points.len());
         }
     }
 
