@@ -459,6 +459,16 @@ mod tests {
             }
             let free = sample_curve(&curve, 0.0, tol, 180.0).unwrap();
             proptest::prop_assert!(free.max_chord_error <= tol + 1e-9, "{}", free.max_chord_error);
+            // With a turn limit: no sharper turn is left, spacing still holds.
+            let cut = sample_curve(&curve, d_min, tol, 135.0).unwrap();
+            for w in cut.points.windows(3) {
+                let turn = heading_change_deg(w[0], w[1], w[2]).unwrap_or(0.0);
+                proptest::prop_assert!(turn <= 135.0, "turn {turn}");
+            }
+            for w in cut.points.windows(2) {
+                proptest::prop_assert!(w[0].horizontal_distance(w[1]) >= d_min - 1e-9);
+            }
+            proptest::prop_assert_eq!(cut.points.last().copied(), Some(curve(1.0)));
         }
     }
 
