@@ -6,7 +6,7 @@
 //! Early bests can be orders of magnitude above the final one (the loop
 //! penalty), so a wide range switches the fitness axis to log10.
 
-use super::{padded, series_colour, Curve, Drawn, Ink, Scene, FAMILY};
+use super::{draw_series_legend, padded, series_colour, Curve, Drawn, Ink, Scene};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -157,14 +157,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
                     + Rectangle::new([(0, -3), (20, 3)], BLACK.mix(0.3).filled())
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, k.legend).into_font())
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .draw()?;
-    Ok(())
+    draw_series_legend(&mut chart, k)
 }
 
 /// The area between two curves over a curve's evaluations.

@@ -2,7 +2,9 @@
 //! of the B-spline at the plan's sample parameters, against distance flown,
 //! with the mean the metrics report.
 
-use super::{distances, padded, series_colour, Drawn, Ink, Scene, FAMILY};
+use super::{
+    distances, draw_along_path_mesh, draw_series_legend, padded, series_colour, Drawn, Ink, Scene,
+};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -32,17 +34,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
         .x_label_area_size((k.label * 3.2) as u32)
         .y_label_area_size((k.label * 4.4) as u32)
         .build_cartesian_2d(0.0..len, 0.0..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("distance along path (m)")
-        .y_desc("curvature κ (1/m)")
-        .axis_desc_style(k.font(k.label))
-        .label_style(k.font(k.tick))
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.3}"))
-        .light_line_style(BLACK.mix(0.04))
-        .bold_line_style(BLACK.mix(0.12))
-        .draw()?;
+    draw_along_path_mesh(&mut chart, k, "curvature κ (1/m)", 3)?;
     let several = scene.runs.len() > 1;
     for (i, (run, (pts, mean))) in scene.runs.iter().zip(&series).enumerate() {
         let colour = series_colour(i);
@@ -74,12 +66,5 @@ pub(crate) fn draw<DB: DrawingBackend>(
                 });
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, k.legend).into_font())
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .draw()?;
-    Ok(())
+    draw_series_legend(&mut chart, k)
 }

@@ -922,6 +922,49 @@ pub(crate) fn min_clearance(terrain: &Terrain, path: &[[f64; 3]]) -> Option<(usi
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
+/// The series legend of a chart, as every view draws it: top right, over a
+/// light background.
+pub(crate) fn draw_series_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, k: &Ink) -> Drawn
+where
+    DB: DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FAMILY, k.legend).into_font())
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .draw()?;
+    Ok(())
+}
+
+/// The grid and axes of a chart against distance along the path, with the
+/// y axis described by `y_desc` and labelled with `y_decimals` decimals.
+pub(crate) fn draw_along_path_mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    k: &Ink,
+    y_desc: &str,
+    y_decimals: usize,
+) -> Drawn {
+    chart
+        .configure_mesh()
+        .x_desc("distance along path (m)")
+        .y_desc(y_desc)
+        .axis_desc_style(k.font(k.label))
+        .label_style(k.font(k.tick))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.y_decimals$}"))
+        .light_line_style(BLACK.mix(0.04))
+        .bold_line_style(BLACK.mix(0.12))
+        .draw()?;
+    Ok(())
+}
+
 /// A (lo, hi) range with a little headroom, never empty.
 pub(crate) fn padded(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
     let (lo, hi) = if lo.is_finite() && hi.is_finite() {

@@ -7,8 +7,8 @@
 //! so the shared picture is clearance above the terrain instead.
 
 use super::{
-    distances, draw_legend, legend_size, min_clearance, padded, series_colour, Drawn, Ink, Key,
-    Run, Scene, FAMILY,
+    distances, draw_along_path_mesh, draw_legend, draw_series_legend, legend_size, min_clearance,
+    padded, series_colour, Drawn, Ink, Key, Run, Scene, FAMILY,
 };
 use crate::terrain::{Surface, Terrain};
 
@@ -208,17 +208,7 @@ fn draw_one<DB: DrawingBackend>(
         .x_label_area_size((k.label * 3.2) as u32)
         .y_label_area_size((k.label * 3.6) as u32)
         .build_cartesian_2d(0.0..total, 0.0..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("distance along path (m)")
-        .y_desc("altitude (m)")
-        .axis_desc_style(k.font(k.label))
-        .label_style(k.font(k.tick))
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .light_line_style(BLACK.mix(0.04))
-        .bold_line_style(BLACK.mix(0.12))
-        .draw()?;
+    draw_along_path_mesh(&mut chart, k, "altitude (m)", 0)?;
 
     // Cylinders the path crosses, as the solid the margin rule measures
     // from, with their top + h_safe.
@@ -406,17 +396,7 @@ fn draw_clearances<DB: DrawingBackend>(
         .x_label_area_size((k.label * 3.2) as u32)
         .y_label_area_size((k.label * 3.6) as u32)
         .build_cartesian_2d(0.0..len, lo.min(0.0)..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("distance along path (m)")
-        .y_desc("height above terrain (m)")
-        .axis_desc_style(k.font(k.label))
-        .label_style(k.font(k.tick))
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .light_line_style(BLACK.mix(0.04))
-        .bold_line_style(BLACK.mix(0.12))
-        .draw()?;
+    draw_along_path_mesh(&mut chart, k, "height above terrain (m)", 0)?;
     let h = scene.h_safe;
     chart
         .draw_series(std::iter::once(Polygon::new(
@@ -449,14 +429,7 @@ fn draw_clearances<DB: DrawingBackend>(
             )))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, k.legend).into_font())
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .draw()?;
-    Ok(())
+    draw_series_legend(&mut chart, k)
 }
 
 #[cfg(test)]

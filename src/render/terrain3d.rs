@@ -8,7 +8,8 @@
 //! a hill is still shown, which is what a reader checking it wants.
 
 use super::{
-    series_colour, terrain_colour, terrain_max, Drawn, Ink, Scene, CYLINDER, FAMILY, GOAL, START,
+    draw_series_legend, series_colour, terrain_colour, terrain_max, Drawn, Ink, Scene, CYLINDER,
+    FAMILY, GOAL, START,
 };
 use crate::terrain::Surface;
 use plotters::coord::Shift;
@@ -230,14 +231,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
         Text::new("z (m)", p3([-sx * 0.02, -sy * 0.04, top * 1.08]), name),
     ])?;
 
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, k.legend).into_font())
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .draw()?;
-    Ok(())
+    draw_series_legend(&mut chart, k)
 }
 
 /// Waypoints as numbered white dots joined by the straight legs the
