@@ -1,3 +1,10 @@
+//! Small exact replacements for standard functions on the fitness hot
+//! path.
+//!
+//! `at_least`/`at_most` are `f64::max`/`f64::min` with the bound known not
+//! to be NaN: the standard ones must also return the other argument when
+//! either is NaN, which takes five instructions on x86-64 instead of one.
+//!
 //! acos without the C library call: libm's acos is the single largest cost
 //! in a fitness evaluation (one per interior path sample), and glibc's
 //! version takes slow, extra-precise paths. This is fdlibm's e_acos.c (Sun
@@ -9,6 +16,20 @@
 #![allow(clippy::excessive_precision)]
 
 use std::f64::consts::PI;
+
+/// `x.max(lo)` for a bound `lo` that is not NaN (a NaN `x` gives `lo`, as
+/// `f64::max` does); compiles to a single `maxsd`.
+#[inline(always)]
+pub fn at_least(x: f64, lo: f64) -> f64 {
+    if x > lo { x } else { lo }
+}
+
+/// `x.min(hi)` for a bound `hi` that is not NaN (a NaN `x` gives `hi`, as
+/// `f64::min` does); compiles to a single `minsd`.
+#[inline(always)]
+pub fn at_most(x: f64, hi: f64) -> f64 {
+    if x < hi { x } else { hi }
+}
 
 const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;
 const PIO2_LO: f64 = 6.123_233_995_736_766_036e-17;

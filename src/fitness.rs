@@ -12,6 +12,7 @@
 //! one-pass evaluation bit for bit (a test checks this).
 
 use crate::config::MissionConfig;
+use crate::fastmath::{at_least, at_most};
 use crate::optim::Problem;
 use crate::path::SampleTable;
 use crate::terrain::{Cylinder, Surface};
@@ -229,13 +230,13 @@ impl<S: Surface> PathProblem<S> {
     fn terrain_penalty(&self, [x, y, z]: [f64; 3], ground: f64) -> f64 {
         let hs = self.params.h_safe;
         let delta = z - ground;
-        let low = (hs - delta).max(0.0);
+        let low = at_least(hs - delta, 0.0);
         let margin = if delta >= hs {
-            (1.2 * hs - delta).max(0.0)
+            at_least(1.2 * hs - delta, 0.0)
         } else {
             0.0
         };
-        let excess = (delta - 1.5 * hs).max(0.0);
+        let excess = at_least(delta - 1.5 * hs, 0.0);
         let mut pen = W_LOW * low * low + W_MARGIN * margin * margin;
         pen += W_HIGH * excess * excess;
         let inside = x >= 0.0 && x <= self.params.size[0] && y >= 0.0 && y <= self.params.size[1];
@@ -315,9 +316,7 @@ impl<S: Surface> PathProblem<S> {
     #[inline(always)]
     fn terms_over(&self, poly: &[[f64; 3]], [xs, ys, zs, a, b]: [&mut [f64]; 5]) -> FitnessTerms {
         let m = xs.len();
-        for i in 0..m {
-            [xs[i], ys[i], zs[i]] = self.table.point(i, poly);
-        }
+        self.table.points(poly, [&mut *xs, &mut *ys, &mut *zs]);
         // a: ground height, then the safety penalty, per sample.
         for i in 0..m {
             a[i] = self.surface.height(xs[i], ys[i]);
@@ -329,24 +328,23 @@ impl<S: Surface> PathProblem<S> {
             a[i] = self.add_obstacle_penalties([xs[i], ys[i], zs[i]], a[i]);
         }
         let safety = a.iter().fold(0.0, |sum, &p| sum + p);
+        // From here on only the steps between samples matter:
+        // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1).
+        for v in [&mut *xs, &mut *ys, &mut *zs] {
+            differences(v);
+        }
         // b[i]: length of the segment from sample i - 1 to sample i.
         for i in 1..m {
-            let v = [xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]];
-            b[i] = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            b[i] = (xs[i] * xs[i] + ys[i] * ys[i] + zs[i] * zs[i]).sqrt();
         }
         let length = b.iter().skip(1).fold(0.0, |sum, &l| sum + l);
         // a[i]: cosine of the turn at sample i - 1 (Eq. 12); NaN where a
         // segment has zero length (no direction: contributes nothing).
         for i in 2..m {
-            let u = [
-                xs[i - 1] - xs[i - 2],
-                ys[i - 1] - ys[i - 2],
-                zs[i - 1] - zs[i - 2],
-            ];
-            let v = [xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]];
-            let (ulen, len) = (b[i - 1], b[i]);
-            a[i] = if ulen > 0.0 && len > 0.0 {
-                ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0)
+            let dot = xs[i - 1] * xs[i] + ys[i - 1] * ys[i] + zs[i - 1] * zs[i];
+            let cos = (dot / (b[i - 1] * b[i])).clamp(-1.0, 1.0);
+            a[i] = if b[i - 1] > 0.0 && b[i] > 0.0 {
+                cos
             } else {
                 f64::NAN
             };
@@ -408,6 +406,20 @@ impl<S: Surface> PathProblem<S> {
             smoothness,
             loop_penalty,
         }
+    }
+}
+
+/// `v[i] - v[i - 1]` in place of `v[i]` for i >= 1.
+#[inline(always)]
+fn differences(v: &mut [f64]) {
+    let Some(&first) = v.first() else {
+        return;
+    };
+    let mut prev = first;
+    for x in v.iter_mut().skip(1) {
+        let cur = *x;
+        *x = cur - prev;
+        prev = cur;
     }
 }
 
@@ -549,7 +561,8 @@ impl ObstacleCells {
         if !(gx >= 0.0 && gy >= 0.0 && gx <= n && gy <= n) {
             return None;
         }
-        let c = (gy.min(self.gmax) as i64) as usize * self.n + (gx.min(self.gmax) as i64) as usize;
+        let (gx, gy) = (at_most(gx, self.gmax), at_most(gy, self.gmax));
+        let c = (gy as i64) as usize * self.n + (gx as i64) as usize;
         Some(&self.cyls[self.offsets[c]..self.offsets[c + 1]])
     }
 }

@@ -175,6 +175,12 @@ pub struct SampleTable {
     first: Vec<usize>,
     /// Per sample: the (degree + 1) basis weights, padded to 4.
     weights: Vec<[f64; 4]>,
+    /// The same weights by position, wj[j][i] = weights[i][j], so that
+    /// [`SampleTable::points`] runs over the samples in straight lines.
+    wj: [Vec<f64>; 4],
+    /// Runs of consecutive samples sharing their first control point:
+    /// (first control point, first sample, one past the last sample).
+    runs: Vec<(usize, usize, usize)>,
 }
 
 impl SampleTable {
@@ -198,10 +204,20 @@ impl SampleTable {
             first.push(lo);
             weights.push(w);
         }
+        let wj = std::array::from_fn(|j| weights.iter().map(|w| w[j]).collect());
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        for (i, &lo) in first.iter().enumerate() {
+            match runs.last_mut() {
+                Some(run) if run.0 == lo => run.2 = i + 1,
+                _ => runs.push((lo, i, i + 1)),
+            }
+        }
         SampleTable {
             degree,
             first,
             weights,
+            wj,
+            runs,
         }
     }
 
@@ -237,6 +253,35 @@ impl SampleTable {
             p[2] += wj * c[2];
         }
         p
+    }
+
+    /// All samples at once into `out` = [x, y, z] (each m long): the
+    /// points [`SampleTable::point`] gives, bit for bit, but computed a
+    /// run of samples at a time over the same four control points, one
+    /// coordinate at a time, which the compiler turns into vector code.
+    #[inline(always)]
+    pub fn points(&self, poly: &[[f64; 3]], mut out: [&mut [f64]; 3]) {
+        if self.degree != 3 {
+            for i in 0..self.len() {
+                let p = self.point(i, poly);
+                for (o, v) in out.iter_mut().zip(p) {
+                    o[i] = v;
+                }
+            }
+            return;
+        }
+        let [w0, w1, w2, w3] = &self.wj;
+        for &(lo, from, to) in &self.runs {
+            let c: &[[f64; 3]; 4] = poly[lo..lo + 4].try_into().expect("4 points");
+            let w = (&w0[from..to], &w1[from..to], &w2[from..to], &w3[from..to]);
+            for (k, o) in out.iter_mut().enumerate() {
+                let o = &mut o[from..to];
+                let (a, b, c2, d) = (c[0][k], c[1][k], c[2][k], c[3][k]);
+                for i in 0..o.len() {
+                    o[i] = w.0[i] * a + w.1[i] * b + w.2[i] * c2 + w.3[i] * d;
+                }
+            }
+        }
     }
 }
 

@@ -8,6 +8,7 @@
 //! which the unit test checks against the analytic sum.
 
 use super::Surface;
+use crate::fastmath::{at_least, at_most};
 
 /// Heights on a regular grid covering [0, size_x] x [0, size_y].
 #[derive(Debug, Clone)]
@@ -64,10 +65,10 @@ impl Surface for Grid {
     /// Bilinear height; points outside the map take the nearest edge value.
     #[inline(always)]
     fn height(&self, x: f64, y: f64) -> f64 {
-        // max/min rather than clamp: no assertion on the hot path, and NaN
-        // lands on an edge instead of panicking.
-        let gx = (x * self.inv_step).max(0.0).min(self.gmax[0]);
-        let gy = (y * self.inv_step).max(0.0).min(self.gmax[1]);
+        // Not clamp: no assertion on the hot path, and NaN lands on an
+        // edge instead of panicking.
+        let gx = at_most(at_least(x * self.inv_step, 0.0), self.gmax[0]);
+        let gy = at_most(at_least(y * self.inv_step, 0.0), self.gmax[1]);
         let (i, j) = (gx as i64, gy as i64);
         let fx = gx - i as f64;
         let fy = gy - j as f64;
