@@ -21,14 +21,22 @@ use std::f64::consts::PI;
 /// `f64::max` does); compiles to a single `maxsd`.
 #[inline(always)]
 pub fn at_least(x: f64, lo: f64) -> f64 {
-    if x > lo { x } else { lo }
+    if x > lo {
+        x
+    } else {
+        lo
+    }
 }
 
 /// `x.min(hi)` for a bound `hi` that is not NaN (a NaN `x` gives `hi`, as
 /// `f64::min` does); compiles to a single `minsd`.
 #[inline(always)]
 pub fn at_most(x: f64, hi: f64) -> f64 {
-    if x < hi { x } else { hi }
+    if x < hi {
+        x
+    } else {
+        hi
+    }
 }
 
 const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;

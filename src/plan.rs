@@ -5,7 +5,7 @@ use crate::config::{Algorithm, MissionConfig, TerrainModel};
 use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::path::BSpline;
-use crate::terrain::{self, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
+use crate::terrain::{self, grid, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -185,7 +185,7 @@ impl Surface for AnySurface<'_> {
 impl World {
     /// Generate the terrain and check start and goal against it.
     pub fn new(cfg: &MissionConfig) -> Result<World, PlanError> {
-        let terrain = terrain::generate(cfg)?;
+        let (terrain, nodes) = terrain::generate_with_nodes(cfg)?;
         for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
             let ground = terrain.height(p[0], p[1]);
             if p[2] <= ground {
@@ -198,7 +198,11 @@ impl World {
                 });
             }
         }
-        let grid = Grid::sample(&terrain, terrain.size(), cfg.map.grid_step);
+        let step = cfg.map.grid_step;
+        let grid = match nodes {
+            Some(z) => Grid::from_nodes(grid::dims(terrain.size(), step), step, &z),
+            None => Grid::sample(&terrain, terrain.size(), step),
+        };
         Ok(World { terrain, grid })
     }
 

@@ -4,7 +4,7 @@
 //! spacing, clear zones around start and goal, regeneration when the summed
 //! surface exceeds the height cap or rises under start or goal).
 
-use super::Surface;
+use super::{grid, Surface};
 use crate::config::MissionConfig;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -128,6 +128,14 @@ impl Surface for Terrain {
 
 /// Generate the terrain for a mission, honouring every rule of the notes.
 pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
+    generate_with_nodes(cfg).map(|(terrain, _)| terrain)
+}
+
+/// [`generate`], and the heights at the terrain grid's nodes when the
+/// height check has already computed them (see [`Grid::from_nodes`]).
+pub fn generate_with_nodes(
+    cfg: &MissionConfig,
+) -> Result<(Terrain, Option<Vec<f64>>), TerrainError> {
     if cfg.terrain.mirror_x {
         // Draw the unmirrored scenario (clear zones around the unmirrored
         // start and goal), then mirror every peak.
@@ -141,7 +149,7 @@ pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
         for p in &mut peaks {
             p.x = cfg.map.size_x - p.x;
         }
-        return Ok(Terrain::from_peaks(t.size(), peaks));
+        return Ok((Terrain::from_peaks(t.size(), peaks), None));
     }
     let t = &cfg.terrain;
     let size = [cfg.map.size_x, cfg.map.size_y];
@@ -149,7 +157,7 @@ pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
     let mut last = String::new();
     for _ in 0..t.max_retries {
         match attempt(cfg, &mut rng) {
-            Ok(peaks) => return Ok(Terrain::from_peaks(size, peaks)),
+            Ok((peaks, nodes)) => return Ok((Terrain::from_peaks(size, peaks), nodes)),
             Err(why) => last = why,
         }
     }
@@ -160,8 +168,12 @@ pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
     })
 }
 
-/// One draw of all peaks; Err names the rule that failed.
-fn attempt(cfg: &MissionConfig, rng: &mut Pcg64Mcg) -> Result<Vec<Peak>, String> {
+/// One draw of all peaks (and the grid node heights when reusable); Err
+/// names the rule that failed.
+fn attempt(
+    cfg: &MissionConfig,
+    rng: &mut Pcg64Mcg,
+) -> Result<(Vec<Peak>, Option<Vec<f64>>), String> {
     let t = &cfg.terrain;
     let n_peaks = rng.random_range(t.peaks_min..=t.peaks_max);
     let mut peaks: Vec<Peak> = Vec::with_capacity(n_peaks + t.hills);
@@ -206,8 +218,8 @@ fn attempt(cfg: &MissionConfig, rng: &mut Pcg64Mcg) -> Result<Vec<Peak>, String>
             sigma_y: sy,
         });
     }
-    check_heights(cfg, &peaks)?;
-    Ok(peaks)
+    let nodes = check_heights(cfg, &peaks)?;
+    Ok((peaks, nodes))
 }
 
 /// Rejection-sample a centre inside the map, outside the start/goal clear
@@ -231,7 +243,9 @@ fn place(
 
 /// The summed surface must stay under the cap everywhere (checked on the
 /// grid nodes and at every centre) and nearly flat under start and goal.
-fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<(), String> {
+/// Gives back the node heights when they are the grid's own: the map is a
+/// whole number of steps, so no node coordinate was capped at the far edge.
+fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>, String> {
     let t = &cfg.terrain;
     let h = |x: f64, y: f64| peaks.iter().map(|p| p.at(x, y)).sum::<f64>();
     for p in [cfg.start, cfg.goal] {
@@ -247,18 +261,14 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<(), String> {
         return Err("summed surface exceeds terrain.max_height at a peak".into());
     }
     let step = cfg.map.grid_step;
-    let nx = (cfg.map.size_x / step).ceil() as usize;
-    let ny = (cfg.map.size_y / step).ceil() as usize;
-    for i in 0..=nx {
-        for j in 0..=ny {
-            let x = (i as f64 * step).min(cfg.map.size_x);
-            let y = (j as f64 * step).min(cfg.map.size_y);
-            if over(h(x, y)) {
-                return Err("summed surface exceeds terrain.max_height".into());
-            }
-        }
+    let size = [cfg.map.size_x, cfg.map.size_y];
+    let n = grid::dims(size, step);
+    let z = grid::node_heights(&h, n, step, size);
+    if z.iter().any(|&v| over(v)) {
+        return Err("summed surface exceeds terrain.max_height".into());
     }
-    Ok(())
+    let whole = (0..2).all(|k| n[k] as f64 * step <= size[k]);
+    Ok(whole.then_some(z))
 }
 
 fn uniform(rng: &mut Pcg64Mcg, range: [f64; 2]) -> f64 {
@@ -280,6 +290,22 @@ mod tests {
             std::path::Path::new("t.toml"),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn node_heights_from_the_check_are_the_grid_s_own() {
+        let mut cfg = paper();
+        let (t, nodes) = generate_with_nodes(&cfg).unwrap();
+        let z = nodes.expect("100 m is a whole number of 0.5 m steps");
+        let reused = Grid::from_nodes(grid::dims(t.size(), 0.5), 0.5, &z);
+        assert_eq!(reused, Grid::sample(&t, t.size(), 0.5));
+        // Not a whole number of steps: the check caps the last node at the
+        // edge, the grid does not, so nothing is handed over.
+        cfg.map.grid_step = 0.3;
+        assert!(generate_with_nodes(&cfg).unwrap().1.is_none());
+        cfg.map.grid_step = 0.5;
+        cfg.terrain.mirror_x = true;
+        assert!(generate_with_nodes(&cfg).unwrap().1.is_none());
     }
 
     #[test]

@@ -11,7 +11,7 @@ use super::Surface;
 use crate::fastmath::{at_least, at_most};
 
 /// Heights on a regular grid covering [0, size_x] x [0, size_y].
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     nx: usize,
     inv_step: f64,
@@ -25,18 +25,57 @@ pub struct Grid {
     cells: Vec<[f64; 4]>,
 }
 
-impl Grid {
-    /// Sample `surface` every `step` metres over the map (the last row and
-    /// column sit exactly on the far edge).
-    pub fn sample(surface: &impl Surface, size: [f64; 2], step: f64) -> Grid {
-        let nx = (size[0] / step).ceil().max(1.0) as usize;
-        let ny = (size[1] / step).ceil().max(1.0) as usize;
-        let mut z = Vec::with_capacity((nx + 1) * (ny + 1));
-        for j in 0..=ny {
-            for i in 0..=nx {
-                z.push(surface.height(i as f64 * step, j as f64 * step));
+/// Node counts (cells) along x and y for a map of `size` at `step`.
+pub fn dims(size: [f64; 2], step: f64) -> [usize; 2] {
+    size.map(|s| (s / step).ceil().max(1.0) as usize)
+}
+
+/// `height` at the nodes (i step, j step) for i in 0..=nx, j in 0..=ny,
+/// each coordinate capped at `cap`, row-major (rows of nx + 1). Rows are
+/// shared out over the available cores: every node is computed exactly as
+/// one call would compute it, so the result does not depend on the split.
+pub fn node_heights(
+    height: &(impl Fn(f64, f64) -> f64 + Sync),
+    [nx, ny]: [usize; 2],
+    step: f64,
+    cap: [f64; 2],
+) -> Vec<f64> {
+    let row = nx + 1;
+    let mut z = vec![0.0; row * (ny + 1)];
+    let fill = |first_row: usize, rows: &mut [f64]| {
+        for (r, out) in rows.chunks_exact_mut(row).enumerate() {
+            let y = ((first_row + r) as f64 * step).min(cap[1]);
+            for (i, v) in out.iter_mut().enumerate() {
+                *v = height((i as f64 * step).min(cap[0]), y);
             }
         }
+    };
+    let bands = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let per_band = (ny + 1).div_ceil(bands);
+    std::thread::scope(|s| {
+        for (b, rows) in z.chunks_mut(per_band * row).enumerate() {
+            let fill = &fill;
+            s.spawn(move || fill(b * per_band, rows));
+        }
+    });
+    z
+}
+
+impl Grid {
+    /// Sample `surface` every `step` metres over the map (the last row and
+    /// column sit on or just beyond the far edge).
+    pub fn sample(surface: &(impl Surface + Sync), size: [f64; 2], step: f64) -> Grid {
+        let n = dims(size, step);
+        let z = node_heights(&|x, y| surface.height(x, y), n, step, [f64::INFINITY; 2]);
+        Grid::from_nodes(n, step, &z)
+    }
+
+    /// A grid from node heights laid out as [`node_heights`] gives them.
+    ///
+    /// # Panics
+    /// When `z` does not hold (nx + 1) (ny + 1) heights.
+    pub fn from_nodes([nx, ny]: [usize; 2], step: f64, z: &[f64]) -> Grid {
+        assert_eq!(z.len(), (nx + 1) * (ny + 1), "one height per grid node");
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let row = nx + 1;
         let cells = (0..ny)
