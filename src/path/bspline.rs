@@ -273,12 +273,15 @@ impl SampleTable {
         let [w0, w1, w2, w3] = &self.wj;
         for &(lo, from, to) in &self.runs {
             let c: &[[f64; 3]; 4] = poly[lo..lo + 4].try_into().expect("4 points");
-            let w = (&w0[from..to], &w1[from..to], &w2[from..to], &w3[from..to]);
             for (k, o) in out.iter_mut().enumerate() {
-                let o = &mut o[from..to];
                 let (a, b, c2, d) = (c[0][k], c[1][k], c[2][k], c[3][k]);
-                for i in 0..o.len() {
-                    o[i] = w.0[i] * a + w.1[i] * b + w.2[i] * c2 + w.3[i] * d;
+                let w = w0[from..to]
+                    .iter()
+                    .zip(&w1[from..to])
+                    .zip(&w2[from..to])
+                    .zip(&w3[from..to]);
+                for (o, (((w0, w1), w2), w3)) in o[from..to].iter_mut().zip(w) {
+                    *o = w0 * a + w1 * b + w2 * c2 + w3 * d;
                 }
             }
         }
