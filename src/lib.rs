@@ -13,6 +13,7 @@ pub mod frames;
 pub mod link;
 pub mod mission;
 pub mod optim;
+pub mod par;
 pub mod path;
 pub mod plan;
 pub mod render;

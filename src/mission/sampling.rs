@@ -83,12 +83,15 @@ fn within_segment(p: MapPoint, a: MapPoint, b: MapPoint, tol: f64) -> bool {
     }
 }
 
+/// A curve u in [0, 1] -> map point that threads can share.
+pub type Curve<'a> = dyn Fn(f64) -> MapPoint + Sync + 'a;
+
 /// Sample waypoints on `curve` (u in [0, 1] -> map point) with consecutive
 /// waypoints at least `d_min` apart and legs within `chord_tol` of the curve,
 /// then cut out the waypoints where the polyline would turn by more than
 /// `max_turn_deg` (180 keeps them all).
 pub fn sample_curve(
-    curve: &dyn Fn(f64) -> MapPoint,
+    curve: &Curve,
     d_min: f64,
     chord_tol: f64,
     max_turn_deg: f64,
@@ -243,19 +246,9 @@ fn cut_turnbacks(dense: &[MapPoint], idx: &mut Vec<usize>, max_turn_deg: f64, d_
 
 /// The curve at parameters dense enough that no two samples are more than
 /// about [`DENSE_STEP_M`] apart (capped at [`MAX_DENSE`] samples).
-fn densify(curve: &dyn Fn(f64) -> MapPoint) -> Result<Vec<MapPoint>, SamplingError> {
-    let at = |u: f64| {
-        let p = curve(u);
-        if p.x.is_finite() && p.y.is_finite() && p.z.is_finite() {
-            Ok(p)
-        } else {
-            Err(SamplingError::NonFinite(u))
-        }
-    };
+fn densify(curve: &Curve) -> Result<Vec<MapPoint>, SamplingError> {
     let coarse_n = 2000;
-    let coarse: Vec<MapPoint> = (0..=coarse_n)
-        .map(|k| at(k as f64 / coarse_n as f64))
-        .collect::<Result<_, _>>()?;
+    let coarse = points_at(curve, coarse_n)?;
     let longest = coarse
         .windows(2)
         .map(|w| w[0].distance(w[1]))
@@ -264,7 +257,29 @@ fn densify(curve: &dyn Fn(f64) -> MapPoint) -> Result<Vec<MapPoint>, SamplingErr
     if n == coarse_n {
         return Ok(coarse);
     }
-    (0..=n).map(|k| at(k as f64 / n as f64)).collect()
+    points_at(curve, n)
+}
+
+/// The curve at u = k / n for k in 0..=n (on all cores); an error names
+/// the first u where it is not finite.
+fn points_at(curve: &Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
+    let u = |k: usize| k as f64 / n as f64;
+    let mut points = vec![
+        MapPoint {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0
+        };
+        n + 1
+    ];
+    crate::par::fill(&mut points, |k| curve(u(k)));
+    match points
+        .iter()
+        .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
+    {
+        Some(k) => Err(SamplingError::NonFinite(u(k))),
+        None => Ok(points),
+    }
 }
 
 /// Build the mission on sampled waypoints: TAKEOFF to the first point (the

@@ -31,9 +31,8 @@ pub fn dims(size: [f64; 2], step: f64) -> [usize; 2] {
 }
 
 /// `height` at the nodes (i step, j step) for i in 0..=nx, j in 0..=ny,
-/// each coordinate capped at `cap`, row-major (rows of nx + 1). Rows are
-/// shared out over the available cores: every node is computed exactly as
-/// one call would compute it, so the result does not depend on the split.
+/// each coordinate capped at `cap`, row-major (rows of nx + 1), computed
+/// on all cores (see [`crate::par`]).
 pub fn node_heights(
     height: &(impl Fn(f64, f64) -> f64 + Sync),
     [nx, ny]: [usize; 2],
@@ -42,21 +41,9 @@ pub fn node_heights(
 ) -> Vec<f64> {
     let row = nx + 1;
     let mut z = vec![0.0; row * (ny + 1)];
-    let fill = |first_row: usize, rows: &mut [f64]| {
-        for (r, out) in rows.chunks_exact_mut(row).enumerate() {
-            let y = ((first_row + r) as f64 * step).min(cap[1]);
-            for (i, v) in out.iter_mut().enumerate() {
-                *v = height((i as f64 * step).min(cap[0]), y);
-            }
-        }
-    };
-    let bands = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
-    let per_band = (ny + 1).div_ceil(bands);
-    std::thread::scope(|s| {
-        for (b, rows) in z.chunks_mut(per_band * row).enumerate() {
-            let fill = &fill;
-            s.spawn(move || fill(b * per_band, rows));
-        }
+    crate::par::fill(&mut z, |k| {
+        let (i, j) = (k % row, k / row);
+        height((i as f64 * step).min(cap[0]), (j as f64 * step).min(cap[1]))
     });
     z
 }

@@ -1,0 +1,45 @@
+//! Filling a slice on all cores, for start-up work without dependencies
+//! between elements (terrain grid nodes, the mission sampler's dense curve
+//! points). Each element is computed exactly as one thread would compute
+//! it, so the result does not depend on how the work was split.
+
+/// Below this many elements one thread does it all (a spawn costs more).
+const MIN_PARALLEL: usize = 4096;
+
+/// `out[k] = f(k)` for every k, over up to four threads.
+pub fn fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    if threads == 1 || out.len() < MIN_PARALLEL {
+        return fill_from(0, out, &f);
+    }
+    let per = out.len().div_ceil(threads);
+    let mut chunks = out.chunks_mut(per);
+    let first = chunks.next();
+    std::thread::scope(|s| {
+        for (b, chunk) in chunks.enumerate() {
+            let f = &f;
+            s.spawn(move || fill_from((b + 1) * per, chunk, f));
+        }
+        if let Some(chunk) = first {
+            fill_from(0, chunk, &f);
+        }
+    });
+}
+
+fn fill_from<T>(offset: usize, out: &mut [T], f: &impl Fn(usize) -> T) {
+    for (k, v) in out.iter_mut().enumerate() {
+        *v = f(offset + k);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_element_once_in_place() {
+        for n in [0, 1, 4095, 4096, 10_001] {
+            let mut v = vec![usize::MAX; n];
+            super::fill(&mut v, |k| k * 3);
+            assert!(v.iter().enumerate().all(|(k, &x)| x == k * 3), "n = {n}");
+        }
+    }
+}
