@@ -257,6 +257,20 @@ pub fn optimize(
     optim::run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
 }
 
+/// [`optimize`] with a helper thread (see [`optim::run_with_helper`]): the
+/// same result, sooner on a machine with a core to spare.
+pub fn optimize_with_helper(
+    world: &World,
+    cfg: &MissionConfig,
+    opt: &mut dyn Optimizer,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let problem = world.problem(cfg);
+    let mut rng = optim::rng(seed);
+    optim::run_with_helper(opt, &problem, cfg.planner.budget(), &mut rng, observer)
+}
+
 /// Measures and verdicts of the path for decision vector x, judged against
 /// the analytic terrain.
 pub fn metrics(world: &World, cfg: &MissionConfig, x: &[f64]) -> Metrics {

@@ -96,6 +96,24 @@ fn same_seed_gives_the_same_plan() {
 }
 
 #[test]
+fn one_thread_gives_the_same_plan() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let mut x = plan_json(a.path(), &["--seed", "3"]);
+    let mut y = plan_json(b.path(), &["--seed", "3", "--single-thread"]);
+    for v in [&mut x, &mut y] {
+        let o = v.as_object_mut().unwrap();
+        o.remove("runtime_s");
+        o.remove("evals_per_s");
+    }
+    assert_eq!(x, y);
+    for f in ["mission.plan", "mission.waypoints"] {
+        let read = |d: &tempfile::TempDir| std::fs::read(d.path().join("out").join(f)).unwrap();
+        assert_eq!(read(&a), read(&b), "{f}");
+    }
+}
+
+#[test]
 fn summary_goes_to_stdout() {
     let dir = tempfile::tempdir().unwrap();
     let mission = paper();

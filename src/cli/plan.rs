@@ -35,6 +35,11 @@ pub struct Args {
     /// Do not render overview.png.
     #[arg(long)]
     pub no_render: bool,
+    /// Run the optimizer on one thread. By default IDOA costs the next
+    /// candidate on a second core while it costs the current one (same
+    /// result, sooner); use this when several runs share the cores.
+    #[arg(long)]
+    pub single_thread: bool,
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -54,7 +59,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     };
     let mut opt = plan::optimizer(algo, &cfg);
     let started = Instant::now();
-    let result = plan::optimize(&world, &cfg, opt.as_mut(), seed, &mut observe);
+    let result = if args.single_thread {
+        plan::optimize(&world, &cfg, opt.as_mut(), seed, &mut observe)
+    } else {
+        plan::optimize_with_helper(&world, &cfg, opt.as_mut(), seed, &mut observe)
+    };
     let runtime = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 

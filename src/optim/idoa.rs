@@ -170,6 +170,8 @@ pub struct Idoa {
     /// Scratch copy of the prey for its evaluation (repair changes it).
     prey_scratch: Vec<f64>,
     trial: Vec<f64>,
+    /// The next individual's move, built while `trial` is costed.
+    ahead: Vec<f64>,
     prey: Vec<f64>,
     span: Vec<f64>,
 }
@@ -185,8 +187,148 @@ impl Idoa {
             archive: Vec::new(),
             prey_scratch: Vec::new(),
             trial: Vec::new(),
+            ahead: Vec::new(),
             prey: Vec::new(),
             span: Vec::new(),
+        }
+    }
+}
+
+/// One iteration's settings, shared by every move in it.
+struct Round {
+    n: usize,
+    c: f64,
+    p_explore: f64,
+    pmn: f64,
+    ps: f64,
+}
+
+/// Rows of the population a move read besides its own.
+type Reads = [Option<usize>; 2];
+
+impl Idoa {
+    /// Steps 4-5 for each individual in turn; false when the budget ran
+    /// out. With a helper thread the move of individual i + 1 is built and
+    /// costed together with that of i, then counted after it; it is built
+    /// again when i's replacement changed a row it read. Every random draw,
+    /// evaluation and replacement happens as in a one-at-a-time run.
+    fn hunt(
+        &mut self,
+        r: &Round,
+        ev: &mut Evaluator,
+        rng: &mut Rng,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> bool {
+        let mut f_prey: Option<f64> = None;
+        let mut i = 0;
+        while i < r.n {
+            let before = rng.clone();
+            if self.propose(i, r, f_prey, a, rng).is_none() {
+                // Its first exploitation: f(prey), then the same draws again.
+                *rng = before;
+                self.prey_scratch.copy_from_slice(&self.prey);
+                let Some(f) = ev.eval(&mut self.prey_scratch) else {
+                    return false;
+                };
+                f_prey = Some(f);
+                self.propose(i, r, f_prey, a, rng);
+            }
+            let before = rng.clone();
+            let ahead = if ev.has_helper() && i + 1 < r.n {
+                self.propose(i + 1, r, f_prey, b, rng)
+            } else {
+                None
+            };
+            let Some(reads) = ahead else {
+                *rng = before;
+                let Some(f) = ev.eval(a) else { return false };
+                self.accept(i, a, f);
+                i += 1;
+                continue;
+            };
+            let (fa, fb) = ev.cost_two(a, b);
+            if ev.record(a, fa).is_none() {
+                *rng = before;
+                return false;
+            }
+            if self.accept(i, a, fa) && reads.contains(&Some(i)) {
+                *rng = before;
+                i += 1;
+                continue;
+            }
+            if ev.record(b, fb).is_none() {
+                return false;
+            }
+            self.accept(i + 1, b, fb);
+            i += 2;
+        }
+        true
+    }
+
+    /// Individual i's move into `trial` from the population as it is now,
+    /// and the other rows it read; None for an exploitation while f(prey)
+    /// is unknown (with `rng` part-way through the move's draws).
+    fn propose(
+        &self,
+        i: usize,
+        r: &Round,
+        f_prey: Option<f64>,
+        trial: &mut [f64],
+        rng: &mut Rng,
+    ) -> Option<Reads> {
+        trial.copy_from_slice(&self.pop[i]);
+        let mut reads = [None, None];
+        if rng.random::<f64>() < r.p_explore {
+            let target = if rng.random::<f64>() < self.opts.toward_prey {
+                &self.prey
+            } else {
+                let k = rng.random_range(0..r.n);
+                reads[0] = Some(k);
+                &self.pop[k]
+            };
+            if self.opts.explore_move == ExploreMove::Vocalise && r.pmn >= 10.0 {
+                let z = super::doa::other_index(rng, r.n, i);
+                reads[1] = Some(z);
+                for ((x, xz), p) in trial.iter_mut().zip(&self.pop[z]).zip(target) {
+                    *x = *x - xz + p;
+                }
+            } else {
+                for (x, p) in trial.iter_mut().zip(target) {
+                    *x += r.c * rng.random::<f64>() * (p - *x);
+                }
+            }
+            return Some(reads);
+        }
+        let fp = f_prey?;
+        let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
+        if q > 2.0 {
+            large_prey_attack(trial, &self.prey, q, r.ps, rng);
+        } else {
+            match self.opts.small_prey {
+                SmallPrey::LocalStep => {
+                    for (x, p) in trial.iter_mut().zip(&self.prey) {
+                        *x = p + r.c * (2.0 * rng.random::<f64>() - 1.0) * (*x - p);
+                    }
+                }
+                SmallPrey::DoaReference => {
+                    for (x, p) in trial.iter_mut().zip(&self.prey) {
+                        *x = (*x - p) * r.ps + r.ps * rng.random::<f64>() * *x;
+                    }
+                }
+            }
+        }
+        Some(reads)
+    }
+
+    /// Greedy replacement of individual i by x of cost f; true if taken.
+    fn accept(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+        if f < self.fit[i] {
+            self.fit[i] = f;
+            self.pop[i].copy_from_slice(x);
+            true
+        } else {
+            false
         }
     }
 }
@@ -223,6 +365,7 @@ impl Optimizer for Idoa {
             .collect();
         self.archive.extend_from_slice(&self.pop[argmin(&self.fit)]);
         self.trial = vec![0.0; d];
+        self.ahead = vec![0.0; d];
         self.prey_scratch = vec![0.0; d];
         self.prey = vec![0.0; d];
     }
@@ -253,63 +396,21 @@ impl Optimizer for Idoa {
         }
         super::clamp(&mut self.prey, ev.problem().lower(), ev.problem().upper());
 
-        let mut f_prey: Option<f64> = None;
-        let n = self.pop.len();
-        for i in 0..n {
-            self.trial.copy_from_slice(&self.pop[i]);
-            if rng.random::<f64>() < p_explore {
-                let target = if rng.random::<f64>() < self.opts.toward_prey {
-                    &self.prey
-                } else {
-                    &self.pop[rng.random_range(0..n)]
-                };
-                if self.opts.explore_move == ExploreMove::Vocalise && pmn >= 10.0 {
-                    let z = super::doa::other_index(rng, n, i);
-                    for ((x, xz), p) in self.trial.iter_mut().zip(&self.pop[z]).zip(target) {
-                        *x = *x - xz + p;
-                    }
-                } else {
-                    for (x, p) in self.trial.iter_mut().zip(target) {
-                        *x += c * rng.random::<f64>() * (p - *x);
-                    }
-                }
-            } else {
-                let fp = match f_prey {
-                    Some(f) => f,
-                    None => {
-                        self.prey_scratch.copy_from_slice(&self.prey);
-                        let Some(f) = ev.eval(&mut self.prey_scratch) else {
-                            return;
-                        };
-                        f_prey = Some(f);
-                        f
-                    }
-                };
-                let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
-                if q > 2.0 {
-                    large_prey_attack(&mut self.trial, &self.prey, q, ps, rng);
-                } else {
-                    match self.opts.small_prey {
-                        SmallPrey::LocalStep => {
-                            for (x, p) in self.trial.iter_mut().zip(&self.prey) {
-                                *x = p + c * (2.0 * rng.random::<f64>() - 1.0) * (*x - p);
-                            }
-                        }
-                        SmallPrey::DoaReference => {
-                            for (x, p) in self.trial.iter_mut().zip(&self.prey) {
-                                *x = (*x - p) * ps + ps * rng.random::<f64>() * *x;
-                            }
-                        }
-                    }
-                }
-            }
-            let Some(f) = ev.eval(&mut self.trial) else {
-                return;
-            };
-            if f < self.fit[i] {
-                self.fit[i] = f;
-                self.pop[i].copy_from_slice(&self.trial);
-            }
+        let round = Round {
+            n: self.pop.len(),
+            c,
+            p_explore,
+            pmn,
+            ps,
+        };
+        let (mut a, mut b) = (
+            std::mem::take(&mut self.trial),
+            std::mem::take(&mut self.ahead),
+        );
+        let finished = self.hunt(&round, ev, rng, &mut a, &mut b);
+        (self.trial, self.ahead) = (a, b);
+        if !finished {
+            return;
         }
         let best = argmin(&self.fit);
         self.archive.extend_from_slice(&self.pop[best]);
@@ -345,6 +446,48 @@ mod tests {
         assert_eq!(explore_probability(&s, 0.26), 0.6);
         assert_eq!(explore_probability(&s, 0.74), 0.4);
         assert_eq!(explore_probability(&s, 0.9), 0.2);
+    }
+
+    /// The run with a helper thread against the one-thread run, to the bit,
+    /// including the generator's state afterwards. Small populations make
+    /// the look-ahead read the row just replaced often (it is then built
+    /// again); odd budgets end a run between the two moves of a pair.
+    #[test]
+    fn helper_thread_changes_nothing_but_the_time() {
+        use crate::optim::testing::Sphere;
+        use crate::optim::{rng, run, run_helped, RunResult};
+        use rand::RngCore;
+        let p = Sphere::new(6, 23.7, 100.0);
+        for (population, budget) in [(2, 301), (3, 1000), (5, 2001), (50, 2500)] {
+            for seed in 1..=4 {
+                let go = |helped: bool| {
+                    let mut opt = Idoa::new(IdoaOptions {
+                        population,
+                        ..Default::default()
+                    });
+                    let mut r = rng(seed);
+                    let run = if helped { run_helped } else { run };
+                    let res: RunResult = run(
+                        &mut opt,
+                        &p,
+                        budget,
+                        &mut r,
+                        &mut |_: usize, _: u64, _: f64| {},
+                    );
+                    (res, r.next_u64())
+                };
+                let ((a, ra), (b, rb)) = (go(false), go(true));
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&a.best_x),
+                    bits(&b.best_x),
+                    "n {population} seed {seed}"
+                );
+                assert_eq!(bits(&a.trace), bits(&b.trace));
+                assert_eq!(bits(&a.convergence), bits(&b.convergence));
+                assert_eq!((a.evals, a.iterations, ra), (b.evals, b.iterations, rb));
+            }
+        }
     }
 
     #[test]

@@ -10,11 +10,13 @@
 pub mod aco;
 pub mod doa;
 pub mod ga;
+pub mod helper;
 pub mod idoa;
 pub mod pso;
 pub mod random;
 pub mod testfns;
 
+use helper::Helper;
 use rand::SeedableRng;
 
 /// The seedable generator every run uses (PCG 64-bit MCG: fast, small
@@ -55,6 +57,7 @@ pub fn clamp(x: &mut [f64], lower: &[f64], upper: &[f64]) {
 /// Counts evaluations against a budget and tracks the best point.
 pub struct Evaluator<'a> {
     problem: &'a dyn Problem,
+    helper: Option<&'a Helper>,
     budget: u64,
     evals: u64,
     best: f64,
@@ -64,9 +67,16 @@ pub struct Evaluator<'a> {
 }
 
 impl<'a> Evaluator<'a> {
+    /// One without a helper, for the optimizers' unit tests.
+    #[cfg(test)]
     fn new(problem: &'a dyn Problem, budget: u64) -> Self {
+        Evaluator::helped(problem, budget, None)
+    }
+
+    fn helped(problem: &'a dyn Problem, budget: u64, helper: Option<&'a Helper>) -> Self {
         Evaluator {
             problem,
+            helper,
             budget,
             evals: 0,
             best: f64::INFINITY,
@@ -86,10 +96,35 @@ impl<'a> Evaluator<'a> {
         if self.evals >= self.budget {
             return None;
         }
-        self.problem.repair(x);
-        let mut f = self.problem.cost(x);
-        if f.is_nan() {
-            f = f64::INFINITY;
+        let f = helper::repaired_cost(self.problem, x);
+        self.record(x, f)
+    }
+
+    /// True when [`Evaluator::cost_two`] runs on two threads: looking a
+    /// candidate ahead then pays.
+    pub fn has_helper(&self) -> bool {
+        self.helper.is_some()
+    }
+
+    /// Repair and cost two points, on two threads when the run has a
+    /// helper, without counting either: the optimizer then counts each with
+    /// [`Evaluator::record`], in the order a one-at-a-time run would have
+    /// evaluated them, or drops it. Results are those of [`Evaluator::eval`].
+    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64]) -> (f64, f64) {
+        match self.helper {
+            Some(h) => h.cost_two(self.problem, a, b),
+            None => (
+                helper::repaired_cost(self.problem, a),
+                helper::repaired_cost(self.problem, b),
+            ),
+        }
+    }
+
+    /// Count the evaluation of (repaired) x with cost f; None once the
+    /// budget is spent.
+    pub fn record(&mut self, x: &[f64], f: f64) -> Option<f64> {
+        if self.evals >= self.budget {
+            return None;
         }
         self.evals += 1;
         if f < self.best {
@@ -177,7 +212,53 @@ pub fn run(
     rng: &mut Rng,
     observer: &mut dyn Observer,
 ) -> RunResult {
-    let mut ev = Evaluator::new(problem, budget);
+    run_on(opt, problem, budget, rng, observer, None)
+}
+
+/// [`run`] with a second thread evaluating candidates the optimizer looks
+/// ahead to (IDOA does), when the machine has a second core: the same
+/// result as [`run`], bit for bit, sooner. The helper spins while it waits,
+/// so this is for a run that has the machine to itself (`dhole plan`), not
+/// for runs side by side.
+pub fn run_with_helper(
+    opt: &mut dyn Optimizer,
+    problem: &dyn Problem,
+    budget: u64,
+    rng: &mut Rng,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+        return run(opt, problem, budget, rng, observer);
+    }
+    run_helped(opt, problem, budget, rng, observer)
+}
+
+/// [`run`] with a helper thread, however many cores there are.
+pub(crate) fn run_helped(
+    opt: &mut dyn Optimizer,
+    problem: &dyn Problem,
+    budget: u64,
+    rng: &mut Rng,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let helper = Helper::new(problem.dim());
+    std::thread::scope(|s| {
+        s.spawn(|| helper.serve(problem));
+        // Stop the helper however the run ends, or the scope never does.
+        let _stop = helper.stopper();
+        run_on(opt, problem, budget, rng, observer, Some(&helper))
+    })
+}
+
+fn run_on(
+    opt: &mut dyn Optimizer,
+    problem: &dyn Problem,
+    budget: u64,
+    rng: &mut Rng,
+    observer: &mut dyn Observer,
+    helper: Option<&Helper>,
+) -> RunResult {
+    let mut ev = Evaluator::helped(problem, budget, helper);
     opt.init(&mut ev, rng);
     let mut convergence = vec![ev.best()];
     observer.observe(0, ev.evals(), ev.best());

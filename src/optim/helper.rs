@@ -1,0 +1,163 @@
+//! A second thread that evaluates one point while the optimizer's thread
+//! evaluates another, for optimizers that can look one candidate ahead
+//! (see [`super::Evaluator::cost_two`]).
+//!
+//! An evaluation takes a few microseconds, far less than waking a parked
+//! thread, so the helper spins while it waits and hands work over through
+//! one atomic state word. If the helper has not picked a job up by the time
+//! the caller's own evaluation is done (it was descheduled, say), the caller
+//! takes the job back and does it itself: a busy machine costs time, never
+//! results. Each point is repaired and costed exactly as
+//! [`super::Evaluator::eval`] would, on whichever thread.
+
+use super::Problem;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::Mutex;
+
+const IDLE: u32 = 0;
+const JOB: u32 = 1;
+const BUSY: u32 = 2;
+const DONE: u32 = 3;
+const QUIT: u32 = 4;
+const FAILED: u32 = 5;
+
+/// The point handed over and its cost, guarded by `state`.
+pub struct Helper {
+    state: AtomicU32,
+    x: Mutex<Vec<f64>>,
+    cost: AtomicU64,
+}
+
+impl Helper {
+    /// A helper for points of dimension `dim`; start it with [`Helper::serve`].
+    pub fn new(dim: usize) -> Helper {
+        Helper {
+            state: AtomicU32::new(IDLE),
+            x: Mutex::new(vec![0.0; dim]),
+            cost: AtomicU64::new(0),
+        }
+    }
+
+    /// The helper thread's loop: evaluate what is handed over until
+    /// [`Helper::stop`].
+    pub fn serve(&self, problem: &dyn Problem) {
+        loop {
+            match self.state.load(Ordering::Acquire) {
+                QUIT => return,
+                JOB if self.claim(BUSY) => {
+                    let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        repaired_cost(problem, &mut self.lock())
+                    }));
+                    let Ok(f) = f else {
+                        // The caller re-raises it rather than wait forever.
+                        self.state.store(FAILED, Ordering::Release);
+                        return;
+                    };
+                    self.cost.store(f.to_bits(), Ordering::Relaxed);
+                    self.state.store(DONE, Ordering::Release);
+                }
+                _ => std::hint::spin_loop(),
+            }
+        }
+    }
+
+    /// Ask the helper thread to return from [`Helper::serve`].
+    pub fn stop(&self) {
+        self.state.store(QUIT, Ordering::Release);
+    }
+
+    /// A guard that calls [`Helper::stop`] when dropped.
+    pub fn stopper(&self) -> Stopper<'_> {
+        Stopper(self)
+    }
+
+    /// Repair and cost `a` here and `b` on the helper thread (or here too,
+    /// when the helper is late); both repaired in place.
+    pub fn cost_two(&self, problem: &dyn Problem, a: &mut [f64], b: &mut [f64]) -> (f64, f64) {
+        self.lock().copy_from_slice(b);
+        self.state.store(JOB, Ordering::Release);
+        let fa = repaired_cost(problem, a);
+        if self.claim(IDLE) {
+            // Not started: take it back.
+            return (fa, repaired_cost(problem, b));
+        }
+        loop {
+            match self.state.load(Ordering::Acquire) {
+                DONE => break,
+                FAILED => panic!("evaluating a point on the helper thread panicked"),
+                _ => std::hint::spin_loop(),
+            }
+        }
+        b.copy_from_slice(&self.lock());
+        let fb = f64::from_bits(self.cost.load(Ordering::Relaxed));
+        self.state.store(IDLE, Ordering::Release);
+        (fa, fb)
+    }
+
+    /// Move a pending job to `next`; false when it is no longer pending.
+    fn claim(&self, next: u32) -> bool {
+        self.state
+            .compare_exchange(JOB, next, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
+        // Nothing can panic while the lock is held but the problem's own
+        // code; its data is then still a plain vector of numbers.
+        self.x.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Stops a helper when dropped (see [`Helper::stopper`]).
+pub struct Stopper<'a>(&'a Helper);
+
+impl Drop for Stopper<'_> {
+    fn drop(&mut self) {
+        self.0.stop();
+    }
+}
+
+/// Repair x in place and return its cost, NaN counted as +inf.
+pub fn repaired_cost(problem: &dyn Problem, x: &mut [f64]) -> f64 {
+    problem.repair(x);
+    let f = problem.cost(x);
+    if f.is_nan() {
+        f64::INFINITY
+    } else {
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::testing::Sphere;
+
+    #[test]
+    fn a_job_nobody_serves_is_taken_back() {
+        let p = Sphere::new(3, 1.0, 10.0);
+        let h = Helper::new(3);
+        let (mut a, mut b) = ([1.0, 2.0, 3.0], [20.0, 1.0, 1.0]);
+        let (fa, fb) = h.cost_two(&p, &mut a, &mut b);
+        assert_eq!((fa, fb), (5.0, 81.0));
+        // b was repaired (clamped into the box) in place.
+        assert_eq!(b, [10.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn a_served_job_comes_back_repaired_and_costed() {
+        let p = Sphere::new(3, 1.0, 10.0);
+        let h = Helper::new(3);
+        std::thread::scope(|s| {
+            s.spawn(|| h.serve(&p));
+            let _stop = h.stopper();
+            for k in 0..1000 {
+                let v = k as f64 * 0.01;
+                let (mut a, mut b) = ([v, 0.0, 0.0], [0.0, -20.0 - v, 0.0]);
+                let (fa, fb) = h.cost_two(&p, &mut a, &mut b);
+                assert_eq!(fa, p.cost(&[v, 0.0, 0.0]));
+                assert_eq!((fb, b), (123.0, [0.0, -10.0, 0.0]));
+            }
+        });
+    }
+}
