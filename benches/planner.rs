@@ -1,6 +1,7 @@
 //! Planner hot paths on the paper scenario (missions/paper.toml):
 //! one fitness evaluation, the spline sampling inside it, a terrain lookup,
-//! and one full 12 500-evaluation run of each algorithm.
+//! one full 12 500-evaluation run of each algorithm on one thread, and
+//! IDOA's run with its helper thread (what `dhole plan` does).
 //!
 //! Run: `cargo bench --bench planner` (criterion prints medians).
 
@@ -43,13 +44,12 @@ fn fitness(c: &mut Criterion) {
 
     let table = SampleTable::new(12, 100);
     let poly = problem.polygon(&x);
+    let mut out = [[0.0; 100]; 3];
     c.bench_function("spline sampling (100 points)", |b| {
         b.iter(|| {
-            let mut acc = 0.0;
-            for i in 0..100 {
-                acc += table.point(i, &poly)[2];
-            }
-            black_box(acc)
+            let [x, y, z] = &mut out;
+            table.points(black_box(&poly), [x, y, z]);
+            black_box(out[2][50])
         })
     });
 
@@ -94,6 +94,21 @@ fn full_runs(c: &mut Criterion) {
             })
         });
     }
+    group.bench_function("idoa, helper thread", |b| {
+        b.iter(|| {
+            let mut opt = plan::optimizer(Algorithm::Idoa, &cfg);
+            let problem = world.problem(&cfg);
+            let mut rng = optim::rng(1);
+            optim::run_with_helper(
+                opt.as_mut(),
+                &problem,
+                cfg.planner.budget(),
+                &mut rng,
+                &mut |_: usize, _: u64, _: f64| {},
+            )
+            .best
+        })
+    });
     group.finish();
 }
 

@@ -359,6 +359,31 @@ mod tests {
     }
 
     #[test]
+    fn points_at_once_equal_point_by_point_to_the_bit() {
+        for n_ctrl in [2, 3, 4, 5, 12] {
+            let c = arr(&polygon()[..n_ctrl]);
+            for m in [1, 2, 7, 100, 128] {
+                let table = SampleTable::new(n_ctrl, m);
+                let mut out = vec![vec![f64::NAN; m]; 3];
+                let [x, y, z] = &mut out[..] else {
+                    unreachable!()
+                };
+                table.points(&c, [x, y, z]);
+                for i in 0..m {
+                    let p = table.point(i, &c);
+                    for k in 0..3 {
+                        assert_eq!(
+                            out[k][i].to_bits(),
+                            p[k].to_bits(),
+                            "n {n_ctrl} m {m} i {i}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn inside_convex_hull_of_active_points() {
         // Cheap necessary check: each sample lies in the bounding box of its
         // (degree + 1) active control points.
