@@ -369,14 +369,9 @@ mod tests {
                     unreachable!()
                 };
                 table.points(&c, [x, y, z]);
-                for i in 0..m {
-                    let p = table.point(i, &c);
-                    for k in 0..3 {
-                        assert_eq!(
-                            out[k][i].to_bits(),
-                            p[k].to_bits(),
-                            "n {n_ctrl} m {m} i {i}"
-                        );
+                for (i, p) in (0..m).map(|i| table.point(i, &c)).enumerate() {
+                    for (axis, v) in out.iter().zip(p) {
+                        assert_eq!(axis[i].to_bits(), v.to_bits(), "n {n_ctrl} m {m} i {i}");
                     }
                 }
             }
