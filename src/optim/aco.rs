@@ -121,6 +121,17 @@ impl Aco {
             .min(self.arch_f.len() - 1)
     }
 
+    /// (A3): sample a of this iteration around a guide drawn by weight.
+    fn sample_into(&mut self, a: usize, rng: &mut Rng) {
+        let d = self.dim;
+        let l = self.pick(rng);
+        self.sigma_of(l);
+        for j in 0..d {
+            let z = self.normal(rng);
+            self.new[a * d + j] = self.arch[l * d + j] + self.sigma[l * d + j] * z;
+        }
+    }
+
     /// (A4): sigma of guide l, computed on first use in an iteration.
     fn sigma_of(&mut self, l: usize) {
         if self.sigma_ok[l] {
@@ -241,17 +252,30 @@ impl Optimizer for Aco {
         }
         let d = self.dim;
         self.new_f.clear();
-        for a in 0..self.opts.samples {
-            let l = self.pick(rng);
-            self.sigma_of(l);
-            for j in 0..d {
-                let z = self.normal(rng);
-                self.new[a * d + j] = self.arch[l * d + j] + self.sigma[l * d + j] * z;
+        let mut a = 0;
+        while a < self.opts.samples {
+            self.sample_into(a, rng);
+            if !(ev.has_helper() && a + 1 < self.opts.samples) {
+                let Some(f) = ev.eval(&mut self.new[a * d..(a + 1) * d]) else {
+                    break;
+                };
+                self.new_f.push(f);
+                a += 1;
+                continue;
             }
-            let Some(f) = ev.eval(&mut self.new[a * d..(a + 1) * d]) else {
+            // Two samples costed at once (on two threads), counted in order.
+            let before = (rng.clone(), self.spare_normal);
+            self.sample_into(a + 1, rng);
+            let (x, y) = self.new[a * d..(a + 2) * d].split_at_mut(d);
+            let (fx, fy) = ev.cost_two(x, y);
+            if ev.record(x, fx).is_none() {
+                (*rng, self.spare_normal) = before;
                 break;
-            };
-            self.new_f.push(f);
+            }
+            self.new_f.push(fx);
+            let Some(fy) = ev.record(y, fy) else { break };
+            self.new_f.push(fy);
+            a += 2;
         }
         let m = self.new_f.len();
         self.merge(m);
@@ -275,6 +299,18 @@ mod tests {
             1e-6,
             1e-2,
         );
+    }
+
+    #[test]
+    fn helper_thread_changes_nothing_but_the_time() {
+        for samples in [3, 30] {
+            crate::optim::testing::check_helper_changes_nothing(|| {
+                Box::new(Aco::new(AcoOptions {
+                    samples,
+                    ..Default::default()
+                }))
+            });
+        }
     }
 
     #[test]

@@ -165,6 +165,23 @@ impl Optimizer for Ga {
                 single_point(ca, cb, rng.random_range(1..d));
             }
             mutate(ca, self.opts.mutation, lo, hi, rng);
+            if pair && ev.has_helper() {
+                // Both children costed at once (on two threads), counted
+                // in order; the second's mutation draws come after the
+                // first's, as they do one at a time.
+                let before = rng.clone();
+                mutate(cb, self.opts.mutation, lo, hi, rng);
+                let (fa, fb) = ev.cost_two(ca, cb);
+                if ev.record(ca, fa).is_none() {
+                    *rng = before;
+                    return;
+                }
+                let Some(fb) = ev.record(cb, fb) else { return };
+                self.next_fit[filled] = fa;
+                self.next_fit[filled + 1] = fb;
+                filled += 2;
+                continue;
+            }
             let Some(f) = ev.eval(ca) else { return };
             self.next_fit[filled] = f;
             filled += 1;
@@ -207,6 +224,18 @@ mod tests {
             1.0,
             250.0,
         );
+    }
+
+    #[test]
+    fn helper_thread_changes_nothing_but_the_time() {
+        for population in [3, 30] {
+            crate::optim::testing::check_helper_changes_nothing(|| {
+                Box::new(Ga::new(GaOptions {
+                    population,
+                    ..Default::default()
+                }))
+            });
+        }
     }
 
     #[test]

@@ -3,8 +3,8 @@
 //! (see [`super::Evaluator::cost_two`]).
 //!
 //! An evaluation takes a few microseconds, far less than waking a parked
-//! thread, so the helper spins while it waits and hands work over through
-//! one atomic state word. If the helper has not picked a job up by the time
+//! thread, so the helper spins while it waits (yielding the core after a
+//! while) and hands work over through one atomic state word. If the helper has not picked a job up by the time
 //! the caller's own evaluation is done (it was descheduled, say), the caller
 //! takes the job back and does it itself: a busy machine costs time, never
 //! results. Each point is repaired and costed exactly as
@@ -41,6 +41,7 @@ impl Helper {
     /// The helper thread's loop: evaluate what is handed over until
     /// [`Helper::stop`].
     pub fn serve(&self, problem: &dyn Problem) {
+        let mut idle = Backoff::default();
         loop {
             match self.state.load(Ordering::Acquire) {
                 QUIT => return,
@@ -55,8 +56,9 @@ impl Helper {
                     };
                     self.cost.store(f.to_bits(), Ordering::Relaxed);
                     self.state.store(DONE, Ordering::Release);
+                    idle = Backoff::default();
                 }
-                _ => std::hint::spin_loop(),
+                _ => idle.wait(),
             }
         }
     }
@@ -81,11 +83,12 @@ impl Helper {
             // Not started: take it back.
             return (fa, repaired_cost(problem, b));
         }
+        let mut late = Backoff::default();
         loop {
             match self.state.load(Ordering::Acquire) {
                 DONE => break,
                 FAILED => panic!("evaluating a point on the helper thread panicked"),
-                _ => std::hint::spin_loop(),
+                _ => late.wait(),
             }
         }
         b.copy_from_slice(&self.lock());
@@ -105,6 +108,28 @@ impl Helper {
         // Nothing can panic while the lock is held but the problem's own
         // code; its data is then still a plain vector of numbers.
         self.x.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Waiting that spins first and then yields: work arrives every few
+/// microseconds while a run goes on, but on a busy machine the other
+/// thread may not be running at all, and spinning would keep it off the
+/// core.
+#[derive(Default)]
+struct Backoff(u32);
+
+impl Backoff {
+    /// Spins before yielding: microseconds to tens of microseconds,
+    /// depending on the processor's pause instruction.
+    const SPINS: u32 = 1000;
+
+    fn wait(&mut self) {
+        if self.0 < Self::SPINS {
+            self.0 += 1;
+            std::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
     }
 }
 

@@ -448,45 +448,17 @@ mod tests {
         assert_eq!(explore_probability(&s, 0.9), 0.2);
     }
 
-    /// The run with a helper thread against the one-thread run, to the bit,
-    /// including the generator's state afterwards. Small populations make
-    /// the look-ahead read the row just replaced often (it is then built
-    /// again); odd budgets end a run between the two moves of a pair.
+    /// Small populations make the look-ahead read the row just replaced
+    /// often (the move is then built again).
     #[test]
     fn helper_thread_changes_nothing_but_the_time() {
-        use crate::optim::testing::Sphere;
-        use crate::optim::{rng, run, run_helped, RunResult};
-        use rand::RngCore;
-        let p = Sphere::new(6, 23.7, 100.0);
-        for (population, budget) in [(2, 301), (3, 1000), (5, 2001), (50, 2500)] {
-            for seed in 1..=4 {
-                let go = |helped: bool| {
-                    let mut opt = Idoa::new(IdoaOptions {
-                        population,
-                        ..Default::default()
-                    });
-                    let mut r = rng(seed);
-                    let run = if helped { run_helped } else { run };
-                    let res: RunResult = run(
-                        &mut opt,
-                        &p,
-                        budget,
-                        &mut r,
-                        &mut |_: usize, _: u64, _: f64| {},
-                    );
-                    (res, r.next_u64())
-                };
-                let ((a, ra), (b, rb)) = (go(false), go(true));
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(
-                    bits(&a.best_x),
-                    bits(&b.best_x),
-                    "n {population} seed {seed}"
-                );
-                assert_eq!(bits(&a.trace), bits(&b.trace));
-                assert_eq!(bits(&a.convergence), bits(&b.convergence));
-                assert_eq!((a.evals, a.iterations, ra), (b.evals, b.iterations, rb));
-            }
+        for population in [2, 3, 5, 50] {
+            crate::optim::testing::check_helper_changes_nothing(|| {
+                Box::new(Idoa::new(IdoaOptions {
+                    population,
+                    ..Default::default()
+                }))
+            });
         }
     }
 

@@ -216,7 +216,7 @@ pub fn run(
 }
 
 /// [`run`] with a second thread evaluating candidates the optimizer looks
-/// ahead to (IDOA does), when the machine has a second core: the same
+/// ahead to (IDOA, GA and ACO do), when the machine has a second core: the same
 /// result as [`run`], bit for bit, sooner. The helper spins while it waits,
 /// so this is for a run that has the machine to itself (`dhole plan`), not
 /// for runs side by side.
@@ -338,6 +338,50 @@ pub(crate) mod testing {
         }
         fn cost(&self, x: &[f64]) -> f64 {
             x.iter().map(|v| (v - self.shift).powi(2)).sum()
+        }
+    }
+
+    /// Runs `make()` with and without a helper thread and checks that the
+    /// traces, best points and generator states agree to the bit (odd
+    /// budgets end runs between the two halves of a pair).
+    pub fn check_helper_changes_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
+        use rand::RngCore;
+        let p = Sphere::new(6, 23.7, 100.0);
+        for budget in [301, 1000, 2001] {
+            for seed in 1..=3 {
+                let go = |helped: bool| {
+                    let mut opt = make();
+                    let mut r = super::rng(seed);
+                    let run = if helped {
+                        super::run_helped
+                    } else {
+                        super::run
+                    };
+                    let res = run(
+                        opt.as_mut(),
+                        &p,
+                        budget,
+                        &mut r,
+                        &mut |_: usize, _: u64, _: f64| {},
+                    );
+                    (res, r.next_u64())
+                };
+                let ((a, ra), (b, rb)) = (go(false), go(true));
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let name = make().name();
+                assert_eq!(
+                    bits(&a.best_x),
+                    bits(&b.best_x),
+                    "{name} budget {budget} seed {seed}"
+                );
+                assert_eq!(bits(&a.trace), bits(&b.trace), "{name}");
+                assert_eq!(bits(&a.convergence), bits(&b.convergence), "{name}");
+                assert_eq!(
+                    (a.evals, a.iterations, ra),
+                    (b.evals, b.iterations, rb),
+                    "{name}"
+                );
+            }
         }
     }
 
