@@ -28,6 +28,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+type RunFn = fn(
+    &mut dyn optim::Optimizer,
+    &dyn optim::Problem,
+    u64,
+    &mut optim::Rng,
+    &mut dyn optim::Observer,
+) -> optim::RunResult;
+
 fn allocations(f: impl FnOnce()) -> usize {
     let before = ALLOCS.load(Ordering::Relaxed);
     f();
@@ -52,12 +60,22 @@ fn evaluations_do_not_allocate() {
 
     // A run allocates its buffers up front; doubling the budget must not
     // add allocations in proportion to the extra evaluations.
-    for algo in [Algorithm::Idoa, Algorithm::Doa] {
+    // Also with the helper thread (what `dhole plan` uses), for every
+    // algorithm that looks ahead.
+    let runs: [(Algorithm, RunFn); 6] = [
+        (Algorithm::Idoa, optim::run),
+        (Algorithm::Doa, optim::run),
+        (Algorithm::Idoa, optim::run_with_helper),
+        (Algorithm::Ga, optim::run_with_helper),
+        (Algorithm::Aco, optim::run_with_helper),
+        (Algorithm::Pso, optim::run_with_helper),
+    ];
+    for (algo, run_fn) in runs {
         let run = |budget: u64| {
             allocations(|| {
                 let mut opt = plan::optimizer(algo, &cfg);
                 let mut rng = optim::rng(1);
-                optim::run(
+                run_fn(
                     opt.as_mut(),
                     &problem,
                     budget,

@@ -68,6 +68,9 @@ pub struct Pso {
     lower: Vec<f64>,
     upper: Vec<f64>,
     vmax: Vec<f64>,
+    /// The next particle's position and velocity before it flew ahead.
+    saved_x: Vec<f64>,
+    saved_v: Vec<f64>,
 }
 
 impl Pso {
@@ -88,6 +91,8 @@ impl Pso {
             lower: Vec::new(),
             upper: Vec::new(),
             vmax: Vec::new(),
+            saved_x: Vec::new(),
+            saved_v: Vec::new(),
         }
     }
 
@@ -107,6 +112,8 @@ impl Optimizer for Pso {
         self.upper = ev.problem().upper().to_vec();
         let d = self.lower.len();
         self.dim = d;
+        self.saved_x = vec![0.0; d];
+        self.saved_v = vec![0.0; d];
         self.vmax = self
             .lower
             .iter()
@@ -148,42 +155,89 @@ impl Optimizer for Pso {
         }
         let d = self.dim;
         let w = self.inertia(ev.progress());
-        let (c1, c2) = (self.opts.c1, self.opts.c2);
-        for i in 0..n {
-            let row = i * d..(i + 1) * d;
-            for j in 0..d {
-                let k = i * d + j;
-                let (r1, r2) = (rng.random::<f64>(), rng.random::<f64>());
-                // (P2) and (P3).
-                let v = w * self.v[k]
-                    + c1 * r1 * (self.pbest[k] - self.x[k])
-                    + c2 * r2 * (self.gbest[j] - self.x[k]);
-                let v = v.clamp(-self.vmax[j], self.vmax[j]);
-                // (P4) with absorbing walls.
-                let x = self.x[k] + v;
-                if x < self.lower[j] {
-                    self.x[k] = self.lower[j];
-                    self.v[k] = 0.0;
-                } else if x > self.upper[j] {
-                    self.x[k] = self.upper[j];
-                    self.v[k] = 0.0;
-                } else {
-                    self.x[k] = x;
-                    self.v[k] = v;
-                }
+        let mut i = 0;
+        while i < n {
+            self.fly(i, w, rng);
+            if !(ev.has_helper() && i + 1 < n) {
+                let Some(f) = ev.eval(&mut self.x[i * d..(i + 1) * d]) else {
+                    return;
+                };
+                self.remember(i, f);
+                i += 1;
+                continue;
             }
-            let Some(f) = ev.eval(&mut self.x[row.clone()]) else {
+            // Fly the next particle too and cost both at once (on two
+            // threads); it flies again if this one moved the global best.
+            let next = (i + 1) * d..(i + 2) * d;
+            let before = rng.clone();
+            self.saved_x.copy_from_slice(&self.x[next.clone()]);
+            self.saved_v.copy_from_slice(&self.v[next.clone()]);
+            self.fly(i + 1, w, rng);
+            let (xa, xb) = self.x[i * d..(i + 2) * d].split_at_mut(d);
+            let (fa, fb) = ev.cost_two(xa, xb);
+            let counted = ev.record(xa, fa).is_some();
+            if !counted || self.remember(i, fa) {
+                *rng = before;
+                self.x[next.clone()].copy_from_slice(&self.saved_x);
+                self.v[next].copy_from_slice(&self.saved_v);
+                if !counted {
+                    return;
+                }
+                i += 1;
+                continue;
+            }
+            let Some(fb) = ev.record(&self.x[next], fb) else {
                 return;
             };
-            if f < self.pbest_f[i] {
-                self.pbest_f[i] = f;
-                self.pbest[row.clone()].copy_from_slice(&self.x[row.clone()]);
-                if f < self.gbest_f {
-                    self.gbest_f = f;
-                    self.gbest.copy_from_slice(&self.x[row]);
-                }
+            self.remember(i + 1, fb);
+            i += 2;
+        }
+    }
+}
+
+impl Pso {
+    /// (P2)-(P4) for particle i: new velocity, then position with
+    /// absorbing walls.
+    fn fly(&mut self, i: usize, w: f64, rng: &mut Rng) {
+        let (c1, c2) = (self.opts.c1, self.opts.c2);
+        for j in 0..self.dim {
+            let k = i * self.dim + j;
+            let (r1, r2) = (rng.random::<f64>(), rng.random::<f64>());
+            // (P2) and (P3).
+            let v = w * self.v[k]
+                + c1 * r1 * (self.pbest[k] - self.x[k])
+                + c2 * r2 * (self.gbest[j] - self.x[k]);
+            let v = v.clamp(-self.vmax[j], self.vmax[j]);
+            // (P4) with absorbing walls.
+            let x = self.x[k] + v;
+            if x < self.lower[j] {
+                self.x[k] = self.lower[j];
+                self.v[k] = 0.0;
+            } else if x > self.upper[j] {
+                self.x[k] = self.upper[j];
+                self.v[k] = 0.0;
+            } else {
+                self.x[k] = x;
+                self.v[k] = v;
             }
         }
+    }
+
+    /// Particle i's personal and the global best after its cost f; true
+    /// when the global best moved.
+    fn remember(&mut self, i: usize, f: f64) -> bool {
+        if f >= self.pbest_f[i] {
+            return false;
+        }
+        let row = i * self.dim..(i + 1) * self.dim;
+        self.pbest_f[i] = f;
+        self.pbest[row.clone()].copy_from_slice(&self.x[row.clone()]);
+        if f >= self.gbest_f {
+            return false;
+        }
+        self.gbest_f = f;
+        self.gbest.copy_from_slice(&self.x[row]);
+        true
     }
 }
 
@@ -191,6 +245,18 @@ impl Optimizer for Pso {
 mod tests {
     use super::*;
     use crate::optim::testing::check_on_spheres;
+
+    #[test]
+    fn helper_thread_changes_nothing_but_the_time() {
+        for population in [3, 30] {
+            crate::optim::testing::check_helper_changes_nothing(|| {
+                Box::new(Pso::new(PsoOptions {
+                    population,
+                    ..Default::default()
+                }))
+            });
+        }
+    }
 
     #[test]
     fn converges_on_spheres_within_budget_and_bounds() {
