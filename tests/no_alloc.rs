@@ -60,12 +60,12 @@ fn evaluations_do_not_allocate() {
 
     // A run allocates its buffers up front; doubling the budget must not
     // add allocations in proportion to the extra evaluations.
-    // Also with the helper thread (what `dhole plan` uses), for every
-    // algorithm that looks ahead.
-    let runs: [(Algorithm, RunFn); 6] = [
+    // Also with the helper thread (what `dhole plan` uses).
+    let runs: [(Algorithm, RunFn); 7] = [
         (Algorithm::Idoa, optim::run),
         (Algorithm::Doa, optim::run),
         (Algorithm::Idoa, optim::run_with_helper),
+        (Algorithm::Doa, optim::run_with_helper),
         (Algorithm::Ga, optim::run_with_helper),
         (Algorithm::Aco, optim::run_with_helper),
         (Algorithm::Pso, optim::run_with_helper),

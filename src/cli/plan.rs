@@ -35,10 +35,9 @@ pub struct Args {
     /// Do not render overview.png.
     #[arg(long)]
     pub no_render: bool,
-    /// Run the optimizer on one thread. By default IDOA, GA, ACO and PSO
-    /// cost the next candidate on a second core while they cost the current
-    /// one (same result, sooner); use this when several runs share the
-    /// cores.
+    /// Run the optimizer on one thread. By default it costs the next
+    /// candidate on a second core while it costs the current one (same
+    /// result, sooner); use this when several runs share the cores.
     #[arg(long)]
     pub single_thread: bool,
 }

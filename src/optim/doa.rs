@@ -98,6 +98,8 @@ pub struct Doa {
     fit: Vec<f64>,
     cand_best: Vec<f64>,
     trial: Vec<f64>,
+    /// The next dhole's move, built while `trial` is costed.
+    ahead: Vec<f64>,
     prey: Vec<f64>,
     /// Scratch copy of the prey for its evaluation (repair changes it).
     prey_scratch: Vec<f64>,
@@ -113,6 +115,7 @@ impl Doa {
             fit: Vec::new(),
             cand_best: Vec::new(),
             trial: Vec::new(),
+            ahead: Vec::new(),
             prey: Vec::new(),
             prey_scratch: Vec::new(),
         }
@@ -137,6 +140,7 @@ impl Optimizer for Doa {
         }
         self.cand_best = self.pop[argmin(&self.fit)].clone();
         self.trial = vec![0.0; lo.len()];
+        self.ahead = vec![0.0; lo.len()];
         self.prey = vec![0.0; lo.len()];
         self.prey_scratch = vec![0.0; lo.len()];
     }
@@ -155,54 +159,148 @@ impl Optimizer for Doa {
         for ((p, g), l) in self.prey.iter_mut().zip(ev.best_x()).zip(local) {
             *p = 0.5 * (g + l);
         }
+        let round = Round {
+            n: self.pop.len(),
+            c,
+            pmn,
+            ps,
+        };
+        let (mut a, mut b) = (
+            std::mem::take(&mut self.trial),
+            std::mem::take(&mut self.ahead),
+        );
+        self.hunt(&round, ev, rng, &mut a, &mut b);
+        (self.trial, self.ahead) = (a, b);
+    }
+}
+
+/// One iteration's settings, shared by every move in it.
+struct Round {
+    n: usize,
+    c: f64,
+    pmn: f64,
+    ps: f64,
+}
+
+impl Doa {
+    /// Every dhole in turn: vocalise or hunt, evaluate, select. The prey
+    /// is the same point all iteration, so its cost is computed once and
+    /// counted again at every later hunt (the reference code evaluates it
+    /// each time; the count, and so the budget, is the same). With a
+    /// helper thread the next dhole's move is built and costed together
+    /// with this one's and counted after it, and built again when this
+    /// one's replacement changed the row it read. Every random draw,
+    /// count and replacement happens as in a one-at-a-time run.
+    fn hunt(&mut self, r: &Round, ev: &mut Evaluator, rng: &mut Rng, a: &mut [f64], b: &mut [f64]) {
         let mut f_prey: Option<f64> = None;
         let mut iter_best = f64::INFINITY;
-        let n = self.pop.len();
-        for i in 0..n {
-            self.trial.copy_from_slice(&self.pop[i]);
-            if rng.random::<f64>() < 0.5 {
-                if pmn < 10.0 {
-                    for (x, p) in self.trial.iter_mut().zip(&self.prey) {
-                        *x += c * rng.random::<f64>() * (p - *x);
-                    }
-                } else {
-                    let z = other_index(rng, n, i);
-                    for ((x, xz), p) in self.trial.iter_mut().zip(&self.pop[z]).zip(&self.prey) {
-                        *x = *x - xz + p;
-                    }
-                }
-            } else {
-                let fp = match (self.opts.prey_eval, f_prey) {
-                    (PreyEval::PerIteration, Some(f)) => f,
-                    _ => {
-                        self.prey_scratch.copy_from_slice(&self.prey);
-                        let Some(f) = ev.eval(&mut self.prey_scratch) else {
-                            return;
-                        };
-                        f_prey = Some(f);
-                        f
-                    }
+        let mut i = 0;
+        while i < r.n {
+            let hunts = rng.random::<f64>() >= 0.5;
+            if hunts {
+                let Some(f) = self.count_prey(ev, f_prey) else {
+                    return;
                 };
-                let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
-                if q > 2.0 {
-                    large_prey_attack(&mut self.trial, &self.prey, q, ps, rng);
-                } else {
-                    for (x, p) in self.trial.iter_mut().zip(&self.prey) {
-                        *x = (*x - p) * ps + ps * rng.random::<f64>() * *x;
-                    }
+                f_prey = Some(f);
+            }
+            self.build(i, hunts, r, f_prey, a, rng);
+            let before = rng.clone();
+            let ahead = ev.has_helper() && i + 1 < r.n;
+            let b_hunts = ahead && rng.random::<f64>() >= 0.5;
+            if !ahead || (b_hunts && f_prey.is_none()) {
+                *rng = before;
+                let Some(f) = ev.eval(a) else { return };
+                self.select(i, a, f, &mut iter_best);
+                i += 1;
+                continue;
+            }
+            let decided = rng.clone();
+            let read = self.build(i + 1, b_hunts, r, f_prey, b, rng);
+            let (fa, fb) = ev.cost_two(a, b);
+            if ev.record(a, fa).is_none() {
+                *rng = before;
+                return;
+            }
+            if self.select(i, a, fa, &mut iter_best) && read == Some(i) {
+                *rng = before;
+                i += 1;
+                continue;
+            }
+            if b_hunts && self.count_prey(ev, f_prey).is_none() {
+                // One at a time the run stops at this prey count, before
+                // the rest of the move's draws.
+                *rng = decided;
+                return;
+            }
+            let Some(fb) = ev.record(b, fb) else { return };
+            self.select(i + 1, b, fb, &mut iter_best);
+            i += 2;
+        }
+    }
+
+    /// Count an evaluation of the prey (computing its cost the first
+    /// time) as the hunt's Eq. 25 needs; None once the budget is spent.
+    fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
+        match (known, self.opts.prey_eval) {
+            (None, _) => {
+                self.prey_scratch.copy_from_slice(&self.prey);
+                ev.eval(&mut self.prey_scratch)
+            }
+            (Some(f), PreyEval::PerHunt) => ev.record(&self.prey_scratch, f),
+            (Some(f), PreyEval::PerIteration) => Some(f),
+        }
+    }
+
+    /// Dhole i's move into `trial` after its vocalise/hunt choice (the
+    /// prey's cost known when it hunts); the other row it read, if any.
+    fn build(
+        &self,
+        i: usize,
+        hunts: bool,
+        r: &Round,
+        f_prey: Option<f64>,
+        trial: &mut [f64],
+        rng: &mut Rng,
+    ) -> Option<usize> {
+        trial.copy_from_slice(&self.pop[i]);
+        if hunts {
+            let fp = f_prey.expect("the prey is costed before a hunt");
+            let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
+            if q > 2.0 {
+                large_prey_attack(trial, &self.prey, q, r.ps, rng);
+            } else {
+                for (x, p) in trial.iter_mut().zip(&self.prey) {
+                    *x = (*x - p) * r.ps + r.ps * rng.random::<f64>() * *x;
                 }
             }
-            let Some(f) = ev.eval(&mut self.trial) else {
-                return;
-            };
-            if f < iter_best {
-                iter_best = f;
-                self.cand_best.copy_from_slice(&self.trial);
+            return None;
+        }
+        if r.pmn < 10.0 {
+            for (x, p) in trial.iter_mut().zip(&self.prey) {
+                *x += r.c * rng.random::<f64>() * (p - *x);
             }
-            if f < self.fit[i] {
-                self.fit[i] = f;
-                self.pop[i].copy_from_slice(&self.trial);
-            }
+            return None;
+        }
+        let z = other_index(rng, r.n, i);
+        for ((x, xz), p) in trial.iter_mut().zip(&self.pop[z]).zip(&self.prey) {
+            *x = *x - xz + p;
+        }
+        Some(z)
+    }
+
+    /// Greedy selection of dhole i's move x of cost f, and the iteration's
+    /// best candidate; true if x replaced the dhole.
+    fn select(&mut self, i: usize, x: &[f64], f: f64, iter_best: &mut f64) -> bool {
+        if f < *iter_best {
+            *iter_best = f;
+            self.cand_best.copy_from_slice(x);
+        }
+        if f < self.fit[i] {
+            self.fit[i] = f;
+            self.pop[i].copy_from_slice(x);
+            true
+        } else {
+            false
         }
     }
 }
@@ -250,6 +348,23 @@ mod tests {
             &mut |_: usize, _: u64, _: f64| {},
         );
         assert!(r.best < 1e-3, "best {}", r.best);
+    }
+
+    #[test]
+    fn helper_thread_changes_nothing_but_the_time() {
+        for n in [2, 3, 30] {
+            for prey_eval in [PreyEval::PerHunt, PreyEval::PerIteration] {
+                crate::optim::testing::check_helper_changes_nothing(|| {
+                    Box::new(Doa::new(
+                        n,
+                        DoaOptions {
+                            prey_eval,
+                            ..Default::default()
+                        },
+                    ))
+                });
+            }
+        }
     }
 
     #[test]

@@ -216,7 +216,7 @@ pub fn run(
 }
 
 /// [`run`] with a second thread evaluating candidates the optimizer looks
-/// ahead to (all but DOA do), when the machine has a second core: the same
+/// ahead to (all five do), when the machine has a second core: the same
 /// result as [`run`], bit for bit, sooner. The helper spins while it waits,
 /// so this is for a run that has the machine to itself (`dhole plan`), not
 /// for runs side by side.
