@@ -1,7 +1,7 @@
 //! Planner hot paths on the paper scenario (missions/paper.toml):
 //! one fitness evaluation, the spline sampling inside it, a terrain lookup,
 //! one full 12 500-evaluation run of each algorithm on one thread, and
-//! IDOA's run with its helper thread (what `dhole plan` does).
+//! IDOA's and DOA's runs with the helper thread (what `dhole plan` does).
 //!
 //! Run: `cargo bench --bench planner` (criterion prints medians).
 
@@ -94,21 +94,23 @@ fn full_runs(c: &mut Criterion) {
             })
         });
     }
-    group.bench_function("idoa, helper thread", |b| {
-        b.iter(|| {
-            let mut opt = plan::optimizer(Algorithm::Idoa, &cfg);
-            let problem = world.problem(&cfg);
-            let mut rng = optim::rng(1);
-            optim::run_with_helper(
-                opt.as_mut(),
-                &problem,
-                cfg.planner.budget(),
-                &mut rng,
-                &mut |_: usize, _: u64, _: f64| {},
-            )
-            .best
-        })
-    });
+    for algo in [Algorithm::Idoa, Algorithm::Doa] {
+        group.bench_function(format!("{}, helper thread", algo.name()), |b| {
+            b.iter(|| {
+                let mut opt = plan::optimizer(algo, &cfg);
+                let problem = world.problem(&cfg);
+                let mut rng = optim::rng(1);
+                optim::run_with_helper(
+                    opt.as_mut(),
+                    &problem,
+                    cfg.planner.budget(),
+                    &mut rng,
+                    &mut |_: usize, _: u64, _: f64| {},
+                )
+                .best
+            })
+        });
+    }
     group.finish();
 }
 
