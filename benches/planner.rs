@@ -71,36 +71,24 @@ fn full_runs(c: &mut Criterion) {
     let world = World::new(&cfg).expect("terrain");
     let mut group = c.benchmark_group("full run (12 500 evaluations)");
     group.sample_size(20);
-    for algo in [
-        Algorithm::Idoa,
-        Algorithm::Doa,
-        Algorithm::Ga,
-        Algorithm::Aco,
-        Algorithm::Pso,
-    ] {
-        group.bench_function(algo.name(), |b| {
+    let one: optim::RunFn = optim::run;
+    let helped: optim::RunFn = optim::run_with_helper;
+    let runs = [
+        (Algorithm::Idoa, one, ""),
+        (Algorithm::Doa, one, ""),
+        (Algorithm::Ga, one, ""),
+        (Algorithm::Aco, one, ""),
+        (Algorithm::Pso, one, ""),
+        (Algorithm::Idoa, helped, ", helper thread"),
+        (Algorithm::Doa, helped, ", helper thread"),
+    ];
+    for (algo, run, how) in runs {
+        group.bench_function(format!("{}{how}", algo.name()), |b| {
             b.iter(|| {
                 let mut opt = plan::optimizer(algo, &cfg);
                 let problem = world.problem(&cfg);
                 let mut rng = optim::rng(1);
-                optim::run(
-                    opt.as_mut(),
-                    &problem,
-                    cfg.planner.budget(),
-                    &mut rng,
-                    &mut |_: usize, _: u64, _: f64| {},
-                )
-                .best
-            })
-        });
-    }
-    for algo in [Algorithm::Idoa, Algorithm::Doa] {
-        group.bench_function(format!("{}, helper thread", algo.name()), |b| {
-            b.iter(|| {
-                let mut opt = plan::optimizer(algo, &cfg);
-                let problem = world.problem(&cfg);
-                let mut rng = optim::rng(1);
-                optim::run_with_helper(
+                run(
                     opt.as_mut(),
                     &problem,
                     cfg.planner.budget(),

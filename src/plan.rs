@@ -252,9 +252,7 @@ pub fn optimize(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> RunResult {
-    let problem = world.problem(cfg);
-    let mut rng = optim::rng(seed);
-    optim::run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
+    optimize_by(optim::run, world, cfg, opt, seed, observer)
 }
 
 /// [`optimize`] with a helper thread (see [`optim::run_with_helper`]): the
@@ -266,9 +264,20 @@ pub fn optimize_with_helper(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> RunResult {
+    optimize_by(optim::run_with_helper, world, cfg, opt, seed, observer)
+}
+
+fn optimize_by(
+    run: optim::RunFn,
+    world: &World,
+    cfg: &MissionConfig,
+    opt: &mut dyn Optimizer,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> RunResult {
     let problem = world.problem(cfg);
     let mut rng = optim::rng(seed);
-    optim::run_with_helper(opt, &problem, cfg.planner.budget(), &mut rng, observer)
+    run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
 }
 
 /// Measures and verdicts of the path for decision vector x, judged against

@@ -28,14 +28,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-type RunFn = fn(
-    &mut dyn optim::Optimizer,
-    &dyn optim::Problem,
-    u64,
-    &mut optim::Rng,
-    &mut dyn optim::Observer,
-) -> optim::RunResult;
-
 fn allocations(f: impl FnOnce()) -> usize {
     let before = ALLOCS.load(Ordering::Relaxed);
     f();
@@ -61,7 +53,7 @@ fn evaluations_do_not_allocate() {
     // A run allocates its buffers up front; doubling the budget must not
     // add allocations in proportion to the extra evaluations.
     // Also with the helper thread (what `dhole plan` uses).
-    let runs: [(Algorithm, RunFn); 7] = [
+    let runs: [(Algorithm, optim::RunFn); 7] = [
         (Algorithm::Idoa, optim::run),
         (Algorithm::Doa, optim::run),
         (Algorithm::Idoa, optim::run_with_helper),

@@ -204,6 +204,10 @@ impl<F: FnMut(usize, u64, f64)> Observer for F {
     }
 }
 
+/// [`run`] or [`run_with_helper`], for callers that pick one.
+pub type RunFn =
+    fn(&mut dyn Optimizer, &dyn Problem, u64, &mut Rng, &mut dyn Observer) -> RunResult;
+
 /// Run `opt` on `problem` until `budget` evaluations are used.
 pub fn run(
     opt: &mut dyn Optimizer,
