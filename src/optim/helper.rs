@@ -185,4 +185,40 @@ mod tests {
             }
         });
     }
+
+    /// Panics on points whose first coordinate is above 5, and is slow on
+    /// negative ones.
+    struct Fragile;
+    impl Problem for Fragile {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn lower(&self) -> &[f64] {
+            &[-10.0]
+        }
+        fn upper(&self) -> &[f64] {
+            &[10.0]
+        }
+        fn cost(&self, x: &[f64]) -> f64 {
+            assert!(x[0] <= 5.0, "fragile cost");
+            if x[0] < 0.0 {
+                std::thread::sleep(std::time::Duration::from_millis(300));
+            }
+            x[0]
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "on the helper thread panicked")]
+    fn a_panic_on_the_helper_reaches_the_caller() {
+        let h = Helper::new(1);
+        std::thread::scope(|s| {
+            s.spawn(|| h.serve(&Fragile));
+            let _stop = h.stopper();
+            // The caller's own point is slow, so the helper has long taken
+            // (and panicked on) the other one when the caller looks.
+            let (mut a, mut b) = ([-1.0], [9.0]);
+            h.cost_two(&Fragile, &mut a, &mut b);
+        });
+    }
 }
