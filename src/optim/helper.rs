@@ -4,10 +4,10 @@
 //!
 //! An evaluation takes a few microseconds, far less than waking a parked
 //! thread, so the helper spins while it waits (yielding the core after a
-//! while) and hands work over through one atomic state word. If the helper has not picked a job up by the time
-//! the caller's own evaluation is done (it was descheduled, say), the caller
-//! takes the job back and does it itself: a busy machine costs time, never
-//! results. Each point is repaired and costed exactly as
+//! while) and hands work over through one atomic state word. If the helper
+//! has not picked a job up by the time the caller's own evaluation is done
+//! (it was descheduled, say), the caller takes the job back and does it
+//! itself: a busy machine costs time, never results. Each point is repaired and costed exactly as
 //! [`super::Evaluator::eval`] would, on whichever thread.
 
 use super::Problem;
@@ -55,7 +55,15 @@ impl Helper {
                         return;
                     };
                     self.cost.store(f.to_bits(), Ordering::Relaxed);
-                    self.state.store(DONE, Ordering::Release);
+                    let done = self.state.compare_exchange(
+                        BUSY,
+                        DONE,
+                        Ordering::Release,
+                        Ordering::Relaxed,
+                    );
+                    if done.is_err() {
+                        return; // stopped while it worked (the caller panicked)
+                    }
                     idle = Backoff::default();
                 }
                 _ => idle.wait(),
@@ -211,14 +219,50 @@ mod tests {
     #[test]
     #[should_panic(expected = "on the helper thread panicked")]
     fn a_panic_on_the_helper_reaches_the_caller() {
-        let h = Helper::new(1);
-        std::thread::scope(|s| {
-            s.spawn(|| h.serve(&Fragile));
-            let _stop = h.stopper();
-            // The caller's own point is slow, so the helper has long taken
-            // (and panicked on) the other one when the caller looks.
-            let (mut a, mut b) = ([-1.0], [9.0]);
-            h.cost_two(&Fragile, &mut a, &mut b);
+        within_10s(|| {
+            let h = Helper::new(1);
+            std::thread::scope(|s| {
+                s.spawn(|| h.serve(&Fragile));
+                let _stop = h.stopper();
+                // The caller's own point is slow, so the helper has long taken
+                // (and panicked on) the other one when the caller looks.
+                let (mut a, mut b) = ([-1.0], [9.0]);
+                h.cost_two(&Fragile, &mut a, &mut b);
+            });
         });
+    }
+
+    #[test]
+    #[should_panic(expected = "fragile cost")]
+    fn a_panic_on_the_caller_while_the_helper_works_does_not_hang() {
+        within_10s(|| {
+            let h = Helper::new(1);
+            std::thread::scope(|s| {
+                s.spawn(|| h.serve(&Fragile));
+                let _stop = h.stopper();
+                // The helper is still busy with the slow point when the
+                // caller's own point panics; the scope must still end.
+                let (mut a, mut b) = ([9.0], [-1.0]);
+                h.cost_two(&Fragile, &mut a, &mut b);
+            });
+        });
+    }
+
+    /// Runs `f` on a thread of its own and fails after 10 s (a hang is the
+    /// bug these tests look for), passing a panic of `f` on.
+    fn within_10s(f: impl FnOnce() + Send + 'static) {
+        use std::sync::mpsc::RecvTimeoutError;
+        let (done, wait) = std::sync::mpsc::channel();
+        let t = std::thread::spawn(move || {
+            f();
+            let _ = done.send(());
+        });
+        match wait.recv_timeout(std::time::Duration::from_secs(10)) {
+            Ok(()) => {}
+            Err(RecvTimeoutError::Timeout) => panic!("hung for 10 s"),
+            Err(RecvTimeoutError::Disconnected) => {
+                std::panic::resume_unwind(t.join().expect_err("f panicked"))
+            }
+        }
     }
 }
