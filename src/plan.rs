@@ -5,7 +5,7 @@ use crate::config::{Algorithm, MissionConfig, TerrainModel};
 use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::path::BSpline;
-use crate::terrain::{self, grid, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
+use crate::terrain::{self, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -200,7 +200,7 @@ impl World {
         }
         let step = cfg.map.grid_step;
         let grid = match nodes {
-            Some(z) => Grid::from_nodes(grid::dims(terrain.size(), step), step, &z),
+            Some(z) => Grid::from_nodes(terrain.size(), step, &z),
             None => Grid::sample(&terrain, terrain.size(), step),
         };
         Ok(World { terrain, grid })

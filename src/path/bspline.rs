@@ -173,10 +173,10 @@ pub struct SampleTable {
     degree: usize,
     /// Per sample: index of the first of the (degree + 1) active control points.
     first: Vec<usize>,
-    /// Per sample: the (degree + 1) basis weights, padded to 4.
-    weights: Vec<[f64; 4]>,
-    /// The same weights by position, wj[j][i] = weights[i][j], so that
-    /// [`SampleTable::points`] runs over the samples in straight lines.
+    /// The (degree + 1) basis weights, padded to 4, by position: wj[j][i]
+    /// weighs control point first[i] + j at sample i. Stored by position
+    /// so that [`SampleTable::points`] runs over the samples in straight
+    /// lines.
     wj: [Vec<f64>; 4],
     /// Runs of consecutive samples sharing their first control point:
     /// (first control point, first sample, one past the last sample).
@@ -215,7 +215,6 @@ impl SampleTable {
         SampleTable {
             degree,
             first,
-            weights,
             wj,
             runs,
         }
@@ -231,12 +230,17 @@ impl SampleTable {
         self.first.is_empty()
     }
 
+    /// The four basis weights of sample i (zero beyond degree + 1).
+    fn weights(&self, i: usize) -> [f64; 4] {
+        self.wj.each_ref().map(|w| w[i])
+    }
+
     /// Sample i of the curve over the control polygon `poly` (the same
     /// number of points the table was built for).
     #[inline(always)]
     pub fn point(&self, i: usize, poly: &[[f64; 3]]) -> [f64; 3] {
         let lo = self.first[i];
-        let w = &self.weights[i];
+        let w = self.weights(i);
         if self.degree == 3 {
             // The paper's cubic case, unrolled: one bounds check, 12 multiply-adds.
             let c: &[[f64; 3]; 4] = poly[lo..lo + 4].try_into().expect("4 points");
@@ -387,7 +391,7 @@ mod tests {
         for i in 0..100 {
             let p = table.point(i, &arr(&c));
             let lo = table.first[i];
-            let w = table.weights[i];
+            let w = table.weights(i);
             assert!(w.iter().all(|x| *x >= -1e-12) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
             for axis in 0..3 {
                 let vals = (lo..=lo + 3).map(|j| c[j][axis]);

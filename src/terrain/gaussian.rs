@@ -297,7 +297,7 @@ mod tests {
         let mut cfg = paper();
         let (t, nodes) = generate_with_nodes(&cfg).unwrap();
         let z = nodes.expect("100 m is a whole number of 0.5 m steps");
-        let reused = Grid::from_nodes(grid::dims(t.size(), 0.5), 0.5, &z);
+        let reused = Grid::from_nodes(t.size(), 0.5, &z);
         assert_eq!(reused, Grid::sample(&t, t.size(), 0.5));
         // Not a whole number of steps: the check caps the last node at the
         // edge, the grid does not, so nothing is handed over.

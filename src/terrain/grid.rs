@@ -54,14 +54,16 @@ impl Grid {
     pub fn sample(surface: &(impl Surface + Sync), size: [f64; 2], step: f64) -> Grid {
         let n = dims(size, step);
         let z = node_heights(&|x, y| surface.height(x, y), n, step, [f64::INFINITY; 2]);
-        Grid::from_nodes(n, step, &z)
+        Grid::from_nodes(size, step, &z)
     }
 
-    /// A grid from node heights laid out as [`node_heights`] gives them.
+    /// A grid over a map of `size` from node heights every `step` metres,
+    /// laid out as [`node_heights`] gives them.
     ///
     /// # Panics
     /// When `z` does not hold (nx + 1) (ny + 1) heights.
-    pub fn from_nodes([nx, ny]: [usize; 2], step: f64, z: &[f64]) -> Grid {
+    pub fn from_nodes(size: [f64; 2], step: f64, z: &[f64]) -> Grid {
+        let [nx, ny] = dims(size, step);
         assert_eq!(z.len(), (nx + 1) * (ny + 1), "one height per grid node");
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let row = nx + 1;
