@@ -14,6 +14,7 @@
 //! selection. t/T is measured in spent evaluations, because the hunt
 //! evaluates the prey and an iteration costs more than N evaluations.
 
+use super::pack::{self, Pack, Reads};
 use super::{argmin, uniform_point, Evaluator, Optimizer, Rng};
 use rand::Rng as _;
 use std::f64::consts::PI;
@@ -159,145 +160,102 @@ impl Optimizer for Doa {
         for ((p, g), l) in self.prey.iter_mut().zip(ev.best_x()).zip(local) {
             *p = 0.5 * (g + l);
         }
-        let round = Round {
-            n: self.pop.len(),
-            c,
-            pmn,
-            ps,
-        };
         let (mut a, mut b) = (
             std::mem::take(&mut self.trial),
             std::mem::take(&mut self.ahead),
         );
-        self.hunt(&round, ev, rng, &mut a, &mut b);
+        let mut round = Round {
+            doa: self,
+            c,
+            pmn,
+            ps,
+            iter_best: f64::INFINITY,
+        };
+        pack::hunt(&mut round, ev, rng, &mut a, &mut b);
         (self.trial, self.ahead) = (a, b);
     }
 }
 
-/// One iteration's settings, shared by every move in it.
-struct Round {
-    n: usize,
+/// One iteration: its settings and the best candidate so far.
+struct Round<'a> {
+    doa: &'a mut Doa,
     c: f64,
     pmn: f64,
     ps: f64,
+    iter_best: f64,
 }
 
-impl Doa {
-    /// Every dhole in turn: vocalise or hunt, evaluate, select. The prey
-    /// is the same point all iteration, so its cost is computed once and
-    /// counted again at every later hunt (the reference code evaluates it
-    /// each time; the count, and so the budget, is the same). With a
-    /// helper thread the next dhole's move is built and costed together
-    /// with this one's and counted after it, and built again when this
-    /// one's replacement changed the row it read. Every random draw,
-    /// count and replacement happens as in a one-at-a-time run.
-    fn hunt(&mut self, r: &Round, ev: &mut Evaluator, rng: &mut Rng, a: &mut [f64], b: &mut [f64]) {
-        let mut f_prey: Option<f64> = None;
-        let mut iter_best = f64::INFINITY;
-        let mut i = 0;
-        while i < r.n {
-            let hunts = rng.random::<f64>() >= 0.5;
-            if hunts {
-                let Some(f) = self.count_prey(ev, f_prey) else {
-                    return;
-                };
-                f_prey = Some(f);
-            }
-            self.build(i, hunts, r, f_prey, a, rng);
-            let before = rng.clone();
-            let ahead = ev.has_helper() && i + 1 < r.n;
-            let b_hunts = ahead && rng.random::<f64>() >= 0.5;
-            if !ahead || (b_hunts && f_prey.is_none()) {
-                *rng = before;
-                let Some(f) = ev.eval(a) else { return };
-                self.select(i, a, f, &mut iter_best);
-                i += 1;
-                continue;
-            }
-            let decided = rng.clone();
-            let read = self.build(i + 1, b_hunts, r, f_prey, b, rng);
-            let (fa, fb) = ev.cost_two(a, b);
-            if ev.record(a, fa).is_none() {
-                *rng = before;
-                return;
-            }
-            if self.select(i, a, fa, &mut iter_best) && read == Some(i) {
-                *rng = before;
-                i += 1;
-                continue;
-            }
-            if b_hunts && self.count_prey(ev, f_prey).is_none() {
-                // One at a time the run stops at this prey count, before
-                // the rest of the move's draws.
-                *rng = decided;
-                return;
-            }
-            let Some(fb) = ev.record(b, fb) else { return };
-            self.select(i + 1, b, fb, &mut iter_best);
-            i += 2;
-        }
+/// The hunt loop (see [`pack::hunt`]). The prey is the same point all
+/// iteration, so its cost is computed once and counted again at every
+/// later hunt (the reference code evaluates it each time; the count, and
+/// so the budget, is the same).
+impl Pack for Round<'_> {
+    fn size(&self) -> usize {
+        self.doa.pop.len()
     }
 
-    /// Count an evaluation of the prey (computing its cost the first
-    /// time) as the hunt's Eq. 25 needs; None once the budget is spent.
+    /// Vocalise with probability 0.5, else hunt.
+    fn hunts(&self, rng: &mut Rng) -> bool {
+        rng.random::<f64>() >= 0.5
+    }
+
     fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
-        match (known, self.opts.prey_eval) {
+        let d = &mut *self.doa;
+        match (known, d.opts.prey_eval) {
             (None, _) => {
-                self.prey_scratch.copy_from_slice(&self.prey);
-                ev.eval(&mut self.prey_scratch)
+                d.prey_scratch.copy_from_slice(&d.prey);
+                ev.eval(&mut d.prey_scratch)
             }
-            (Some(f), PreyEval::PerHunt) => ev.record(&self.prey_scratch, f),
+            (Some(f), PreyEval::PerHunt) => ev.record(&d.prey_scratch, f),
             (Some(f), PreyEval::PerIteration) => Some(f),
         }
     }
 
-    /// Dhole i's move into `trial` after its vocalise/hunt choice (the
-    /// prey's cost known when it hunts); the other row it read, if any.
     fn build(
         &self,
         i: usize,
         hunts: bool,
-        r: &Round,
         f_prey: Option<f64>,
         trial: &mut [f64],
         rng: &mut Rng,
-    ) -> Option<usize> {
-        trial.copy_from_slice(&self.pop[i]);
+    ) -> Reads {
+        let d = &*self.doa;
+        trial.copy_from_slice(&d.pop[i]);
         if hunts {
             let fp = f_prey.expect("the prey is costed before a hunt");
-            let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
+            let q = 3.0 * rng.random::<f64>() * d.fit[i] / fp.max(f64::MIN_POSITIVE);
             if q > 2.0 {
-                large_prey_attack(trial, &self.prey, q, r.ps, rng);
+                large_prey_attack(trial, &d.prey, q, self.ps, rng);
             } else {
-                for (x, p) in trial.iter_mut().zip(&self.prey) {
-                    *x = (*x - p) * r.ps + r.ps * rng.random::<f64>() * *x;
+                for (x, p) in trial.iter_mut().zip(&d.prey) {
+                    *x = (*x - p) * self.ps + self.ps * rng.random::<f64>() * *x;
                 }
             }
-            return None;
+            return [None, None];
         }
-        if r.pmn < 10.0 {
-            for (x, p) in trial.iter_mut().zip(&self.prey) {
-                *x += r.c * rng.random::<f64>() * (p - *x);
+        if self.pmn < 10.0 {
+            for (x, p) in trial.iter_mut().zip(&d.prey) {
+                *x += self.c * rng.random::<f64>() * (p - *x);
             }
-            return None;
+            return [None, None];
         }
-        let z = other_index(rng, r.n, i);
-        for ((x, xz), p) in trial.iter_mut().zip(&self.pop[z]).zip(&self.prey) {
+        let z = other_index(rng, d.pop.len(), i);
+        for ((x, xz), p) in trial.iter_mut().zip(&d.pop[z]).zip(&d.prey) {
             *x = *x - xz + p;
         }
-        Some(z)
+        [Some(z), None]
     }
 
-    /// Greedy selection of dhole i's move x of cost f, and the iteration's
-    /// best candidate; true if x replaced the dhole.
-    fn select(&mut self, i: usize, x: &[f64], f: f64, iter_best: &mut f64) -> bool {
-        if f < *iter_best {
-            *iter_best = f;
-            self.cand_best.copy_from_slice(x);
+    /// Greedy selection, and the iteration's best candidate.
+    fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+        let d = &mut *self.doa;
+        if f < self.iter_best {
+            self.iter_best = f;
+            d.cand_best.copy_from_slice(x);
         }
-        if f < self.fit[i] {
-            self.fit[i] = f;
-            self.pop[i].copy_from_slice(x);
+        if f < d.fit[i] {
+            d.fit[i] = f;
+            d.pop[i].copy_from_slice(x);
             true
         } else {
             false

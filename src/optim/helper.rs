@@ -10,7 +10,7 @@
 //! itself: a busy machine costs time, never results. Each point is repaired and costed exactly as
 //! [`super::Evaluator::eval`] would, on whichever thread.
 
-use super::Problem;
+use super::{repaired_cost, Problem};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::Mutex;
 
@@ -147,17 +147,6 @@ pub struct Stopper<'a>(&'a Helper);
 impl Drop for Stopper<'_> {
     fn drop(&mut self) {
         self.0.stop();
-    }
-}
-
-/// Repair x in place and return its cost, NaN counted as +inf.
-pub fn repaired_cost(problem: &dyn Problem, x: &mut [f64]) -> f64 {
-    problem.repair(x);
-    let f = problem.cost(x);
-    if f.is_nan() {
-        f64::INFINITY
-    } else {
-        f
     }
 }
 

@@ -39,6 +39,7 @@
 //! f(prey) is evaluated once per iteration, on first use, and counted.
 
 use super::doa::{hunting_time, large_prey_attack, PsForm};
+use super::pack::{self, Pack, Reads};
 use super::{argmin, Evaluator, Optimizer, Rng};
 use rand::Rng as _;
 
@@ -194,138 +195,96 @@ impl Idoa {
     }
 }
 
-/// One iteration's settings, shared by every move in it.
-struct Round {
-    n: usize,
+/// One iteration: the pack and its settings.
+struct Round<'a> {
+    idoa: &'a mut Idoa,
     c: f64,
     p_explore: f64,
     pmn: f64,
     ps: f64,
 }
 
-/// Rows of the population a move read besides its own.
-type Reads = [Option<usize>; 2];
-
-impl Idoa {
-    /// Steps 4-5 for each individual in turn; false when the budget ran
-    /// out. With a helper thread the move of individual i + 1 is built and
-    /// costed together with that of i, then counted after it; it is built
-    /// again when i's replacement changed a row it read. Every random draw,
-    /// evaluation and replacement happens as in a one-at-a-time run.
-    fn hunt(
-        &mut self,
-        r: &Round,
-        ev: &mut Evaluator,
-        rng: &mut Rng,
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> bool {
-        let mut f_prey: Option<f64> = None;
-        let mut i = 0;
-        while i < r.n {
-            let before = rng.clone();
-            if self.propose(i, r, f_prey, a, rng).is_none() {
-                // Its first exploitation: f(prey), then the same draws again.
-                *rng = before;
-                self.prey_scratch.copy_from_slice(&self.prey);
-                let Some(f) = ev.eval(&mut self.prey_scratch) else {
-                    return false;
-                };
-                f_prey = Some(f);
-                self.propose(i, r, f_prey, a, rng);
-            }
-            let before = rng.clone();
-            let ahead = if ev.has_helper() && i + 1 < r.n {
-                self.propose(i + 1, r, f_prey, b, rng)
-            } else {
-                None
-            };
-            let Some(reads) = ahead else {
-                *rng = before;
-                let Some(f) = ev.eval(a) else { return false };
-                self.accept(i, a, f);
-                i += 1;
-                continue;
-            };
-            let (fa, fb) = ev.cost_two(a, b);
-            if ev.record(a, fa).is_none() {
-                *rng = before;
-                return false;
-            }
-            if self.accept(i, a, fa) && reads.contains(&Some(i)) {
-                *rng = before;
-                i += 1;
-                continue;
-            }
-            if ev.record(b, fb).is_none() {
-                return false;
-            }
-            self.accept(i + 1, b, fb);
-            i += 2;
-        }
-        true
+/// Steps 4-5, the hunt loop (see [`pack::hunt`]); f(prey) is evaluated
+/// on the iteration's first hunt.
+impl Pack for Round<'_> {
+    fn size(&self) -> usize {
+        self.idoa.pop.len()
     }
 
-    /// Individual i's move into `trial` from the population as it is now,
-    /// and the other rows it read; None for an exploitation while f(prey)
-    /// is unknown (with `rng` part-way through the move's draws).
-    fn propose(
+    /// Explore with probability p_e, else hunt.
+    fn hunts(&self, rng: &mut Rng) -> bool {
+        rng.random::<f64>() >= self.p_explore
+    }
+
+    fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
+        if known.is_some() {
+            return known;
+        }
+        let d = &mut *self.idoa;
+        d.prey_scratch.copy_from_slice(&d.prey);
+        ev.eval(&mut d.prey_scratch)
+    }
+
+    fn build(
         &self,
         i: usize,
-        r: &Round,
+        hunts: bool,
         f_prey: Option<f64>,
         trial: &mut [f64],
         rng: &mut Rng,
-    ) -> Option<Reads> {
-        trial.copy_from_slice(&self.pop[i]);
+    ) -> Reads {
+        let d = &*self.idoa;
+        let n = d.pop.len();
+        trial.copy_from_slice(&d.pop[i]);
         let mut reads = [None, None];
-        if rng.random::<f64>() < r.p_explore {
-            let target = if rng.random::<f64>() < self.opts.toward_prey {
-                &self.prey
+        if !hunts {
+            let target = if rng.random::<f64>() < d.opts.toward_prey {
+                &d.prey
             } else {
-                let k = rng.random_range(0..r.n);
+                let k = rng.random_range(0..n);
                 reads[0] = Some(k);
-                &self.pop[k]
+                &d.pop[k]
             };
-            if self.opts.explore_move == ExploreMove::Vocalise && r.pmn >= 10.0 {
-                let z = super::doa::other_index(rng, r.n, i);
+            if d.opts.explore_move == ExploreMove::Vocalise && self.pmn >= 10.0 {
+                let z = super::doa::other_index(rng, n, i);
                 reads[1] = Some(z);
-                for ((x, xz), p) in trial.iter_mut().zip(&self.pop[z]).zip(target) {
+                for ((x, xz), p) in trial.iter_mut().zip(&d.pop[z]).zip(target) {
                     *x = *x - xz + p;
                 }
             } else {
                 for (x, p) in trial.iter_mut().zip(target) {
-                    *x += r.c * rng.random::<f64>() * (p - *x);
+                    *x += self.c * rng.random::<f64>() * (p - *x);
                 }
             }
-            return Some(reads);
+            return reads;
         }
-        let fp = f_prey?;
-        let q = 3.0 * rng.random::<f64>() * self.fit[i] / fp.max(f64::MIN_POSITIVE);
+        let fp = f_prey.expect("the prey is costed before a hunt");
+        let q = 3.0 * rng.random::<f64>() * d.fit[i] / fp.max(f64::MIN_POSITIVE);
         if q > 2.0 {
-            large_prey_attack(trial, &self.prey, q, r.ps, rng);
+            large_prey_attack(trial, &d.prey, q, self.ps, rng);
         } else {
-            match self.opts.small_prey {
+            match d.opts.small_prey {
                 SmallPrey::LocalStep => {
-                    for (x, p) in trial.iter_mut().zip(&self.prey) {
-                        *x = p + r.c * (2.0 * rng.random::<f64>() - 1.0) * (*x - p);
+                    for (x, p) in trial.iter_mut().zip(&d.prey) {
+                        *x = p + self.c * (2.0 * rng.random::<f64>() - 1.0) * (*x - p);
                     }
                 }
                 SmallPrey::DoaReference => {
-                    for (x, p) in trial.iter_mut().zip(&self.prey) {
-                        *x = (*x - p) * r.ps + r.ps * rng.random::<f64>() * *x;
+                    for (x, p) in trial.iter_mut().zip(&d.prey) {
+                        *x = (*x - p) * self.ps + self.ps * rng.random::<f64>() * *x;
                     }
                 }
             }
         }
-        Some(reads)
+        reads
     }
 
-    /// Greedy replacement of individual i by x of cost f; true if taken.
-    fn accept(&mut self, i: usize, x: &[f64], f: f64) -> bool {
-        if f < self.fit[i] {
-            self.fit[i] = f;
-            self.pop[i].copy_from_slice(x);
+    /// Greedy replacement.
+    fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+        let d = &mut *self.idoa;
+        if f < d.fit[i] {
+            d.fit[i] = f;
+            d.pop[i].copy_from_slice(x);
             true
         } else {
             false
@@ -396,18 +355,18 @@ impl Optimizer for Idoa {
         }
         super::clamp(&mut self.prey, ev.problem().lower(), ev.problem().upper());
 
-        let round = Round {
-            n: self.pop.len(),
+        let (mut a, mut b) = (
+            std::mem::take(&mut self.trial),
+            std::mem::take(&mut self.ahead),
+        );
+        let mut round = Round {
+            idoa: self,
             c,
             p_explore,
             pmn,
             ps,
         };
-        let (mut a, mut b) = (
-            std::mem::take(&mut self.trial),
-            std::mem::take(&mut self.ahead),
-        );
-        let finished = self.hunt(&round, ev, rng, &mut a, &mut b);
+        let finished = pack::hunt(&mut round, ev, rng, &mut a, &mut b);
         (self.trial, self.ahead) = (a, b);
         if !finished {
             return;

@@ -12,6 +12,7 @@ pub mod doa;
 pub mod ga;
 pub mod helper;
 pub mod idoa;
+mod pack;
 pub mod pso;
 pub mod random;
 pub mod testfns;
@@ -51,6 +52,17 @@ pub fn clamp(x: &mut [f64], lower: &[f64], upper: &[f64]) {
         // NaN from a degenerate move goes to the lower bound rather than
         // poisoning the population.
         *v = if v.is_nan() { *lo } else { v.clamp(*lo, *hi) };
+    }
+}
+
+/// Repair x in place and return its cost, NaN counted as +inf.
+fn repaired_cost(problem: &dyn Problem, x: &mut [f64]) -> f64 {
+    problem.repair(x);
+    let f = problem.cost(x);
+    if f.is_nan() {
+        f64::INFINITY
+    } else {
+        f
     }
 }
 
@@ -96,7 +108,7 @@ impl<'a> Evaluator<'a> {
         if self.evals >= self.budget {
             return None;
         }
-        let f = helper::repaired_cost(self.problem, x);
+        let f = repaired_cost(self.problem, x);
         self.record(x, f)
     }
 
@@ -114,8 +126,8 @@ impl<'a> Evaluator<'a> {
         match self.helper {
             Some(h) => h.cost_two(self.problem, a, b),
             None => (
-                helper::repaired_cost(self.problem, a),
-                helper::repaired_cost(self.problem, b),
+                repaired_cost(self.problem, a),
+                repaired_cost(self.problem, b),
             ),
         }
     }
