@@ -42,6 +42,9 @@ const SHARP_TURN_SHARE: f64 = 0.1;
 
 /// Longest control polygon evaluated without touching the heap.
 const STACK_POLYGON: usize = 16;
+/// Samples whose terrain penalties are added up before the next check
+/// against the bound.
+const CHUNK: usize = 16;
 /// Most path samples evaluated without touching the heap.
 const STACK_SAMPLES: usize = 128;
 
@@ -125,6 +128,8 @@ pub struct PathProblem<S> {
     n_free: usize,
     table: SampleTable,
     straight: f64,
+    /// Whether partial sums bound the fitness from below (no negative weight).
+    can_stop_early: bool,
     lower: Vec<f64>,
     upper: Vec<f64>,
 }
@@ -156,6 +161,7 @@ impl<S: Surface> PathProblem<S> {
             n_free,
             table: SampleTable::new(n_free + 2, samples),
             straight,
+            can_stop_early: params.weights.iter().all(|w| *w >= 0.0),
             lower,
             upper,
             params,
@@ -285,6 +291,14 @@ impl<S: Surface> PathProblem<S> {
 
     /// The fitness of x and each of its terms (x as given: no repair).
     pub fn terms(&self, x: &[f64]) -> FitnessTerms {
+        self.terms_below(x, f64::INFINITY)
+    }
+
+    /// The terms of x, or, as soon as its fitness is sure to reach `bound`,
+    /// the terms known by then with the rest at their least (`total` is
+    /// then a lower bound of the fitness, no less than `bound`). An
+    /// infinite bound never stops early.
+    fn terms_below(&self, x: &[f64], bound: f64) -> FitnessTerms {
         let m = self.table.len();
         // The polygon on the stack for the paper's sizes (up to 14 free
         // points); longer polygons go to the heap once per evaluation.
@@ -296,14 +310,22 @@ impl<S: Surface> PathProblem<S> {
             heap = self.polygon(x);
             &heap
         };
-        if m <= STACK_SAMPLES {
+        let bound = if self.can_stop_early {
+            bound
+        } else {
+            f64::INFINITY
+        };
+        let terms = if m <= STACK_SAMPLES {
             let mut scratch = Scratch::<STACK_SAMPLES>::new();
-            self.terms_over(poly, scratch.first(m))
+            self.terms_over(poly, scratch.first(m), bound)
         } else {
             let mut v = vec![0.0; 5 * m];
             let mut it = v.chunks_exact_mut(m);
             let mut next = || it.next().expect("5 chunks");
-            self.terms_over(poly, [next(), next(), next(), next(), next()])
+            self.terms_over(poly, [next(), next(), next(), next(), next()], bound)
+        };
+        match terms {
+            Ok(terms) | Err(terms) => terms,
         }
     }
 
@@ -313,31 +335,67 @@ impl<S: Surface> PathProblem<S> {
     /// overlaps (a single pass was bound by the latency of its chain of
     /// lookups), and every sum is taken in sample order: the result is bit
     /// for bit that of a single pass.
+    ///
+    /// The length, then the terrain penalties as they are added up, then
+    /// the obstacle penalties give lower bounds of the fitness (the terms
+    /// still to come are never negative); once one reaches `bound` the rest
+    /// is not computed, and Err holds that bound. (Checking the turns a run
+    /// at a time too saved nothing: few paths that get that far are sure to
+    /// lose before the end.)
     #[inline(always)]
-    fn terms_over(&self, poly: &[[f64; 3]], [xs, ys, zs, a, b]: [&mut [f64]; 5]) -> FitnessTerms {
+    fn terms_over(
+        &self,
+        poly: &[[f64; 3]],
+        [xs, ys, zs, a, b]: [&mut [f64]; 5],
+        bound: f64,
+    ) -> Result<FitnessTerms, FitnessTerms> {
         let m = xs.len();
+        let stop = |least: FitnessTerms| {
+            if least.total >= bound && bound < f64::INFINITY {
+                Err(least)
+            } else {
+                Ok(())
+            }
+        };
         self.table.points(poly, [&mut *xs, &mut *ys, &mut *zs]);
-        // a: ground height, then the safety penalty, per sample.
-        for i in 0..m {
-            a[i] = self.surface.height(xs[i], ys[i]);
+        // b[i]: length of the segment from sample i - 1 to sample i.
+        for i in 1..m {
+            let (dx, dy, dz) = (xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]);
+            b[i] = (dx * dx + dy * dy + dz * dz).sqrt();
         }
-        for i in 0..m {
-            a[i] = self.terrain_penalty([xs[i], ys[i], zs[i]], a[i]);
+        let mut sums = Sums {
+            length: b.iter().skip(1).fold(0.0, |sum, &l| sum + l),
+            safety: 0.0,
+            turn_sum: 0.0,
+            sharp: 0,
+        };
+        stop(self.lower_bound(m, sums))?;
+        // a: ground height, then the safety penalty, per sample, a run of
+        // samples at a time so that a path sure to lose stops early.
+        for start in (0..m).step_by(CHUNK) {
+            let run = start..(start + CHUNK).min(m);
+            for i in run.clone() {
+                a[i] = self.surface.height(xs[i], ys[i]);
+            }
+            for i in run.clone() {
+                a[i] = self.terrain_penalty([xs[i], ys[i], zs[i]], a[i]);
+            }
+            if bound < f64::INFINITY {
+                sums.safety = a[run].iter().fold(sums.safety, |sum, &p| sum + p);
+                stop(self.lower_bound(m, sums))?;
+            }
         }
         for i in 0..m {
             a[i] = self.add_obstacle_penalties([xs[i], ys[i], zs[i]], a[i]);
         }
-        let safety = a.iter().fold(0.0, |sum, &p| sum + p);
+        sums.safety = a.iter().fold(0.0, |sum, &p| sum + p);
+        stop(self.lower_bound(m, sums))?;
         // From here on only the steps between samples matter:
-        // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1).
+        // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1),
+        // the same differences the lengths were taken from.
         for v in [&mut *xs, &mut *ys, &mut *zs] {
             differences(v);
         }
-        // b[i]: length of the segment from sample i - 1 to sample i.
-        for i in 1..m {
-            b[i] = (xs[i] * xs[i] + ys[i] * ys[i] + zs[i] * zs[i]).sqrt();
-        }
-        let length = b.iter().skip(1).fold(0.0, |sum, &l| sum + l);
         // a[i]: cosine of the turn at sample i - 1 (Eq. 12); NaN where a
         // segment has zero length (no direction: contributes nothing).
         for i in 2..m {
@@ -355,8 +413,6 @@ impl<S: Surface> PathProblem<S> {
         for i in 2..m {
             b[i] = crate::fastmath::acos_upper(a[i]);
         }
-        let mut turn_sum = 0.0;
-        let mut sharp = 0usize;
         for (&cos, &upper) in a.iter().zip(b.iter()).skip(2) {
             if cos.is_nan() {
                 continue;
@@ -366,18 +422,32 @@ impl<S: Surface> PathProblem<S> {
             } else {
                 crate::fastmath::acos(cos)
             };
-            turn_sum += W_TURN * theta * theta;
-            sharp += usize::from(cos < COS_SHARP_TURN);
+            sums.turn_sum += W_TURN * theta * theta;
+            sums.sharp += usize::from(cos < COS_SHARP_TURN);
         }
-        self.combine(
-            m,
-            Sums {
-                length,
-                safety,
-                turn_sum,
-                sharp,
-            },
-        )
+        Ok(self.combine(m, sums))
+    }
+
+    /// A lower bound of the fitness from sums over part of the samples (no
+    /// larger than the whole ones): [`PathProblem::combine`] with the loop
+    /// penalty at its least while the turns may still make the path a
+    /// loop. Every operation is monotone in the sums, so the bound holds
+    /// in floating point too.
+    #[inline(always)]
+    fn lower_bound(&self, m: usize, sums: Sums) -> FitnessTerms {
+        let sure = self.combine(m, sums);
+        if sure.loop_penalty != 0.0 {
+            return sure;
+        }
+        // A loop still to come is penalised by the stretch, which is
+        // negative when rounding makes the path shorter than the straight
+        // line.
+        let least = at_most(W_LOOP * (sure.length / self.straight - 1.0), 0.0);
+        FitnessTerms {
+            total: sure.total + least,
+            loop_penalty: least,
+            ..sure
+        }
     }
 
     /// Eqs. 2, 10, 13 and 14 from the sums over m samples.
@@ -424,6 +494,7 @@ fn differences(v: &mut [f64]) {
 }
 
 /// The sums an evaluation folds over the samples.
+#[derive(Clone, Copy)]
 struct Sums {
     /// Path length (Eq. 3).
     length: f64,
@@ -476,6 +547,10 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
 
     fn cost(&self, x: &[f64]) -> f64 {
         self.terms(x).total
+    }
+
+    fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
+        self.terms_below(x, bound).total
     }
 }
 
@@ -785,6 +860,51 @@ mod tests {
                 sharp,
             },
         )
+    }
+
+    #[test]
+    fn cost_below_is_exact_under_the_bound_and_a_floor_from_it() {
+        use rand::{Rng, SeedableRng};
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
+        let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
+        let world = crate::plan::World::new(&cfg).unwrap();
+        let p = world.problem(&cfg);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut floors = 0;
+        for _ in 0..300 {
+            let mut x: Vec<f64> = (0..p.dim())
+                .map(|i| rng.random_range(p.lower()[i]..=p.upper()[i]))
+                .collect();
+            p.repair(&mut x);
+            let f = p.cost(&x);
+            let below = f64::from_bits(f.to_bits() - 1);
+            for bound in [0.0, f * 0.1, f * 0.5, below, f, f * 1.5, f64::INFINITY] {
+                let g = p.cost_below(&x, bound);
+                if f < bound {
+                    assert_eq!(g.to_bits(), f.to_bits(), "bound {bound}");
+                } else {
+                    assert!(bound <= g && g <= f, "{g} not in [{bound}, {f}]");
+                    floors += usize::from(g < f);
+                }
+            }
+        }
+        // Most random paths are sure to lose long before the end.
+        assert!(floors > 600, "stopped early {floors} times");
+        // A negative weight makes partial sums no bound: always exact.
+        let mut neg = params();
+        neg.weights = [0.5, 0.6, -0.1];
+        let q = PathProblem::new(
+            Flat(0.0),
+            &[],
+            neg,
+            [10.0; 3],
+            [90.0; 3],
+            2,
+            100,
+            [0.0, 100.0],
+        );
+        let x = [30.0, 70.0, 1.0, 70.0, 30.0, 1.0];
+        assert_eq!(q.cost_below(&x, 0.0).to_bits(), q.cost(&x).to_bits());
     }
 
     #[test]

@@ -170,6 +170,15 @@ impl Aco {
 
     /// (A5): keep the `archive` best of the current archive and the first
     /// `m` new samples (the archive may start empty).
+    /// The cost a new sample must beat to enter the archive: a full
+    /// archive keeps its members on equal cost (see [`Aco::merge`]).
+    fn entry_bound(&self) -> f64 {
+        match self.arch_f.last() {
+            Some(&worst) if self.arch_f.len() >= self.opts.archive => worst,
+            _ => f64::INFINITY,
+        }
+    }
+
     fn merge(&mut self, m: usize) {
         let d = self.dim;
         let k = self.arch_f.len();
@@ -252,11 +261,12 @@ impl Optimizer for Aco {
         }
         let d = self.dim;
         self.new_f.clear();
+        let bound = self.entry_bound();
         let mut a = 0;
         while a < self.opts.samples {
             self.sample_into(a, rng);
             if !(ev.has_helper() && a + 1 < self.opts.samples) {
-                let Some(f) = ev.eval(&mut self.new[a * d..(a + 1) * d]) else {
+                let Some(f) = ev.eval_below(&mut self.new[a * d..(a + 1) * d], bound) else {
                     break;
                 };
                 self.new_f.push(f);
@@ -267,7 +277,7 @@ impl Optimizer for Aco {
             let before = (rng.clone(), self.spare_normal);
             self.sample_into(a + 1, rng);
             let (x, y) = self.new[a * d..(a + 2) * d].split_at_mut(d);
-            let (fx, fy) = ev.cost_two(x, y);
+            let (fx, fy) = ev.cost_two(x, y, [bound; 2]);
             if ev.record(x, fx).is_none() {
                 (*rng, self.spare_normal) = before;
                 break;
@@ -302,9 +312,9 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_changes_nothing_but_the_time() {
+    fn helper_thread_and_early_stops_change_nothing() {
         for samples in [3, 30] {
-            crate::optim::testing::check_helper_changes_nothing(|| {
+            crate::optim::testing::check_shortcuts_change_nothing(|| {
                 Box::new(Aco::new(AcoOptions {
                     samples,
                     ..Default::default()

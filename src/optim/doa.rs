@@ -247,6 +247,11 @@ impl Pack for Round<'_> {
     }
 
     /// Greedy selection, and the iteration's best candidate.
+    /// A move changes the dhole or the iteration's best candidate.
+    fn bound(&self, i: usize) -> f64 {
+        self.doa.fit[i].max(self.iter_best)
+    }
+
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
         let d = &mut *self.doa;
         if f < self.iter_best {
@@ -309,10 +314,10 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_changes_nothing_but_the_time() {
+    fn helper_thread_and_early_stops_change_nothing() {
         for n in [2, 3, 30] {
             for prey_eval in [PreyEval::PerHunt, PreyEval::PerIteration] {
-                crate::optim::testing::check_helper_changes_nothing(|| {
+                crate::optim::testing::check_shortcuts_change_nothing(|| {
                     Box::new(Doa::new(
                         n,
                         DoaOptions {

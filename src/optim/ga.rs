@@ -171,7 +171,7 @@ impl Optimizer for Ga {
                 // first's, as they do one at a time.
                 let before = rng.clone();
                 mutate(cb, self.opts.mutation, lo, hi, rng);
-                let (fa, fb) = ev.cost_two(ca, cb);
+                let (fa, fb) = ev.cost_two(ca, cb, [f64::INFINITY; 2]);
                 if ev.record(ca, fa).is_none() {
                     *rng = before;
                     return;
@@ -227,9 +227,9 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_changes_nothing_but_the_time() {
+    fn helper_thread_and_early_stops_change_nothing() {
         for population in [3, 30] {
-            crate::optim::testing::check_helper_changes_nothing(|| {
+            crate::optim::testing::check_shortcuts_change_nothing(|| {
                 Box::new(Ga::new(GaOptions {
                     population,
                     ..Default::default()

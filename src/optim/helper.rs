@@ -21,10 +21,11 @@ const DONE: u32 = 3;
 const QUIT: u32 = 4;
 const FAILED: u32 = 5;
 
-/// The point handed over and its cost, guarded by `state`.
+/// The point handed over, its bound and its cost, guarded by `state`.
 pub struct Helper {
     state: AtomicU32,
     x: Mutex<Vec<f64>>,
+    bound: AtomicU64,
     cost: AtomicU64,
 }
 
@@ -34,6 +35,7 @@ impl Helper {
         Helper {
             state: AtomicU32::new(IDLE),
             x: Mutex::new(vec![0.0; dim]),
+            bound: AtomicU64::new(0),
             cost: AtomicU64::new(0),
         }
     }
@@ -47,7 +49,8 @@ impl Helper {
                 QUIT => return,
                 JOB if self.claim(BUSY) => {
                     let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        repaired_cost(problem, &mut self.lock())
+                        let bound = f64::from_bits(self.bound.load(Ordering::Relaxed));
+                        repaired_cost(problem, &mut self.lock(), bound)
                     }));
                     let Ok(f) = f else {
                         // The caller re-raises it rather than wait forever.
@@ -82,14 +85,21 @@ impl Helper {
     }
 
     /// Repair and cost `a` here and `b` on the helper thread (or here too,
-    /// when the helper is late); both repaired in place.
-    pub fn cost_two(&self, problem: &dyn Problem, a: &mut [f64], b: &mut [f64]) -> (f64, f64) {
+    /// when the helper is late), each below its bound (see
+    /// [`Problem::cost_below`]); both repaired in place.
+    pub fn cost_two(
+        &self,
+        problem: &dyn Problem,
+        [a, b]: [&mut [f64]; 2],
+        [bound_a, bound_b]: [f64; 2],
+    ) -> (f64, f64) {
         self.lock().copy_from_slice(b);
+        self.bound.store(bound_b.to_bits(), Ordering::Relaxed);
         self.state.store(JOB, Ordering::Release);
-        let fa = repaired_cost(problem, a);
+        let fa = repaired_cost(problem, a, bound_a);
         if self.claim(IDLE) {
             // Not started: take it back.
-            return (fa, repaired_cost(problem, b));
+            return (fa, repaired_cost(problem, b, bound_b));
         }
         let mut late = Backoff::default();
         loop {
@@ -160,7 +170,7 @@ mod tests {
         let p = Sphere::new(3, 1.0, 10.0);
         let h = Helper::new(3);
         let (mut a, mut b) = ([1.0, 2.0, 3.0], [20.0, 1.0, 1.0]);
-        let (fa, fb) = h.cost_two(&p, &mut a, &mut b);
+        let (fa, fb) = h.cost_two(&p, [&mut a, &mut b], [f64::INFINITY; 2]);
         assert_eq!((fa, fb), (5.0, 81.0));
         // b was repaired (clamped into the box) in place.
         assert_eq!(b, [10.0, 1.0, 1.0]);
@@ -176,7 +186,7 @@ mod tests {
             for k in 0..1000 {
                 let v = k as f64 * 0.01;
                 let (mut a, mut b) = ([v, 0.0, 0.0], [0.0, -20.0 - v, 0.0]);
-                let (fa, fb) = h.cost_two(&p, &mut a, &mut b);
+                let (fa, fb) = h.cost_two(&p, [&mut a, &mut b], [f64::INFINITY; 2]);
                 assert_eq!(fa, p.cost(&[v, 0.0, 0.0]));
                 assert_eq!((fb, b), (123.0, [0.0, -10.0, 0.0]));
             }
@@ -216,7 +226,7 @@ mod tests {
                 // The caller's own point is slow, so the helper has long taken
                 // (and panicked on) the other one when the caller looks.
                 let (mut a, mut b) = ([-1.0], [9.0]);
-                h.cost_two(&Fragile, &mut a, &mut b);
+                h.cost_two(&Fragile, [&mut a, &mut b], [f64::INFINITY; 2]);
             });
         });
     }
@@ -232,7 +242,7 @@ mod tests {
                 // The helper is still busy with the slow point when the
                 // caller's own point panics; the scope must still end.
                 let (mut a, mut b) = ([9.0], [-1.0]);
-                h.cost_two(&Fragile, &mut a, &mut b);
+                h.cost_two(&Fragile, [&mut a, &mut b], [f64::INFINITY; 2]);
             });
         });
     }

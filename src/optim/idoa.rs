@@ -280,6 +280,10 @@ impl Pack for Round<'_> {
     }
 
     /// Greedy replacement.
+    fn bound(&self, i: usize) -> f64 {
+        self.idoa.fit[i]
+    }
+
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
         let d = &mut *self.idoa;
         if f < d.fit[i] {
@@ -410,9 +414,9 @@ mod tests {
     /// Small populations make the look-ahead read the row just replaced
     /// often (the move is then built again).
     #[test]
-    fn helper_thread_changes_nothing_but_the_time() {
+    fn helper_thread_and_early_stops_change_nothing() {
         for population in [2, 3, 5, 50] {
-            crate::optim::testing::check_helper_changes_nothing(|| {
+            crate::optim::testing::check_shortcuts_change_nothing(|| {
                 Box::new(Idoa::new(IdoaOptions {
                     population,
                     ..Default::default()

@@ -44,6 +44,15 @@ pub trait Problem: Sync {
     }
     /// Cost to minimise.
     fn cost(&self, x: &[f64]) -> f64;
+    /// The cost of x when it is below `bound`; otherwise any value from
+    /// `bound` up to the cost. An optimizer that keeps a candidate only if
+    /// it beats a known cost passes that cost, so the problem may stop
+    /// evaluating a candidate once it is sure to lose. The default
+    /// computes the whole cost.
+    fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
+        let _ = bound;
+        self.cost(x)
+    }
 }
 
 /// Clamp each variable into its bounds.
@@ -55,10 +64,11 @@ pub fn clamp(x: &mut [f64], lower: &[f64], upper: &[f64]) {
     }
 }
 
-/// Repair x in place and return its cost, NaN counted as +inf.
-fn repaired_cost(problem: &dyn Problem, x: &mut [f64]) -> f64 {
+/// Repair x in place and return its cost below `bound` (see
+/// [`Problem::cost_below`]), NaN counted as +inf.
+fn repaired_cost(problem: &dyn Problem, x: &mut [f64], bound: f64) -> f64 {
     problem.repair(x);
-    let f = problem.cost(x);
+    let f = problem.cost_below(x, bound);
     if f.is_nan() {
         f64::INFINITY
     } else {
@@ -105,11 +115,25 @@ impl<'a> Evaluator<'a> {
     /// Repair x in place and return its cost; None once the budget is spent
     /// (x is then left as it was).
     pub fn eval(&mut self, x: &mut [f64]) -> Option<f64> {
+        self.eval_below(x, f64::INFINITY)
+    }
+
+    /// [`Evaluator::eval`] for a candidate that matters only if it costs
+    /// less than `bound`: the cost is exact when below it, otherwise some
+    /// value from `bound` up (see [`Problem::cost_below`]). Such an
+    /// evaluation counts like any other.
+    pub fn eval_below(&mut self, x: &mut [f64], bound: f64) -> Option<f64> {
         if self.evals >= self.budget {
             return None;
         }
-        let f = repaired_cost(self.problem, x);
+        let f = repaired_cost(self.problem, x, self.bound(bound));
         self.record(x, f)
+    }
+
+    /// `bound` raised to the best cost so far, so that a cost cut short
+    /// can never pass for a new best.
+    fn bound(&self, bound: f64) -> f64 {
+        crate::fastmath::at_least(bound, self.best)
     }
 
     /// True when [`Evaluator::cost_two`] runs on two threads: looking a
@@ -121,13 +145,16 @@ impl<'a> Evaluator<'a> {
     /// Repair and cost two points, on two threads when the run has a
     /// helper, without counting either: the optimizer then counts each with
     /// [`Evaluator::record`], in the order a one-at-a-time run would have
-    /// evaluated them, or drops it. Results are those of [`Evaluator::eval`].
-    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64]) -> (f64, f64) {
+    /// evaluated them, or drops it. Results are those of
+    /// [`Evaluator::eval_below`] with the two bounds (infinite for exact
+    /// costs).
+    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64], bounds: [f64; 2]) -> (f64, f64) {
+        let bounds = bounds.map(|b| self.bound(b));
         match self.helper {
-            Some(h) => h.cost_two(self.problem, a, b),
+            Some(h) => h.cost_two(self.problem, [a, b], bounds),
             None => (
-                repaired_cost(self.problem, a),
-                repaired_cost(self.problem, b),
+                repaired_cost(self.problem, a, bounds[0]),
+                repaired_cost(self.problem, b, bounds[1]),
             ),
         }
     }
@@ -326,10 +353,13 @@ pub(crate) mod testing {
     use super::Problem;
 
     /// Sphere function sum (x - shift)^2 on [-lim, lim]^n.
+    #[derive(Clone)]
     pub struct Sphere {
         pub shift: f64,
         pub lower: Vec<f64>,
         pub upper: Vec<f64>,
+        /// Whether `cost_below` stops summing once the sum reaches the bound.
+        pub stops_early: bool,
     }
 
     impl Sphere {
@@ -338,6 +368,7 @@ pub(crate) mod testing {
                 shift,
                 lower: vec![-lim; n],
                 upper: vec![lim; n],
+                stops_early: false,
             }
         }
     }
@@ -355,17 +386,36 @@ pub(crate) mod testing {
         fn cost(&self, x: &[f64]) -> f64 {
             x.iter().map(|v| (v - self.shift).powi(2)).sum()
         }
+        fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
+            if !self.stops_early {
+                return self.cost(x);
+            }
+            let mut sum = 0.0;
+            for v in x {
+                sum += (v - self.shift).powi(2);
+                if sum >= bound {
+                    break;
+                }
+            }
+            sum
+        }
     }
 
-    /// Runs `make()` with and without a helper thread and checks that the
-    /// traces, best points and generator states agree to the bit (odd
-    /// budgets end runs between the two halves of a pair).
-    pub fn check_helper_changes_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
+    /// Runs `make()` one point at a time on the plain sphere, then with a
+    /// helper thread, with a sphere that stops costing a point once it is
+    /// sure to lose, and with both, and checks that the traces, best
+    /// points and generator states agree to the bit (odd budgets end runs
+    /// between the two halves of a pair).
+    pub fn check_shortcuts_change_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
         use rand::RngCore;
-        let p = Sphere::new(6, 23.7, 100.0);
+        let exact = Sphere::new(6, 23.7, 100.0);
+        let stopping = Sphere {
+            stops_early: true,
+            ..exact.clone()
+        };
         for budget in [301, 1000, 2001] {
             for seed in 1..=3 {
-                let go = |helped: bool| {
+                let go = |p: &Sphere, helped: bool| {
                     let mut opt = make();
                     let mut r = super::rng(seed);
                     let run = if helped {
@@ -375,28 +425,31 @@ pub(crate) mod testing {
                     };
                     let res = run(
                         opt.as_mut(),
-                        &p,
+                        p,
                         budget,
                         &mut r,
                         &mut |_: usize, _: u64, _: f64| {},
                     );
                     (res, r.next_u64())
                 };
-                let ((a, ra), (b, rb)) = (go(false), go(true));
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                let name = make().name();
-                assert_eq!(
-                    bits(&a.best_x),
-                    bits(&b.best_x),
-                    "{name} budget {budget} seed {seed}"
-                );
-                assert_eq!(bits(&a.trace), bits(&b.trace), "{name}");
-                assert_eq!(bits(&a.convergence), bits(&b.convergence), "{name}");
-                assert_eq!(
-                    (a.evals, a.iterations, ra),
-                    (b.evals, b.iterations, rb),
-                    "{name}"
-                );
+                let (a, ra) = go(&exact, false);
+                for (p, helped) in [(&exact, true), (&stopping, false), (&stopping, true)] {
+                    let (b, rb) = go(p, helped);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let name = make().name();
+                    let how = format!(
+                        "{name} budget {budget} seed {seed} helper {helped} early {}",
+                        p.stops_early
+                    );
+                    assert_eq!(bits(&a.best_x), bits(&b.best_x), "{how}");
+                    assert_eq!(bits(&a.trace), bits(&b.trace), "{how}");
+                    assert_eq!(bits(&a.convergence), bits(&b.convergence), "{how}");
+                    assert_eq!(
+                        (a.evals, a.iterations, ra),
+                        (b.evals, b.iterations, rb),
+                        "{how}"
+                    );
+                }
             }
         }
     }

@@ -1,6 +1,7 @@
 //! The hunt loop DOA and IDOA share: each dhole in turn chooses to explore
 //! or to hunt (one draw), a hunt counts an evaluation of the prey, and the
-//! dhole's move is built, costed, counted and selected.
+//! dhole's move is built, costed, counted and selected. A move is costed
+//! exactly only when it can change something (see [`Pack::bound`]).
 //!
 //! With a helper thread the next dhole's move is built and costed together
 //! with this one's and counted after it, and built again when this one's
@@ -31,6 +32,9 @@ pub trait Pack {
         trial: &mut [f64],
         rng: &mut Rng,
     ) -> Reads;
+    /// The cost a move of dhole i must beat to change anything; a move
+    /// costing at least this much is only counted.
+    fn bound(&self, i: usize) -> f64;
     /// Greedy selection of move x of cost f for dhole i; true if x
     /// replaced the dhole.
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool;
@@ -62,14 +66,16 @@ pub fn hunt(
         let b_hunts = ahead && pack.hunts(rng);
         if !ahead || (b_hunts && f_prey.is_none()) {
             *rng = before;
-            let Some(f) = ev.eval(a) else { return false };
+            let Some(f) = ev.eval_below(a, pack.bound(i)) else {
+                return false;
+            };
             pack.select(i, a, f);
             i += 1;
             continue;
         }
         let decided = rng.clone();
         let reads = pack.build(i + 1, b_hunts, f_prey, b, rng);
-        let (fa, fb) = ev.cost_two(a, b);
+        let (fa, fb) = ev.cost_two(a, b, [pack.bound(i), pack.bound(i + 1)]);
         if ev.record(a, fa).is_none() {
             *rng = before;
             return false;

@@ -158,8 +158,10 @@ impl Optimizer for Pso {
         let mut i = 0;
         while i < n {
             self.fly(i, w, rng);
+            // A particle's cost matters only when it beats its own best.
             if !(ev.has_helper() && i + 1 < n) {
-                let Some(f) = ev.eval(&mut self.x[i * d..(i + 1) * d]) else {
+                let row = &mut self.x[i * d..(i + 1) * d];
+                let Some(f) = ev.eval_below(row, self.pbest_f[i]) else {
                     return;
                 };
                 self.remember(i, f);
@@ -174,7 +176,7 @@ impl Optimizer for Pso {
             self.saved_v.copy_from_slice(&self.v[next.clone()]);
             self.fly(i + 1, w, rng);
             let (xa, xb) = self.x[i * d..(i + 2) * d].split_at_mut(d);
-            let (fa, fb) = ev.cost_two(xa, xb);
+            let (fa, fb) = ev.cost_two(xa, xb, [self.pbest_f[i], self.pbest_f[i + 1]]);
             let counted = ev.record(xa, fa).is_some();
             if !counted || self.remember(i, fa) {
                 *rng = before;
@@ -247,9 +249,9 @@ mod tests {
     use crate::optim::testing::check_on_spheres;
 
     #[test]
-    fn helper_thread_changes_nothing_but_the_time() {
+    fn helper_thread_and_early_stops_change_nothing() {
         for population in [3, 30] {
-            crate::optim::testing::check_helper_changes_nothing(|| {
+            crate::optim::testing::check_shortcuts_change_nothing(|| {
                 Box::new(Pso::new(PsoOptions {
                     population,
                     ..Default::default()
