@@ -98,9 +98,8 @@ pub struct Doa {
     pop: Vec<Vec<f64>>,
     fit: Vec<f64>,
     cand_best: Vec<f64>,
-    trial: Vec<f64>,
-    /// The next dhole's move, built while `trial` is costed.
-    ahead: Vec<f64>,
+    /// Buffers for the moves of a hunt.
+    moves: pack::Moves,
     prey: Vec<f64>,
     /// Scratch copy of the prey for its evaluation (repair changes it).
     prey_scratch: Vec<f64>,
@@ -115,8 +114,7 @@ impl Doa {
             pop: Vec::new(),
             fit: Vec::new(),
             cand_best: Vec::new(),
-            trial: Vec::new(),
-            ahead: Vec::new(),
+            moves: pack::Moves::default(),
             prey: Vec::new(),
             prey_scratch: Vec::new(),
         }
@@ -140,8 +138,7 @@ impl Optimizer for Doa {
             return;
         }
         self.cand_best = self.pop[argmin(&self.fit)].clone();
-        self.trial = vec![0.0; lo.len()];
-        self.ahead = vec![0.0; lo.len()];
+        self.moves = pack::Moves::new(lo.len());
         self.prey = vec![0.0; lo.len()];
         self.prey_scratch = vec![0.0; lo.len()];
     }
@@ -160,10 +157,7 @@ impl Optimizer for Doa {
         for ((p, g), l) in self.prey.iter_mut().zip(ev.best_x()).zip(local) {
             *p = 0.5 * (g + l);
         }
-        let (mut a, mut b) = (
-            std::mem::take(&mut self.trial),
-            std::mem::take(&mut self.ahead),
-        );
+        let mut moves = std::mem::take(&mut self.moves);
         let mut round = Round {
             doa: self,
             c,
@@ -171,8 +165,8 @@ impl Optimizer for Doa {
             ps,
             iter_best: f64::INFINITY,
         };
-        pack::hunt(&mut round, ev, rng, &mut a, &mut b);
-        (self.trial, self.ahead) = (a, b);
+        pack::hunt(&mut round, ev, rng, &mut moves);
+        self.moves = moves;
     }
 }
 

@@ -1,82 +1,95 @@
-//! A second thread that evaluates one point while the optimizer's thread
-//! evaluates another, for optimizers that can look one candidate ahead
-//! (see [`super::Evaluator::cost_two`]).
+//! A second thread that costs points alongside the optimizer's thread, for
+//! optimizers that can build several candidates before they need any of
+//! their costs (see [`super::Evaluator::cost_all`]).
 //!
-//! An evaluation takes a few microseconds, far less than waking a parked
-//! thread, so the helper spins while it waits (yielding the core after a
-//! while) and hands work over through one atomic state word. If the helper
-//! has not picked a job up by the time the caller's own evaluation is done
-//! (it was descheduled, say), the caller takes the job back and does it
-//! itself: a busy machine costs time, never results. Each point is repaired and costed exactly as
-//! [`super::Evaluator::eval`] would, on whichever thread.
+//! The caller hands over a batch of points; both threads take the next
+//! uncosted one until none is left, so the work is shared however long each
+//! evaluation takes (a candidate that stops early is quick). An evaluation
+//! takes microseconds, far less than waking a parked thread, so the helper
+//! spins while it waits (yielding the core after a while). Points are
+//! claimed through one atomic word that also names the batch, so a helper
+//! that was descheduled can never take a point of a later batch, and the
+//! caller waits only for points the helper has actually started: a busy
+//! machine costs time, never results. Each point is repaired and costed
+//! exactly as [`super::Evaluator::eval_below`] would, on whichever thread.
 
 use super::{repaired_cost, Problem};
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::any::Any;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-const IDLE: u32 = 0;
-const JOB: u32 = 1;
-const BUSY: u32 = 2;
-const DONE: u32 = 3;
-const QUIT: u32 = 4;
-const FAILED: u32 = 5;
+/// Most points in one batch.
+pub const MAX_BATCH: usize = 16;
 
-/// The point handed over, its bound and its cost, guarded by `state`.
-pub struct Helper {
-    state: AtomicU32,
+/// One point of a batch: repaired in place, costed below its bound.
+struct Slot {
     x: Mutex<Vec<f64>>,
     bound: AtomicU64,
     cost: AtomicU64,
 }
 
+/// The batch being costed, shared by the caller and the helper thread.
+pub struct Helper {
+    slots: Vec<Slot>,
+    /// Batch number (high 32 bits), its size (next 16) and the next point
+    /// to claim (low 16).
+    work: AtomicU64,
+    /// Points of the current batch costed so far.
+    done: AtomicUsize,
+    quit: AtomicBool,
+    /// What the helper's evaluation panicked with, for the caller to raise.
+    failure: Mutex<Option<Box<dyn Any + Send>>>,
+    failed: AtomicBool,
+}
+
+/// Batch number, size and next point packed into a claim word.
+fn word(batch: u64, len: usize, next: usize) -> u64 {
+    batch << 32 | (len as u64) << 16 | next as u64
+}
+
 impl Helper {
     /// A helper for points of dimension `dim`; start it with [`Helper::serve`].
     pub fn new(dim: usize) -> Helper {
-        Helper {
-            state: AtomicU32::new(IDLE),
+        let slot = || Slot {
             x: Mutex::new(vec![0.0; dim]),
             bound: AtomicU64::new(0),
             cost: AtomicU64::new(0),
+        };
+        Helper {
+            slots: (0..MAX_BATCH).map(|_| slot()).collect(),
+            work: AtomicU64::new(0),
+            done: AtomicUsize::new(0),
+            quit: AtomicBool::new(false),
+            failure: Mutex::new(None),
+            failed: AtomicBool::new(false),
         }
     }
 
-    /// The helper thread's loop: evaluate what is handed over until
-    /// [`Helper::stop`].
+    /// The helper thread's loop: cost points of each batch handed over
+    /// until [`Helper::stop`].
     pub fn serve(&self, problem: &dyn Problem) {
         let mut idle = Backoff::default();
-        loop {
-            match self.state.load(Ordering::Acquire) {
-                QUIT => return,
-                JOB if self.claim(BUSY) => {
-                    let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        let bound = f64::from_bits(self.bound.load(Ordering::Relaxed));
-                        repaired_cost(problem, &mut self.lock(), bound)
-                    }));
-                    let Ok(f) = f else {
-                        // The caller re-raises it rather than wait forever.
-                        self.state.store(FAILED, Ordering::Release);
-                        return;
-                    };
-                    self.cost.store(f.to_bits(), Ordering::Relaxed);
-                    let done = self.state.compare_exchange(
-                        BUSY,
-                        DONE,
-                        Ordering::Release,
-                        Ordering::Relaxed,
-                    );
-                    if done.is_err() {
-                        return; // stopped while it worked (the caller panicked)
-                    }
-                    idle = Backoff::default();
-                }
-                _ => idle.wait(),
+        while !self.quit.load(Ordering::Acquire) {
+            let Some(k) = self.claim() else {
+                idle.wait();
+                continue;
+            };
+            let job = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                self.cost_slot(problem, k)
+            }));
+            if let Err(e) = job {
+                // The caller raises it rather than wait forever.
+                *self.failure.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+                self.failed.store(true, Ordering::Release);
+                return;
             }
+            idle = Backoff::default();
         }
     }
 
     /// Ask the helper thread to return from [`Helper::serve`].
     pub fn stop(&self) {
-        self.state.store(QUIT, Ordering::Release);
+        self.quit.store(true, Ordering::Release);
     }
 
     /// A guard that calls [`Helper::stop`] when dropped.
@@ -84,45 +97,80 @@ impl Helper {
         Stopper(self)
     }
 
-    /// Repair and cost `a` here and `b` on the helper thread (or here too,
-    /// when the helper is late), each below its bound (see
-    /// [`Problem::cost_below`]); both repaired in place.
-    pub fn cost_two(
+    /// Repair and cost each point below its bound (see
+    /// [`Problem::cost_below`]), on this thread and the helper's, into
+    /// `costs`; the points are repaired in place.
+    ///
+    /// # Panics
+    /// With more than [`MAX_BATCH`] points, or with the panic of an
+    /// evaluation on either thread.
+    pub fn cost_all(
         &self,
         problem: &dyn Problem,
-        [a, b]: [&mut [f64]; 2],
-        [bound_a, bound_b]: [f64; 2],
-    ) -> (f64, f64) {
-        self.lock().copy_from_slice(b);
-        self.bound.store(bound_b.to_bits(), Ordering::Relaxed);
-        self.state.store(JOB, Ordering::Release);
-        let fa = repaired_cost(problem, a, bound_a);
-        if self.claim(IDLE) {
-            // Not started: take it back.
-            return (fa, repaired_cost(problem, b, bound_b));
+        points: &mut [&mut [f64]],
+        bounds: &[f64],
+        costs: &mut [f64],
+    ) {
+        let n = points.len();
+        assert!(n <= MAX_BATCH && bounds.len() == n && costs.len() == n);
+        for ((slot, x), bound) in self.slots.iter().zip(points.iter()).zip(bounds) {
+            slot.x().copy_from_slice(x);
+            slot.bound.store(bound.to_bits(), Ordering::Relaxed);
+        }
+        self.done.store(0, Ordering::Relaxed);
+        let batch = (self.work.load(Ordering::Relaxed) >> 32) + 1;
+        self.work.store(word(batch, n, 0), Ordering::Release);
+        while let Some(k) = self.claim() {
+            self.cost_slot(problem, k);
         }
         let mut late = Backoff::default();
+        while self.done.load(Ordering::Acquire) < n {
+            if self.failed.load(Ordering::Acquire) {
+                let e = self
+                    .failure
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .take();
+                std::panic::resume_unwind(e.unwrap_or_else(|| Box::new("helper failed")));
+            }
+            late.wait();
+        }
+        for ((slot, x), f) in self.slots.iter().zip(points.iter_mut()).zip(costs) {
+            x.copy_from_slice(&slot.x());
+            *f = f64::from_bits(slot.cost.load(Ordering::Relaxed));
+        }
+    }
+
+    /// Take the next uncosted point of the current batch, if any.
+    fn claim(&self) -> Option<usize> {
+        let mut w = self.work.load(Ordering::Acquire);
         loop {
-            match self.state.load(Ordering::Acquire) {
-                DONE => break,
-                FAILED => panic!("evaluating a point on the helper thread panicked"),
-                _ => late.wait(),
+            let (len, next) = ((w >> 16) as usize & 0xffff, w as usize & 0xffff);
+            if next >= len {
+                return None;
+            }
+            match self
+                .work
+                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return Some(next),
+                Err(now) => w = now,
             }
         }
-        b.copy_from_slice(&self.lock());
-        let fb = f64::from_bits(self.cost.load(Ordering::Relaxed));
-        self.state.store(IDLE, Ordering::Release);
-        (fa, fb)
     }
 
-    /// Move a pending job to `next`; false when it is no longer pending.
-    fn claim(&self, next: u32) -> bool {
-        self.state
-            .compare_exchange(JOB, next, Ordering::AcqRel, Ordering::Acquire)
-            .is_ok()
+    /// Repair and cost point k of the batch and count it done.
+    fn cost_slot(&self, problem: &dyn Problem, k: usize) {
+        let slot = &self.slots[k];
+        let bound = f64::from_bits(slot.bound.load(Ordering::Relaxed));
+        let f = repaired_cost(problem, &mut slot.x(), bound);
+        slot.cost.store(f.to_bits(), Ordering::Relaxed);
+        self.done.fetch_add(1, Ordering::Release);
     }
+}
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
+impl Slot {
+    fn x(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
         // Nothing can panic while the lock is held but the problem's own
         // code; its data is then still a plain vector of numbers.
         self.x.lock().unwrap_or_else(|e| e.into_inner())
@@ -165,30 +213,41 @@ mod tests {
     use super::*;
     use crate::optim::testing::Sphere;
 
-    #[test]
-    fn a_job_nobody_serves_is_taken_back() {
-        let p = Sphere::new(3, 1.0, 10.0);
-        let h = Helper::new(3);
-        let (mut a, mut b) = ([1.0, 2.0, 3.0], [20.0, 1.0, 1.0]);
-        let (fa, fb) = h.cost_two(&p, [&mut a, &mut b], [f64::INFINITY; 2]);
-        assert_eq!((fa, fb), (5.0, 81.0));
-        // b was repaired (clamped into the box) in place.
-        assert_eq!(b, [10.0, 1.0, 1.0]);
+    /// Costs `points` as one batch with infinite bounds.
+    fn cost_all(h: &Helper, p: &dyn Problem, points: &mut [Vec<f64>]) -> Vec<f64> {
+        let mut refs: Vec<&mut [f64]> = points.iter_mut().map(|x| &mut x[..]).collect();
+        let mut costs = vec![0.0; refs.len()];
+        h.cost_all(p, &mut refs, &vec![f64::INFINITY; costs.len()], &mut costs);
+        costs
     }
 
     #[test]
-    fn a_served_job_comes_back_repaired_and_costed() {
+    fn a_batch_nobody_serves_is_costed_by_the_caller() {
+        let p = Sphere::new(3, 1.0, 10.0);
+        let h = Helper::new(3);
+        let mut points = vec![vec![1.0, 2.0, 3.0], vec![20.0, 1.0, 1.0]];
+        assert_eq!(cost_all(&h, &p, &mut points), [5.0, 81.0]);
+        // The second was repaired (clamped into the box) in place.
+        assert_eq!(points[1], [10.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn served_batches_come_back_repaired_and_costed() {
         let p = Sphere::new(3, 1.0, 10.0);
         let h = Helper::new(3);
         std::thread::scope(|s| {
             s.spawn(|| h.serve(&p));
             let _stop = h.stopper();
-            for k in 0..1000 {
-                let v = k as f64 * 0.01;
-                let (mut a, mut b) = ([v, 0.0, 0.0], [0.0, -20.0 - v, 0.0]);
-                let (fa, fb) = h.cost_two(&p, [&mut a, &mut b], [f64::INFINITY; 2]);
-                assert_eq!(fa, p.cost(&[v, 0.0, 0.0]));
-                assert_eq!((fb, b), (123.0, [0.0, -10.0, 0.0]));
+            for k in 0..2000 {
+                let n = 1 + k % MAX_BATCH;
+                let v = (k % 1000) as f64 * 0.01;
+                let mut points: Vec<Vec<f64>> =
+                    (0..n).map(|j| vec![v, -20.0 - j as f64, 0.0]).collect();
+                let costs = cost_all(&h, &p, &mut points);
+                for (x, f) in points.iter().zip(costs) {
+                    assert_eq!(x, &[v, -10.0, 0.0]);
+                    assert_eq!(f, p.cost(&[v, -10.0, 0.0]));
+                }
             }
         });
     }
@@ -215,36 +274,31 @@ mod tests {
         }
     }
 
-    #[test]
-    #[should_panic(expected = "on the helper thread panicked")]
-    fn a_panic_on_the_helper_reaches_the_caller() {
-        within_10s(|| {
+    /// One point panics, the other is slow: whichever thread takes the
+    /// panicking one, the caller raises its panic and nothing hangs (the
+    /// helper's panic is raised when the caller waits for it; the caller's
+    /// own ends the run while the helper is still busy).
+    fn a_panic_reaches_the_caller(points: [f64; 2]) {
+        within_10s(move || {
             let h = Helper::new(1);
             std::thread::scope(|s| {
                 s.spawn(|| h.serve(&Fragile));
                 let _stop = h.stopper();
-                // The caller's own point is slow, so the helper has long taken
-                // (and panicked on) the other one when the caller looks.
-                let (mut a, mut b) = ([-1.0], [9.0]);
-                h.cost_two(&Fragile, [&mut a, &mut b], [f64::INFINITY; 2]);
+                cost_all(&h, &Fragile, &mut points.map(|v| vec![v]));
             });
         });
     }
 
     #[test]
     #[should_panic(expected = "fragile cost")]
-    fn a_panic_on_the_caller_while_the_helper_works_does_not_hang() {
-        within_10s(|| {
-            let h = Helper::new(1);
-            std::thread::scope(|s| {
-                s.spawn(|| h.serve(&Fragile));
-                let _stop = h.stopper();
-                // The helper is still busy with the slow point when the
-                // caller's own point panics; the scope must still end.
-                let (mut a, mut b) = ([9.0], [-1.0]);
-                h.cost_two(&Fragile, [&mut a, &mut b], [f64::INFINITY; 2]);
-            });
-        });
+    fn a_panic_on_either_thread_reaches_the_caller() {
+        a_panic_reaches_the_caller([-1.0, 9.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "fragile cost")]
+    fn a_panic_on_either_thread_reaches_the_caller_in_either_order() {
+        a_panic_reaches_the_caller([9.0, -1.0]);
     }
 
     /// Runs `f` on a thread of its own and fails after 10 s (a hang is the

@@ -170,9 +170,8 @@ pub struct Idoa {
     archive: Vec<f64>,
     /// Scratch copy of the prey for its evaluation (repair changes it).
     prey_scratch: Vec<f64>,
-    trial: Vec<f64>,
-    /// The next individual's move, built while `trial` is costed.
-    ahead: Vec<f64>,
+    /// Buffers for the moves of a hunt.
+    moves: pack::Moves,
     prey: Vec<f64>,
     span: Vec<f64>,
 }
@@ -187,8 +186,7 @@ impl Idoa {
             chaos: Vec::new(),
             archive: Vec::new(),
             prey_scratch: Vec::new(),
-            trial: Vec::new(),
-            ahead: Vec::new(),
+            moves: pack::Moves::default(),
             prey: Vec::new(),
             span: Vec::new(),
         }
@@ -327,8 +325,7 @@ impl Optimizer for Idoa {
             .map(|_| Logistic::new(rng, self.opts.burn_in))
             .collect();
         self.archive.extend_from_slice(&self.pop[argmin(&self.fit)]);
-        self.trial = vec![0.0; d];
-        self.ahead = vec![0.0; d];
+        self.moves = pack::Moves::new(d);
         self.prey_scratch = vec![0.0; d];
         self.prey = vec![0.0; d];
     }
@@ -359,10 +356,7 @@ impl Optimizer for Idoa {
         }
         super::clamp(&mut self.prey, ev.problem().lower(), ev.problem().upper());
 
-        let (mut a, mut b) = (
-            std::mem::take(&mut self.trial),
-            std::mem::take(&mut self.ahead),
-        );
+        let mut moves = std::mem::take(&mut self.moves);
         let mut round = Round {
             idoa: self,
             c,
@@ -370,8 +364,8 @@ impl Optimizer for Idoa {
             pmn,
             ps,
         };
-        let finished = pack::hunt(&mut round, ev, rng, &mut a, &mut b);
-        (self.trial, self.ahead) = (a, b);
+        let finished = pack::hunt(&mut round, ev, rng, &mut moves);
+        self.moves = moves;
         if !finished {
             return;
         }

@@ -136,27 +136,40 @@ impl<'a> Evaluator<'a> {
         crate::fastmath::at_least(bound, self.best)
     }
 
-    /// True when [`Evaluator::cost_two`] runs on two threads: looking a
-    /// candidate ahead then pays.
+    /// True when [`Evaluator::cost_all`] runs on two threads: building
+    /// candidates ahead then pays.
     pub fn has_helper(&self) -> bool {
         self.helper.is_some()
     }
 
-    /// Repair and cost two points, on two threads when the run has a
-    /// helper, without counting either: the optimizer then counts each with
-    /// [`Evaluator::record`], in the order a one-at-a-time run would have
-    /// evaluated them, or drops it. Results are those of
-    /// [`Evaluator::eval_below`] with the two bounds (infinite for exact
-    /// costs).
-    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64], bounds: [f64; 2]) -> (f64, f64) {
-        let bounds = bounds.map(|b| self.bound(b));
-        match self.helper {
-            Some(h) => h.cost_two(self.problem, [a, b], bounds),
-            None => (
-                repaired_cost(self.problem, a, bounds[0]),
-                repaired_cost(self.problem, b, bounds[1]),
-            ),
+    /// Repair and cost points (at most [`helper::MAX_BATCH`]) into `costs`,
+    /// on two threads when the run has a helper, without counting any: the
+    /// optimizer then counts each with [`Evaluator::record`], in the order
+    /// a one-at-a-time run would have evaluated them, or drops it. Results
+    /// are those of [`Evaluator::eval_below`] with the bounds (infinite for
+    /// exact costs).
+    pub fn cost_all(&self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
+        let mut raised = [0.0; helper::MAX_BATCH];
+        let raised = &mut raised[..points.len()];
+        for (r, &b) in raised.iter_mut().zip(bounds) {
+            *r = self.bound(b);
         }
+        let raised = &*raised;
+        match self.helper {
+            Some(h) if points.len() > 1 => h.cost_all(self.problem, points, raised, costs),
+            _ => {
+                for ((x, &b), f) in points.iter_mut().zip(raised).zip(costs) {
+                    *f = repaired_cost(self.problem, x, b);
+                }
+            }
+        }
+    }
+
+    /// [`Evaluator::cost_all`] for two points.
+    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64], bounds: [f64; 2]) -> (f64, f64) {
+        let mut costs = [0.0; 2];
+        self.cost_all(&mut [a, b], &bounds, &mut costs);
+        (costs[0], costs[1])
     }
 
     /// Count the evaluation of (repaired) x with cost f; None once the

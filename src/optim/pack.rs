@@ -40,19 +40,53 @@ pub trait Pack {
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool;
 }
 
-/// Every dhole of `pack` in turn, with `a` and `b` as move buffers; false
-/// when the budget ran out.
-pub fn hunt(
-    pack: &mut impl Pack,
-    ev: &mut Evaluator,
-    rng: &mut Rng,
-    a: &mut [f64],
-    b: &mut [f64],
-) -> bool {
+/// Most moves built ahead of their costs (with a helper thread).
+const WINDOW: usize = 8;
+
+/// Buffers for the moves [`hunt`] builds ahead.
+#[derive(Debug, Default)]
+pub struct Moves {
+    rows: Vec<f64>,
+    dim: usize,
+}
+
+impl Moves {
+    /// Room for the moves of points of dimension `dim`.
+    pub fn new(dim: usize) -> Moves {
+        Moves {
+            rows: vec![0.0; WINDOW * dim],
+            dim,
+        }
+    }
+}
+
+/// A move built ahead: its choice, what it read, its bound, and the
+/// generator after its choice and after its build.
+#[derive(Clone)]
+struct Built {
+    hunts: bool,
+    reads: Reads,
+    bound: f64,
+    decided: Rng,
+    built: Rng,
+}
+
+/// Every dhole of `pack` in turn; false when the budget ran out.
+///
+/// With a helper thread the moves of up to [`WINDOW`] dholes are built
+/// first and costed on both threads, then counted and selected in order.
+/// A move built from a row that an earlier move of the window replaced is
+/// dropped, with the moves after it, and built again: the draws,
+/// evaluation counts and replacements are those of one move at a time.
+pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut Moves) -> bool {
     let n = pack.size();
+    let window = if ev.has_helper() { WINDOW } else { 1 };
+    let dim = moves.dim;
     let mut f_prey: Option<f64> = None;
     let mut i = 0;
     while i < n {
+        // The first move's choice, and the prey's count for a hunt, come
+        // before anything else, as one at a time.
         let hunts = pack.hunts(rng);
         if hunts {
             let Some(f) = pack.count_prey(ev, f_prey) else {
@@ -60,42 +94,69 @@ pub fn hunt(
             };
             f_prey = Some(f);
         }
-        pack.build(i, hunts, f_prey, a, rng);
-        let before = rng.clone();
-        let ahead = ev.has_helper() && i + 1 < n;
-        let b_hunts = ahead && pack.hunts(rng);
-        if !ahead || (b_hunts && f_prey.is_none()) {
-            *rng = before;
-            let Some(f) = ev.eval_below(a, pack.bound(i)) else {
-                return false;
-            };
-            pack.select(i, a, f);
-            i += 1;
-            continue;
-        }
         let decided = rng.clone();
-        let reads = pack.build(i + 1, b_hunts, f_prey, b, rng);
-        let (fa, fb) = ev.cost_two(a, b, [pack.bound(i), pack.bound(i + 1)]);
-        if ev.record(a, fa).is_none() {
-            *rng = before;
-            return false;
-        }
-        if pack.select(i, a, fa) && reads.contains(&Some(i)) {
-            *rng = before;
-            i += 1;
-            continue;
-        }
-        if b_hunts && pack.count_prey(ev, f_prey).is_none() {
-            // One at a time the run stops at this prey count, before the
-            // rest of the move's draws.
-            *rng = decided;
-            return false;
-        }
-        let Some(fb) = ev.record(b, fb) else {
-            return false;
+        let mut rows = moves.rows.chunks_exact_mut(dim);
+        let mut points: [&mut [f64]; WINDOW] =
+            std::array::from_fn(|_| rows.next().unwrap_or_default());
+        let reads = pack.build(i, hunts, f_prey, points[0], rng);
+        let first = Built {
+            hunts,
+            reads,
+            bound: pack.bound(i),
+            decided,
+            built: rng.clone(),
         };
-        pack.select(i + 1, b, fb);
-        i += 2;
+        let mut plan: [Built; WINDOW] = std::array::from_fn(|_| first.clone());
+        let mut len = 1;
+        // Further moves, up to one that would hunt before the prey is
+        // costed (that count must come first).
+        while len < window && i + len < n {
+            let before = rng.clone();
+            let hunts = pack.hunts(rng);
+            if hunts && f_prey.is_none() {
+                *rng = before;
+                break;
+            }
+            let decided = rng.clone();
+            let reads = pack.build(i + len, hunts, f_prey, points[len], rng);
+            plan[len] = Built {
+                hunts,
+                reads,
+                bound: pack.bound(i + len),
+                decided,
+                built: rng.clone(),
+            };
+            len += 1;
+        }
+        let mut bounds = [0.0; WINDOW];
+        for (b, m) in bounds.iter_mut().zip(&plan[..len]) {
+            *b = m.bound;
+        }
+        let mut costs = [0.0; WINDOW];
+        ev.cost_all(&mut points[..len], &bounds[..len], &mut costs[..len]);
+        let mut j = 0;
+        while j < len {
+            let m = &plan[j];
+            if j > 0 && m.hunts && pack.count_prey(ev, f_prey).is_none() {
+                // One at a time the run stops at this prey count, before
+                // the move's draws.
+                *rng = m.decided.clone();
+                return false;
+            }
+            if ev.record(points[j], costs[j]).is_none() {
+                *rng = m.built.clone();
+                return false;
+            }
+            if pack.select(i + j, points[j], costs[j]) {
+                let row = Some(i + j);
+                if let Some(k) = (j + 1..len).find(|&k| plan[k].reads.contains(&row)) {
+                    len = k;
+                }
+            }
+            j += 1;
+        }
+        *rng = plan[len - 1].built.clone();
+        i += len;
     }
     true
 }
