@@ -29,7 +29,7 @@
 //! drawn; buffers are flat and reused, and the Gaussian draws use the
 //! Marsaglia polar method (two normals per accepted pair, one kept spare).
 
-use super::{Evaluator, Optimizer, Rng};
+use super::{Evaluator, Optimizer, Rng, WINDOW};
 use rand::Rng as _;
 
 /// ACO_R settings; `Default` is Socha & Dorigo's published setting with
@@ -262,30 +262,28 @@ impl Optimizer for Aco {
         let d = self.dim;
         self.new_f.clear();
         let bound = self.entry_bound();
+        // Samples are drawn a window at a time (one without a helper
+        // thread), costed together and counted in order.
+        let window = if ev.has_helper() { WINDOW } else { 1 };
         let mut a = 0;
         while a < self.opts.samples {
-            self.sample_into(a, rng);
-            if !(ev.has_helper() && a + 1 < self.opts.samples) {
-                let Some(f) = ev.eval_below(&mut self.new[a * d..(a + 1) * d], bound) else {
-                    break;
-                };
-                self.new_f.push(f);
-                a += 1;
-                continue;
+            let k = window.min(self.opts.samples - a);
+            let mut after: [(Rng, Option<f64>); WINDOW] =
+                std::array::from_fn(|_| (rng.clone(), None));
+            for (j, state) in after.iter_mut().enumerate().take(k) {
+                self.sample_into(a + j, rng);
+                *state = (rng.clone(), self.spare_normal);
             }
-            // Two samples costed at once (on two threads), counted in order.
-            let before = (rng.clone(), self.spare_normal);
-            self.sample_into(a + 1, rng);
-            let (x, y) = self.new[a * d..(a + 2) * d].split_at_mut(d);
-            let (fx, fy) = ev.cost_two(x, y, [bound; 2]);
-            if ev.record(x, fx).is_none() {
-                (*rng, self.spare_normal) = before;
+            let mut costs = [0.0; WINDOW];
+            let rows = &mut self.new[a * d..(a + k) * d];
+            let counted = ev.eval_rows(rows, d, bound, &mut costs[..k]);
+            self.new_f.extend_from_slice(&costs[..counted]);
+            if counted < k {
+                // One at a time the run stops after this sample's draws.
+                (*rng, self.spare_normal) = after[counted].clone();
                 break;
             }
-            self.new_f.push(fx);
-            let Some(fy) = ev.record(y, fy) else { break };
-            self.new_f.push(fy);
-            a += 2;
+            a += k;
         }
         let m = self.new_f.len();
         self.merge(m);

@@ -22,7 +22,7 @@
 //! Populations live in two flat buffers (N x d) swapped each generation, so
 //! the hot loop allocates nothing.
 
-use super::{argmin, Evaluator, Optimizer, Rng};
+use super::{argmin, Evaluator, Optimizer, Rng, WINDOW};
 use rand::Rng as _;
 
 /// GA settings; `Default` is the paper's Table 1 with N = 50.
@@ -146,51 +146,51 @@ impl Optimizer for Ga {
         let elite = argmin(&self.fit);
         self.next[..d].copy_from_slice(&self.pop[elite * d..(elite + 1) * d]);
         self.next_fit[0] = self.fit[elite];
+        // Children are built a window of whole pairs at a time (one pair
+        // without a helper thread), costed together and counted in order.
+        let window = if ev.has_helper() { WINDOW } else { 2 };
         let mut filled = 1;
         while filled < n {
-            let (a, b) = (self.select(rng), self.select(rng));
-            // Children go straight into the next generation's rows; an odd
-            // last child's sibling goes to the spare buffer and is dropped.
-            let (head, tail) = self.next.split_at_mut((filled + 1) * d);
-            let ca = &mut head[filled * d..];
-            let pair = filled + 1 < n;
-            let cb = if pair {
-                &mut tail[..d]
-            } else {
-                &mut self.spare[..]
-            };
-            ca.copy_from_slice(&self.pop[a * d..(a + 1) * d]);
-            cb.copy_from_slice(&self.pop[b * d..(b + 1) * d]);
-            if d > 1 && rng.random::<f64>() < self.opts.crossover {
-                single_point(ca, cb, rng.random_range(1..d));
-            }
-            mutate(ca, self.opts.mutation, lo, hi, rng);
-            if pair && ev.has_helper() {
-                // Both children costed at once (on two threads), counted
-                // in order; the second's mutation draws come after the
-                // first's, as they do one at a time.
-                let before = rng.clone();
-                mutate(cb, self.opts.mutation, lo, hi, rng);
-                let (fa, fb) = ev.cost_two(ca, cb, [f64::INFINITY; 2]);
-                if ev.record(ca, fa).is_none() {
-                    *rng = before;
-                    return;
+            let mut after: [Rng; WINDOW] = std::array::from_fn(|_| rng.clone());
+            let mut built = 0;
+            while built < window && filled + built < n {
+                let at = filled + built;
+                let (a, b) = (self.select(rng), self.select(rng));
+                // Children go straight into the next generation's rows; an
+                // odd last child's sibling goes to the spare buffer and is
+                // dropped.
+                let (head, tail) = self.next.split_at_mut((at + 1) * d);
+                let ca = &mut head[at * d..];
+                let pair = at + 1 < n;
+                let cb = if pair {
+                    &mut tail[..d]
+                } else {
+                    &mut self.spare[..]
+                };
+                ca.copy_from_slice(&self.pop[a * d..(a + 1) * d]);
+                cb.copy_from_slice(&self.pop[b * d..(b + 1) * d]);
+                if d > 1 && rng.random::<f64>() < self.opts.crossover {
+                    single_point(ca, cb, rng.random_range(1..d));
                 }
-                let Some(fb) = ev.record(cb, fb) else { return };
-                self.next_fit[filled] = fa;
-                self.next_fit[filled + 1] = fb;
-                filled += 2;
-                continue;
+                mutate(ca, self.opts.mutation, lo, hi, rng);
+                after[built] = rng.clone();
+                built += 1;
+                if pair {
+                    mutate(cb, self.opts.mutation, lo, hi, rng);
+                    after[built] = rng.clone();
+                    built += 1;
+                }
             }
-            let Some(f) = ev.eval(ca) else { return };
-            self.next_fit[filled] = f;
-            filled += 1;
-            if pair {
-                mutate(cb, self.opts.mutation, lo, hi, rng);
-                let Some(f) = ev.eval(cb) else { return };
-                self.next_fit[filled] = f;
-                filled += 1;
+            let rows = filled..filled + built;
+            let children = &mut self.next[rows.start * d..rows.end * d];
+            let costs = &mut self.next_fit[rows];
+            let counted = ev.eval_rows(children, d, f64::INFINITY, costs);
+            if counted < built {
+                // One at a time the run stops after this child's draws.
+                *rng = after[counted].clone();
+                return;
             }
+            filled += built;
         }
         std::mem::swap(&mut self.pop, &mut self.next);
         std::mem::swap(&mut self.fit, &mut self.next_fit);

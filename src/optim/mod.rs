@@ -29,6 +29,10 @@ pub fn rng(seed: u64) -> Rng {
     Rng::seed_from_u64(seed)
 }
 
+/// Most candidates an optimizer builds ahead of their costs, for a run
+/// with a helper thread (at most [`helper::MAX_BATCH`]).
+pub(crate) const WINDOW: usize = 8;
+
 /// A box-bounded minimisation problem.
 pub trait Problem: Sync {
     /// Number of decision variables.
@@ -163,6 +167,30 @@ impl<'a> Evaluator<'a> {
                 }
             }
         }
+    }
+
+    /// Cost the rows of `rows` (each `dim` long, at most [`WINDOW`] of
+    /// them) below `bound` with [`Evaluator::cost_all`] into `costs`, then
+    /// count them in order; returns how many were counted before the
+    /// budget ran out.
+    pub fn eval_rows(
+        &mut self,
+        rows: &mut [f64],
+        dim: usize,
+        bound: f64,
+        costs: &mut [f64],
+    ) -> usize {
+        let n = rows.len() / dim;
+        let mut it = rows.chunks_exact_mut(dim);
+        let mut points: [&mut [f64]; WINDOW] =
+            std::array::from_fn(|_| it.next().unwrap_or_default());
+        self.cost_all(&mut points[..n], &[bound; WINDOW][..n], &mut costs[..n]);
+        for (j, x) in points[..n].iter().enumerate() {
+            if self.record(x, costs[j]).is_none() {
+                return j;
+            }
+        }
+        n
     }
 
     /// [`Evaluator::cost_all`] for two points.

@@ -8,7 +8,7 @@
 //! replacement changed a row it read. Every random draw, count and
 //! replacement happens as in a one-at-a-time run.
 
-use super::{Evaluator, Rng};
+use super::{Evaluator, Rng, WINDOW};
 
 /// Rows of the population a move read besides its own.
 pub type Reads = [Option<usize>; 2];
@@ -39,9 +39,6 @@ pub trait Pack {
     /// replaced the dhole.
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool;
 }
-
-/// Most moves built ahead of their costs (with a helper thread).
-const WINDOW: usize = 8;
 
 /// Buffers for the moves [`hunt`] builds ahead.
 #[derive(Debug, Default)]
