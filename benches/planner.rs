@@ -1,7 +1,7 @@
 //! Planner hot paths on the paper scenario (missions/paper.toml):
 //! one fitness evaluation, the spline sampling inside it, a terrain lookup,
-//! one full 12 500-evaluation run of each algorithm on one thread, and
-//! IDOA's and DOA's runs with the helper thread (what `dhole plan` does).
+//! one full 12 500-evaluation run of each algorithm on one thread and
+//! with the helper thread (what `dhole plan` does).
 //!
 //! Run: `cargo bench --bench planner` (criterion prints medians).
 
@@ -81,6 +81,9 @@ fn full_runs(c: &mut Criterion) {
         (Algorithm::Pso, one, ""),
         (Algorithm::Idoa, helped, ", helper thread"),
         (Algorithm::Doa, helped, ", helper thread"),
+        (Algorithm::Ga, helped, ", helper thread"),
+        (Algorithm::Aco, helped, ", helper thread"),
+        (Algorithm::Pso, helped, ", helper thread"),
     ];
     for (algo, run, how) in runs {
         group.bench_function(format!("{}{how}", algo.name()), |b| {

@@ -350,12 +350,14 @@ impl<S: Surface> PathProblem<S> {
         bound: f64,
     ) -> Result<FitnessTerms, FitnessTerms> {
         let m = xs.len();
-        let stop = |least: FitnessTerms| {
-            if least.total >= bound && bound < f64::INFINITY {
-                Err(least)
-            } else {
-                Ok(())
+        let stop = |sums: Sums| {
+            if bound < f64::INFINITY {
+                let least = self.lower_bound(m, sums);
+                if least.total >= bound {
+                    return Err(least);
+                }
             }
+            Ok(())
         };
         self.table.points(poly, [&mut *xs, &mut *ys, &mut *zs]);
         // b[i]: length of the segment from sample i - 1 to sample i.
@@ -369,11 +371,16 @@ impl<S: Surface> PathProblem<S> {
             turn_sum: 0.0,
             sharp: 0,
         };
-        stop(self.lower_bound(m, sums))?;
+        stop(sums)?;
         // a: ground height, then the safety penalty, per sample, a run of
         // samples at a time so that a path sure to lose stops early.
-        for start in (0..m).step_by(CHUNK) {
-            let run = start..(start + CHUNK).min(m);
+        let chunk = if bound < f64::INFINITY {
+            CHUNK
+        } else {
+            m.max(1)
+        };
+        for start in (0..m).step_by(chunk) {
+            let run = start..(start + chunk).min(m);
             for i in run.clone() {
                 a[i] = self.surface.height(xs[i], ys[i]);
             }
@@ -382,14 +389,14 @@ impl<S: Surface> PathProblem<S> {
             }
             if bound < f64::INFINITY {
                 sums.safety = a[run].iter().fold(sums.safety, |sum, &p| sum + p);
-                stop(self.lower_bound(m, sums))?;
+                stop(sums)?;
             }
         }
         for i in 0..m {
             a[i] = self.add_obstacle_penalties([xs[i], ys[i], zs[i]], a[i]);
         }
         sums.safety = a.iter().fold(0.0, |sum, &p| sum + p);
-        stop(self.lower_bound(m, sums))?;
+        stop(sums)?;
         // From here on only the steps between samples matter:
         // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1),
         // the same differences the lengths were taken from.
