@@ -446,7 +446,7 @@ pub(crate) mod testing {
     /// helper thread, with a sphere that stops costing a point once it is
     /// sure to lose, and with both, and checks that the traces, best
     /// points and generator states agree to the bit (odd budgets end runs
-    /// between the two halves of a pair).
+    /// inside a window of candidates built ahead).
     pub fn check_shortcuts_change_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
         use rand::RngCore;
         let exact = Sphere::new(6, 23.7, 100.0);

@@ -3,10 +3,9 @@
 //! dhole's move is built, costed, counted and selected. A move is costed
 //! exactly only when it can change something (see [`Pack::bound`]).
 //!
-//! With a helper thread the next dhole's move is built and costed together
-//! with this one's and counted after it, and built again when this one's
-//! replacement changed a row it read. Every random draw, count and
-//! replacement happens as in a one-at-a-time run.
+//! With a helper thread the moves of several dholes are built ahead, costed
+//! together on both threads and counted in order (see [`hunt`]). Every
+//! random draw, count and replacement happens as in a one-at-a-time run.
 
 use super::{Evaluator, Rng, WINDOW};
 
