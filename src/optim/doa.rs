@@ -252,13 +252,7 @@ impl Pack for Round<'_> {
             self.iter_best = f;
             d.cand_best.copy_from_slice(x);
         }
-        if f < d.fit[i] {
-            d.fit[i] = f;
-            d.pop[i].copy_from_slice(x);
-            true
-        } else {
-            false
-        }
+        pack::replace_if_better(&mut d.pop, &mut d.fit, i, x, f)
     }
 }
 

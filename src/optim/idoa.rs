@@ -284,13 +284,7 @@ impl Pack for Round<'_> {
 
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
         let d = &mut *self.idoa;
-        if f < d.fit[i] {
-            d.fit[i] = f;
-            d.pop[i].copy_from_slice(x);
-            true
-        } else {
-            false
-        }
+        pack::replace_if_better(&mut d.pop, &mut d.fit, i, x, f)
     }
 }
 

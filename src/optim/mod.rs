@@ -33,6 +33,14 @@ pub fn rng(seed: u64) -> Rng {
 /// with a helper thread (at most [`helper::MAX_BATCH`]).
 pub(crate) const WINDOW: usize = 8;
 
+/// The first [`WINDOW`] rows of `rows` (each `dim` long), empty slices
+/// past its end: the candidates of one window, to hand to
+/// [`Evaluator::cost_all`].
+fn window_rows(rows: &mut [f64], dim: usize) -> [&mut [f64]; WINDOW] {
+    let mut it = rows.chunks_exact_mut(dim);
+    std::array::from_fn(|_| it.next().unwrap_or_default())
+}
+
 /// A box-bounded minimisation problem.
 pub trait Problem: Sync {
     /// Number of decision variables.
@@ -181,9 +189,7 @@ impl<'a> Evaluator<'a> {
         costs: &mut [f64],
     ) -> usize {
         let n = rows.len() / dim;
-        let mut it = rows.chunks_exact_mut(dim);
-        let mut points: [&mut [f64]; WINDOW] =
-            std::array::from_fn(|_| it.next().unwrap_or_default());
+        let mut points = window_rows(rows, dim);
         self.cost_all(&mut points[..n], &[bound; WINDOW][..n], &mut costs[..n]);
         for (j, x) in points[..n].iter().enumerate() {
             if self.record(x, costs[j]).is_none() {

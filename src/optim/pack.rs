@@ -7,7 +7,7 @@
 //! together on both threads and counted in order (see [`hunt`]). Every
 //! random draw, count and replacement happens as in a one-at-a-time run.
 
-use super::{Evaluator, Rng, WINDOW};
+use super::{window_rows, Evaluator, Rng, WINDOW};
 
 /// Rows of the population a move read besides its own.
 pub type Reads = [Option<usize>; 2];
@@ -37,6 +37,24 @@ pub trait Pack {
     /// Greedy selection of move x of cost f for dhole i; true if x
     /// replaced the dhole.
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool;
+}
+
+/// Greedy replacement of dhole i (row of `pop`, cost in `fit`) by move x of
+/// cost f when it is better; true if it was.
+pub fn replace_if_better(
+    pop: &mut [Vec<f64>],
+    fit: &mut [f64],
+    i: usize,
+    x: &[f64],
+    f: f64,
+) -> bool {
+    if f < fit[i] {
+        fit[i] = f;
+        pop[i].copy_from_slice(x);
+        true
+    } else {
+        false
+    }
 }
 
 /// Buffers for the moves [`hunt`] builds ahead.
@@ -91,9 +109,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             f_prey = Some(f);
         }
         let decided = rng.clone();
-        let mut rows = moves.rows.chunks_exact_mut(dim);
-        let mut points: [&mut [f64]; WINDOW] =
-            std::array::from_fn(|_| rows.next().unwrap_or_default());
+        let mut points = window_rows(&mut moves.rows, dim);
         let reads = pack.build(i, hunts, f_prey, points[0], rng);
         let first = Built {
             hunts,
