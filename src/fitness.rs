@@ -4,8 +4,8 @@
 //!
 //! Evaluation works in passes over the m samples held in stack arrays (no
 //! allocation): build them from the precomputed spline basis, look up the
-//! ground, add the terrain and obstacle penalties (a coarse cell index
-//! keeps the obstacles to a few cylinders per sample), then segment
+//! ground, add the terrain and obstacle penalties (each obstacle only to
+//! the runs of samples whose bounding box its reach touches), then segment
 //! lengths, turn cosines and angles. Short independent passes keep the
 //! processor busy where one pass per sample waited on its own chain of
 //! lookups; sums are taken in sample order, so the result equals the
@@ -46,6 +46,8 @@ const STACK_POLYGON: usize = 16;
 /// Samples whose terrain penalties are added up before the next check
 /// against the bound.
 const CHUNK: usize = 16;
+/// Samples whose bounding box is checked against each obstacle's reach.
+const OBSTACLE_RUN: usize = 8;
 /// Most path samples evaluated without touching the heap.
 const STACK_SAMPLES: usize = 128;
 
@@ -122,7 +124,6 @@ impl FitnessParams {
 pub struct PathProblem<S> {
     surface: S,
     obstacles: Vec<Cylinder>,
-    cells: ObstacleCells,
     params: FitnessParams,
     start: [f64; 3],
     goal: [f64; 3],
@@ -154,7 +155,6 @@ impl<S: Surface> PathProblem<S> {
             .collect();
         let straight = dist(start, goal);
         PathProblem {
-            cells: ObstacleCells::new(obstacles, params.size, params.band),
             obstacles: obstacles.to_vec(),
             surface,
             start,
@@ -253,32 +253,54 @@ impl<S: Surface> PathProblem<S> {
         pen
     }
 
-    /// `pen` plus Eqs. 7-9 for each obstacle near a sample, in turn.
+    /// `pen` plus Eqs. 7-9 for each obstacle in turn.
     #[inline(always)]
     fn add_obstacle_penalties(&self, p: [f64; 3], pen: f64) -> f64 {
-        let near = match self.cells.at(p[0], p[1]) {
-            Some(cyls) => cyls,
-            None => &self.obstacles,
-        };
-        near.iter()
+        self.obstacles
+            .iter()
             .fold(pen, |sum, o| sum + self.obstacle_penalty(o, p))
     }
 
-    /// Eqs. 7-9 for one obstacle.
+    /// Eqs. 7-9 added to `pen[i]` for every sample, as
+    /// [`PathProblem::add_obstacle_penalties`] adds them, a run of samples
+    /// at a time: an obstacle whose reach misses the run's bounding box
+    /// is skipped (its terms are all zero there), and the rest run over
+    /// the run's samples in a loop without branches, which vectorises.
+    ///
+    /// The skip is exact in floating point: rounding is monotone, so no
+    /// sample's squared distance is below the box's.
+    #[inline(always)]
+    fn add_obstacle_runs(&self, [xs, ys, zs]: [&[f64]; 3], pen: &mut [f64]) {
+        for start in (0..xs.len()).step_by(OBSTACLE_RUN) {
+            let run = start..(start + OBSTACLE_RUN).min(xs.len());
+            let (x0, x1) = extent(&xs[run.clone()]);
+            let (y0, y1) = extent(&ys[run.clone()]);
+            for o in &self.obstacles {
+                let ex = at_least(at_least(x0 - o.x, o.x - x1), 0.0);
+                let ey = at_least(at_least(y0 - o.y, o.y - y1), 0.0);
+                let reach = o.radius + self.params.band;
+                if ex * ex + ey * ey > reach * reach {
+                    continue;
+                }
+                for i in run.clone() {
+                    pen[i] += self.obstacle_penalty(o, [xs[i], ys[i], zs[i]]);
+                }
+            }
+        }
+    }
+
+    /// Eqs. 7-9 for one obstacle (zero beyond its reach, radius + band).
     #[inline(always)]
     fn obstacle_penalty(&self, o: &Cylinder, [x, y, z]: [f64; 3]) -> f64 {
         let (dx, dy) = (x - o.x, y - o.y);
         let d2 = dx * dx + dy * dy;
         let reach = o.radius + self.params.band;
-        if d2 > reach * reach {
-            return 0.0;
-        }
         let d = d2.sqrt();
         let top = o.height + self.params.h_safe;
         // All three terms, then the one that applies, without branches:
-        // which one applies changes from sample to sample on paths that
-        // cross obstacles, and mispredicted branches cost more than the
-        // arithmetic (3-7 % of a GA or IDOA run).
+        // which one applies (and whether any does) changes from sample to
+        // sample on paths that cross obstacles, and mispredicted branches
+        // cost more than the arithmetic.
         let collide = W_COLLIDE * (top - z) * (top - z);
         let s = 1.0 - d / o.radius;
         let over = W_OVER * s * s;
@@ -286,7 +308,8 @@ impl<S: Surface> PathProblem<S> {
         let near = W_NEAR * s * s;
         let above = select_unpredictable(z < top, collide, over);
         let beside = select_unpredictable(self.params.band > 0.0, near, 0.0);
-        select_unpredictable(d < o.radius, above, beside)
+        let pen = select_unpredictable(d < o.radius, above, beside);
+        select_unpredictable(d2 > reach * reach, 0.0, pen)
     }
 
     /// The fitness of x and each of its terms (x as given: no repair).
@@ -392,9 +415,7 @@ impl<S: Surface> PathProblem<S> {
                 stop(sums)?;
             }
         }
-        for i in 0..m {
-            a[i] = self.add_obstacle_penalties([xs[i], ys[i], zs[i]], a[i]);
-        }
+        self.add_obstacle_runs([&*xs, &*ys, &*zs], a);
         sums.safety = a.iter().fold(0.0, |sum, &p| sum + p);
         stop(sums)?;
         // From here on only the steps between samples matter:
@@ -589,64 +610,12 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// A coarse grid over the map; each cell holds copies of the obstacles
-/// whose influence disk (radius + band) touches it, so a sample checks only
-/// those, read from one contiguous run of memory.
-struct ObstacleCells {
-    n: usize,
-    /// n as f64, just inside the last cell (see `Grid`).
-    gmax: f64,
-    inv_cell: [f64; 2],
-    /// Cylinders per cell, flattened; cell c is `cyls[offsets[c]..offsets[c + 1]]`.
-    cyls: Vec<Cylinder>,
-    offsets: Vec<usize>,
-}
-
-impl ObstacleCells {
-    const N: usize = 16;
-
-    fn new(obstacles: &[Cylinder], size: [f64; 2], band: f64) -> ObstacleCells {
-        let n = Self::N;
-        let cell = [size[0] / n as f64, size[1] / n as f64];
-        let mut cyls = Vec::new();
-        let mut offsets = vec![0];
-        for cy in 0..n {
-            for cx in 0..n {
-                let (x0, y0) = (cx as f64 * cell[0], cy as f64 * cell[1]);
-                for o in obstacles {
-                    // Distance from the axis to the cell rectangle.
-                    let dx = (x0 - o.x).max(0.0).max(o.x - (x0 + cell[0]));
-                    let dy = (y0 - o.y).max(0.0).max(o.y - (y0 + cell[1]));
-                    let reach = o.radius + band;
-                    if dx * dx + dy * dy <= reach * reach * (1.0 + 1e-9) {
-                        cyls.push(*o);
-                    }
-                }
-                offsets.push(cyls.len());
-            }
-        }
-        ObstacleCells {
-            n,
-            gmax: n as f64 * (1.0 - 1e-12),
-            inv_cell: [1.0 / cell[0], 1.0 / cell[1]],
-            cyls,
-            offsets,
-        }
-    }
-
-    /// Obstacles near (x, y); None outside the map (check them all).
-    #[inline(always)]
-    fn at(&self, x: f64, y: f64) -> Option<&[Cylinder]> {
-        let gx = x * self.inv_cell[0];
-        let gy = y * self.inv_cell[1];
-        let n = self.n as f64;
-        if !(gx >= 0.0 && gy >= 0.0 && gx <= n && gy <= n) {
-            return None;
-        }
-        let (gx, gy) = (at_most(gx, self.gmax), at_most(gy, self.gmax));
-        let c = (gy as i64) as usize * self.n + (gx as i64) as usize;
-        Some(&self.cyls[self.offsets[c]..self.offsets[c + 1]])
-    }
+/// The least and the largest of `v` (not empty).
+#[inline(always)]
+fn extent(v: &[f64]) -> (f64, f64) {
+    v.iter().fold((v[0], v[0]), |(lo, hi), &x| {
+        (at_most(x, lo), at_least(x, hi))
+    })
 }
 
 #[cfg(test)]
@@ -793,42 +762,6 @@ mod tests {
         let mut y = vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0];
         p.repair(&mut y);
         assert_eq!(y, vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0]);
-    }
-
-    #[test]
-    fn obstacle_cells_agree_with_checking_every_obstacle() {
-        let obstacles: Vec<Cylinder> = (0..11)
-            .map(|k| Cylinder {
-                x: 7.0 + 8.3 * k as f64,
-                y: 90.0 - 7.7 * k as f64,
-                radius: 6.0 + k as f64,
-                height: 30.0,
-            })
-            .collect();
-        let p = PathProblem::new(
-            Flat(0.0),
-            &obstacles,
-            params(),
-            [1.0, 1.0, 10.0],
-            [99.0, 99.0, 10.0],
-            2,
-            100,
-            [0.0, 100.0],
-        );
-        for i in 0..200 {
-            for j in 0..200 {
-                let q = [i as f64 * 0.5, j as f64 * 0.5, 25.0];
-                let all: f64 = obstacles.iter().map(|o| p.obstacle_penalty(o, q)).sum();
-                let culled: f64 = p
-                    .cells
-                    .at(q[0], q[1])
-                    .unwrap()
-                    .iter()
-                    .map(|o| p.obstacle_penalty(o, q))
-                    .sum();
-                assert!((all - culled).abs() < 1e-12, "at {q:?}");
-            }
-        }
     }
 
     fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
