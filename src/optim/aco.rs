@@ -272,11 +272,12 @@ impl Optimizer for Aco {
                 std::array::from_fn(|_| (rng.clone(), None));
             for (j, state) in after.iter_mut().enumerate().take(k) {
                 self.sample_into(a + j, rng);
+                ev.hand_over(j, &self.new[(a + j) * d..(a + j + 1) * d], bound);
                 *state = (rng.clone(), self.spare_normal);
             }
             let mut costs = [0.0; WINDOW];
             let rows = &mut self.new[a * d..(a + k) * d];
-            let counted = ev.eval_rows(rows, d, bound, &mut costs[..k]);
+            let counted = ev.eval_handed(rows, d, bound, &mut costs[..k]);
             self.new_f.extend_from_slice(&costs[..counted]);
             if counted < k {
                 // One at a time the run stops after this sample's draws.

@@ -173,10 +173,12 @@ impl Optimizer for Ga {
                     single_point(ca, cb, rng.random_range(1..d));
                 }
                 mutate(ca, self.opts.mutation, lo, hi, rng);
+                ev.hand_over(built, ca, f64::INFINITY);
                 after[built] = rng.clone();
                 built += 1;
                 if pair {
                     mutate(cb, self.opts.mutation, lo, hi, rng);
+                    ev.hand_over(built, cb, f64::INFINITY);
                     after[built] = rng.clone();
                     built += 1;
                 }
@@ -184,7 +186,7 @@ impl Optimizer for Ga {
             let rows = filled..filled + built;
             let children = &mut self.next[rows.start * d..rows.end * d];
             let costs = &mut self.next_fit[rows];
-            let counted = ev.eval_rows(children, d, f64::INFINITY, costs);
+            let counted = ev.eval_handed(children, d, f64::INFINITY, costs);
             if counted < built {
                 // One at a time the run stops after this child's draws.
                 *rng = after[counted].clone();

@@ -1,10 +1,12 @@
 //! A second thread that costs points alongside the optimizer's thread, for
 //! optimizers that can build several candidates before they need any of
-//! their costs (see [`super::Evaluator::cost_all`]).
+//! their costs (see [`super::Evaluator::hand_over`]).
 //!
-//! The caller hands over a batch of points; both threads take the next
-//! uncosted one until none is left, so the work is shared however long each
-//! evaluation takes (a candidate that stops early is quick). An evaluation
+//! The caller hands over the points of a batch one by one as it builds
+//! them, and the helper starts on the first while the caller builds the
+//! next; then both threads take the next uncosted one until none is left,
+//! so the work is shared however long each evaluation takes (a candidate
+//! that stops early is quick). An evaluation
 //! takes microseconds, far less than waking a parked thread, so the helper
 //! spins while it waits (yielding the core after a while). Points are
 //! claimed through one atomic word that also names the batch, so a helper
@@ -97,29 +99,46 @@ impl Helper {
         Stopper(self)
     }
 
-    /// Repair and cost each point below its bound (see
-    /// [`Problem::cost_below`]), on this thread and the helper's, into
-    /// `costs`; the points are repaired in place.
+    /// Hand point k of a batch to be costed below `bound` as soon as a
+    /// thread is free (k = 0 starts a new batch; then k = 1, 2, ... in
+    /// turn), so the helper starts on it while the caller builds the next.
     ///
     /// # Panics
-    /// With more than [`MAX_BATCH`] points, or with the panic of an
-    /// evaluation on either thread.
-    pub fn cost_all(
-        &self,
-        problem: &dyn Problem,
-        points: &mut [&mut [f64]],
-        bounds: &[f64],
-        costs: &mut [f64],
-    ) {
-        let n = points.len();
-        assert!(n <= MAX_BATCH && bounds.len() == n && costs.len() == n);
-        for ((slot, x), bound) in self.slots.iter().zip(points.iter()).zip(bounds) {
-            slot.x().copy_from_slice(x);
-            slot.bound.store(bound.to_bits(), Ordering::Relaxed);
+    /// When k is not the batch's next point or not below [`MAX_BATCH`].
+    pub fn hand_over(&self, k: usize, x: &[f64], bound: f64) {
+        let w = self.work.load(Ordering::Relaxed);
+        if k == 0 {
+            // The last batch is done: cost_handed waited for all of it.
+            self.done.store(0, Ordering::Relaxed);
+            self.work
+                .store(word((w >> 32) + 1, 0, 0), Ordering::Release);
         }
-        self.done.store(0, Ordering::Relaxed);
-        let batch = (self.work.load(Ordering::Relaxed) >> 32) + 1;
-        self.work.store(word(batch, n, 0), Ordering::Release);
+        // Only this thread changes the batch's size.
+        let len = (self.work.load(Ordering::Relaxed) >> 16) as usize & 0xffff;
+        assert!(
+            k == len && k < MAX_BATCH,
+            "point {k} handed over as point {len}"
+        );
+        let slot = &self.slots[k];
+        slot.x().copy_from_slice(x);
+        slot.bound.store(bound.to_bits(), Ordering::Relaxed);
+        // Publishes the slot: the helper claims with an acquiring exchange.
+        self.work.fetch_add(1 << 16, Ordering::Release);
+    }
+
+    /// Cost the points handed over since the batch began (`points`, in
+    /// order, the same ones) on this thread too, wait for the helper's,
+    /// and write the repaired points back and their costs into `costs`.
+    ///
+    /// # Panics
+    /// With the panic of an evaluation on either thread.
+    pub fn cost_handed(&self, problem: &dyn Problem, points: &mut [&mut [f64]], costs: &mut [f64]) {
+        let n = points.len();
+        let handed = (self.work.load(Ordering::Relaxed) >> 16) as usize & 0xffff;
+        assert!(
+            costs.len() == n && n == handed,
+            "{n} points, {handed} handed over"
+        );
         while let Some(k) = self.claim() {
             self.cost_slot(problem, k);
         }
@@ -215,9 +234,12 @@ mod tests {
 
     /// Costs `points` as one batch with infinite bounds.
     fn cost_all(h: &Helper, p: &dyn Problem, points: &mut [Vec<f64>]) -> Vec<f64> {
+        for (k, x) in points.iter().enumerate() {
+            h.hand_over(k, x, f64::INFINITY);
+        }
         let mut refs: Vec<&mut [f64]> = points.iter_mut().map(|x| &mut x[..]).collect();
         let mut costs = vec![0.0; refs.len()];
-        h.cost_all(p, &mut refs, &vec![f64::INFINITY; costs.len()], &mut costs);
+        h.cost_handed(p, &mut refs, &mut costs);
         costs
     }
 
@@ -249,6 +271,48 @@ mod tests {
                     assert_eq!(f, p.cost(&[v, -10.0, 0.0]));
                 }
             }
+        });
+    }
+
+    /// Counts its evaluations.
+    struct Counted(Sphere, AtomicUsize);
+    impl Problem for Counted {
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn lower(&self) -> &[f64] {
+            self.0.lower()
+        }
+        fn upper(&self) -> &[f64] {
+            self.0.upper()
+        }
+        fn cost(&self, x: &[f64]) -> f64 {
+            self.1.fetch_add(1, Ordering::SeqCst);
+            self.0.cost(x)
+        }
+    }
+
+    #[test]
+    fn the_helper_starts_on_a_point_as_soon_as_it_is_handed_over() {
+        within_10s(|| {
+            let p = Counted(Sphere::new(2, 1.0, 10.0), AtomicUsize::new(0));
+            let h = Helper::new(2);
+            std::thread::scope(|s| {
+                s.spawn(|| h.serve(&p));
+                let _stop = h.stopper();
+                h.hand_over(0, &[3.0, 4.0], f64::INFINITY);
+                // Costed before the caller asks for it (the caller's
+                // thread only waits here).
+                while p.1.load(Ordering::SeqCst) == 0 {
+                    std::thread::yield_now();
+                }
+                h.hand_over(1, &[1.0, 1.0], f64::INFINITY);
+                let (mut a, mut b) = ([3.0, 4.0], [1.0, 1.0]);
+                let mut costs = [0.0; 2];
+                h.cost_handed(&p, &mut [&mut a, &mut b], &mut costs);
+                assert_eq!(costs, [13.0, 0.0]);
+                assert_eq!(p.1.load(Ordering::SeqCst), 2);
+            });
         });
     }
 

@@ -34,8 +34,8 @@ pub fn rng(seed: u64) -> Rng {
 pub(crate) const WINDOW: usize = 8;
 
 /// The first [`WINDOW`] rows of `rows` (each `dim` long), empty slices
-/// past its end: the candidates of one window, to hand to
-/// [`Evaluator::cost_all`].
+/// past its end: the candidates of one window, for
+/// [`Evaluator::cost_handed`].
 fn window_rows(rows: &mut [f64], dim: usize) -> [&mut [f64]; WINDOW] {
     let mut it = rows.chunks_exact_mut(dim);
     std::array::from_fn(|_| it.next().unwrap_or_default())
@@ -148,40 +148,47 @@ impl<'a> Evaluator<'a> {
         crate::fastmath::at_least(bound, self.best)
     }
 
-    /// True when [`Evaluator::cost_all`] runs on two threads: building
+    /// True when [`Evaluator::cost_handed`] runs on two threads: building
     /// candidates ahead then pays.
     pub fn has_helper(&self) -> bool {
         self.helper.is_some()
     }
 
-    /// Repair and cost points (at most [`helper::MAX_BATCH`]) into `costs`,
-    /// on two threads when the run has a helper, without counting any: the
-    /// optimizer then counts each with [`Evaluator::record`], in the order
-    /// a one-at-a-time run would have evaluated them, or drops it. Results
-    /// are those of [`Evaluator::eval_below`] with the bounds (infinite for
-    /// exact costs).
-    pub fn cost_all(&self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
-        let mut raised = [0.0; helper::MAX_BATCH];
-        let raised = &mut raised[..points.len()];
-        for (r, &b) in raised.iter_mut().zip(bounds) {
-            *r = self.bound(b);
+    /// Hand over point k of a batch (at most [`helper::MAX_BATCH`]; k = 0,
+    /// 1, ... in turn, 0 starting a new batch) to be costed below `bound`
+    /// as soon as a thread is free: with a helper thread it starts on the
+    /// point while the optimizer builds the next. Without one this does
+    /// nothing. [`Evaluator::cost_handed`] then gives the costs.
+    pub fn hand_over(&self, k: usize, x: &[f64], bound: f64) {
+        if let Some(h) = self.helper {
+            h.hand_over(k, x, self.bound(bound));
         }
-        let raised = &*raised;
+    }
+
+    /// Repair and cost the points handed over since the batch began
+    /// (`points` and `bounds` the same ones, in the same order) into
+    /// `costs`, on both threads when the run has a helper, without
+    /// counting any: the optimizer then counts each with
+    /// [`Evaluator::record`], in the order a one-at-a-time run would have
+    /// evaluated them, or drops it. Results are those of
+    /// [`Evaluator::eval_below`] with the bounds (infinite for exact
+    /// costs).
+    pub fn cost_handed(&self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
         match self.helper {
-            Some(h) if points.len() > 1 => h.cost_all(self.problem, points, raised, costs),
-            _ => {
-                for ((x, &b), f) in points.iter_mut().zip(raised).zip(costs) {
-                    *f = repaired_cost(self.problem, x, b);
+            Some(h) => h.cost_handed(self.problem, points, costs),
+            None => {
+                for ((x, &b), f) in points.iter_mut().zip(bounds).zip(costs) {
+                    *f = repaired_cost(self.problem, x, self.bound(b));
                 }
             }
         }
     }
 
     /// Cost the rows of `rows` (each `dim` long, at most [`WINDOW`] of
-    /// them) below `bound` with [`Evaluator::cost_all`] into `costs`, then
-    /// count them in order; returns how many were counted before the
-    /// budget ran out.
-    pub fn eval_rows(
+    /// them, each handed over with [`Evaluator::hand_over`] as it was
+    /// built) below `bound` into `costs`, then count them in order;
+    /// returns how many were counted before the budget ran out.
+    pub fn eval_handed(
         &mut self,
         rows: &mut [f64],
         dim: usize,
@@ -190,20 +197,13 @@ impl<'a> Evaluator<'a> {
     ) -> usize {
         let n = rows.len() / dim;
         let mut points = window_rows(rows, dim);
-        self.cost_all(&mut points[..n], &[bound; WINDOW][..n], &mut costs[..n]);
+        self.cost_handed(&mut points[..n], &[bound; WINDOW][..n], &mut costs[..n]);
         for (j, x) in points[..n].iter().enumerate() {
             if self.record(x, costs[j]).is_none() {
                 return j;
             }
         }
         n
-    }
-
-    /// [`Evaluator::cost_all`] for two points.
-    pub fn cost_two(&self, a: &mut [f64], b: &mut [f64], bounds: [f64; 2]) -> (f64, f64) {
-        let mut costs = [0.0; 2];
-        self.cost_all(&mut [a, b], &bounds, &mut costs);
-        (costs[0], costs[1])
     }
 
     /// Count the evaluation of (repaired) x with cost f; None once the

@@ -88,7 +88,8 @@ struct Built {
 /// Every dhole of `pack` in turn; false when the budget ran out.
 ///
 /// With a helper thread the moves of up to [`WINDOW`] dholes are built
-/// first and costed on both threads, then counted and selected in order.
+/// first, each handed to the helper as it is built, and costed on both
+/// threads, then counted and selected in order.
 /// A move built from a row that an earlier move of the window replaced is
 /// dropped, with the moves after it, and built again: the draws,
 /// evaluation counts and replacements are those of one move at a time.
@@ -111,6 +112,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         let decided = rng.clone();
         let mut points = window_rows(&mut moves.rows, dim);
         let reads = pack.build(i, hunts, f_prey, points[0], rng);
+        ev.hand_over(0, points[0], pack.bound(i));
         let first = Built {
             hunts,
             reads,
@@ -131,6 +133,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             }
             let decided = rng.clone();
             let reads = pack.build(i + len, hunts, f_prey, points[len], rng);
+            ev.hand_over(len, points[len], pack.bound(i + len));
             plan[len] = Built {
                 hunts,
                 reads,
@@ -145,7 +148,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             *b = m.bound;
         }
         let mut costs = [0.0; WINDOW];
-        ev.cost_all(&mut points[..len], &bounds[..len], &mut costs[..len]);
+        ev.cost_handed(&mut points[..len], &bounds[..len], &mut costs[..len]);
         let mut j = 0;
         while j < len {
             let m = &plan[j];

@@ -170,13 +170,18 @@ impl Optimizer for Pso {
             }
             // Fly the next particle too and cost both at once (on two
             // threads); it flies again if this one moved the global best.
+            let bounds = [self.pbest_f[i], self.pbest_f[i + 1]];
+            ev.hand_over(0, &self.x[i * d..(i + 1) * d], bounds[0]);
             let next = (i + 1) * d..(i + 2) * d;
             let before = rng.clone();
             self.saved_x.copy_from_slice(&self.x[next.clone()]);
             self.saved_v.copy_from_slice(&self.v[next.clone()]);
             self.fly(i + 1, w, rng);
+            ev.hand_over(1, &self.x[next.clone()], bounds[1]);
             let (xa, xb) = self.x[i * d..(i + 2) * d].split_at_mut(d);
-            let (fa, fb) = ev.cost_two(xa, xb, [self.pbest_f[i], self.pbest_f[i + 1]]);
+            let mut costs = [0.0; 2];
+            ev.cost_handed(&mut [xa, xb], &bounds, &mut costs);
+            let [fa, fb] = costs;
             let counted = ev.record(xa, fa).is_some();
             if !counted || self.remember(i, fa) {
                 *rng = before;
