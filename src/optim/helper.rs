@@ -6,14 +6,14 @@
 //! them, and the helper starts on the first while the caller builds the
 //! next; then both threads take the next uncosted one until none is left,
 //! so the work is shared however long each evaluation takes (a candidate
-//! that stops early is quick). An evaluation
-//! takes microseconds, far less than waking a parked thread, so the helper
-//! spins while it waits (yielding the core after a while). Points are
-//! claimed through one atomic word that also names the batch, so a helper
-//! that was descheduled can never take a point of a later batch, and the
-//! caller waits only for points the helper has actually started: a busy
-//! machine costs time, never results. Each point is repaired and costed
-//! exactly as [`super::Evaluator::eval_below`] would, on whichever thread.
+//! that stops early is quick). An evaluation takes microseconds, far less
+//! than waking a parked thread, so the helper spins while it waits
+//! (yielding the core after a while). Points are claimed through one atomic
+//! word that also names the batch, so a helper that was descheduled can
+//! never take a point of a later batch, and the caller waits only for
+//! points the helper has actually started: a busy machine costs time, never
+//! results. Each point is repaired and costed exactly as
+//! [`super::Evaluator::eval_below`] would, on whichever thread.
 
 use super::{repaired_cost, Problem};
 use std::any::Any;
