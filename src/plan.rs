@@ -201,7 +201,7 @@ impl World {
         let step = cfg.map.grid_step;
         let grid = match nodes {
             Some(z) => Grid::from_nodes(terrain.size(), step, &z),
-            None => Grid::sample(&terrain, terrain.size(), step),
+            None => terrain.grid(step),
         };
         Ok(World { terrain, grid })
     }

@@ -4,7 +4,7 @@
 //! spacing, clear zones around start and goal, regeneration when the summed
 //! surface exceeds the height cap or rises under start or goal).
 
-use super::{grid, Surface};
+use super::{grid, Grid, Surface};
 use crate::config::MissionConfig;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -117,6 +117,14 @@ impl Terrain {
     /// Every peak and hill as an obstacle cylinder, in `peaks()` order.
     pub fn obstacles(&self) -> &[Cylinder] {
         &self.obstacles
+    }
+
+    /// This surface sampled every `step` metres over the map: the grid
+    /// [`Grid::sample`] gives, bit for bit, sooner.
+    pub fn grid(&self, step: f64) -> Grid {
+        let n = grid::dims(self.size, step);
+        let z = node_heights(&self.peaks, n, step, [f64::INFINITY; 2]);
+        Grid::from_nodes(self.size, step, &z)
     }
 }
 
@@ -263,12 +271,47 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>
     let step = cfg.map.grid_step;
     let size = [cfg.map.size_x, cfg.map.size_y];
     let n = grid::dims(size, step);
-    let z = grid::node_heights(&h, n, step, size);
+    let z = node_heights(peaks, n, step, size);
     if z.iter().any(|&v| over(v)) {
         return Err("summed surface exceeds terrain.max_height".into());
     }
     let whole = (0..2).all(|k| n[k] as f64 * step <= size[k]);
     Ok(whole.then_some(z))
+}
+
+/// The summed surface at the grid nodes, as [`grid::node_heights`] gives
+/// it for [`Terrain::height`], bit for bit, but with each peak's scaled,
+/// squared offsets taken once per node column and row instead of at
+/// every node (a node then costs one exponential per peak).
+fn node_heights(peaks: &[Peak], [nx, ny]: [usize; 2], step: f64, cap: [f64; 2]) -> Vec<f64> {
+    // offsets[p][i]: the square of ((i step) - centre) / sigma along one axis.
+    let offsets = |n: usize, cap: f64, axis: fn(&Peak) -> (f64, f64)| -> Vec<Vec<f64>> {
+        peaks
+            .iter()
+            .map(|p| {
+                let (centre, sigma) = axis(p);
+                (0..=n)
+                    .map(|i| {
+                        let d = ((i as f64 * step).min(cap) - centre) / sigma;
+                        d * d
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let xs = offsets(nx, cap[0], |p| (p.x, p.sigma_x));
+    let ys = offsets(ny, cap[1], |p| (p.y, p.sigma_y));
+    let row = nx + 1;
+    let mut z = vec![0.0; row * (ny + 1)];
+    crate::par::fill(&mut z, |k| {
+        let (i, j) = (k % row, k / row);
+        peaks
+            .iter()
+            .zip(xs.iter().zip(&ys))
+            .map(|(p, (dx2, dy2))| p.height * (-dx2[i] - dy2[j]).exp())
+            .sum::<f64>()
+    });
+    z
 }
 
 fn uniform(rng: &mut Pcg64Mcg, range: [f64; 2]) -> f64 {
@@ -282,7 +325,6 @@ fn hypot(dx: f64, dy: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::terrain::Grid;
 
     fn paper() -> MissionConfig {
         crate::config::parse(
@@ -306,6 +348,29 @@ mod tests {
         cfg.map.grid_step = 0.5;
         cfg.terrain.mirror_x = true;
         assert!(generate_with_nodes(&cfg).unwrap().1.is_none());
+    }
+
+    #[test]
+    fn node_heights_by_rows_and_columns_are_those_of_the_sum_to_the_bit() {
+        let t = generate(&paper()).unwrap();
+        let h = |x: f64, y: f64| t.height(x, y);
+        for step in [0.5, 0.3, 7.0] {
+            let n = grid::dims(t.size(), step);
+            let fast = node_heights(t.peaks(), n, step, t.size());
+            let plain = grid::node_heights(&h, n, step, t.size());
+            assert!(
+                fast.iter()
+                    .zip(&plain)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "step {step}"
+            );
+            assert_eq!(fast.len(), plain.len());
+            assert_eq!(
+                t.grid(step),
+                Grid::sample(&t, t.size(), step),
+                "step {step}"
+            );
+        }
     }
 
     #[test]
