@@ -1,5 +1,6 @@
 //! Planner hot paths on the paper scenario (missions/paper.toml):
 //! one fitness evaluation, the spline sampling inside it, a terrain lookup,
+//! the terrain's generation and grid,
 //! one full 12 500-evaluation run of each algorithm on one thread and
 //! with the helper thread (what `dhole plan` does).
 //!
@@ -63,6 +64,9 @@ fn fitness(c: &mut Criterion) {
     });
     c.bench_function("terrain lookup (analytic, Eq. 1)", |b| {
         b.iter(|| world.terrain.height(black_box(37.3), black_box(61.9)))
+    });
+    c.bench_function("terrain generation and grid (World::new)", |b| {
+        b.iter(|| World::new(black_box(&cfg)).expect("terrain"))
     });
 }
 
