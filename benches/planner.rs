@@ -1,5 +1,6 @@
 //! Planner hot paths on the paper scenario (missions/paper.toml):
-//! one fitness evaluation, the spline sampling inside it, a terrain lookup,
+//! one fitness evaluation (of a good path and of random ones), the spline
+//! sampling inside it, a terrain lookup,
 //! the terrain's generation and grid,
 //! one full 12 500-evaluation run of each algorithm on one thread and
 //! with the helper thread (what `dhole plan` does).
@@ -41,6 +42,26 @@ fn fitness(c: &mut Criterion) {
     let x = good_point(&world, &cfg);
     c.bench_function("fitness evaluation (m = 100, grid)", |b| {
         b.iter(|| problem.cost(black_box(&x)))
+    });
+
+    // Jagged paths, as GA's children and every first population are:
+    // 1000 repaired points drawn uniformly from the box, in turn.
+    let mut rng = optim::rng(7);
+    let random: Vec<Vec<f64>> = (0..1000)
+        .map(|_| {
+            let mut x: Vec<f64> = problem
+                .lower()
+                .iter()
+                .zip(problem.upper())
+                .map(|(lo, hi)| lo + (hi - lo) * rand::Rng::random::<f64>(&mut rng))
+                .collect();
+            problem.repair(&mut x);
+            x
+        })
+        .collect();
+    let mut next = random.iter().cycle();
+    c.bench_function("fitness evaluation, random paths", |b| {
+        b.iter(|| problem.cost(black_box(next.next().expect("cycle"))))
     });
 
     let table = SampleTable::new(12, 100);
