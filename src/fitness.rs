@@ -271,8 +271,7 @@ impl<S: Surface> PathProblem<S> {
     /// sample's squared distance is below the box's.
     #[inline(always)]
     fn add_obstacle_runs(&self, [xs, ys, zs]: [&[f64]; 3], pen: &mut [f64]) {
-        for start in (0..xs.len()).step_by(OBSTACLE_RUN) {
-            let run = start..(start + OBSTACLE_RUN).min(xs.len());
+        for run in runs(xs.len(), OBSTACLE_RUN) {
             let (x0, x1) = extent(&xs[run.clone()]);
             let (y0, y1) = extent(&ys[run.clone()]);
             for o in &self.obstacles {
@@ -402,8 +401,7 @@ impl<S: Surface> PathProblem<S> {
         } else {
             m.max(1)
         };
-        for start in (0..m).step_by(chunk) {
-            let run = start..(start + chunk).min(m);
+        for run in runs(m, chunk) {
             for i in run.clone() {
                 a[i] = self.surface.height(xs[i], ys[i]);
             }
@@ -608,6 +606,14 @@ fn stretch(anchor: [f64; 3], c: [f64; 3], d_min: f64, toward: [f64; 3]) -> [f64;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// 0..len in consecutive runs of `size` (the last may be shorter).
+#[inline(always)]
+fn runs(len: usize, size: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    (0..len)
+        .step_by(size)
+        .map(move |start| start..(start + size).min(len))
 }
 
 /// The least and the largest of `v` (not empty).

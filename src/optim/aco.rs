@@ -168,8 +168,6 @@ impl Aco {
         }
     }
 
-    /// (A5): keep the `archive` best of the current archive and the first
-    /// `m` new samples (the archive may start empty).
     /// The cost a new sample must beat to enter the archive: a full
     /// archive keeps its members on equal cost (see [`Aco::merge`]).
     fn entry_bound(&self) -> f64 {
@@ -179,6 +177,8 @@ impl Aco {
         }
     }
 
+    /// (A5): keep the `archive` best of the current archive and the first
+    /// `m` new samples (the archive may start empty).
     fn merge(&mut self, m: usize) {
         let d = self.dim;
         let k = self.arch_f.len();

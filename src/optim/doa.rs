@@ -240,12 +240,12 @@ impl Pack for Round<'_> {
         [Some(z), None]
     }
 
-    /// Greedy selection, and the iteration's best candidate.
     /// A move changes the dhole or the iteration's best candidate.
     fn bound(&self, i: usize) -> f64 {
         self.doa.fit[i].max(self.iter_best)
     }
 
+    /// Greedy selection, and the iteration's best candidate.
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
         let d = &mut *self.doa;
         if f < self.iter_best {

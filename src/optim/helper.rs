@@ -49,6 +49,11 @@ fn word(batch: u64, len: usize, next: usize) -> u64 {
     batch << 32 | (len as u64) << 16 | next as u64
 }
 
+/// The batch's size and next point from a claim word.
+fn len_next(w: u64) -> (usize, usize) {
+    ((w >> 16) as usize & 0xffff, w as usize & 0xffff)
+}
+
 impl Helper {
     /// A helper for points of dimension `dim`; start it with [`Helper::serve`].
     pub fn new(dim: usize) -> Helper {
@@ -106,15 +111,14 @@ impl Helper {
     /// # Panics
     /// When k is not the batch's next point or not below [`MAX_BATCH`].
     pub fn hand_over(&self, k: usize, x: &[f64], bound: f64) {
-        let w = self.work.load(Ordering::Relaxed);
         if k == 0 {
             // The last batch is done: cost_handed waited for all of it.
+            let batch = self.work.load(Ordering::Relaxed) >> 32;
             self.done.store(0, Ordering::Relaxed);
-            self.work
-                .store(word((w >> 32) + 1, 0, 0), Ordering::Release);
+            self.work.store(word(batch + 1, 0, 0), Ordering::Release);
         }
         // Only this thread changes the batch's size.
-        let len = (self.work.load(Ordering::Relaxed) >> 16) as usize & 0xffff;
+        let (len, _) = len_next(self.work.load(Ordering::Relaxed));
         assert!(
             k == len && k < MAX_BATCH,
             "point {k} handed over as point {len}"
@@ -134,7 +138,7 @@ impl Helper {
     /// With the panic of an evaluation on either thread.
     pub fn cost_handed(&self, problem: &dyn Problem, points: &mut [&mut [f64]], costs: &mut [f64]) {
         let n = points.len();
-        let handed = (self.work.load(Ordering::Relaxed) >> 16) as usize & 0xffff;
+        let (handed, _) = len_next(self.work.load(Ordering::Relaxed));
         assert!(
             costs.len() == n && n == handed,
             "{n} points, {handed} handed over"
@@ -164,7 +168,7 @@ impl Helper {
     fn claim(&self) -> Option<usize> {
         let mut w = self.work.load(Ordering::Acquire);
         loop {
-            let (len, next) = ((w >> 16) as usize & 0xffff, w as usize & 0xffff);
+            let (len, next) = len_next(w);
             if next >= len {
                 return None;
             }

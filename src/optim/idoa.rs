@@ -277,11 +277,12 @@ impl Pack for Round<'_> {
         reads
     }
 
-    /// Greedy replacement.
+    /// A move changes only the dhole it would replace.
     fn bound(&self, i: usize) -> f64 {
         self.idoa.fit[i]
     }
 
+    /// Greedy replacement.
     fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
         let d = &mut *self.idoa;
         pack::replace_if_better(&mut d.pop, &mut d.fit, i, x, f)

@@ -109,17 +109,23 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             };
             f_prey = Some(f);
         }
-        let decided = rng.clone();
         let mut points = window_rows(&mut moves.rows, dim);
-        let reads = pack.build(i, hunts, f_prey, points[0], rng);
-        ev.hand_over(0, points[0], pack.bound(i));
-        let first = Built {
-            hunts,
-            reads,
-            bound: pack.bound(i),
-            decided,
-            built: rng.clone(),
+        // The window's move k (dhole i + k) after its choice, handed over
+        // as soon as it is built.
+        let build = |k: usize, hunts: bool, point: &mut [f64], rng: &mut Rng| {
+            let decided = rng.clone();
+            let reads = pack.build(i + k, hunts, f_prey, point, rng);
+            let bound = pack.bound(i + k);
+            ev.hand_over(k, point, bound);
+            Built {
+                hunts,
+                reads,
+                bound,
+                decided,
+                built: rng.clone(),
+            }
         };
+        let first = build(0, hunts, points[0], rng);
         let mut plan: [Built; WINDOW] = std::array::from_fn(|_| first.clone());
         let mut len = 1;
         // Further moves, up to one that would hunt before the prey is
@@ -131,16 +137,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
                 *rng = before;
                 break;
             }
-            let decided = rng.clone();
-            let reads = pack.build(i + len, hunts, f_prey, points[len], rng);
-            ev.hand_over(len, points[len], pack.bound(i + len));
-            plan[len] = Built {
-                hunts,
-                reads,
-                bound: pack.bound(i + len),
-                decided,
-                built: rng.clone(),
-            };
+            plan[len] = build(len, hunts, points[len], rng);
             len += 1;
         }
         let mut bounds = [0.0; WINDOW];
