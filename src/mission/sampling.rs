@@ -32,8 +32,6 @@ pub struct Sampled {
     pub points: Vec<MapPoint>,
     /// Largest distance from the curve to its leg, metres.
     pub max_chord_error: f64,
-    /// Arc length of the curve, metres.
-    pub arc_length: f64,
     /// Waypoints cut where the polyline turned by more than the limit.
     pub cut: usize,
 }
@@ -108,16 +106,8 @@ pub fn sample_curve(
     }
     let dense = densify(curve)?;
     let n = dense.len();
-    let mut arc = vec![0.0; n];
-    for i in 1..n {
-        arc[i] = arc[i - 1] + dense[i - 1].distance(dense[i]);
-    }
-
-    let chord_ok = |i: usize, j: usize| {
-        dense[i + 1..j]
-            .iter()
-            .all(|&p| within_segment(p, dense[i], dense[j], chord_tol))
-    };
+    let blocks = Blocks::new(&dense);
+    let chord_ok = |i: usize, j: usize| blocks.within(&dense, i, j, chord_tol);
     let mut idx = vec![0usize];
     let mut i = 0;
     while i < n - 1 {
@@ -175,6 +165,7 @@ pub fn sample_curve(
     if merged {
         let (a, b) = (idx[idx.len() - 2], idx[idx.len() - 1]);
         if !chord_ok(a, b) {
+            let arc = arc_lengths(&dense[..=b]);
             let half = (arc[a] + arc[b]) / 2.0;
             let m =
                 (a..=b).min_by(|&p, &q| (arc[p] - half).abs().total_cmp(&(arc[q] - half).abs()));
@@ -190,19 +181,122 @@ pub fn sample_curve(
     let cut = cut_turnbacks(&dense, &mut idx, max_turn_deg, d_min);
     let max_chord_error = idx
         .windows(2)
-        .map(|w| {
-            dense[w[0]..=w[1]]
-                .iter()
-                .map(|&p| distance_to_segment(p, dense[w[0]], dense[w[1]]))
-                .fold(0.0, f64::max)
-        })
+        .map(|w| chord_error(&dense[w[0]..=w[1]]))
         .fold(0.0, f64::max);
     Ok(Sampled {
         points: idx.iter().map(|&k| dense[k]).collect(),
         max_chord_error,
-        arc_length: arc[n - 1],
         cut,
     })
+}
+
+/// The arc length along `dense` from its first point to each point.
+fn arc_lengths(dense: &[MapPoint]) -> Vec<f64> {
+    let mut arc = vec![0.0; dense.len()];
+    for i in 1..dense.len() {
+        arc[i] = arc[i - 1] + dense[i - 1].distance(dense[i]);
+    }
+    arc
+}
+
+/// Dense points a leg's chord test can pass or fail by whole blocks of.
+const BLOCK: usize = 32;
+
+/// A sphere around each whole block of [`BLOCK`] dense points, so that the
+/// chord test of a leg (run on every leg the walk tries, most of them long)
+/// decides a block at once where its sphere is clearly inside or outside
+/// the tolerance, and looks at the points only where it is not.
+struct Blocks {
+    centre: Vec<MapPoint>,
+    radius: Vec<f64>,
+    /// Metres the sphere tests keep clear of the tolerance for rounding in
+    /// the centres, radii and distances (far more than it can be).
+    slack: f64,
+}
+
+impl Blocks {
+    fn new(dense: &[MapPoint]) -> Blocks {
+        let (mut centre, mut radius) = (Vec::new(), Vec::new());
+        let mut scale = 1.0f64;
+        for block in dense.chunks_exact(BLOCK) {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for p in block {
+                for (k, v) in [p.x, p.y, p.z].into_iter().enumerate() {
+                    lo[k] = lo[k].min(v);
+                    hi[k] = hi[k].max(v);
+                    scale = scale.max(v.abs());
+                }
+            }
+            let mid = |k: usize| lo[k] + (hi[k] - lo[k]) / 2.0;
+            let half = |k: usize| (hi[k] - lo[k]) / 2.0;
+            centre.push(MapPoint {
+                x: mid(0),
+                y: mid(1),
+                z: mid(2),
+            });
+            radius.push((half(0).powi(2) + half(1).powi(2) + half(2).powi(2)).sqrt());
+        }
+        Blocks {
+            centre,
+            radius,
+            slack: 1e-9 * scale,
+        }
+    }
+
+    /// Exactly whether every point of `dense` strictly between i and j is
+    /// within `tol` of the leg from point i to point j (by
+    /// [`within_segment`]): a block whose sphere is inside the tolerance
+    /// with room to spare passes, one clearly outside fails, and the
+    /// points of the rest are tested one by one.
+    fn within(&self, dense: &[MapPoint], i: usize, j: usize, tol: f64) -> bool {
+        let (a, b) = (dense[i], dense[j]);
+        let each = |from: usize, to: usize| {
+            dense[from..to]
+                .iter()
+                .all(|&p| within_segment(p, a, b, tol))
+        };
+        let (first, end) = (i + 1, j);
+        let whole = first.div_ceil(BLOCK)..end / BLOCK;
+        if whole.is_empty() {
+            return each(first, end.max(first));
+        }
+        let sure_in = tol * (1.0 - 1e-6) - self.slack;
+        let sure_out = tol * (1.0 + 1e-6) + self.slack;
+        each(first, whole.start * BLOCK)
+            && whole.clone().all(|k| {
+                let d = distance_to_segment(self.centre[k], a, b);
+                let r = self.radius[k];
+                if d + r < sure_in {
+                    true
+                } else if d - r > sure_out {
+                    false
+                } else {
+                    each(k * BLOCK, (k + 1) * BLOCK)
+                }
+            })
+            && each(whole.end * BLOCK, end)
+    }
+}
+
+/// The largest [`distance_to_segment`] of the points of `leg` from the
+/// segment between its ends, exactly, with `hypot` taken only for the
+/// points whose squared distance is within rounding of the largest.
+fn chord_error(leg: &[MapPoint]) -> f64 {
+    let (Some(&a), Some(&b)) = (leg.first(), leg.last()) else {
+        return 0.0;
+    };
+    let squared = |p: MapPoint| {
+        let c = nearest_on_segment(p, a, b);
+        let (dx, dy, dz) = (c.x - p.x, c.y - p.y, c.z - p.z);
+        dx * dx + dy * dy + dz * dz
+    };
+    let most = leg.iter().map(|&p| squared(p)).fold(0.0, f64::max);
+    // Outside normal magnitudes the relative margin below means nothing.
+    let all = !(1e-280..1e280).contains(&most);
+    leg.iter()
+        .filter(|&&p| all || squared(p) >= most * (1.0 - 1e-9))
+        .map(|&p| distance_to_segment(p, a, b))
+        .fold(0.0, f64::max)
 }
 
 /// Drop the waypoints (indices into `dense`) where the polyline turns by
@@ -408,7 +502,6 @@ mod tests {
         for l in &legs[..legs.len() - 1] {
             assert!(*l > 12.0 && *l < 14.5, "leg {l} m; all {legs:?}");
         }
-        assert!((s.arc_length - 50.0 * std::f64::consts::FRAC_PI_2).abs() < 0.5);
     }
 
     #[test]
@@ -554,6 +647,59 @@ mod tests {
                 0.5,
             ] {
                 assert_eq!(within_segment(p, a, b, tol), d <= tol, "{p:?} {tol}");
+            }
+        }
+    }
+
+    #[test]
+    fn block_tests_and_chord_error_are_those_point_by_point() {
+        let point = |x: f64, y: f64, z: f64| MapPoint { x, y, z };
+        // A wiggly curve, and one of plateaus and troughs a block long
+        // with ramps between (where the spheres are tight against the
+        // farthest points, so a sphere test off by 0.1 % gives a wrong
+        // answer).
+        let wiggle: Vec<MapPoint> = (0..=3000)
+            .map(|k| {
+                let u = k as f64 / 3000.0;
+                point(
+                    100.0 * u,
+                    40.0 + 3.0 * (20.0 * u).sin(),
+                    20.0 + (53.0 * u).cos(),
+                )
+            })
+            .collect();
+        let steps: Vec<MapPoint> = (0..=1280)
+            .map(|k| {
+                let y = match (k / BLOCK) % 4 {
+                    0 => (k % BLOCK) as f64 / BLOCK as f64,
+                    1 => 1.0,
+                    2 => 1.0 - (k % BLOCK) as f64 / BLOCK as f64,
+                    _ => 0.0,
+                };
+                point(1e-4 * k as f64, 2.0 * y, 20.0)
+            })
+            .collect();
+        for (dense, every) in [(&wiggle, 37), (&steps, 4 * BLOCK)] {
+            let blocks = Blocks::new(dense);
+            for i in (3 * BLOCK..dense.len()).step_by(every) {
+                for j in (i + 1..dense.len()).step_by(every - 1).chain([i + every]) {
+                    let Some(leg) = dense.get(i..=j) else {
+                        continue;
+                    };
+                    let (a, b) = (dense[i], dense[j]);
+                    let error = leg
+                        .iter()
+                        .map(|&p| distance_to_segment(p, a, b))
+                        .fold(0.0, f64::max);
+                    assert_eq!(chord_error(leg), error, "{i}..={j}");
+                    for tol in [error, error * (1.0 - 1e-15), 0.5, 2.0, 4.0] {
+                        let each = dense[i + 1..j]
+                            .iter()
+                            .all(|&p| within_segment(p, a, b, tol));
+                        let by_blocks = blocks.within(dense, i, j, tol);
+                        assert_eq!(by_blocks, each, "{i}..{j} {tol}");
+                    }
+                }
             }
         }
     }
