@@ -9,7 +9,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dhole::config::{self, Algorithm, MissionConfig};
-use dhole::optim::{self, Problem};
+use dhole::optim::{self, Problem, Workspace};
 use dhole::path::SampleTable;
 use dhole::plan::{self, World};
 use dhole::terrain::Surface;
@@ -40,8 +40,11 @@ fn fitness(c: &mut Criterion) {
     let world = World::new(&cfg).expect("terrain");
     let problem = world.problem(&cfg);
     let x = good_point(&world, &cfg);
+    // As the optimizers evaluate: with the thread's kept workspace.
+    let mut work = Workspace::default();
+    let inf = f64::INFINITY;
     c.bench_function("fitness evaluation (m = 100, grid)", |b| {
-        b.iter(|| problem.cost(black_box(&x)))
+        b.iter(|| problem.cost_below_in(black_box(&x), inf, &mut work))
     });
 
     // Jagged paths, as GA's children and every first population are:
@@ -61,7 +64,7 @@ fn fitness(c: &mut Criterion) {
         .collect();
     let mut next = random.iter().cycle();
     c.bench_function("fitness evaluation, random paths", |b| {
-        b.iter(|| problem.cost(black_box(next.next().expect("cycle"))))
+        b.iter(|| problem.cost_below_in(black_box(next.next().expect("cycle")), inf, &mut work))
     });
 
     let table = SampleTable::new(12, 100);

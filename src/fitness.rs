@@ -13,7 +13,7 @@
 
 use crate::config::MissionConfig;
 use crate::fastmath::{at_least, at_most};
-use crate::optim::Problem;
+use crate::optim::{Problem, Workspace};
 use crate::path::SampleTable;
 use crate::terrain::{Cylinder, Surface};
 use std::hint::select_unpredictable;
@@ -41,36 +41,11 @@ const COS_SHARP_TURN: f64 = -0.5;
 /// Eq. 14: a loop when more than this share of the points turn sharply.
 const SHARP_TURN_SHARE: f64 = 0.1;
 
-/// Longest control polygon evaluated without touching the heap.
-const STACK_POLYGON: usize = 16;
 /// Samples whose terrain penalties are added up before the next check
 /// against the bound.
 const CHUNK: usize = 16;
 /// Samples whose bounding box is checked against each obstacle's reach.
 const OBSTACLE_RUN: usize = 8;
-/// Most path samples evaluated without touching the heap.
-const STACK_SAMPLES: usize = 128;
-
-/// Five arrays of N samples on the stack, for one evaluation.
-struct Scratch<const N: usize>([[f64; N]; 5]);
-
-impl<const N: usize> Scratch<N> {
-    fn new() -> Self {
-        Scratch([[0.0; N]; 5])
-    }
-
-    /// The first m entries of each array (m <= N).
-    fn first(&mut self, m: usize) -> [&mut [f64]; 5] {
-        let [x, y, z, a, b] = &mut self.0;
-        [
-            &mut x[..m],
-            &mut y[..m],
-            &mut z[..m],
-            &mut a[..m],
-            &mut b[..m],
-        ]
-    }
-}
 
 /// The fitness and each of its terms (unweighted; `total` applies the weights).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -313,40 +288,28 @@ impl<S: Surface> PathProblem<S> {
 
     /// The fitness of x and each of its terms (x as given: no repair).
     pub fn terms(&self, x: &[f64]) -> FitnessTerms {
-        self.terms_below(x, f64::INFINITY)
+        self.terms_below(x, f64::INFINITY, &mut Workspace::default())
     }
 
     /// The terms of x, or, as soon as its fitness is sure to reach `bound`,
     /// the terms known by then with the rest at their least (`total` is
     /// then a lower bound of the fitness, no less than `bound`). An
     /// infinite bound never stops early.
-    fn terms_below(&self, x: &[f64], bound: f64) -> FitnessTerms {
+    fn terms_below(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
         let m = self.table.len();
-        // The polygon on the stack for the paper's sizes (up to 14 free
-        // points); longer polygons go to the heap once per evaluation.
-        let mut stack = [[0.0; 3]; STACK_POLYGON];
-        let heap;
-        let poly: &[[f64; 3]] = if self.n_free + 2 <= STACK_POLYGON {
-            self.fill_polygon(x, &mut stack[..self.n_free + 2])
-        } else {
-            heap = self.polygon(x);
-            &heap
-        };
+        let corners = 3 * (self.n_free + 2);
+        let (poly, rest) = work.take(corners + 5 * m).split_at_mut(corners);
+        let poly = self.fill_polygon(x, poly.as_chunks_mut().0);
         let bound = if self.can_stop_early {
             bound
         } else {
             f64::INFINITY
         };
-        let terms = if m <= STACK_SAMPLES {
-            let mut scratch = Scratch::<STACK_SAMPLES>::new();
-            self.terms_over(poly, scratch.first(m), bound)
-        } else {
-            let mut v = vec![0.0; 5 * m];
-            let mut it = v.chunks_exact_mut(m);
-            let mut next = || it.next().expect("5 chunks");
-            self.terms_over(poly, [next(), next(), next(), next(), next()], bound)
-        };
-        match terms {
+        let (xs, rest) = rest.split_at_mut(m);
+        let (ys, rest) = rest.split_at_mut(m);
+        let (zs, rest) = rest.split_at_mut(m);
+        let (a, b) = rest.split_at_mut(m);
+        match self.terms_over(poly, [xs, ys, zs, a, b], bound) {
             Ok(terms) | Err(terms) => terms,
         }
     }
@@ -576,7 +539,11 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
     }
 
     fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
-        self.terms_below(x, bound).total
+        self.cost_below_in(x, bound, &mut Workspace::default())
+    }
+
+    fn cost_below_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> f64 {
+        self.terms_below(x, bound, work).total
     }
 }
 

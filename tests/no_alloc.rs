@@ -43,12 +43,17 @@ fn evaluations_do_not_allocate() {
     let world = World::new(&cfg).unwrap();
     let problem = world.problem(&cfg);
     let x: Vec<f64> = (0..30).map(|i| 10.0 + 2.5 * i as f64).collect();
+    // Evaluations as the optimizers make them, with the thread's kept
+    // workspace: it is sized on first use, then nothing is allocated.
+    let mut work = optim::Workspace::default();
+    let inf = f64::INFINITY;
     let n = allocations(|| {
         for _ in 0..1000 {
-            std::hint::black_box(problem.cost(std::hint::black_box(&x)));
+            let x = std::hint::black_box(&x);
+            std::hint::black_box(problem.cost_below_in(x, inf, &mut work));
         }
     });
-    assert_eq!(n, 0, "fitness evaluation allocated");
+    assert_eq!(n, 1, "fitness evaluation allocated");
 
     // A run allocates its buffers up front; doubling the budget must not
     // add allocations in proportion to the extra evaluations.

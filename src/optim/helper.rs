@@ -15,7 +15,7 @@
 //! results. Each point is repaired and costed exactly as
 //! [`super::Evaluator::eval_below`] would, on whichever thread.
 
-use super::{repaired_cost, Problem};
+use super::{repaired_cost, Problem, Workspace};
 use std::any::Any;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -76,13 +76,14 @@ impl Helper {
     /// until [`Helper::stop`].
     pub fn serve(&self, problem: &dyn Problem) {
         let mut idle = Backoff::default();
+        let mut work = Workspace::default();
         while !self.quit.load(Ordering::Acquire) {
             let Some(k) = self.claim() else {
                 idle.wait();
                 continue;
             };
             let job = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.cost_slot(problem, k)
+                self.cost_slot(problem, k, &mut work)
             }));
             if let Err(e) = job {
                 // The caller raises it rather than wait forever.
@@ -136,7 +137,13 @@ impl Helper {
     ///
     /// # Panics
     /// With the panic of an evaluation on either thread.
-    pub fn cost_handed(&self, problem: &dyn Problem, points: &mut [&mut [f64]], costs: &mut [f64]) {
+    pub fn cost_handed(
+        &self,
+        problem: &dyn Problem,
+        points: &mut [&mut [f64]],
+        costs: &mut [f64],
+        work: &mut Workspace,
+    ) {
         let n = points.len();
         let (handed, _) = len_next(self.work.load(Ordering::Relaxed));
         assert!(
@@ -144,7 +151,7 @@ impl Helper {
             "{n} points, {handed} handed over"
         );
         while let Some(k) = self.claim() {
-            self.cost_slot(problem, k);
+            self.cost_slot(problem, k, work);
         }
         let mut late = Backoff::default();
         while self.done.load(Ordering::Acquire) < n {
@@ -183,10 +190,10 @@ impl Helper {
     }
 
     /// Repair and cost point k of the batch and count it done.
-    fn cost_slot(&self, problem: &dyn Problem, k: usize) {
+    fn cost_slot(&self, problem: &dyn Problem, k: usize, work: &mut Workspace) {
         let slot = &self.slots[k];
         let bound = f64::from_bits(slot.bound.load(Ordering::Relaxed));
-        let f = repaired_cost(problem, &mut slot.x(), bound);
+        let f = repaired_cost(problem, &mut slot.x(), bound, work);
         slot.cost.store(f.to_bits(), Ordering::Relaxed);
         self.done.fetch_add(1, Ordering::Release);
     }
@@ -243,7 +250,7 @@ mod tests {
         }
         let mut refs: Vec<&mut [f64]> = points.iter_mut().map(|x| &mut x[..]).collect();
         let mut costs = vec![0.0; refs.len()];
-        h.cost_handed(p, &mut refs, &mut costs);
+        h.cost_handed(p, &mut refs, &mut costs, &mut Workspace::default());
         costs
     }
 
@@ -313,7 +320,12 @@ mod tests {
                 h.hand_over(1, &[1.0, 1.0], f64::INFINITY);
                 let (mut a, mut b) = ([3.0, 4.0], [1.0, 1.0]);
                 let mut costs = [0.0; 2];
-                h.cost_handed(&p, &mut [&mut a, &mut b], &mut costs);
+                h.cost_handed(
+                    &p,
+                    &mut [&mut a, &mut b],
+                    &mut costs,
+                    &mut Workspace::default(),
+                );
                 assert_eq!(costs, [13.0, 0.0]);
                 assert_eq!(p.1.load(Ordering::SeqCst), 2);
             });

@@ -41,6 +41,23 @@ fn window_rows(rows: &mut [f64], dim: usize) -> [&mut [f64]; WINDOW] {
     std::array::from_fn(|_| it.next().unwrap_or_default())
 }
 
+/// Scratch numbers for evaluations (see [`Problem::cost_below_in`]): each
+/// thread that evaluates keeps one, so that no evaluation allocates or
+/// clears memory of its own.
+#[derive(Debug, Default)]
+pub struct Workspace(Vec<f64>);
+
+impl Workspace {
+    /// The first `len` numbers, holding whatever the last evaluation left
+    /// there (zeros on first use).
+    pub fn take(&mut self, len: usize) -> &mut [f64] {
+        if self.0.len() < len {
+            self.0.resize(len, 0.0);
+        }
+        &mut self.0[..len]
+    }
+}
+
 /// A box-bounded minimisation problem.
 pub trait Problem: Sync {
     /// Number of decision variables.
@@ -65,6 +82,13 @@ pub trait Problem: Sync {
         let _ = bound;
         self.cost(x)
     }
+    /// [`Problem::cost_below`] with scratch memory the caller keeps from
+    /// one evaluation to the next (the same result). The default does not
+    /// use it.
+    fn cost_below_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> f64 {
+        let _ = work;
+        self.cost_below(x, bound)
+    }
 }
 
 /// Clamp each variable into its bounds.
@@ -78,9 +102,9 @@ pub fn clamp(x: &mut [f64], lower: &[f64], upper: &[f64]) {
 
 /// Repair x in place and return its cost below `bound` (see
 /// [`Problem::cost_below`]), NaN counted as +inf.
-fn repaired_cost(problem: &dyn Problem, x: &mut [f64], bound: f64) -> f64 {
+fn repaired_cost(problem: &dyn Problem, x: &mut [f64], bound: f64, work: &mut Workspace) -> f64 {
     problem.repair(x);
-    let f = problem.cost_below(x, bound);
+    let f = problem.cost_below_in(x, bound, work);
     if f.is_nan() {
         f64::INFINITY
     } else {
@@ -98,6 +122,8 @@ pub struct Evaluator<'a> {
     best_x: Vec<f64>,
     /// Best-so-far after each evaluation (len = evals).
     trace: Vec<f64>,
+    /// This thread's scratch for evaluations.
+    work: Workspace,
 }
 
 impl<'a> Evaluator<'a> {
@@ -116,6 +142,7 @@ impl<'a> Evaluator<'a> {
             best: f64::INFINITY,
             best_x: vec![0.0; problem.dim()],
             trace: Vec::with_capacity(budget as usize),
+            work: Workspace::default(),
         }
     }
 
@@ -138,7 +165,7 @@ impl<'a> Evaluator<'a> {
         if self.evals >= self.budget {
             return None;
         }
-        let f = repaired_cost(self.problem, x, self.bound(bound));
+        let f = repaired_cost(self.problem, x, self.bound(bound), &mut self.work);
         self.record(x, f)
     }
 
@@ -173,12 +200,13 @@ impl<'a> Evaluator<'a> {
     /// evaluated them, or drops it. Results are those of
     /// [`Evaluator::eval_below`] with the bounds (infinite for exact
     /// costs).
-    pub fn cost_handed(&self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
+    pub fn cost_handed(&mut self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
         match self.helper {
-            Some(h) => h.cost_handed(self.problem, points, costs),
+            Some(h) => h.cost_handed(self.problem, points, costs, &mut self.work),
             None => {
                 for ((x, &b), f) in points.iter_mut().zip(bounds).zip(costs) {
-                    *f = repaired_cost(self.problem, x, self.bound(b));
+                    let bound = self.bound(b);
+                    *f = repaired_cost(self.problem, x, bound, &mut self.work);
                 }
             }
         }
