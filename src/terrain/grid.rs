@@ -67,13 +67,17 @@ impl Grid {
         assert_eq!(z.len(), (nx + 1) * (ny + 1), "one height per grid node");
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let row = nx + 1;
-        let cells = (0..ny)
-            .flat_map(|j| (0..nx).map(move |i| (i, j)))
-            .map(|(i, j)| {
-                let k = j * row + i;
-                [z[k], z[k + 1], z[k + row], z[k + row + 1]]
-            })
-            .collect();
+        // Row by row into room made once (a flattened iterator cannot
+        // tell collect its length: the 1.3 MB of cells grew by doubling).
+        let mut cells = Vec::with_capacity(nx * ny);
+        for (lower, upper) in z.chunks_exact(row).zip(z.chunks_exact(row).skip(1)) {
+            cells.extend(
+                lower
+                    .windows(2)
+                    .zip(upper.windows(2))
+                    .map(|(a, b)| [a[0], a[1], b[0], b[1]]),
+            );
+        }
         Grid {
             nx,
             inv_step: 1.0 / step,
