@@ -30,8 +30,12 @@ pub fn rng(seed: u64) -> Rng {
 }
 
 /// Most candidates an optimizer builds ahead of their costs, for a run
-/// with a helper thread (at most [`helper::MAX_BATCH`]).
-pub(crate) const WINDOW: usize = 8;
+/// with a helper thread (at most [`helper::MAX_BATCH`]). Longer windows
+/// leave the threads waiting for each other less often; 16 rather than 8
+/// took ACO_R's run from 35.1 to 32.7 ms and IDOA's from 27.2 to 26.3
+/// once moves built over a replaced row were no longer dropped with all
+/// those after them (see [`pack::hunt`]).
+pub(crate) const WINDOW: usize = 16;
 
 /// The first [`WINDOW`] rows of `rows` (each `dim` long), empty slices
 /// past its end: the candidates of one window, for

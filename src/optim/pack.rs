@@ -91,7 +91,9 @@ struct Built {
 /// first, each handed to the helper as it is built, and costed on both
 /// threads, then counted and selected in order.
 /// A move built from a row that an earlier move of the window replaced is
-/// dropped, with the moves after it, and built again: the draws,
+/// built again from the same draws when its turn comes, and costed alone;
+/// should it then draw differently (its draws depended on what it read),
+/// the moves after it are dropped and built again too. The draws,
 /// evaluation counts and replacements are those of one move at a time.
 pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut Moves) -> bool {
     let n = pack.size();
@@ -146,23 +148,39 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         }
         let mut costs = [0.0; WINDOW];
         ev.cost_handed(&mut points[..len], &bounds[..len], &mut costs[..len]);
+        // Moves built from a row an earlier move of the window replaced.
+        let mut stale = [false; WINDOW];
         let mut j = 0;
         while j < len {
-            let m = &plan[j];
-            if j > 0 && m.hunts && pack.count_prey(ev, f_prey).is_none() {
+            if j > 0 && plan[j].hunts && pack.count_prey(ev, f_prey).is_none() {
                 // One at a time the run stops at this prey count, before
                 // the move's draws.
-                *rng = m.decided.clone();
+                *rng = plan[j].decided.clone();
                 return false;
             }
+            if stale[j] {
+                // Built again from the same draws over the rows as they are
+                // now, and costed alone (the first costing is not counted).
+                let mut again = plan[j].decided.clone();
+                pack.build(i + j, plan[j].hunts, f_prey, points[j], &mut again);
+                let bound = pack.bound(i + j);
+                ev.hand_over(0, points[j], bound);
+                ev.cost_handed(&mut points[j..=j], &[bound], &mut costs[j..=j]);
+                if again != plan[j].built {
+                    // Its draws depended on what it read: the moves after
+                    // it started from the wrong generator.
+                    plan[j].built = again;
+                    len = j + 1;
+                }
+            }
             if ev.record(points[j], costs[j]).is_none() {
-                *rng = m.built.clone();
+                *rng = plan[j].built.clone();
                 return false;
             }
             if pack.select(i + j, points[j], costs[j]) {
                 let row = Some(i + j);
-                if let Some(k) = (j + 1..len).find(|&k| plan[k].reads.contains(&row)) {
-                    len = k;
+                for k in j + 1..len {
+                    stale[k] |= plan[k].reads.contains(&row);
                 }
             }
             j += 1;
@@ -171,4 +189,100 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         i += len;
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::{uniform_point, Optimizer};
+    use rand::Rng as _;
+
+    /// A pack whose exploring moves make one or two draws per coordinate by
+    /// the last bit of the row they read: a move built again over a
+    /// replaced row then often changes the generator for every move after
+    /// it.
+    struct Greedy {
+        pop: Vec<Vec<f64>>,
+        fit: Vec<f64>,
+        moves: Moves,
+    }
+
+    impl Pack for Greedy {
+        fn size(&self) -> usize {
+            self.pop.len()
+        }
+        fn hunts(&self, rng: &mut Rng) -> bool {
+            rng.random::<f64>() < 0.3
+        }
+        fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
+            if known.is_some() {
+                return known;
+            }
+            let mut prey = self.pop[0].clone();
+            ev.eval(&mut prey)
+        }
+        fn build(
+            &self,
+            i: usize,
+            hunts: bool,
+            f_prey: Option<f64>,
+            trial: &mut [f64],
+            rng: &mut Rng,
+        ) -> Reads {
+            trial.copy_from_slice(&self.pop[i]);
+            if hunts {
+                let step = f_prey.expect("costed").sqrt().min(1.0);
+                for x in trial.iter_mut() {
+                    *x -= step * rng.random::<f64>() * x.signum();
+                }
+                return [None, None];
+            }
+            let k = rng.random_range(0..self.pop.len());
+            let draws = 1 + (self.pop[k][0].to_bits() & 1) as usize;
+            for x in trial.iter_mut() {
+                for _ in 0..draws {
+                    *x += 0.5 * (self.pop[k][0] - *x) * rng.random::<f64>();
+                }
+            }
+            [Some(k), None]
+        }
+        fn bound(&self, i: usize) -> f64 {
+            self.fit[i]
+        }
+        fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+            replace_if_better(&mut self.pop, &mut self.fit, i, x, f)
+        }
+    }
+
+    impl Optimizer for Greedy {
+        fn name(&self) -> &'static str {
+            "greedy"
+        }
+        fn init(&mut self, ev: &mut Evaluator, rng: &mut Rng) {
+            let (lo, hi) = (ev.problem().lower().to_vec(), ev.problem().upper().to_vec());
+            self.moves = Moves::new(lo.len());
+            for _ in 0..5 {
+                let mut x = uniform_point(rng, &lo, &hi);
+                let Some(f) = ev.eval(&mut x) else { return };
+                self.pop.push(x);
+                self.fit.push(f);
+            }
+        }
+        fn iterate(&mut self, _t: usize, ev: &mut Evaluator, rng: &mut Rng) {
+            let mut moves = std::mem::take(&mut self.moves);
+            hunt(self, ev, rng, &mut moves);
+            self.moves = moves;
+        }
+    }
+
+    #[test]
+    fn moves_built_again_over_replaced_rows_change_nothing() {
+        crate::optim::testing::check_shortcuts_change_nothing(|| {
+            Box::new(Greedy {
+                pop: Vec::new(),
+                fit: Vec::new(),
+                moves: Moves::default(),
+            })
+        });
+    }
 }
