@@ -2,8 +2,8 @@
 //! notes): F = w1*f_len + w2*f_safe + w3*f_smooth + P_loop over the m samples
 //! of the B-spline, plus the d_min repair of control points.
 //!
-//! Evaluation works in passes over the m samples held in stack arrays (no
-//! allocation): build them from the precomputed spline basis, look up the
+//! Evaluation works in passes over the m samples held in arrays of the
+//! caller's workspace (no allocation, nothing cleared): build them from the precomputed spline basis, look up the
 //! ground, add the terrain and obstacle penalties (each obstacle only to
 //! the runs of samples whose bounding box its reach touches), then segment
 //! lengths, turn cosines and angles. Short independent passes keep the
