@@ -286,7 +286,9 @@ impl<S: Surface> PathProblem<S> {
         select_unpredictable(d2 > reach * reach, 0.0, pen)
     }
 
-    /// The fitness of x and each of its terms (x as given: no repair).
+    /// The fitness of x and each of its terms (x as given: no repair). It
+    /// makes scratch of its own; evaluations in a loop use
+    /// [`Problem::cost_below_in`] with a kept [`Workspace`].
     pub fn terms(&self, x: &[f64]) -> FitnessTerms {
         self.terms_below(x, f64::INFINITY, &mut Workspace::default())
     }

@@ -81,6 +81,18 @@ pub fn hunting_time(form: PsForm, pmn: f64, ef: f64) -> f64 {
     }
 }
 
+/// Eq. 25: Q = 3 rand f_i / f(prey) for a dhole of cost `f` (one draw).
+pub fn prey_size(f: f64, f_prey: f64, rng: &mut Rng) -> f64 {
+    3.0 * rng.random::<f64>() * f / f_prey.max(f64::MIN_POSITIVE)
+}
+
+/// Eq. 28, the small-prey step: (X - prey) ps + ps r X.
+pub fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
+    for (xj, p) in x.iter_mut().zip(prey) {
+        *xj = (*xj - p) * ps + ps * rng.random::<f64>() * *xj;
+    }
+}
+
 /// Eqs. 26-27: the large-prey attack, a rotation-like shake of size ps * W.
 pub fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
     let scale = (-1.0 / q).exp();
@@ -217,13 +229,11 @@ impl Pack for Round<'_> {
         trial.copy_from_slice(&d.pop[i]);
         if hunts {
             let fp = f_prey.expect("the prey is costed before a hunt");
-            let q = 3.0 * rng.random::<f64>() * d.fit[i] / fp.max(f64::MIN_POSITIVE);
+            let q = prey_size(d.fit[i], fp, rng);
             if q > 2.0 {
                 large_prey_attack(trial, &d.prey, q, self.ps, rng);
             } else {
-                for (x, p) in trial.iter_mut().zip(&d.prey) {
-                    *x = (*x - p) * self.ps + self.ps * rng.random::<f64>() * *x;
-                }
+                small_prey_step(trial, &d.prey, self.ps, rng);
             }
             return [None, None];
         }

@@ -38,7 +38,7 @@
 //!
 //! f(prey) is evaluated once per iteration, on first use, and counted.
 
-use super::doa::{hunting_time, large_prey_attack, PsForm};
+use super::doa::{hunting_time, large_prey_attack, prey_size, small_prey_step, PsForm};
 use super::pack::{self, Pack, Reads};
 use super::{argmin, Evaluator, Optimizer, Rng};
 use rand::Rng as _;
@@ -257,7 +257,7 @@ impl Pack for Round<'_> {
             return reads;
         }
         let fp = f_prey.expect("the prey is costed before a hunt");
-        let q = 3.0 * rng.random::<f64>() * d.fit[i] / fp.max(f64::MIN_POSITIVE);
+        let q = prey_size(d.fit[i], fp, rng);
         if q > 2.0 {
             large_prey_attack(trial, &d.prey, q, self.ps, rng);
         } else {
@@ -267,11 +267,7 @@ impl Pack for Round<'_> {
                         *x = p + self.c * (2.0 * rng.random::<f64>() - 1.0) * (*x - p);
                     }
                 }
-                SmallPrey::DoaReference => {
-                    for (x, p) in trial.iter_mut().zip(&d.prey) {
-                        *x = (*x - p) * self.ps + self.ps * rng.random::<f64>() * *x;
-                    }
-                }
+                SmallPrey::DoaReference => small_prey_step(trial, &d.prey, self.ps, rng),
             }
         }
         reads
