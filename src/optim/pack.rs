@@ -112,22 +112,8 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             f_prey = Some(f);
         }
         let mut points = window_rows(&mut moves.rows, dim);
-        // The window's move k (dhole i + k) after its choice, handed over
-        // as soon as it is built.
-        let build = |k: usize, hunts: bool, point: &mut [f64], rng: &mut Rng| {
-            let decided = rng.clone();
-            let reads = pack.build(i + k, hunts, f_prey, point, rng);
-            let bound = pack.bound(i + k);
-            ev.hand_over(k, point, bound);
-            Built {
-                hunts,
-                reads,
-                bound,
-                decided,
-                built: rng.clone(),
-            }
-        };
-        let first = build(0, hunts, points[0], rng);
+        // The window's move k is dhole i + k's, point k of the batch.
+        let first = build_move(pack, ev, [i, 0], hunts, f_prey, points[0], rng);
         let mut plan: [Built; WINDOW] = std::array::from_fn(|_| first.clone());
         let mut len = 1;
         // Further moves, up to one that would hunt before the prey is
@@ -139,7 +125,7 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
                 *rng = before;
                 break;
             }
-            plan[len] = build(len, hunts, points[len], rng);
+            plan[len] = build_move(pack, ev, [i + len, len], hunts, f_prey, points[len], rng);
             len += 1;
         }
         let mut bounds = [0.0; WINDOW];
@@ -161,17 +147,23 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
             if stale[j] {
                 // Built again from the same draws over the rows as they are
                 // now, and costed alone (the first costing is not counted).
-                let mut again = plan[j].decided.clone();
-                pack.build(i + j, plan[j].hunts, f_prey, points[j], &mut again);
-                let bound = pack.bound(i + j);
-                ev.hand_over(0, points[j], bound);
-                ev.cost_handed(&mut points[j..=j], &[bound], &mut costs[j..=j]);
-                if again != plan[j].built {
+                let mut decided = plan[j].decided.clone();
+                let again = build_move(
+                    &*pack,
+                    ev,
+                    [i + j, 0],
+                    plan[j].hunts,
+                    f_prey,
+                    points[j],
+                    &mut decided,
+                );
+                ev.cost_handed(&mut points[j..=j], &[again.bound], &mut costs[j..=j]);
+                if again.built != plan[j].built {
                     // Its draws depended on what it read: the moves after
                     // it started from the wrong generator.
-                    plan[j].built = again;
                     len = j + 1;
                 }
+                plan[j] = again;
             }
             if ev.record(points[j], costs[j]).is_none() {
                 *rng = plan[j].built.clone();
@@ -189,6 +181,30 @@ pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         i += len;
     }
     true
+}
+
+/// Dhole `dhole`'s move into `point` after its choice, handed over as
+/// point `slot` of the batch as soon as it is built.
+fn build_move(
+    pack: &impl Pack,
+    ev: &Evaluator,
+    [dhole, slot]: [usize; 2],
+    hunts: bool,
+    f_prey: Option<f64>,
+    point: &mut [f64],
+    rng: &mut Rng,
+) -> Built {
+    let decided = rng.clone();
+    let reads = pack.build(dhole, hunts, f_prey, point, rng);
+    let bound = pack.bound(dhole);
+    ev.hand_over(slot, point, bound);
+    Built {
+        hunts,
+        reads,
+        bound,
+        decided,
+        built: rng.clone(),
+    }
 }
 
 #[cfg(test)]
