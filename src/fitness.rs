@@ -98,7 +98,9 @@ impl FitnessParams {
 /// (x, y, z each), start and goal fixed.
 pub struct PathProblem<S> {
     surface: S,
-    obstacles: Vec<Cylinder>,
+    obstacles: Vec<Obstacle>,
+    /// 1 / band (infinite without a band; Eq. 9 then never applies).
+    per_band: f64,
     params: FitnessParams,
     start: [f64; 3],
     goal: [f64; 3],
@@ -130,7 +132,11 @@ impl<S: Surface> PathProblem<S> {
             .collect();
         let straight = dist(start, goal);
         PathProblem {
-            obstacles: obstacles.to_vec(),
+            obstacles: obstacles
+                .iter()
+                .map(|c| Obstacle::new(c, &params))
+                .collect(),
+            per_band: 1.0 / params.band,
             surface,
             start,
             goal,
@@ -213,18 +219,13 @@ impl<S: Surface> PathProblem<S> {
         let hs = self.params.h_safe;
         let delta = z - ground;
         let low = at_least(hs - delta, 0.0);
-        let margin = if delta >= hs {
-            at_least(1.2 * hs - delta, 0.0)
-        } else {
-            0.0
-        };
+        let margin = select_unpredictable(delta >= hs, at_least(1.2 * hs - delta, 0.0), 0.0);
         let excess = at_least(delta - 1.5 * hs, 0.0);
         let mut pen = W_LOW * low * low + W_MARGIN * margin * margin;
         pen += W_HIGH * excess * excess;
-        let inside = x >= 0.0 && x <= self.params.size[0] && y >= 0.0 && y <= self.params.size[1];
-        if !inside {
-            pen += P_BOUNDARY;
-        }
+        let [sx, sy] = self.params.size;
+        let inside = (x >= 0.0) & (x <= sx) & (y >= 0.0) & (y <= sy);
+        pen += select_unpredictable(inside, 0.0, P_BOUNDARY);
         pen
     }
 
@@ -252,8 +253,7 @@ impl<S: Surface> PathProblem<S> {
             for o in &self.obstacles {
                 let ex = at_least(at_least(x0 - o.x, o.x - x1), 0.0);
                 let ey = at_least(at_least(y0 - o.y, o.y - y1), 0.0);
-                let reach = o.radius + self.params.band;
-                if ex * ex + ey * ey > reach * reach {
+                if ex * ex + ey * ey > o.reach2 {
                     continue;
                 }
                 for i in run.clone() {
@@ -265,25 +265,23 @@ impl<S: Surface> PathProblem<S> {
 
     /// Eqs. 7-9 for one obstacle (zero beyond its reach, radius + band).
     #[inline(always)]
-    fn obstacle_penalty(&self, o: &Cylinder, [x, y, z]: [f64; 3]) -> f64 {
+    fn obstacle_penalty(&self, o: &Obstacle, [x, y, z]: [f64; 3]) -> f64 {
         let (dx, dy) = (x - o.x, y - o.y);
         let d2 = dx * dx + dy * dy;
-        let reach = o.radius + self.params.band;
         let d = d2.sqrt();
-        let top = o.height + self.params.h_safe;
         // All three terms, then the one that applies, without branches:
         // which one applies (and whether any does) changes from sample to
         // sample on paths that cross obstacles, and mispredicted branches
         // cost more than the arithmetic.
-        let collide = W_COLLIDE * (top - z) * (top - z);
-        let s = 1.0 - d / o.radius;
+        let collide = W_COLLIDE * (o.top - z) * (o.top - z);
+        let s = 1.0 - d * o.per_radius;
         let over = W_OVER * s * s;
-        let s = 1.0 - (d - o.radius) / self.params.band;
+        let s = 1.0 - (d - o.radius) * self.per_band;
         let near = W_NEAR * s * s;
-        let above = select_unpredictable(z < top, collide, over);
+        let above = select_unpredictable(z < o.top, collide, over);
         let beside = select_unpredictable(self.params.band > 0.0, near, 0.0);
         let pen = select_unpredictable(d < o.radius, above, beside);
-        select_unpredictable(d2 > reach * reach, 0.0, pen)
+        select_unpredictable(d2 > o.reach2, 0.0, pen)
     }
 
     /// The fitness of x and each of its terms (x as given: no repair). It
@@ -353,7 +351,7 @@ impl<S: Surface> PathProblem<S> {
             b[i] = (dx * dx + dy * dy + dz * dz).sqrt();
         }
         let mut sums = Sums {
-            length: b.iter().skip(1).fold(0.0, |sum, &l| sum + l),
+            length: PairSum::of(b.get(1..).unwrap_or_default()),
             safety: 0.0,
             turn_sum: 0.0,
             sharp: 0,
@@ -366,20 +364,21 @@ impl<S: Surface> PathProblem<S> {
         } else {
             m.max(1)
         };
+        let mut safety = PairSum::default();
         for run in runs(m, chunk) {
-            for i in run.clone() {
-                a[i] = self.surface.height(xs[i], ys[i]);
-            }
+            self.surface
+                .heights(&xs[run.clone()], &ys[run.clone()], &mut a[run.clone()]);
             for i in run.clone() {
                 a[i] = self.terrain_penalty([xs[i], ys[i], zs[i]], a[i]);
             }
             if bound < f64::INFINITY {
-                sums.safety = a[run].iter().fold(sums.safety, |sum, &p| sum + p);
+                safety = safety.add(&a[run]);
+                sums.safety = safety.total();
                 stop(sums)?;
             }
         }
         self.add_obstacle_runs([&*xs, &*ys, &*zs], a);
-        sums.safety = a.iter().fold(0.0, |sum, &p| sum + p);
+        sums.safety = PairSum::of(a);
         stop(sums)?;
         // From here on only the steps between samples matter:
         // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1),
@@ -398,24 +397,25 @@ impl<S: Surface> PathProblem<S> {
                 f64::NAN
             };
         }
-        // b[i]: the turn angle where it is under 60 degrees (the common
-        // case, in a loop without branches that vectorises), then the
-        // general acos for the rest.
+        // b[i]: 50 theta^2 of the turn where it is under 60 degrees (the
+        // common case, in loops without branches that vectorise), then
+        // the general acos for the rest; zero where there is no turn.
         for i in 2..m {
             b[i] = crate::fastmath::acos_upper(a[i]);
         }
-        for (&cos, &upper) in a.iter().zip(b.iter()).skip(2) {
-            if cos.is_nan() {
-                continue;
-            }
-            let theta = if (0.5..1.0).contains(&cos) {
-                upper
-            } else {
-                crate::fastmath::acos(cos)
-            };
-            sums.turn_sum += W_TURN * theta * theta;
+        for i in 2..m {
+            let (cos, theta) = (a[i], b[i]);
+            let upper = (0.5..1.0).contains(&cos);
+            b[i] = select_unpredictable(upper, W_TURN * theta * theta, 0.0);
             sums.sharp += usize::from(cos < COS_SHARP_TURN);
         }
+        for i in 2..m {
+            if a[i] < 0.5 {
+                let theta = crate::fastmath::acos(a[i]);
+                b[i] = W_TURN * theta * theta;
+            }
+        }
+        sums.turn_sum = PairSum::of(b.get(2..).unwrap_or_default());
         Ok(self.combine(m, sums))
     }
 
@@ -470,6 +470,47 @@ impl<S: Surface> PathProblem<S> {
     }
 }
 
+/// A sum over two alternating accumulators (elements 0, 2, 4, ... and 1,
+/// 3, 5, ...): half the chain of dependent additions of a sum in order,
+/// and the pair of additions is one vector instruction. Adding a sequence
+/// run by run, each run but the last of even length, gives the sum of the
+/// whole; each accumulator only grows with non-negative terms, so the
+/// total of a part is no more than that of the whole.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairSum {
+    even: f64,
+    odd: f64,
+}
+
+impl PairSum {
+    /// The sum of `v`.
+    #[inline(always)]
+    fn of(v: &[f64]) -> f64 {
+        PairSum::default().add(v).total()
+    }
+
+    /// With the terms `v` added, `v[0]` in the even accumulator.
+    #[inline(always)]
+    fn add(self, v: &[f64]) -> PairSum {
+        let pairs = v.chunks_exact(2);
+        let last = pairs.remainder().first().copied();
+        let (mut even, mut odd) = (self.even, self.odd);
+        for p in pairs {
+            even += p[0];
+            odd += p[1];
+        }
+        if let Some(last) = last {
+            even += last;
+        }
+        PairSum { even, odd }
+    }
+
+    #[inline(always)]
+    fn total(self) -> f64 {
+        self.even + self.odd
+    }
+}
+
 /// `v[i] - v[i - 1]` in place of `v[i]` for i >= 1.
 #[inline(always)]
 fn differences(v: &mut [f64]) {
@@ -481,6 +522,34 @@ fn differences(v: &mut [f64]) {
         let cur = *x;
         *x = cur - prev;
         prev = cur;
+    }
+}
+
+/// A cylinder with what Eqs. 7-9 need of it worked out once (products by
+/// reciprocals instead of divisions on the hot path).
+#[derive(Debug, Clone, Copy)]
+struct Obstacle {
+    x: f64,
+    y: f64,
+    radius: f64,
+    per_radius: f64,
+    /// Top plus h_safe, metres.
+    top: f64,
+    /// Squared reach, (radius + band)^2.
+    reach2: f64,
+}
+
+impl Obstacle {
+    fn new(c: &Cylinder, params: &FitnessParams) -> Obstacle {
+        let reach = c.radius + params.band;
+        Obstacle {
+            x: c.x,
+            y: c.y,
+            radius: c.radius,
+            per_radius: 1.0 / c.radius,
+            top: c.height + params.h_safe,
+            reach2: reach * reach,
+        }
     }
 }
 
@@ -743,35 +812,38 @@ mod tests {
         [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
     }
 
-    /// The fitness as one straightforward pass over the samples, summing
-    /// in sample order: what `terms` must equal bit for bit.
+    /// The fitness as one straightforward pass over the samples, each
+    /// sum over the per-sample terms in sample order taken as
+    /// [`PairSum`] takes it: what `terms` must equal bit for bit.
     fn one_pass<S: Surface>(p: &PathProblem<S>, x: &[f64]) -> FitnessTerms {
         let pts = p.samples(x);
         let m = pts.len();
-        let safety: f64 = pts.iter().fold(0.0, |s, &q| s + p.point_penalty(q));
-        let (mut length, mut turn_sum, mut sharp) = (0.0, 0.0, 0usize);
+        let safety: Vec<f64> = pts.iter().map(|&q| p.point_penalty(q)).collect();
+        let (mut lengths, mut turns, mut sharp) = (vec![], vec![], 0usize);
         for i in 1..m {
             let v = sub(pts[i], pts[i - 1]);
             let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            length += len;
+            lengths.push(len);
             if i >= 2 {
                 let u = sub(pts[i - 1], pts[i - 2]);
                 let ulen = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                let mut turn = 0.0;
                 if ulen > 0.0 && len > 0.0 {
                     let cos =
                         ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0);
                     let theta = crate::fastmath::acos(cos);
-                    turn_sum += W_TURN * theta * theta;
+                    turn = W_TURN * theta * theta;
                     sharp += usize::from(cos < COS_SHARP_TURN);
                 }
+                turns.push(turn);
             }
         }
         p.combine(
             m,
             Sums {
-                length,
-                safety,
-                turn_sum,
+                length: PairSum::of(&lengths),
+                safety: PairSum::of(&safety),
+                turn_sum: PairSum::of(&turns),
                 sharp,
             },
         )

@@ -180,6 +180,14 @@ impl Surface for AnySurface<'_> {
             AnySurface::Analytic(t) => t.height(x, y),
         }
     }
+
+    #[inline(always)]
+    fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
+        match self {
+            AnySurface::Grid(g) => g.heights(xs, ys, out),
+            AnySurface::Analytic(t) => t.heights(xs, ys, out),
+        }
+    }
 }
 
 impl World {

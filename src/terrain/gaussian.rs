@@ -120,7 +120,8 @@ impl Terrain {
     }
 
     /// This surface sampled every `step` metres over the map: the grid
-    /// [`Grid::sample`] gives, bit for bit, sooner.
+    /// [`Grid::sample`] gives (to within rounding, see [`node_heights`]),
+    /// sooner.
     pub fn grid(&self, step: f64) -> Grid {
         let n = grid::dims(self.size, step);
         let z = node_heights(&self.peaks, n, step, [f64::INFINITY; 2]);
@@ -279,13 +280,18 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>
     Ok(whole.then_some(z))
 }
 
-/// The summed surface at the grid nodes, as [`grid::node_heights`] gives
-/// it for [`Terrain::height`], bit for bit, but with each peak's scaled,
-/// squared offsets taken once per node column and row instead of at
-/// every node (a node then costs one exponential per peak).
+/// The summed surface at the grid nodes, laid out as [`grid::node_heights`]
+/// gives it (rows of nx + 1, each coordinate capped at `cap`).
+///
+/// Each term of Eq. 1 splits into a factor per axis, h exp(-dx^2 - dy^2) =
+/// (h exp(-dx^2)) exp(-dy^2), so the exponentials are taken once per node
+/// column and row and a node costs one product per peak (a grid of 40 000
+/// nodes and 11 peaks: 400 exponentials instead of 440 000). The product
+/// differs from the joint exponential by a few units in the last place,
+/// some 1e-14 m; the grid's own interpolation error is about 0.1 m.
 fn node_heights(peaks: &[Peak], [nx, ny]: [usize; 2], step: f64, cap: [f64; 2]) -> Vec<f64> {
-    // offsets[p][i]: the square of ((i step) - centre) / sigma along one axis.
-    let offsets = |n: usize, cap: f64, axis: fn(&Peak) -> (f64, f64)| -> Vec<Vec<f64>> {
+    // exp(-(((i step) - centre) / sigma)^2) along one axis, per peak.
+    let factors = |n: usize, cap: f64, axis: fn(&Peak) -> (f64, f64)| -> Vec<Vec<f64>> {
         peaks
             .iter()
             .map(|p| {
@@ -293,24 +299,28 @@ fn node_heights(peaks: &[Peak], [nx, ny]: [usize; 2], step: f64, cap: [f64; 2]) 
                 (0..=n)
                     .map(|i| {
                         let d = ((i as f64 * step).min(cap) - centre) / sigma;
-                        d * d
+                        (-(d * d)).exp()
                     })
                     .collect()
             })
             .collect()
     };
-    let xs = offsets(nx, cap[0], |p| (p.x, p.sigma_x));
-    let ys = offsets(ny, cap[1], |p| (p.y, p.sigma_y));
+    let mut xs = factors(nx, cap[0], |p| (p.x, p.sigma_x));
+    for (p, column) in peaks.iter().zip(&mut xs) {
+        column.iter_mut().for_each(|e| *e *= p.height);
+    }
+    let ys = factors(ny, cap[1], |p| (p.y, p.sigma_y));
     let row = nx + 1;
     let mut z = vec![0.0; row * (ny + 1)];
-    crate::par::fill(&mut z, |k| {
-        let (i, j) = (k % row, k / row);
-        peaks
-            .iter()
-            .zip(xs.iter().zip(&ys))
-            .map(|(p, (dx2, dy2))| p.height * (-dx2[i] - dy2[j]).exp())
-            .sum::<f64>()
-    });
+    for (j, heights) in z.chunks_exact_mut(row).enumerate() {
+        // Peak by peak, so each node's sum is taken in peak order.
+        for (hx, ey) in xs.iter().zip(&ys) {
+            let e = ey[j];
+            for (z, &h) in heights.iter_mut().zip(hx) {
+                *z += h * e;
+            }
+        }
+    }
     z
 }
 
@@ -340,7 +350,7 @@ mod tests {
         let (t, nodes) = generate_with_nodes(&cfg).unwrap();
         let z = nodes.expect("100 m is a whole number of 0.5 m steps");
         let reused = Grid::from_nodes(t.size(), 0.5, &z);
-        assert_eq!(reused, Grid::sample(&t, t.size(), 0.5));
+        assert_eq!(reused, t.grid(0.5));
         // Not a whole number of steps: the check caps the last node at the
         // edge, the grid does not, so nothing is handed over.
         cfg.map.grid_step = 0.3;
@@ -351,25 +361,32 @@ mod tests {
     }
 
     #[test]
-    fn node_heights_by_rows_and_columns_are_those_of_the_sum_to_the_bit() {
+    fn node_heights_by_rows_and_columns_are_those_of_the_sum_within_rounding() {
         let t = generate(&paper()).unwrap();
         let h = |x: f64, y: f64| t.height(x, y);
+        // A few ulp of each 60 m term: far below the grid's 0.1 m.
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12;
         for step in [0.5, 0.3, 7.0] {
             let n = grid::dims(t.size(), step);
             let fast = node_heights(t.peaks(), n, step, t.size());
             let plain = grid::node_heights(&h, n, step, t.size());
-            assert!(
-                fast.iter()
-                    .zip(&plain)
-                    .all(|(a, b)| a.to_bits() == b.to_bits()),
-                "step {step}"
-            );
             assert_eq!(fast.len(), plain.len());
-            assert_eq!(
-                t.grid(step),
-                Grid::sample(&t, t.size(), step),
+            assert!(
+                fast.iter().zip(&plain).all(|(&a, &b)| close(a, b)),
                 "step {step}"
             );
+            assert!(
+                fast.iter().zip(&plain).any(|(a, b)| a != b),
+                "step {step}: not exercised"
+            );
+            let (fast, plain) = (t.grid(step), Grid::sample(&t, t.size(), step));
+            for k in 0..=400 {
+                let (x, y) = (k as f64 * 0.25, (k * 37 % 401) as f64 * 0.25);
+                assert!(
+                    close(fast.height(x, y), plain.height(x, y)),
+                    "step {step} at ({x}, {y})"
+                );
+            }
         }
     }
 

@@ -109,4 +109,103 @@ impl Surface for Grid {
         let b = z01 + (z11 - z01) * fx;
         a + (b - a) * fy
     }
+
+    /// [`Grid::height`] for each point, a run at a time: first the cells
+    /// and offsets of the whole run, in straight-line code that works on
+    /// two points at once, then the reads and interpolations. The cell
+    /// index comes from rounding by adding 2^52 (exact for coordinates
+    /// below 2^51) instead of a float-to-integer conversion, whose
+    /// out-of-range handling kept the first loop from vectorising; the
+    /// result is `height`'s to the bit.
+    #[inline(always)]
+    fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
+        const RUN: usize = 16;
+        let runs = xs.chunks(RUN).zip(ys.chunks(RUN)).zip(out.chunks_mut(RUN));
+        for ((xs, ys), out) in runs {
+            let mut cell = [0u64; RUN];
+            let mut fxs = [0.0; RUN];
+            let mut fys = [0.0; RUN];
+            for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+                let gx = at_most(at_least(x * self.inv_step, 0.0), self.gmax[0]);
+                let gy = at_most(at_least(y * self.inv_step, 0.0), self.gmax[1]);
+                let (i, j) = (floor(gx), floor(gy));
+                fxs[k] = gx - i;
+                fys[k] = gy - j;
+                let index = j * self.nx as f64 + i + TWO_52;
+                cell[k] = index.to_bits() & MANTISSA;
+            }
+            for (k, o) in out.iter_mut().enumerate() {
+                let [z00, z10, z01, z11] = self.cells[cell[k] as usize];
+                let a = z00 + (z10 - z00) * fxs[k];
+                let b = z01 + (z11 - z01) * fxs[k];
+                *o = a + (b - a) * fys[k];
+            }
+        }
+    }
+}
+
+/// 2^52: adding it to a number in [0, 2^51) rounds it to an integer held
+/// in the low bits of the sum's mantissa.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+/// The mantissa bits of an f64.
+const MANTISSA: u64 = (1 << 52) - 1;
+
+/// The largest integer not above `g`, for g in [0, 2^51), without a
+/// conversion to an integer.
+#[inline(always)]
+fn floor(g: f64) -> f64 {
+    let nearest = (g + TWO_52) - TWO_52;
+    if nearest > g {
+        nearest - 1.0
+    } else {
+        nearest
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heights_in_runs_are_height_to_the_bit() {
+        // A 7 x 5 m map at 0.5 m: uneven node values, partial runs.
+        let [nx, ny] = dims([7.0, 5.0], 0.5);
+        let z: Vec<f64> = (0..(nx + 1) * (ny + 1))
+            .map(|k| (k as f64 * 0.37).sin() * 10.0)
+            .collect();
+        let grid = Grid::from_nodes([7.0, 5.0], 0.5, &z);
+        // Inside, on nodes and cell edges, on and beyond the map's edges, NaN.
+        let mut points: Vec<[f64; 2]> = (0..1000)
+            .map(|k| {
+                [
+                    (k as f64 * 0.0731) % 8.0 - 0.5,
+                    (k as f64 * 0.0477) % 6.0 - 0.5,
+                ]
+            })
+            .collect();
+        points.extend([[0.0, 0.0], [0.5, 1.0], [7.0, 5.0], [3.5, 2.5], [1e9, -1e9]]);
+        points.extend([[f64::NAN, 1.0], [2.0, f64::NAN], [6.999_999, 4.999_999]]);
+        let (xs, ys): (Vec<f64>, Vec<f64>) = points.iter().map(|p| (p[0], p[1])).unzip();
+        let mut out = vec![0.0; points.len()];
+        grid.heights(&xs, &ys, &mut out);
+        for ((x, y), h) in xs.iter().zip(&ys).zip(&out) {
+            assert_eq!(h.to_bits(), grid.height(*x, *y).to_bits(), "({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn floor_without_conversion_is_floor() {
+        for g in [
+            0.0,
+            0.5,
+            1.0,
+            1.5,
+            2.5,
+            3.0 - 1e-12,
+            199.999_999_999_8,
+            2e9 + 0.5,
+        ] {
+            assert_eq!(floor(g), g.floor(), "{g}");
+        }
+    }
 }

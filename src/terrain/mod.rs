@@ -14,4 +14,12 @@ pub use grid::Grid;
 pub trait Surface {
     /// Terrain height at (x, y), metres.
     fn height(&self, x: f64, y: f64) -> f64;
+
+    /// `out[i] = self.height(xs[i], ys[i])` for every i.
+    #[inline(always)]
+    fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
+        for ((o, &x), &y) in out.iter_mut().zip(xs).zip(ys) {
+            *o = self.height(x, y);
+        }
+    }
 }
