@@ -8,9 +8,10 @@
 //! acos without the C library call: libm's acos is the single largest cost
 //! in a fitness evaluation (one per interior path sample), and glibc's
 //! version takes slow, extra-precise paths. This is fdlibm's e_acos.c (Sun
-//! Microsystems, 1993; the algorithm FreeBSD's and musl's libm use), which is
-//! accurate to within 1 ulp: results differ from glibc's in the last bit at
-//! most, far below anything the fitness can resolve.
+//! Microsystems, 1993; the algorithm FreeBSD's and musl's libm use) but for
+//! one correction term (see [`acos_upper`]), and is accurate to within 1
+//! ulp: results differ from glibc's in the last bit at most, far below
+//! anything the fitness can resolve.
 
 // The constants are fdlibm's, digit for digit.
 #![allow(clippy::excessive_precision)]
@@ -89,18 +90,19 @@ pub fn acos(x: f64) -> f64 {
     acos_upper(x)
 }
 
-/// arccos(x) for x in [0.5, 1), exactly as [`acos`] computes it there.
-/// Straight-line code (no branches), so a loop over many values
-/// vectorises; path turns of less than 60 degrees all land here.
+/// arccos(x) for x in [0.5, 1), exactly as [`acos`] computes it there:
+/// 2 asin(sqrt z) with z = (1 - x) / 2. Straight-line code (no branches),
+/// so a loop over many values vectorises; path turns of less than 60
+/// degrees all land here.
+///
+/// fdlibm adds a correction for the rounding of sqrt z here, which costs a
+/// division; without it the result is still within 1 ulp of glibc's acos
+/// (the tests sweep the range), and the fitness is bound by its divisions.
 #[inline(always)]
 pub fn acos_upper(x: f64) -> f64 {
     let z = (1.0 - x) * 0.5;
     let s = z.sqrt();
-    // s split into a high part with a zero low word and a correction.
-    let df = f64::from_bits(s.to_bits() & 0xffff_ffff_0000_0000);
-    let c = (z - df * df) / (s + df);
-    let w = ratio(z) * s + c;
-    2.0 * (df + w)
+    2.0 * (s + ratio(z) * s)
 }
 
 #[cfg(test)]
