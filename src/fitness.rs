@@ -621,7 +621,11 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
 /// `c` moved along the line from `anchor` to exactly `d_min` away when it
 /// is closer; a point on top of the anchor moves towards `toward`.
 fn stretch(anchor: [f64; 3], c: [f64; 3], d_min: f64, toward: [f64; 3]) -> [f64; 3] {
-    let d = dist(anchor, c);
+    let d2 = dist2(anchor, c);
+    if apart(d2, d_min) {
+        return c;
+    }
+    let d = d2.sqrt();
     if d >= d_min {
         return c;
     }
@@ -642,8 +646,22 @@ fn stretch(anchor: [f64; 3], c: [f64; 3], d_min: f64, toward: [f64; 3]) -> [f64;
     ]
 }
 
+/// `d2.sqrt() >= d_min`, told by the square alone when it is over: most
+/// points of a repair are well beyond d_min, and waiting for the root was
+/// most of the repair's time. A d2 above d_min^2 as rounded is above the
+/// exact square too (at least the next number after it when it rounded
+/// down), so its correctly rounded root is at least d_min.
+#[inline]
+fn apart(d2: f64, d_min: f64) -> bool {
+    d2 > d_min * d_min || d2.sqrt() >= d_min
+}
+
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    dist2(a, b).sqrt()
+}
+
+fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
 /// 0..len in consecutive runs of `size` (the last may be shorter).
@@ -806,6 +824,21 @@ mod tests {
         let mut y = vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0];
         p.repair(&mut y);
         assert_eq!(y, vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0]);
+    }
+
+    #[test]
+    fn apart_is_the_root_test_around_d_min() {
+        // Squares from 200 ulp under d_min^2 to 200 over, where the test by
+        // the square hands over to the root.
+        for d_min in [5.0f64, 0.1, 7.3, 1e-3, 123.456] {
+            let sq = (d_min * d_min).to_bits();
+            for k in -200i64..=200 {
+                let d2 = f64::from_bits(sq.wrapping_add_signed(k));
+                assert_eq!(apart(d2, d_min), d2.sqrt() >= d_min, "d_min {d_min} k {k}");
+            }
+            assert!(apart(4.0 * d_min * d_min, d_min));
+            assert!(!apart(0.25 * d_min * d_min, d_min));
+        }
     }
 
     fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
