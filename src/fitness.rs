@@ -8,8 +8,9 @@
 //! the runs of samples whose bounding box its reach touches), then segment
 //! lengths, turn cosines and angles. Short independent passes keep the
 //! processor busy where one pass per sample waited on its own chain of
-//! lookups; sums are taken in sample order, so the result equals the
-//! one-pass evaluation bit for bit (a test checks this).
+//! lookups; each sum runs over the samples in order in two alternating
+//! accumulators (`PairSum`), so the result equals a one-pass evaluation
+//! that sums the same way, bit for bit (a test checks this).
 
 use crate::config::MissionConfig;
 use crate::fastmath::{at_least, at_most};
@@ -318,8 +319,8 @@ impl<S: Surface> PathProblem<S> {
     /// arrays [x, y, z, a, b]. Each pass runs over all samples before the
     /// next and does one short thing, so the work on neighbouring samples
     /// overlaps (a single pass was bound by the latency of its chain of
-    /// lookups), and every sum is taken in sample order: the result is bit
-    /// for bit that of a single pass.
+    /// lookups), and every sum is a [`PairSum`] in sample order: the
+    /// result is bit for bit that of a single pass summing the same way.
     ///
     /// The length, then the terrain penalties as they are added up, then
     /// the obstacle penalties give lower bounds of the fitness (the terms

@@ -119,9 +119,9 @@ impl Terrain {
         &self.obstacles
     }
 
-    /// This surface sampled every `step` metres over the map: the grid
-    /// [`Grid::sample`] gives (to within rounding, see [`node_heights`]),
-    /// sooner.
+    /// This surface sampled every `step` metres over the map, sooner than
+    /// [`Grid::sample`] and equal to its grid within rounding (the nodes
+    /// come from per-axis factors of each Gaussian).
     pub fn grid(&self, step: f64) -> Grid {
         let n = grid::dims(self.size, step);
         let z = node_heights(&self.peaks, n, step, [f64::INFINITY; 2]);
