@@ -142,8 +142,19 @@ fn span(degree: usize, knots: &[f64], n: usize, u: f64) -> usize {
 /// de Boor's algorithm (The NURBS Book, Alg. A3.1 in its triangular form).
 fn de_boor(p: usize, t: &[f64], c: &[Vector3<f64>], u: f64) -> Vector3<f64> {
     let k = span(p, t, c.len(), u);
-    // The working points on the stack for the usual degrees (the mission
-    // sampler calls this hundreds of thousands of times).
+    if p == 3 {
+        // The paper's degree, with its working points in registers (the
+        // mission sampler calls this tens of thousands of times).
+        let mut d = [c[k - 3], c[k - 2], c[k - 1], c[k]];
+        triangle(t, k, u, &mut d);
+        return d[3];
+    }
+    de_boor_any(p, t, c, k, u)
+}
+
+/// [`de_boor`] in span k for any degree p.
+fn de_boor_any(p: usize, t: &[f64], c: &[Vector3<f64>], k: usize, u: f64) -> Vector3<f64> {
+    // The working points on the stack for the usual degrees.
     let mut stack = [Vector3::zeros(); 8];
     let mut heap = Vec::new();
     let d: &mut [Vector3<f64>] = if p < stack.len() {
@@ -155,6 +166,15 @@ fn de_boor(p: usize, t: &[f64], c: &[Vector3<f64>], u: f64) -> Vector3<f64> {
     for (j, dj) in d.iter_mut().enumerate() {
         *dj = c[j + k - p];
     }
+    triangle(t, k, u, d);
+    d[p]
+}
+
+/// The triangle of de Boor's algorithm over the p + 1 working points `d`
+/// of span k: `d[p]` ends as the curve point at u.
+#[inline(always)]
+fn triangle(t: &[f64], k: usize, u: f64, d: &mut [Vector3<f64>]) {
+    let p = d.len() - 1;
     for r in 1..=p {
         for j in (r..=p).rev() {
             let lo = t[j + k - p];
@@ -163,7 +183,6 @@ fn de_boor(p: usize, t: &[f64], c: &[Vector3<f64>], u: f64) -> Vector3<f64> {
             d[j] = d[j - 1] * (1.0 - a) + d[j] * a;
         }
     }
-    d[p]
 }
 
 /// Precomputed basis weights for evaluating many curves with the same knot
@@ -319,6 +338,18 @@ mod tests {
         let s = BSpline::new(&c);
         assert!((s.point(0.0) - c[0]).norm() < 1e-12);
         assert!((s.point(1.0) - c[11]).norm() < 1e-12);
+    }
+
+    #[test]
+    fn cubic_de_boor_is_that_of_any_degree_to_the_bit() {
+        let c = polygon();
+        let t = clamped_uniform_knots(c.len(), 3);
+        for i in 0..=1000 {
+            let u = i as f64 / 1000.0;
+            let k = span(3, &t, c.len(), u);
+            let (a, b) = (de_boor(3, &t, &c, u), de_boor_any(3, &t, &c, k, u));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "u {u}");
+        }
     }
 
     #[test]
