@@ -627,9 +627,6 @@ fn stretch(anchor: [f64; 3], c: [f64; 3], d_min: f64, toward: [f64; 3]) -> [f64;
         return c;
     }
     let d = d2.sqrt();
-    if d >= d_min {
-        return c;
-    }
     let (dir, n) = if d > 1e-12 {
         ([c[0] - anchor[0], c[1] - anchor[1], c[2] - anchor[2]], d)
     } else {

@@ -134,7 +134,8 @@ impl Surface for Grid {
                 let index = j * self.nx as f64 + i + TWO_52;
                 cell[k] = index.to_bits() & MANTISSA;
             }
-            for (k, o) in out.iter_mut().enumerate() {
+            let n = xs.len().min(ys.len());
+            for (k, o) in out.iter_mut().take(n).enumerate() {
                 let [z00, z10, z01, z11] = self.cells[cell[k] as usize];
                 let a = z00 + (z10 - z00) * fxs[k];
                 let b = z01 + (z11 - z01) * fxs[k];
