@@ -23,9 +23,12 @@ use std::sync::Mutex;
 /// Most points in one batch.
 pub const MAX_BATCH: usize = 16;
 
-/// One point of a batch: repaired in place, costed below its bound.
+/// One point of a batch, costed below its bound, repaired by the helper.
+/// Its numbers are atomics read and written one by one without ordering
+/// of their own (plain loads and stores on x86-64): the claim word and the
+/// done count order them, and no lock is taken per point.
 struct Slot {
-    x: Mutex<Vec<f64>>,
+    x: Vec<AtomicU64>,
     bound: AtomicU64,
     cost: AtomicU64,
 }
@@ -58,7 +61,7 @@ impl Helper {
     /// A helper for points of dimension `dim`; start it with [`Helper::serve`].
     pub fn new(dim: usize) -> Helper {
         let slot = || Slot {
-            x: Mutex::new(vec![0.0; dim]),
+            x: (0..dim).map(|_| AtomicU64::new(0)).collect(),
             bound: AtomicU64::new(0),
             cost: AtomicU64::new(0),
         };
@@ -77,13 +80,14 @@ impl Helper {
     pub fn serve(&self, problem: &dyn Problem) {
         let mut idle = Backoff::default();
         let mut work = Workspace::default();
+        let mut x = vec![0.0; self.slots.first().map_or(0, |s| s.x.len())];
         while !self.quit.load(Ordering::Acquire) {
             let Some(k) = self.claim() else {
                 idle.wait();
                 continue;
             };
             let job = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.cost_slot(problem, k, &mut work)
+                self.cost_slot(problem, k, &mut x, &mut work)
             }));
             if let Err(e) = job {
                 // The caller raises it rather than wait forever.
@@ -125,7 +129,7 @@ impl Helper {
             "point {k} handed over as point {len}"
         );
         let slot = &self.slots[k];
-        slot.x().copy_from_slice(x);
+        slot.store(x);
         slot.bound.store(bound.to_bits(), Ordering::Relaxed);
         // Publishes the slot: the helper claims with an acquiring exchange.
         self.work.fetch_add(1 << 16, Ordering::Release);
@@ -134,6 +138,8 @@ impl Helper {
     /// Cost the points handed over since the batch began (`points`, in
     /// order, the same ones) on this thread too, wait for the helper's,
     /// and write the repaired points back and their costs into `costs`.
+    /// This thread repairs and costs the points it takes in `points`
+    /// itself; only the helper's come back through the slots.
     ///
     /// # Panics
     /// With the panic of an evaluation on either thread.
@@ -150,11 +156,15 @@ impl Helper {
             costs.len() == n && n == handed,
             "{n} points, {handed} handed over"
         );
+        let mut mine = [false; MAX_BATCH];
         while let Some(k) = self.claim() {
-            self.cost_slot(problem, k, work);
+            let bound = f64::from_bits(self.slots[k].bound.load(Ordering::Relaxed));
+            costs[k] = repaired_cost(problem, points[k], bound, work);
+            mine[k] = true;
         }
+        let helped = n - mine.iter().filter(|&&m| m).count();
         let mut late = Backoff::default();
-        while self.done.load(Ordering::Acquire) < n {
+        while self.done.load(Ordering::Acquire) < helped {
             if self.failed.load(Ordering::Acquire) {
                 let e = self
                     .failure
@@ -165,9 +175,10 @@ impl Helper {
             }
             late.wait();
         }
-        for ((slot, x), f) in self.slots.iter().zip(points.iter_mut()).zip(costs) {
-            x.copy_from_slice(&slot.x());
-            *f = f64::from_bits(slot.cost.load(Ordering::Relaxed));
+        for k in (0..n).filter(|&k| !mine[k]) {
+            let slot = &self.slots[k];
+            slot.load(points[k]);
+            costs[k] = f64::from_bits(slot.cost.load(Ordering::Relaxed));
         }
     }
 
@@ -189,21 +200,32 @@ impl Helper {
         }
     }
 
-    /// Repair and cost point k of the batch and count it done.
-    fn cost_slot(&self, problem: &dyn Problem, k: usize, work: &mut Workspace) {
+    /// Repair and cost point k of the batch in `x` (scratch of the
+    /// point's length), put it back and count it done.
+    fn cost_slot(&self, problem: &dyn Problem, k: usize, x: &mut [f64], work: &mut Workspace) {
         let slot = &self.slots[k];
+        slot.load(x);
         let bound = f64::from_bits(slot.bound.load(Ordering::Relaxed));
-        let f = repaired_cost(problem, &mut slot.x(), bound, work);
+        let f = repaired_cost(problem, x, bound, work);
+        slot.store(x);
         slot.cost.store(f.to_bits(), Ordering::Relaxed);
         self.done.fetch_add(1, Ordering::Release);
     }
 }
 
 impl Slot {
-    fn x(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
-        // Nothing can panic while the lock is held but the problem's own
-        // code; its data is then still a plain vector of numbers.
-        self.x.lock().unwrap_or_else(|e| e.into_inner())
+    /// Put `x` in the slot (ordered by the claim word or the done count).
+    fn store(&self, x: &[f64]) {
+        for (n, v) in self.x.iter().zip(x) {
+            n.store(v.to_bits(), Ordering::Relaxed);
+        }
+    }
+
+    /// The slot's point into `x`.
+    fn load(&self, x: &mut [f64]) {
+        for (v, n) in x.iter_mut().zip(&self.x) {
+            *v = f64::from_bits(n.load(Ordering::Relaxed));
+        }
     }
 }
 
