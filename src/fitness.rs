@@ -3,14 +3,15 @@
 //! of the B-spline, plus the d_min repair of control points.
 //!
 //! Evaluation works in passes over the m samples held in arrays of the
-//! caller's workspace (no allocation, nothing cleared): build them from the precomputed spline basis, look up the
-//! ground, add the terrain and obstacle penalties (each obstacle only to
-//! the runs of samples whose bounding box its reach touches), then segment
-//! lengths, turn cosines and angles. Short independent passes keep the
-//! processor busy where one pass per sample waited on its own chain of
-//! lookups; each sum runs over the samples in order in two alternating
-//! accumulators (`PairSum`), so the result equals a one-pass evaluation
-//! that sums the same way, bit for bit (a test checks this).
+//! caller's workspace (no allocation, nothing cleared): build them from
+//! the precomputed spline basis, look up the ground, add the terrain and
+//! obstacle penalties (each obstacle only to the runs of samples whose
+//! bounding box its reach touches), then segment lengths, turn cosines
+//! and angles. Short independent passes keep the processor busy where
+//! one pass per sample waited on its own chain of lookups; each sum runs
+//! over the samples in order in two alternating accumulators (`PairSum`),
+//! so the result equals a one-pass evaluation that sums the same way, bit
+//! for bit (a test checks this).
 
 use crate::config::MissionConfig;
 use crate::fastmath::{at_least, at_most};
@@ -399,13 +400,11 @@ impl<S: Surface> PathProblem<S> {
             };
         }
         // b[i]: 50 theta^2 of the turn where it is under 60 degrees (the
-        // common case, in loops without branches that vectorise), then
+        // common case, in a loop without branches that vectorises), then
         // the general acos for the rest; zero where there is no turn.
         for i in 2..m {
-            b[i] = crate::fastmath::acos_upper(a[i]);
-        }
-        for i in 2..m {
-            let (cos, theta) = (a[i], b[i]);
+            let cos = a[i];
+            let theta = crate::fastmath::acos_upper(cos);
             let upper = (0.5..1.0).contains(&cos);
             b[i] = select_unpredictable(upper, W_TURN * theta * theta, 0.0);
             sums.sharp += usize::from(cos < COS_SHARP_TURN);

@@ -158,8 +158,7 @@ impl Helper {
         );
         let mut mine = [false; MAX_BATCH];
         while let Some(k) = self.claim() {
-            let bound = f64::from_bits(self.slots[k].bound.load(Ordering::Relaxed));
-            costs[k] = repaired_cost(problem, points[k], bound, work);
+            costs[k] = repaired_cost(problem, points[k], self.slots[k].bound(), work);
             mine[k] = true;
         }
         let helped = n - mine.iter().filter(|&&m| m).count();
@@ -205,8 +204,7 @@ impl Helper {
     fn cost_slot(&self, problem: &dyn Problem, k: usize, x: &mut [f64], work: &mut Workspace) {
         let slot = &self.slots[k];
         slot.load(x);
-        let bound = f64::from_bits(slot.bound.load(Ordering::Relaxed));
-        let f = repaired_cost(problem, x, bound, work);
+        let f = repaired_cost(problem, x, slot.bound(), work);
         slot.store(x);
         slot.cost.store(f.to_bits(), Ordering::Relaxed);
         self.done.fetch_add(1, Ordering::Release);
@@ -219,6 +217,11 @@ impl Slot {
         for (n, v) in self.x.iter().zip(x) {
             n.store(v.to_bits(), Ordering::Relaxed);
         }
+    }
+
+    /// The bound the point was handed over with.
+    fn bound(&self) -> f64 {
+        f64::from_bits(self.bound.load(Ordering::Relaxed))
     }
 
     /// The slot's point into `x`.

@@ -93,53 +93,56 @@ impl Grid {
     }
 }
 
-impl Surface for Grid {
-    /// Bilinear height; points outside the map take the nearest edge value.
+impl Grid {
+    /// The cell holding (x, y) (clamped onto the map) and the point's
+    /// offsets in it, in cells. The index comes from rounding by adding
+    /// 2^52 instead of a float-to-integer conversion, whose out-of-range
+    /// handling keeps a loop of these from vectorising.
     #[inline(always)]
-    fn height(&self, x: f64, y: f64) -> f64 {
+    fn locate(&self, x: f64, y: f64) -> (u64, f64, f64) {
         // Not clamp: no assertion on the hot path, and NaN lands on an
         // edge instead of panicking.
         let gx = at_most(at_least(x * self.inv_step, 0.0), self.gmax[0]);
         let gy = at_most(at_least(y * self.inv_step, 0.0), self.gmax[1]);
-        let (i, j) = (gx as i64, gy as i64);
-        let fx = gx - i as f64;
-        let fy = gy - j as f64;
-        let [z00, z10, z01, z11] = self.cells[j as usize * self.nx + i as usize];
+        let (i, j) = (floor(gx), floor(gy));
+        let index = j * self.nx as f64 + i + TWO_52;
+        (index.to_bits() & MANTISSA, gx - i, gy - j)
+    }
+
+    /// Bilinear interpolation in `cell` at offsets (fx, fy).
+    #[inline(always)]
+    fn interpolate(&self, cell: u64, fx: f64, fy: f64) -> f64 {
+        let [z00, z10, z01, z11] = self.cells[cell as usize];
         let a = z00 + (z10 - z00) * fx;
         let b = z01 + (z11 - z01) * fx;
         a + (b - a) * fy
     }
+}
+
+impl Surface for Grid {
+    /// Bilinear height; points outside the map take the nearest edge value.
+    #[inline(always)]
+    fn height(&self, x: f64, y: f64) -> f64 {
+        let (cell, fx, fy) = self.locate(x, y);
+        self.interpolate(cell, fx, fy)
+    }
 
     /// [`Grid::height`] for each point, a run at a time: first the cells
     /// and offsets of the whole run, in straight-line code that works on
-    /// two points at once, then the reads and interpolations. The cell
-    /// index comes from rounding by adding 2^52 (exact for coordinates
-    /// below 2^51) instead of a float-to-integer conversion, whose
-    /// out-of-range handling kept the first loop from vectorising; the
-    /// result is `height`'s to the bit.
+    /// two points at once, then the reads and interpolations.
     #[inline(always)]
     fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
         const RUN: usize = 16;
         let runs = xs.chunks(RUN).zip(ys.chunks(RUN)).zip(out.chunks_mut(RUN));
         for ((xs, ys), out) in runs {
-            let mut cell = [0u64; RUN];
-            let mut fxs = [0.0; RUN];
-            let mut fys = [0.0; RUN];
+            // Cells and offsets in arrays of their own, which vectorises.
+            let (mut cell, mut fx, mut fy) = ([0; RUN], [0.0; RUN], [0.0; RUN]);
             for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
-                let gx = at_most(at_least(x * self.inv_step, 0.0), self.gmax[0]);
-                let gy = at_most(at_least(y * self.inv_step, 0.0), self.gmax[1]);
-                let (i, j) = (floor(gx), floor(gy));
-                fxs[k] = gx - i;
-                fys[k] = gy - j;
-                let index = j * self.nx as f64 + i + TWO_52;
-                cell[k] = index.to_bits() & MANTISSA;
+                (cell[k], fx[k], fy[k]) = self.locate(x, y);
             }
             let n = xs.len().min(ys.len());
             for (k, o) in out.iter_mut().take(n).enumerate() {
-                let [z00, z10, z01, z11] = self.cells[cell[k] as usize];
-                let a = z00 + (z10 - z00) * fxs[k];
-                let b = z01 + (z11 - z01) * fxs[k];
-                *o = a + (b - a) * fys[k];
+                *o = self.interpolate(cell[k], fx[k], fy[k]);
             }
         }
     }
