@@ -91,7 +91,7 @@ pub struct RankSum {
     /// Mann-Whitney U of the first sample: the number of pairs (x_i, y_j)
     /// with x_i > y_j, ties counting 1/2 (= R_x - n_x (n_x + 1) / 2).
     pub u: f64,
-    /// Standardised statistic (continuity-corrected), signed like U - E[U].
+    /// Standardised statistic (continuity-corrected), signed like U - E\[U\].
     pub z: f64,
     /// Two-sided p-value by the normal approximation.
     pub p: f64,

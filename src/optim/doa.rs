@@ -113,8 +113,6 @@ pub struct Doa {
     /// Buffers for the moves of a hunt.
     moves: pack::Moves,
     prey: Vec<f64>,
-    /// Scratch copy of the prey for its evaluation (repair changes it).
-    prey_scratch: Vec<f64>,
 }
 
 impl Doa {
@@ -128,7 +126,6 @@ impl Doa {
             cand_best: Vec::new(),
             moves: pack::Moves::default(),
             prey: Vec::new(),
-            prey_scratch: Vec::new(),
         }
     }
 }
@@ -152,7 +149,6 @@ impl Optimizer for Doa {
         self.cand_best = self.pop[argmin(&self.fit)].clone();
         self.moves = pack::Moves::new(lo.len());
         self.prey = vec![0.0; lo.len()];
-        self.prey_scratch = vec![0.0; lo.len()];
     }
 
     fn iterate(&mut self, _t: usize, ev: &mut Evaluator, rng: &mut Rng) {
@@ -205,15 +201,14 @@ impl Pack for Round<'_> {
         rng.random::<f64>() >= 0.5
     }
 
-    fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
-        let d = &mut *self.doa;
-        match (known, d.opts.prey_eval) {
-            (None, _) => {
-                d.prey_scratch.copy_from_slice(&d.prey);
-                ev.eval(&mut d.prey_scratch)
-            }
-            (Some(f), PreyEval::PerHunt) => ev.record(&d.prey_scratch, f),
-            (Some(f), PreyEval::PerIteration) => Some(f),
+    fn prey(&self) -> &[f64] {
+        &self.doa.prey
+    }
+
+    fn recount_prey(&mut self, ev: &mut Evaluator, prey: &[f64], f: f64) -> Option<f64> {
+        match self.doa.opts.prey_eval {
+            PreyEval::PerHunt => ev.record(prey, f),
+            PreyEval::PerIteration => Some(f),
         }
     }
 

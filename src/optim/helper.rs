@@ -1,60 +1,61 @@
 //! A second thread that costs points alongside the optimizer's thread, for
-//! optimizers that can build several candidates before they need any of
-//! their costs (see [`super::Evaluator::hand_over`]).
+//! optimizers that can build candidates before they need their costs (see
+//! [`super::Evaluator::hand`]).
 //!
-//! The caller hands over the points of a batch one by one as it builds
-//! them, and the helper starts on the first while the caller builds the
-//! next; then both threads take the next uncosted one until none is left,
-//! so the work is shared however long each evaluation takes (a candidate
-//! that stops early is quick). An evaluation takes microseconds, far less
-//! than waking a parked thread, so the helper spins while it waits
-//! (yielding the core after a while). Points are claimed through one atomic
-//! word that also names the batch, so a helper that was descheduled can
-//! never take a point of a later batch, and the caller waits only for
-//! points the helper has actually started: a busy machine costs time, never
-//! results. Each point is repaired and costed exactly as
-//! [`super::Evaluator::eval_below`] would, on whichever thread.
+//! The optimizer's thread hands points over one by one as it builds them,
+//! each with a ticket (tickets count up from 0), and takes each back by its
+//! ticket when it needs the cost. The helper costs handed points in ticket
+//! order as soon as they arrive, so it works while the optimizer builds
+//! the next; the optimizer's thread, when it needs a cost that is not ready,
+//! costs the next unclaimed point itself rather than wait (whichever thread
+//! claims a point costs it: the work is shared however long each
+//! evaluation takes, and a candidate that stops early is quick). An
+//! evaluation takes microseconds, far less than waking a parked thread, so
+//! the helper spins while it waits (yielding the core after a while).
+//! Points are claimed through one counter, so each is costed once, and the
+//! optimizer waits only for points the helper has actually started: a
+//! busy machine costs time, never results. Each point is repaired and
+//! costed exactly as [`super::Evaluator::eval_below`] would, on whichever
+//! thread.
 
 use super::{repaired_cost, Problem, Workspace};
 use std::any::Any;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
-/// Most points in one batch.
+/// Most points handed over and not yet taken back: a point's slot is
+/// reused by the ticket [`RING`] after it.
+pub const RING: usize = 32;
+
+/// Most points in one batch of [`Helper::hand_over`].
 pub const MAX_BATCH: usize = 16;
 
-/// One point of a batch, costed below its bound, repaired by the helper.
-/// Its numbers are atomics read and written one by one without ordering
-/// of their own (plain loads and stores on x86-64): the claim word and the
-/// done count order them, and no lock is taken per point.
+/// A point handed over, costed below its bound, repaired by whichever
+/// thread claims it. Its numbers are atomics read and written one by one
+/// without ordering of their own (plain loads and stores on x86-64): the
+/// handed count and `done` order them, and no lock is taken per point.
 struct Slot {
     x: Vec<AtomicU64>,
     bound: AtomicU64,
     cost: AtomicU64,
+    /// The ticket of the last point costed here, plus one.
+    done: AtomicU64,
 }
 
-/// The batch being costed, shared by the caller and the helper thread.
+/// The points handed over, shared by the optimizer's thread and the helper.
 pub struct Helper {
     slots: Vec<Slot>,
-    /// Batch number (high 32 bits), its size (next 16) and the next point
-    /// to claim (low 16).
-    work: AtomicU64,
-    /// Points of the current batch costed so far.
-    done: AtomicUsize,
+    /// Tickets handed over so far (only the optimizer's thread adds).
+    handed: AtomicU64,
+    /// The next ticket to claim.
+    next: AtomicU64,
+    /// The first ticket of the current batch of [`Helper::hand_over`]
+    /// (only the optimizer's thread uses it).
+    batch: AtomicU64,
     quit: AtomicBool,
     /// What the helper's evaluation panicked with, for the caller to raise.
     failure: Mutex<Option<Box<dyn Any + Send>>>,
     failed: AtomicBool,
-}
-
-/// Batch number, size and next point packed into a claim word.
-fn word(batch: u64, len: usize, next: usize) -> u64 {
-    batch << 32 | (len as u64) << 16 | next as u64
-}
-
-/// The batch's size and next point from a claim word.
-fn len_next(w: u64) -> (usize, usize) {
-    ((w >> 16) as usize & 0xffff, w as usize & 0xffff)
 }
 
 impl Helper {
@@ -64,30 +65,32 @@ impl Helper {
             x: (0..dim).map(|_| AtomicU64::new(0)).collect(),
             bound: AtomicU64::new(0),
             cost: AtomicU64::new(0),
+            done: AtomicU64::new(0),
         };
         Helper {
-            slots: (0..MAX_BATCH).map(|_| slot()).collect(),
-            work: AtomicU64::new(0),
-            done: AtomicUsize::new(0),
+            slots: (0..RING).map(|_| slot()).collect(),
+            handed: AtomicU64::new(0),
+            next: AtomicU64::new(0),
+            batch: AtomicU64::new(0),
             quit: AtomicBool::new(false),
             failure: Mutex::new(None),
             failed: AtomicBool::new(false),
         }
     }
 
-    /// The helper thread's loop: cost points of each batch handed over
-    /// until [`Helper::stop`].
+    /// The helper thread's loop: cost points as they are handed over until
+    /// [`Helper::stop`].
     pub fn serve(&self, problem: &dyn Problem) {
         let mut idle = Backoff::default();
         let mut work = Workspace::default();
         let mut x = vec![0.0; self.slots.first().map_or(0, |s| s.x.len())];
         while !self.quit.load(Ordering::Acquire) {
-            let Some(k) = self.claim() else {
+            let Some(t) = self.claim() else {
                 idle.wait();
                 continue;
             };
             let job = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.cost_slot(problem, k, &mut x, &mut work)
+                self.cost_slot(problem, t, &mut x, &mut work)
             }));
             if let Err(e) = job {
                 // The caller raises it rather than wait forever.
@@ -109,37 +112,126 @@ impl Helper {
         Stopper(self)
     }
 
-    /// Hand point k of a batch to be costed below `bound` as soon as a
-    /// thread is free (k = 0 starts a new batch; then k = 1, 2, ... in
-    /// turn), so the helper starts on it while the caller builds the next.
+    /// Hand `x` over to be costed below `bound` as soon as a thread is
+    /// free, and return its ticket for [`Helper::take`].
+    ///
+    /// # Panics
+    /// When the point [`RING`] tickets before is still unclaimed (it was
+    /// neither taken back, dropped nor settled).
+    pub fn hand(&self, x: &[f64], bound: f64) -> u64 {
+        // Only this thread hands over.
+        let t = self.handed.load(Ordering::Relaxed);
+        let slot = self.slot(t);
+        if let Some(last) = t.checked_sub(RING as u64) {
+            assert!(
+                self.next.load(Ordering::Acquire) > last,
+                "point {t} handed over while point {last} is unclaimed"
+            );
+            // Acquire: the helper is done with the slot's last point.
+            let mut late = Backoff::default();
+            while slot.done.load(Ordering::Acquire) <= last {
+                self.raise_failure();
+                late.wait();
+            }
+        }
+        slot.store(x);
+        slot.bound.store(bound.to_bits(), Ordering::Relaxed);
+        // Publishes the slot: claims load the count with Acquire.
+        self.handed.store(t + 1, Ordering::Release);
+        t
+    }
+
+    /// The point of ticket t, repaired, into `x`, and its cost: costed on
+    /// this thread, in place, when no thread has claimed it yet; else
+    /// waited for, this thread costing later unclaimed points meanwhile.
+    /// Every ticket is to be taken once.
+    ///
+    /// # Panics
+    /// With the panic of an evaluation on either thread.
+    /// `spare` is scratch of the point's length for the others.
+    pub fn take(
+        &self,
+        problem: &dyn Problem,
+        t: u64,
+        x: &mut [f64],
+        spare: &mut [f64],
+        work: &mut Workspace,
+    ) -> f64 {
+        let slot = self.slot(t);
+        let mut late = Backoff::default();
+        loop {
+            if slot.done.load(Ordering::Acquire) > t {
+                slot.load(x);
+                return f64::from_bits(slot.cost.load(Ordering::Relaxed));
+            }
+            match self.claim() {
+                Some(u) if u == t => {
+                    let f = repaired_cost(problem, x, slot.bound(), work);
+                    slot.done.store(t + 1, Ordering::Release);
+                    return f;
+                }
+                // An earlier point nobody took yet (dropped), or a later
+                // one: either way this thread is free to cost it.
+                Some(u) => self.cost_slot(problem, u, spare, work),
+                None => {
+                    self.raise_failure();
+                    late.wait();
+                }
+            }
+        }
+    }
+
+    /// Drop the point of ticket t uncosted if no thread has claimed it
+    /// yet (earlier unclaimed points are costed first, on this thread,
+    /// with `spare` as scratch); one already claimed is costed all the
+    /// same. Either way it is not to be taken back.
+    pub fn drop(&self, problem: &dyn Problem, t: u64, spare: &mut [f64], work: &mut Workspace) {
+        while self.next.load(Ordering::Acquire) <= t {
+            match self.claim() {
+                Some(u) if u == t => self.slot(t).done.store(t + 1, Ordering::Release),
+                Some(u) => self.cost_slot(problem, u, spare, work),
+                None => return,
+            }
+        }
+    }
+
+    /// Wait until every point handed over is costed (points nobody claimed
+    /// are dropped uncosted), so that none is still being worked on.
+    pub fn settle(&self) {
+        while let Some(t) = self.claim() {
+            self.slot(t).done.store(t + 1, Ordering::Release);
+        }
+        let handed = self.handed.load(Ordering::Relaxed);
+        let mut late = Backoff::default();
+        for t in handed.saturating_sub(RING as u64)..handed {
+            while self.slot(t).done.load(Ordering::Acquire) <= t {
+                self.raise_failure();
+                late.wait();
+            }
+        }
+    }
+
+    /// Hand point k of a batch over (k = 0 starts a new batch; then k = 1,
+    /// 2, ... in turn): [`Helper::hand`] numbered within the batch, for
+    /// [`Helper::cost_handed`].
     ///
     /// # Panics
     /// When k is not the batch's next point or not below [`MAX_BATCH`].
     pub fn hand_over(&self, k: usize, x: &[f64], bound: f64) {
         if k == 0 {
-            // The last batch is done: cost_handed waited for all of it.
-            let batch = self.work.load(Ordering::Relaxed) >> 32;
-            self.done.store(0, Ordering::Relaxed);
-            self.work.store(word(batch + 1, 0, 0), Ordering::Release);
+            let next = self.handed.load(Ordering::Relaxed);
+            self.batch.store(next, Ordering::Relaxed);
         }
-        // Only this thread changes the batch's size.
-        let (len, _) = len_next(self.work.load(Ordering::Relaxed));
+        let len = self.batch_len();
         assert!(
             k == len && k < MAX_BATCH,
             "point {k} handed over as point {len}"
         );
-        let slot = &self.slots[k];
-        slot.store(x);
-        slot.bound.store(bound.to_bits(), Ordering::Relaxed);
-        // Publishes the slot: the helper claims with an acquiring exchange.
-        self.work.fetch_add(1 << 16, Ordering::Release);
+        self.hand(x, bound);
     }
 
-    /// Cost the points handed over since the batch began (`points`, in
-    /// order, the same ones) on this thread too, wait for the helper's,
-    /// and write the repaired points back and their costs into `costs`.
-    /// This thread repairs and costs the points it takes in `points`
-    /// itself; only the helper's come back through the slots.
+    /// Take back the points handed over since the batch began (`points`,
+    /// in order, the same ones) and write their costs into `costs`.
     ///
     /// # Panics
     /// With the panic of an evaluation on either thread.
@@ -148,66 +240,69 @@ impl Helper {
         problem: &dyn Problem,
         points: &mut [&mut [f64]],
         costs: &mut [f64],
+        spare: &mut [f64],
         work: &mut Workspace,
     ) {
         let n = points.len();
-        let (handed, _) = len_next(self.work.load(Ordering::Relaxed));
+        let handed = self.batch_len();
         assert!(
             costs.len() == n && n == handed,
             "{n} points, {handed} handed over"
         );
-        let mut mine = [false; MAX_BATCH];
-        while let Some(k) = self.claim() {
-            costs[k] = repaired_cost(problem, points[k], self.slots[k].bound(), work);
-            mine[k] = true;
-        }
-        let helped = n - mine.iter().filter(|&&m| m).count();
-        let mut late = Backoff::default();
-        while self.done.load(Ordering::Acquire) < helped {
-            if self.failed.load(Ordering::Acquire) {
-                let e = self
-                    .failure
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .take();
-                std::panic::resume_unwind(e.unwrap_or_else(|| Box::new("helper failed")));
-            }
-            late.wait();
-        }
-        for k in (0..n).filter(|&k| !mine[k]) {
-            let slot = &self.slots[k];
-            slot.load(points[k]);
-            costs[k] = f64::from_bits(slot.cost.load(Ordering::Relaxed));
+        let first = self.batch.load(Ordering::Relaxed);
+        for (k, (x, f)) in points.iter_mut().zip(costs).enumerate() {
+            *f = self.take(problem, first + k as u64, x, spare, work);
         }
     }
 
-    /// Take the next uncosted point of the current batch, if any.
-    fn claim(&self) -> Option<usize> {
-        let mut w = self.work.load(Ordering::Acquire);
+    /// Points handed over since the batch began.
+    fn batch_len(&self) -> usize {
+        let handed = self.handed.load(Ordering::Relaxed);
+        (handed - self.batch.load(Ordering::Relaxed)) as usize
+    }
+
+    fn slot(&self, t: u64) -> &Slot {
+        &self.slots[(t % RING as u64) as usize]
+    }
+
+    /// Take the next unclaimed ticket, if any.
+    fn claim(&self) -> Option<u64> {
+        let mut t = self.next.load(Ordering::Acquire);
         loop {
-            let (len, next) = len_next(w);
-            if next >= len {
+            if t >= self.handed.load(Ordering::Acquire) {
                 return None;
             }
             match self
-                .work
-                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Acquire)
+                .next
+                .compare_exchange_weak(t, t + 1, Ordering::AcqRel, Ordering::Acquire)
             {
-                Ok(_) => return Some(next),
-                Err(now) => w = now,
+                Ok(_) => return Some(t),
+                Err(now) => t = now,
             }
         }
     }
 
-    /// Repair and cost point k of the batch in `x` (scratch of the
-    /// point's length), put it back and count it done.
-    fn cost_slot(&self, problem: &dyn Problem, k: usize, x: &mut [f64], work: &mut Workspace) {
-        let slot = &self.slots[k];
+    /// Repair and cost the point of ticket t in its slot, with `x` as
+    /// scratch of the point's length, and mark it done.
+    fn cost_slot(&self, problem: &dyn Problem, t: u64, x: &mut [f64], work: &mut Workspace) {
+        let slot = self.slot(t);
         slot.load(x);
         let f = repaired_cost(problem, x, slot.bound(), work);
         slot.store(x);
         slot.cost.store(f.to_bits(), Ordering::Relaxed);
-        self.done.fetch_add(1, Ordering::Release);
+        slot.done.store(t + 1, Ordering::Release);
+    }
+
+    /// Raise the helper's panic on this thread, if it had one.
+    fn raise_failure(&self) {
+        if self.failed.load(Ordering::Acquire) {
+            let e = self
+                .failure
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .take();
+            std::panic::resume_unwind(e.unwrap_or_else(|| Box::new("helper failed")));
+        }
     }
 }
 
@@ -267,6 +362,7 @@ impl Drop for Stopper<'_> {
 mod tests {
     use super::*;
     use crate::optim::testing::Sphere;
+    use std::sync::atomic::AtomicUsize;
 
     /// Costs `points` as one batch with infinite bounds.
     fn cost_all(h: &Helper, p: &dyn Problem, points: &mut [Vec<f64>]) -> Vec<f64> {
@@ -275,7 +371,14 @@ mod tests {
         }
         let mut refs: Vec<&mut [f64]> = points.iter_mut().map(|x| &mut x[..]).collect();
         let mut costs = vec![0.0; refs.len()];
-        h.cost_handed(p, &mut refs, &mut costs, &mut Workspace::default());
+        let mut spare = vec![0.0; p.dim()];
+        h.cost_handed(
+            p,
+            &mut refs,
+            &mut costs,
+            &mut spare,
+            &mut Workspace::default(),
+        );
         costs
     }
 
@@ -308,6 +411,53 @@ mod tests {
                 }
             }
         });
+    }
+
+    /// Points handed over up to 20 ahead of the one taken back, every
+    /// seventh dropped instead, come back repaired and costed whichever
+    /// thread costs them, across many reuses of the slots.
+    #[test]
+    fn points_taken_back_while_later_ones_are_out_come_back_costed() {
+        within_10s(|| {
+            let p = Sphere::new(3, 1.0, 10.0);
+            let h = Helper::new(3);
+            std::thread::scope(|s| {
+                s.spawn(|| h.serve(&p));
+                let _stop = h.stopper();
+                let point = |k: u64| [(k % 50) as f64 * 0.1, -20.0, k as f64 % 7.0];
+                let (mut work, mut spare) = (Workspace::default(), [0.0; 3]);
+                let mut out = std::collections::VecDeque::new();
+                for k in 0..2000u64 {
+                    out.push_back((k, h.hand(&point(k), f64::INFINITY)));
+                    if out.len() < 20 && k < 1999 {
+                        continue;
+                    }
+                    while let Some((j, t)) = out.pop_front() {
+                        if j % 7 == 0 {
+                            h.drop(&p, t, &mut spare, &mut work);
+                        } else {
+                            let mut x = point(j);
+                            let f = h.take(&p, t, &mut x, &mut spare, &mut work);
+                            let want = [point(j)[0], -10.0, point(j)[2]];
+                            assert_eq!((x, f), (want, p.cost(&want)), "point {j}");
+                        }
+                        if k < 1999 {
+                            break;
+                        }
+                    }
+                }
+                h.settle();
+            });
+        });
+    }
+
+    #[test]
+    #[should_panic(expected = "handed over while point 0 is unclaimed")]
+    fn a_point_never_taken_back_is_not_overwritten() {
+        let h = Helper::new(1);
+        for _ in 0..=RING {
+            h.hand(&[1.0], f64::INFINITY);
+        }
     }
 
     /// Counts its evaluations.
@@ -349,6 +499,7 @@ mod tests {
                     &p,
                     &mut [&mut a, &mut b],
                     &mut costs,
+                    &mut [0.0; 2],
                     &mut Workspace::default(),
                 );
                 assert_eq!(costs, [13.0, 0.0]);

@@ -168,8 +168,6 @@ pub struct Idoa {
     chaos: Vec<Logistic>,
     /// Per-iteration bests, flat (dimension d each), oldest first.
     archive: Vec<f64>,
-    /// Scratch copy of the prey for its evaluation (repair changes it).
-    prey_scratch: Vec<f64>,
     /// Buffers for the moves of a hunt.
     moves: pack::Moves,
     prey: Vec<f64>,
@@ -185,7 +183,6 @@ impl Idoa {
             fit: Vec::new(),
             chaos: Vec::new(),
             archive: Vec::new(),
-            prey_scratch: Vec::new(),
             moves: pack::Moves::default(),
             prey: Vec::new(),
             span: Vec::new(),
@@ -214,13 +211,13 @@ impl Pack for Round<'_> {
         rng.random::<f64>() >= self.p_explore
     }
 
-    fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
-        if known.is_some() {
-            return known;
-        }
-        let d = &mut *self.idoa;
-        d.prey_scratch.copy_from_slice(&d.prey);
-        ev.eval(&mut d.prey_scratch)
+    fn prey(&self) -> &[f64] {
+        &self.idoa.prey
+    }
+
+    /// f(prey) is evaluated once per iteration.
+    fn recount_prey(&mut self, _: &mut Evaluator, _: &[f64], f: f64) -> Option<f64> {
+        Some(f)
     }
 
     fn build(
@@ -317,7 +314,6 @@ impl Optimizer for Idoa {
             .collect();
         self.archive.extend_from_slice(&self.pop[argmin(&self.fit)]);
         self.moves = pack::Moves::new(d);
-        self.prey_scratch = vec![0.0; d];
         self.prey = vec![0.0; d];
     }
 

@@ -29,8 +29,9 @@ pub fn rng(seed: u64) -> Rng {
     Rng::seed_from_u64(seed)
 }
 
-/// Most candidates an optimizer builds ahead of their costs, for a run
-/// with a helper thread (at most [`helper::MAX_BATCH`]). Longer windows
+/// Most candidates GA, ACO_R and PSO build ahead of their costs as one
+/// batch, for a run with a helper thread (at most [`helper::MAX_BATCH`];
+/// DOA and IDOA build ahead without batches, see [`pack::hunt`]). Longer windows
 /// leave the threads waiting for each other less often; 16 rather than 8
 /// took ACO_R's run from 35.1 to 32.7 ms and IDOA's from 27.2 to 26.3
 /// once moves built over a replaced row were no longer dropped with all
@@ -128,6 +129,19 @@ pub struct Evaluator<'a> {
     trace: Vec<f64>,
     /// This thread's scratch for evaluations.
     work: Workspace,
+    /// Scratch of a point's length, for points this thread costs for the
+    /// helper.
+    spare: Vec<f64>,
+}
+
+/// A point handed over with [`Evaluator::hand`], to take back with
+/// [`Evaluator::take`].
+#[derive(Debug, Clone, Copy)]
+pub struct Handed {
+    /// Its ticket with a helper thread.
+    ticket: u64,
+    /// The bound it is costed below, raised to the best cost then.
+    bound: f64,
 }
 
 impl<'a> Evaluator<'a> {
@@ -147,6 +161,7 @@ impl<'a> Evaluator<'a> {
             best_x: vec![0.0; problem.dim()],
             trace: Vec::with_capacity(budget as usize),
             work: Workspace::default(),
+            spare: vec![0.0; problem.dim()],
         }
     }
 
@@ -196,6 +211,52 @@ impl<'a> Evaluator<'a> {
         }
     }
 
+    /// Hand x over to be costed below `bound` as soon as a thread is
+    /// free, ahead of when its cost is needed: with a helper thread the
+    /// helper starts on it while the optimizer builds the next. Up to
+    /// [`helper::RING`] points may be out at once; each is to be taken
+    /// back once with [`Evaluator::take`] (or all with
+    /// [`Evaluator::settle`]).
+    pub fn hand(&self, x: &[f64], bound: f64) -> Handed {
+        let bound = self.bound(bound);
+        let ticket = self.helper.map_or(0, |h| h.hand(x, bound));
+        Handed { ticket, bound }
+    }
+
+    /// The cost of the point handed over as `h`, repaired into x (which
+    /// holds the point as handed over), without counting it: as
+    /// [`Evaluator::eval_below`] would cost it with the bound it was
+    /// handed over with.
+    pub fn take(&mut self, h: Handed, x: &mut [f64]) -> f64 {
+        match self.helper {
+            Some(hp) => hp.take(self.problem, h.ticket, x, &mut self.spare, &mut self.work),
+            None => repaired_cost(self.problem, x, h.bound, &mut self.work),
+        }
+    }
+
+    /// Drop the point handed over as `h` (see [`Helper::drop`]): it is not
+    /// to be taken back.
+    pub fn drop_handed(&mut self, h: Handed) {
+        if let Some(hp) = self.helper {
+            hp.drop(self.problem, h.ticket, &mut self.spare, &mut self.work);
+        }
+    }
+
+    /// The cost of x below `bound` on this thread, repaired in place,
+    /// without counting it.
+    pub fn cost_now(&mut self, x: &mut [f64], bound: f64) -> f64 {
+        let bound = self.bound(bound);
+        repaired_cost(self.problem, x, bound, &mut self.work)
+    }
+
+    /// Drop every point handed over and not taken back, once no thread
+    /// is still costing one.
+    pub fn settle(&self) {
+        if let Some(h) = self.helper {
+            h.settle();
+        }
+    }
+
     /// Repair and cost the points handed over since the batch began
     /// (`points` and `bounds` the same ones, in the same order) into
     /// `costs`, on both threads when the run has a helper, without
@@ -206,7 +267,7 @@ impl<'a> Evaluator<'a> {
     /// costs).
     pub fn cost_handed(&mut self, points: &mut [&mut [f64]], bounds: &[f64], costs: &mut [f64]) {
         match self.helper {
-            Some(h) => h.cost_handed(self.problem, points, costs, &mut self.work),
+            Some(h) => h.cost_handed(self.problem, points, costs, &mut self.spare, &mut self.work),
             None => {
                 for ((x, &b), f) in points.iter_mut().zip(bounds).zip(costs) {
                     let bound = self.bound(b);
@@ -216,7 +277,7 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    /// Cost the rows of `rows` (each `dim` long, at most [`WINDOW`] of
+    /// Cost the rows of `rows` (each `dim` long, at most `WINDOW` (16) of
     /// them, each handed over with [`Evaluator::hand_over`] as it was
     /// built) below `bound` into `costs`, then count them in order;
     /// returns how many were counted before the budget ran out.

@@ -7,7 +7,14 @@
 //! together on both threads and counted in order (see [`hunt`]). Every
 //! random draw, count and replacement happens as in a one-at-a-time run.
 
-use super::{window_rows, Evaluator, Rng, WINDOW};
+use super::helper::RING;
+use super::{Evaluator, Handed, Rng};
+
+/// Most moves built ahead of the one being selected (with a helper
+/// thread): enough that the helper rarely runs out of moves to cost, few
+/// enough that few are built from rows replaced meanwhile.
+const AHEAD: usize = 24;
+const _: () = assert!(AHEAD <= RING);
 
 /// Rows of the population a move read besides its own.
 pub type Reads = [Option<usize>; 2];
@@ -18,9 +25,12 @@ pub trait Pack {
     fn size(&self) -> usize;
     /// A dhole's choice, one draw: true to hunt.
     fn hunts(&self, rng: &mut Rng) -> bool;
-    /// Count an evaluation of the prey for a hunt, costing it when `known`
-    /// is None; None once the budget is spent.
-    fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64>;
+    /// The point the iteration's hunts go after (the same all iteration).
+    fn prey(&self) -> &[f64];
+    /// Count the evaluation of a hunt after the first of the iteration,
+    /// whose prey (`prey`, repaired) was costed f at the first; None once
+    /// the budget is spent. (The first hunt's is counted as any other.)
+    fn recount_prey(&mut self, ev: &mut Evaluator, prey: &[f64], f: f64) -> Option<f64>;
     /// Dhole i's move into `trial` after its choice (`f_prey` is known when
     /// it hunts), and the other rows it read.
     fn build(
@@ -57,10 +67,11 @@ pub fn replace_if_better(
     }
 }
 
-/// Buffers for the moves [`hunt`] builds ahead.
+/// Buffers for the moves [`hunt`] builds ahead, and the prey.
 #[derive(Debug, Default)]
 pub struct Moves {
     rows: Vec<f64>,
+    prey: Vec<f64>,
     dim: usize,
 }
 
@@ -68,127 +79,141 @@ impl Moves {
     /// Room for the moves of points of dimension `dim`.
     pub fn new(dim: usize) -> Moves {
         Moves {
-            rows: vec![0.0; WINDOW * dim],
+            rows: vec![0.0; AHEAD * dim],
+            prey: vec![0.0; dim],
             dim,
         }
     }
+
+    /// The row of dhole i's move (rows are reused every [`AHEAD`] dholes).
+    fn row(&mut self, i: usize) -> &mut [f64] {
+        let k = i % AHEAD * self.dim;
+        &mut self.rows[k..k + self.dim]
+    }
 }
 
-/// A move built ahead: its choice, what it read, its bound, and the
-/// generator after its choice and after its build.
+/// A move built ahead: its choice, what it read, where it was handed
+/// over, and the generator after its choice and after its build.
 #[derive(Clone)]
 struct Built {
     hunts: bool,
     reads: Reads,
-    bound: f64,
+    handed: Handed,
     decided: Rng,
     built: Rng,
 }
 
 /// Every dhole of `pack` in turn; false when the budget ran out.
 ///
-/// With a helper thread the moves of up to [`WINDOW`] dholes are built
-/// first, each handed to the helper as it is built, and costed on both
-/// threads, then counted and selected in order.
-/// A move built from a row that an earlier move of the window replaced is
-/// built again from the same draws when its turn comes, and costed alone;
-/// should it then draw differently (its draws depended on what it read),
-/// the moves after it are dropped and built again too. The draws,
-/// evaluation counts and replacements are those of one move at a time.
+/// With a helper thread the moves of up to [`AHEAD`] dholes are built
+/// ahead of the one being selected, each handed to the helper as it is
+/// built, so that the helper costs them while the next are built; they
+/// are counted and selected in order as their costs come back. A move
+/// built from a row that an earlier move replaced is built again from the
+/// same draws when its turn comes, and costed alone; should it then draw
+/// differently (its draws depended on what it read), the moves after it
+/// are dropped and built again too. The prey is handed over first, and
+/// its cost taken back for the first hunt's build (then counted in that
+/// hunt's turn; dropped if nobody hunts). The draws, evaluation counts and
+/// replacements are those of one move at a time.
 pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut Moves) -> bool {
+    let done = hunt_all(pack, ev, rng, moves);
+    if !done {
+        // Moves built ahead of the end are not needed.
+        ev.settle();
+    }
+    done
+}
+
+fn hunt_all(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut Moves) -> bool {
     let n = pack.size();
-    let window = if ev.has_helper() { WINDOW } else { 1 };
-    let dim = moves.dim;
+    let prey = ev.hand(pack.prey(), f64::INFINITY);
+    let ahead = if ev.has_helper() { AHEAD } else { 1 };
     let mut f_prey: Option<f64> = None;
-    let mut i = 0;
-    while i < n {
-        // The first move's choice, and the prey's count for a hunt, come
-        // before anything else, as one at a time.
-        let hunts = pack.hunts(rng);
-        if hunts {
-            let Some(f) = pack.count_prey(ev, f_prey) else {
-                return false;
-            };
-            f_prey = Some(f);
-        }
-        let mut points = window_rows(&mut moves.rows, dim);
-        // The window's move k is dhole i + k's, point k of the batch.
-        let first = build_move(pack, ev, [i, 0], hunts, f_prey, points[0], rng);
-        let mut plan: [Built; WINDOW] = std::array::from_fn(|_| first.clone());
-        let mut len = 1;
-        // Further moves, up to one that would hunt before the prey is
-        // costed (that count must come first).
-        while len < window && i + len < n {
-            let before = rng.clone();
+    // Whether a hunt was selected (the first counts the prey's costing).
+    let mut prey_counted = false;
+    // Dhole i's move is plan[i % AHEAD] while i is in sel..built.
+    let mut plan: [Option<Built>; AHEAD] = std::array::from_fn(|_| None);
+    let mut stale = [false; AHEAD];
+    let (mut sel, mut built) = (0, 0);
+    while sel < n {
+        while built < n && built - sel < ahead {
             let hunts = pack.hunts(rng);
             if hunts && f_prey.is_none() {
-                *rng = before;
-                break;
+                moves.prey.copy_from_slice(pack.prey());
+                f_prey = Some(ev.take(prey, &mut moves.prey));
             }
-            plan[len] = build_move(pack, ev, [i + len, len], hunts, f_prey, points[len], rng);
-            len += 1;
+            let m = build_move(pack, ev, built, hunts, f_prey, moves.row(built), rng);
+            plan[built % AHEAD] = Some(m);
+            stale[built % AHEAD] = false;
+            built += 1;
         }
-        let mut bounds = [0.0; WINDOW];
-        for (b, m) in bounds.iter_mut().zip(&plan[..len]) {
-            *b = m.bound;
-        }
-        let mut costs = [0.0; WINDOW];
-        ev.cost_handed(&mut points[..len], &bounds[..len], &mut costs[..len]);
-        // Moves built from a row an earlier move of the window replaced.
-        let mut stale = [false; WINDOW];
-        let mut j = 0;
-        while j < len {
-            if j > 0 && plan[j].hunts && pack.count_prey(ev, f_prey).is_none() {
+        let q = sel % AHEAD;
+        let m = plan[q]
+            .clone()
+            .expect("a move built for every dhole selected");
+        if m.hunts {
+            let f = f_prey.expect("costed for the first hunt");
+            let counted = if !prey_counted {
+                prey_counted = true;
+                ev.record(&moves.prey, f)
+            } else {
+                pack.recount_prey(ev, &moves.prey, f)
+            };
+            if counted.is_none() {
                 // One at a time the run stops at this prey count, before
                 // the move's draws.
-                *rng = plan[j].decided.clone();
+                *rng = m.decided;
                 return false;
             }
-            if stale[j] {
-                // Built again from the same draws over the rows as they are
-                // now, and costed alone (the first costing is not counted).
-                let mut decided = plan[j].decided.clone();
-                let again = build_move(
-                    &*pack,
-                    ev,
-                    [i + j, 0],
-                    plan[j].hunts,
-                    f_prey,
-                    points[j],
-                    &mut decided,
-                );
-                ev.cost_handed(&mut points[j..=j], &[again.bound], &mut costs[j..=j]);
-                if again.built != plan[j].built {
-                    // Its draws depended on what it read: the moves after
-                    // it started from the wrong generator.
-                    len = j + 1;
-                }
-                plan[j] = again;
-            }
-            if ev.record(points[j], costs[j]).is_none() {
-                *rng = plan[j].built.clone();
-                return false;
-            }
-            if pack.select(i + j, points[j], costs[j]) {
-                let row = Some(i + j);
-                for k in j + 1..len {
-                    stale[k] |= plan[k].reads.contains(&row);
-                }
-            }
-            j += 1;
         }
-        *rng = plan[len - 1].built.clone();
-        i += len;
+        // The cost, and the generator after the move's draws.
+        let (cost, after) = if stale[q] {
+            // Built again from the same draws over the rows as they are
+            // now, and costed alone (the first costing is not counted).
+            ev.drop_handed(m.handed);
+            let mut again = m.decided.clone();
+            pack.build(sel, m.hunts, f_prey, moves.row(sel), &mut again);
+            let cost = ev.cost_now(moves.row(sel), pack.bound(sel));
+            if again != m.built {
+                // Its draws depended on what it read: the moves after it
+                // started from the wrong generator.
+                for d in sel + 1..built {
+                    ev.drop_handed(plan[d % AHEAD].as_ref().expect("built").handed);
+                }
+                built = sel + 1;
+                *rng = again.clone();
+            }
+            (cost, again)
+        } else {
+            (ev.take(m.handed, moves.row(sel)), m.built)
+        };
+        if ev.record(moves.row(sel), cost).is_none() {
+            *rng = after;
+            return false;
+        }
+        if pack.select(sel, moves.row(sel), cost) {
+            for d in sel + 1..built {
+                let k = d % AHEAD;
+                stale[k] |= plan[k]
+                    .as_ref()
+                    .is_some_and(|p| p.reads.contains(&Some(sel)));
+            }
+        }
+        sel += 1;
+    }
+    if f_prey.is_none() {
+        ev.drop_handed(prey);
     }
     true
 }
 
-/// Dhole `dhole`'s move into `point` after its choice, handed over as
-/// point `slot` of the batch as soon as it is built.
+/// Dhole `dhole`'s move into `point` after its choice, handed over as soon
+/// as it is built.
 fn build_move(
     pack: &impl Pack,
     ev: &Evaluator,
-    [dhole, slot]: [usize; 2],
+    dhole: usize,
     hunts: bool,
     f_prey: Option<f64>,
     point: &mut [f64],
@@ -196,12 +221,11 @@ fn build_move(
 ) -> Built {
     let decided = rng.clone();
     let reads = pack.build(dhole, hunts, f_prey, point, rng);
-    let bound = pack.bound(dhole);
-    ev.hand_over(slot, point, bound);
+    let handed = ev.hand(point, pack.bound(dhole));
     Built {
         hunts,
         reads,
-        bound,
+        handed,
         decided,
         built: rng.clone(),
     }
@@ -218,8 +242,10 @@ mod tests {
     /// replaced row then often changes the generator for every move after
     /// it.
     struct Greedy {
+        size: usize,
         pop: Vec<Vec<f64>>,
         fit: Vec<f64>,
+        prey: Vec<f64>,
         moves: Moves,
     }
 
@@ -230,12 +256,11 @@ mod tests {
         fn hunts(&self, rng: &mut Rng) -> bool {
             rng.random::<f64>() < 0.3
         }
-        fn count_prey(&mut self, ev: &mut Evaluator, known: Option<f64>) -> Option<f64> {
-            if known.is_some() {
-                return known;
-            }
-            let mut prey = self.pop[0].clone();
-            ev.eval(&mut prey)
+        fn prey(&self) -> &[f64] {
+            &self.prey
+        }
+        fn recount_prey(&mut self, _: &mut Evaluator, _: &[f64], f: f64) -> Option<f64> {
+            Some(f)
         }
         fn build(
             &self,
@@ -277,7 +302,7 @@ mod tests {
         fn init(&mut self, ev: &mut Evaluator, rng: &mut Rng) {
             let (lo, hi) = (ev.problem().lower().to_vec(), ev.problem().upper().to_vec());
             self.moves = Moves::new(lo.len());
-            for _ in 0..5 {
+            for _ in 0..self.size {
                 let mut x = uniform_point(rng, &lo, &hi);
                 let Some(f) = ev.eval(&mut x) else { return };
                 self.pop.push(x);
@@ -285,20 +310,32 @@ mod tests {
             }
         }
         fn iterate(&mut self, _t: usize, ev: &mut Evaluator, rng: &mut Rng) {
+            self.prey.clone_from(&self.pop[0]);
             let mut moves = std::mem::take(&mut self.moves);
             hunt(self, ev, rng, &mut moves);
             self.moves = moves;
         }
     }
 
+    fn greedy(size: usize) -> Box<dyn Optimizer> {
+        Box::new(Greedy {
+            size,
+            pop: Vec::new(),
+            fit: Vec::new(),
+            prey: Vec::new(),
+            moves: Moves::default(),
+        })
+    }
+
     #[test]
     fn moves_built_again_over_replaced_rows_change_nothing() {
-        crate::optim::testing::check_shortcuts_change_nothing(|| {
-            Box::new(Greedy {
-                pop: Vec::new(),
-                fit: Vec::new(),
-                moves: Moves::default(),
-            })
-        });
+        crate::optim::testing::check_shortcuts_change_nothing(|| greedy(5));
+    }
+
+    /// A pack larger than the moves built ahead, so that building waits for
+    /// selection and rows are reused within an iteration.
+    #[test]
+    fn moves_built_further_ahead_than_fit_change_nothing() {
+        crate::optim::testing::check_shortcuts_change_nothing(|| greedy(3 * AHEAD + 1));
     }
 }
