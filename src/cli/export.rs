@@ -14,9 +14,7 @@ use dhole::mission::model::{MapPoint, Mission};
 use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
 use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
-use dhole::mission::{
-    geojson, kml, plan_file, read_bounded_text, wpl, write_file, write_raw_mission,
-};
+use dhole::mission::{geojson, kml, plan_file, read_bounded_text, wpl, write_file};
 use dhole::plan::PlanFile;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -176,13 +174,14 @@ fn plan_options(speed: f64) -> plan_file::PlanOptions {
 /// What the mission step of `dhole plan` produced.
 pub(super) struct PlanMission {
     planned: Planned,
-    files: Vec<PathBuf>,
+    /// mission.plan and mission.waypoints, for the caller to write.
+    pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
 }
 
 /// The mission step of `dhole plan`: when the mission file has a home,
 /// make the mission from the optimised spline, record it in `record`
-/// (plan.json), and write mission.plan and mission.waypoints into `out`.
+/// (plan.json), and give mission.plan and mission.waypoints for `out`.
 pub(super) fn mission_for_plan(
     cfg: &MissionConfig,
     record: &mut PlanFile,
@@ -198,19 +197,17 @@ pub(super) fn mission_for_plan(
     let planned =
         plan_mission(record, home, v, v.firmware, v.alt_ref).map_err(CliError::bad_input)?;
     planned.record_in(record, v);
-    let mut files = Vec::new();
     let plan_path = out.join("mission.plan");
-    let mut bytes = Vec::new();
-    plan_file::write_plan(&mut bytes, &planned.raw, &plan_options(v.cruise_speed))
+    let mut plan_bytes = Vec::new();
+    plan_file::write_plan(&mut plan_bytes, &planned.raw, &plan_options(v.cruise_speed))
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
-    write_file(&plan_path, &bytes).map_err(CliError::bad_input)?;
-    files.push(plan_path);
     let wpl_path = out.join("mission.waypoints");
-    write_raw_mission(&wpl_path, &planned.raw).map_err(CliError::bad_input)?;
-    files.push(wpl_path);
+    let mut wpl_bytes = Vec::new();
+    wpl::write_wpl(&mut wpl_bytes, &planned.raw)
+        .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
     Ok(Some(PlanMission {
         planned,
-        files,
+        files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
     }))
 }
@@ -254,7 +251,11 @@ impl PlanMission {
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
         super::check::print_report(out, &p.check)?;
-        let names: Vec<String> = self.files.iter().map(|f| f.display().to_string()).collect();
+        let names: Vec<String> = self
+            .files
+            .iter()
+            .map(|(f, _)| f.display().to_string())
+            .collect();
         writeln!(out, "wrote            {}", names.join(", "))
     }
 }

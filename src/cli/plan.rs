@@ -2,7 +2,7 @@
 
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::atomic::write_atomic;
+use dhole::atomic::write_all_atomic;
 use dhole::config::{self, Algorithm};
 use dhole::plan::{self, PlanFile, World};
 use dhole::render::{self, View};
@@ -74,7 +74,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let path = args.out.join("plan.json");
     let json =
         serde_json::to_vec_pretty(&record).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;
-    write_atomic(&path, &json).map_err(CliError::bad_input)?;
+    // Written together, plan.json last: it never describes mission files
+    // that are not there.
+    let mut files: Vec<(&std::path::Path, &[u8])> = Vec::new();
+    if let Some(m) = &mission {
+        files.extend(m.files.iter().map(|(p, b)| (p.as_path(), b.as_slice())));
+    }
+    files.push((&path, &json));
+    write_all_atomic(&files).map_err(CliError::bad_input)?;
     let picture = if args.no_render {
         None
     } else {
