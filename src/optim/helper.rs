@@ -143,12 +143,12 @@ impl Helper {
 
     /// The point of ticket t, repaired, into `x`, and its cost: costed on
     /// this thread, in place, when no thread has claimed it yet; else
-    /// waited for, this thread costing later unclaimed points meanwhile.
-    /// Every ticket is to be taken once.
+    /// waited for, this thread costing other unclaimed points meanwhile
+    /// (with `spare`, scratch of the point's length). Every ticket is to
+    /// be taken back once, or dropped.
     ///
     /// # Panics
     /// With the panic of an evaluation on either thread.
-    /// `spare` is scratch of the point's length for the others.
     pub fn take(
         &self,
         problem: &dyn Problem,
@@ -170,8 +170,8 @@ impl Helper {
                     slot.done.store(t + 1, Ordering::Release);
                     return f;
                 }
-                // An earlier point nobody took yet (dropped), or a later
-                // one: either way this thread is free to cost it.
+                // A point handed over before t and not needed yet, or a
+                // later one: either way this thread is free to cost it.
                 Some(u) => self.cost_slot(problem, u, spare, work),
                 None => {
                     self.raise_failure();
