@@ -184,7 +184,7 @@ impl<'a> Evaluator<'a> {
         if self.evals >= self.budget {
             return None;
         }
-        let f = repaired_cost(self.problem, x, self.bound(bound), &mut self.work);
+        let f = self.cost_now(x, bound);
         self.record(x, f)
     }
 
@@ -270,8 +270,7 @@ impl<'a> Evaluator<'a> {
             Some(h) => h.cost_handed(self.problem, points, costs, &mut self.spare, &mut self.work),
             None => {
                 for ((x, &b), f) in points.iter_mut().zip(bounds).zip(costs) {
-                    let bound = self.bound(b);
-                    *f = repaired_cost(self.problem, x, bound, &mut self.work);
+                    *f = self.cost_now(x, b);
                 }
             }
         }

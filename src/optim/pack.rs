@@ -3,8 +3,9 @@
 //! dhole's move is built, costed, counted and selected. A move is costed
 //! exactly only when it can change something (see [`Pack::bound`]).
 //!
-//! With a helper thread the moves of several dholes are built ahead, costed
-//! together on both threads and counted in order (see [`hunt`]). Every
+//! With a helper thread the moves of several dholes are built ahead and
+//! costed on both threads while more are built, then counted and selected
+//! in order (see [`hunt`]). Every
 //! random draw, count and replacement happens as in a one-at-a-time run.
 
 use super::helper::RING;
@@ -94,7 +95,6 @@ impl Moves {
 
 /// A move built ahead: its choice, what it read, where it was handed
 /// over, and the generator after its choice and after its build.
-#[derive(Clone)]
 struct Built {
     hunts: bool,
     reads: Reads,
@@ -132,7 +132,8 @@ fn hunt_all(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
     let mut f_prey: Option<f64> = None;
     // Whether a hunt was selected (the first counts the prey's costing).
     let mut prey_counted = false;
-    // Dhole i's move is plan[i % AHEAD] while i is in sel..built.
+    // Dhole i's move is plan[i % AHEAD] while i is in sel..built (None
+    // otherwise).
     let mut plan: [Option<Built>; AHEAD] = std::array::from_fn(|_| None);
     let mut stale = [false; AHEAD];
     let (mut sel, mut built) = (0, 0);
@@ -150,7 +151,7 @@ fn hunt_all(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         }
         let q = sel % AHEAD;
         let m = plan[q]
-            .clone()
+            .take()
             .expect("a move built for every dhole selected");
         if m.hunts {
             let f = f_prey.expect("costed for the first hunt");
@@ -179,7 +180,7 @@ fn hunt_all(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
                 // Its draws depended on what it read: the moves after it
                 // started from the wrong generator.
                 for d in sel + 1..built {
-                    ev.drop_handed(plan[d % AHEAD].as_ref().expect("built").handed);
+                    ev.drop_handed(plan[d % AHEAD].take().expect("built").handed);
                 }
                 built = sel + 1;
                 *rng = again.clone();
@@ -195,9 +196,8 @@ fn hunt_all(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut
         if pack.select(sel, moves.row(sel), cost) {
             for d in sel + 1..built {
                 let k = d % AHEAD;
-                stale[k] |= plan[k]
-                    .as_ref()
-                    .is_some_and(|p| p.reads.contains(&Some(sel)));
+                let p = plan[k].as_ref().expect("built");
+                stale[k] |= p.reads.contains(&Some(sel));
             }
         }
         sel += 1;
