@@ -588,20 +588,26 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
             return;
         }
         let mut prev = self.start;
-        for j in 0..self.n_free {
-            let k = 3 * j;
-            let c = [x[k], x[k + 1], x[k + 2]];
-            let s = stretch(prev, c, d_min, self.goal);
-            x[k..k + 3].copy_from_slice(&s);
+        for c in x.chunks_exact_mut(3).take(self.n_free) {
+            let s = stretch(prev, [c[0], c[1], c[2]], d_min, self.goal);
+            c.copy_from_slice(&s);
             prev = s;
         }
-        let k = 3 * (self.n_free - 1);
-        let last = [x[k], x[k + 1], x[k + 2]];
-        let s = stretch(self.goal, last, d_min, self.start);
-        x[k..k + 3].copy_from_slice(&s);
-        // Stretching can leave the box; the box wins (it is the search space).
-        for (i, v) in x.iter_mut().enumerate() {
-            *v = v.clamp(self.lower[i], self.upper[i]);
+        if let Some(c) = x[..3 * self.n_free].chunks_exact_mut(3).next_back() {
+            let s = stretch(self.goal, [c[0], c[1], c[2]], d_min, self.start);
+            c.copy_from_slice(&s);
+        }
+        // Stretching can leave the box; the box wins (it is the search
+        // space). `f64::clamp`'s two tests, without its check of the box
+        // and the bounds checks per coordinate (a tenth of the repair).
+        let bounds = self.lower.iter().zip(&self.upper);
+        for (v, (&lo, &hi)) in x.iter_mut().zip(bounds) {
+            if *v < lo {
+                *v = lo;
+            }
+            if *v > hi {
+                *v = hi;
+            }
         }
     }
 

@@ -6,9 +6,16 @@
 /// Below this many elements one thread does it all (a spawn costs more).
 const MIN_PARALLEL: usize = 4096;
 
+/// The cores this process may use, asked of the system once (each asking
+/// reads the cgroup's CPU quota, a dozen system calls).
+pub fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
 /// `out[k] = f(k)` for every k, over up to four threads.
 pub fn fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let threads = cores().min(4);
     if threads == 1 || out.len() < MIN_PARALLEL {
         return fill_from(0, out, &f);
     }

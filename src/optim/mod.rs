@@ -409,7 +409,7 @@ pub fn run_with_helper(
     rng: &mut Rng,
     observer: &mut dyn Observer,
 ) -> RunResult {
-    if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+    if crate::par::cores() < 2 {
         return run(opt, problem, budget, rng, observer);
     }
     run_helped(opt, problem, budget, rng, observer)

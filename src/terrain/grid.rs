@@ -13,16 +13,22 @@ use crate::fastmath::{at_least, at_most};
 /// Heights on a regular grid covering [0, size_x] x [0, size_y].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
-    nx: usize,
+    /// Nodes per row, nx + 1.
+    row: usize,
     inv_step: f64,
     /// Largest grid coordinate a lookup may take, just inside the last cell
     /// so the cell index needs no extra clamp.
     gmax: [f64; 2],
     /// Highest node value, metres.
     max: f64,
-    /// Per cell (row-major, `ny` rows of `nx`), its corners [z00, z10, z01,
-    /// z11]: a lookup reads one 32-byte block after one bounds check.
-    cells: Vec<[f64; 4]>,
+    /// Row j of nodes beside row j + 1: for each node column i, the pair
+    /// [z(i, j), z(i, j + 1)], `ny` rows of `row` pairs. A cell's four
+    /// corners are then two neighbouring pairs, one 32-byte read after one
+    /// bounds check, in the order the interpolation takes them, and the
+    /// grid holds each height twice where four corners per cell held it
+    /// four times (the paper's map: 0.6 MB, within a core's L2 cache, and
+    /// half the memory first touched at start-up).
+    pairs: Vec<[f64; 2]>,
 }
 
 /// Node counts (cells) along x and y for a map of `size` at `step`.
@@ -68,22 +74,17 @@ impl Grid {
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let row = nx + 1;
         // Row by row into room made once (a flattened iterator cannot
-        // tell collect its length: the 1.3 MB of cells grew by doubling).
-        let mut cells = Vec::with_capacity(nx * ny);
+        // tell collect its length).
+        let mut pairs = Vec::with_capacity(row * ny);
         for (lower, upper) in z.chunks_exact(row).zip(z.chunks_exact(row).skip(1)) {
-            cells.extend(
-                lower
-                    .windows(2)
-                    .zip(upper.windows(2))
-                    .map(|(a, b)| [a[0], a[1], b[0], b[1]]),
-            );
+            pairs.extend(lower.iter().zip(upper).map(|(&a, &b)| [a, b]));
         }
         Grid {
-            nx,
+            row,
             inv_step: 1.0 / step,
             gmax: [inside(nx), inside(ny)],
             max: z.iter().copied().fold(f64::MIN, f64::max),
-            cells,
+            pairs,
         }
     }
 
@@ -94,8 +95,8 @@ impl Grid {
 }
 
 impl Grid {
-    /// The cell holding (x, y) (clamped onto the map) and the point's
-    /// offsets in it, in cells. The index comes from rounding by adding
+    /// The cell holding (x, y) (clamped onto the map), as the index of its
+    /// lower-left corner's pair, and the point's offsets in it, in cells. The index comes from rounding by adding
     /// 2^52 instead of a float-to-integer conversion, whose out-of-range
     /// handling keeps a loop of these from vectorising.
     #[inline(always)]
@@ -105,14 +106,16 @@ impl Grid {
         let gx = at_most(at_least(x * self.inv_step, 0.0), self.gmax[0]);
         let gy = at_most(at_least(y * self.inv_step, 0.0), self.gmax[1]);
         let (i, j) = (floor(gx), floor(gy));
-        let index = j * self.nx as f64 + i + TWO_52;
+        let index = j * self.row as f64 + i + TWO_52;
         (index.to_bits() & MANTISSA, gx - i, gy - j)
     }
 
     /// Bilinear interpolation in `cell` at offsets (fx, fy).
     #[inline(always)]
     fn interpolate(&self, cell: u64, fx: f64, fy: f64) -> f64 {
-        let [z00, z10, z01, z11] = self.cells[cell as usize];
+        let cell = cell as usize;
+        let [[z00, z01], [z10, z11]]: &[[f64; 2]; 2] =
+            self.pairs[cell..cell + 2].try_into().expect("two pairs");
         let a = z00 + (z10 - z00) * fx;
         let b = z01 + (z11 - z01) * fx;
         a + (b - a) * fy
@@ -195,6 +198,31 @@ mod tests {
         for ((x, y), h) in xs.iter().zip(&ys).zip(&out) {
             assert_eq!(h.to_bits(), grid.height(*x, *y).to_bits(), "({x}, {y})");
         }
+    }
+
+    #[test]
+    fn interpolates_between_the_right_nodes() {
+        // Bilinear interpolation reproduces a bilinear surface; nodes taken
+        // from the wrong row or column (or corners swapped) would not.
+        let f = |x: f64, y: f64| 3.0 + 2.0 * x - 5.0 * y + 0.75 * x * y;
+        let [nx, ny] = dims([7.0, 5.0], 0.5);
+        let z: Vec<f64> = (0..(nx + 1) * (ny + 1))
+            .map(|k| f((k % (nx + 1)) as f64 * 0.5, (k / (nx + 1)) as f64 * 0.5))
+            .collect();
+        let grid = Grid::from_nodes([7.0, 5.0], 0.5, &z);
+        for k in 0..500 {
+            let (x, y) = ((k as f64 * 0.0731) % 7.0, (k as f64 * 0.0477) % 5.0);
+            let h = grid.height(x, y);
+            assert!(
+                (h - f(x, y)).abs() < 1e-9,
+                "({x}, {y}): {h} against {}",
+                f(x, y)
+            );
+        }
+        // Corners of the map, and beyond them the nearest edge.
+        assert_eq!(grid.height(0.0, 0.0), f(0.0, 0.0));
+        assert!((grid.height(7.0, 5.0) - f(7.0, 5.0)).abs() < 1e-9);
+        assert!((grid.height(9.0, -1.0) - f(7.0, 0.0)).abs() < 1e-9);
     }
 
     #[test]
