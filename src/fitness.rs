@@ -954,12 +954,48 @@ mod tests {
                         }
                     })
                     .collect();
-                let (a, b) = (p.terms(&x), one_pass(&p, &x));
-                assert_eq!(a.total.to_bits(), b.total.to_bits(), "{a:?} vs {b:?}");
-                assert_eq!(a.length.to_bits(), b.length.to_bits());
-                assert_eq!(a.safety.to_bits(), b.safety.to_bits());
-                assert_eq!(a.smoothness.to_bits(), b.smoothness.to_bits());
+                assert_same_terms(&p, &x);
             }
+        }
+    }
+
+    fn assert_same_terms<S: Surface>(p: &PathProblem<S>, x: &[f64]) {
+        let (a, b) = (p.terms(x), one_pass(p, x));
+        assert_eq!(a.total.to_bits(), b.total.to_bits(), "{a:?} vs {b:?}");
+        assert_eq!(a.length.to_bits(), b.length.to_bits());
+        assert_eq!(a.safety.to_bits(), b.safety.to_bits());
+        assert_eq!(a.smoothness.to_bits(), b.smoothness.to_bits());
+    }
+
+    #[test]
+    fn many_obstacles_are_all_counted() {
+        // 150 small cylinders over the whole map, and paths that weave
+        // through them: the runs' culling skips only obstacles out of reach.
+        use rand::{Rng, SeedableRng};
+        let cylinders: Vec<Cylinder> = (0..150)
+            .map(|k| Cylinder {
+                x: 4.0 + (k % 15) as f64 * 6.5,
+                y: 4.0 + (k / 15) as f64 * 9.5,
+                radius: 1.0 + (k % 4) as f64,
+                height: 5.0 + (k % 7) as f64 * 4.0,
+            })
+            .collect();
+        let p = PathProblem::new(
+            Flat(0.0),
+            &cylinders,
+            params(),
+            [1.0, 1.0, 10.0],
+            [99.0, 99.0, 10.0],
+            6,
+            100,
+            [0.0, 40.0],
+        );
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..p.dim())
+                .map(|i| rng.random_range(p.lower()[i]..=p.upper()[i]))
+                .collect();
+            assert_same_terms(&p, &x);
         }
     }
 }
