@@ -599,7 +599,8 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
         }
         // Stretching can leave the box; the box wins (it is the search
         // space). `f64::clamp`'s two tests, without its check of the box
-        // and the bounds checks per coordinate (a tenth of the repair).
+        // or a bounds check per coordinate (those were a fifth of the
+        // repair's instructions).
         let bounds = self.lower.iter().zip(&self.upper);
         for (v, (&lo, &hi)) in x.iter_mut().zip(bounds) {
             if *v < lo {

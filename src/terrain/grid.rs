@@ -26,8 +26,9 @@ pub struct Grid {
     /// corners are then two neighbouring pairs, one 32-byte read after one
     /// bounds check, in the order the interpolation takes them, and the
     /// grid holds each height twice where four corners per cell held it
-    /// four times (the paper's map: 0.6 MB, within a core's L2 cache, and
-    /// half the memory first touched at start-up).
+    /// four times (the paper's map: 0.64 MB instead of 1.28 MB, so fewer
+    /// cache misses in a run and half the memory first touched at
+    /// start-up).
     pairs: Vec<[f64; 2]>,
 }
 
@@ -96,9 +97,10 @@ impl Grid {
 
 impl Grid {
     /// The cell holding (x, y) (clamped onto the map), as the index of its
-    /// lower-left corner's pair, and the point's offsets in it, in cells. The index comes from rounding by adding
-    /// 2^52 instead of a float-to-integer conversion, whose out-of-range
-    /// handling keeps a loop of these from vectorising.
+    /// lower-left corner's pair, and the point's offsets in it, in cells.
+    /// The index comes from rounding by adding 2^52 instead of a
+    /// float-to-integer conversion, whose out-of-range handling keeps a
+    /// loop of these from vectorising.
     #[inline(always)]
     fn locate(&self, x: f64, y: f64) -> (u64, f64, f64) {
         // Not clamp: no assertion on the hot path, and NaN lands on an
