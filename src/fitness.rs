@@ -111,6 +111,9 @@ pub struct PathProblem<S> {
     straight: f64,
     /// Whether partial sums bound the fitness from below (no negative weight).
     can_stop_early: bool,
+    /// Whether evaluations run the AVX2 build of the passes (the CPU has
+    /// it; see [`PathProblem::terms_below`]).
+    avx2: bool,
     lower: Vec<f64>,
     upper: Vec<f64>,
 }
@@ -146,6 +149,7 @@ impl<S: Surface> PathProblem<S> {
             table: SampleTable::new(n_free + 2, samples),
             straight,
             can_stop_early: params.weights.iter().all(|w| *w >= 0.0),
+            avx2: crate::cpu::has_avx2(),
             lower,
             upper,
             params,
@@ -297,7 +301,35 @@ impl<S: Surface> PathProblem<S> {
     /// the terms known by then with the rest at their least (`total` is
     /// then a lower bound of the fitness, no less than `bound`). An
     /// infinite bound never stops early.
+    ///
+    /// Where the CPU has AVX2 this runs the AVX2 build of the passes over
+    /// the samples, four lanes at a time instead of two. The operations
+    /// and their order are the same (Rust never fuses a multiply and an
+    /// add, or reorders a sum, on its own), so the result is the same to
+    /// the bit; a test compares the two builds.
     fn terms_below(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only when the CPU reported AVX2
+            // (`cpu::has_avx2`), the one feature the call needs.
+            return unsafe { self.terms_below_avx2(x, bound, work) };
+        }
+        self.terms_in(x, bound, work)
+    }
+
+    /// [`PathProblem::terms_in`] compiled with AVX2. Everything it calls
+    /// is inlined into it, the split of the workspace too: the passes
+    /// need to see that their arrays are all m long, or every index is
+    /// checked again.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn terms_below_avx2(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
+        self.terms_in(x, bound, work)
+    }
+
+    /// [`PathProblem::terms_below`] in whichever build calls it.
+    #[inline(always)]
+    fn terms_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
         let m = self.table.len();
         let corners = 3 * (self.n_free + 2);
         let (poly, rest) = work.take(corners + 5 * m).split_at_mut(corners);
@@ -933,7 +965,7 @@ mod tests {
 
     #[test]
     fn staged_evaluation_equals_one_pass_bit_for_bit() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
         let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
         let world = crate::plan::World::new(&cfg).unwrap();
@@ -942,20 +974,59 @@ mod tests {
             let mut cfg = cfg.clone();
             cfg.planner.samples = samples;
             let p = world.problem(&cfg);
-            for k in 0..300 {
-                // Random points in the box, and some bunched near the start
-                // (zero-length segments, sharp turns, loops).
-                let x: Vec<f64> = (0..p.dim())
-                    .map(|i| {
-                        let (lo, hi) = (p.lower()[i], p.upper()[i]);
-                        if k % 3 == 0 {
-                            lo + (hi - lo) * rng.random::<f64>() * 0.05
-                        } else {
-                            rng.random_range(lo..=hi)
-                        }
-                    })
-                    .collect();
+            for x in random_paths(&p, &mut rng, 300) {
                 assert_same_terms(&p, &x);
+            }
+        }
+    }
+
+    /// `n` random points in the box, every third bunched near the start
+    /// (zero-length segments, sharp turns, loops).
+    fn random_paths<S: Surface + Sync>(
+        p: &PathProblem<S>,
+        rng: &mut rand::rngs::StdRng,
+        n: usize,
+    ) -> Vec<Vec<f64>> {
+        use rand::Rng;
+        let point = |k: usize, rng: &mut rand::rngs::StdRng| {
+            (0..p.dim())
+                .map(|i| {
+                    let (lo, hi) = (p.lower()[i], p.upper()[i]);
+                    if k.is_multiple_of(3) {
+                        lo + (hi - lo) * rng.random::<f64>() * 0.05
+                    } else {
+                        rng.random_range(lo..=hi)
+                    }
+                })
+                .collect()
+        };
+        (0..n).map(|k| point(k, rng)).collect()
+    }
+
+    fn bits(t: FitnessTerms) -> [u64; 5] {
+        [t.total, t.length, t.safety, t.smoothness, t.loop_penalty].map(f64::to_bits)
+    }
+
+    #[test]
+    fn avx2_build_equals_the_baseline_bit_for_bit() {
+        use rand::SeedableRng;
+        if !crate::cpu::has_avx2() {
+            eprintln!("this CPU has no AVX2: only the baseline build runs here");
+        }
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
+        let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
+        let world = crate::plan::World::new(&cfg).unwrap();
+        let wide = world.problem(&cfg);
+        let mut plain = world.problem(&cfg);
+        plain.avx2 = false;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for x in random_paths(&wide, &mut rng, 500) {
+            let (a, b) = (wide.terms(&x), plain.terms(&x));
+            assert_eq!(bits(a), bits(b), "{a:?} vs {b:?}");
+            // And stopped early: the same lower bound at the same point.
+            for bound in [a.total * 0.5, a.total * 0.9, 150.0] {
+                let (a, b) = (wide.cost_below(&x, bound), plain.cost_below(&x, bound));
+                assert_eq!(a.to_bits(), b.to_bits(), "bound {bound}");
             }
         }
     }

@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod config;
+pub mod cpu;
 pub mod experiment;
 pub mod fastmath;
 pub mod fitness;
