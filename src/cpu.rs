@@ -1,12 +1,15 @@
 //! What the processor can run beyond the x86-64 baseline the binary is
-//! built for, read once per process.
+//! built for.
 
-/// Whether the CPU runs AVX2 (four f64 lanes per vector instruction
-/// instead of SSE2's two). Always false off x86-64.
-pub fn has_avx2() -> bool {
+/// Whether to run the AVX2 builds of the hot loops: the CPU has AVX2 (four
+/// f64 lanes per vector instruction instead of SSE2's two) and the
+/// environment does not set `DHOLE_NO_AVX2`. The two builds give the same
+/// results to the bit; the variable is there to compare them. Always false
+/// off x86-64.
+pub fn use_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("DHOLE_NO_AVX2").is_none()
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

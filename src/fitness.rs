@@ -149,7 +149,7 @@ impl<S: Surface> PathProblem<S> {
             table: SampleTable::new(n_free + 2, samples),
             straight,
             can_stop_early: params.weights.iter().all(|w| *w >= 0.0),
-            avx2: crate::cpu::has_avx2(),
+            avx2: crate::cpu::use_avx2(),
             lower,
             upper,
             params,
@@ -311,7 +311,7 @@ impl<S: Surface> PathProblem<S> {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is true only when the CPU reported AVX2
-            // (`cpu::has_avx2`), the one feature the call needs.
+            // (`cpu::use_avx2`), the one feature the call needs.
             return unsafe { self.terms_below_avx2(x, bound, work) };
         }
         self.terms_in(x, bound, work)
@@ -1010,8 +1010,8 @@ mod tests {
     #[test]
     fn avx2_build_equals_the_baseline_bit_for_bit() {
         use rand::SeedableRng;
-        if !crate::cpu::has_avx2() {
-            eprintln!("this CPU has no AVX2: only the baseline build runs here");
+        if !crate::cpu::use_avx2() {
+            eprintln!("AVX2 is off here: only the baseline build runs");
         }
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
         let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
