@@ -314,6 +314,14 @@ impl<S: Surface> PathProblem<S> {
             // (`cpu::use_avx2`), the one feature the call needs.
             return unsafe { self.terms_below_avx2(x, bound, work) };
         }
+        self.terms_below_baseline(x, bound, work)
+    }
+
+    /// [`PathProblem::terms_in`] for the x86-64 baseline, a function of its
+    /// own as the AVX2 build is (inlined beside that build's call, a run
+    /// took 1.5 % more instructions).
+    #[inline(never)]
+    fn terms_below_baseline(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
         self.terms_in(x, bound, work)
     }
 
