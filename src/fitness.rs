@@ -113,6 +113,7 @@ pub struct PathProblem<S> {
     can_stop_early: bool,
     /// Whether evaluations run the AVX2 build of the passes (the CPU has
     /// it; see [`PathProblem::terms_below`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     avx2: bool,
     lower: Vec<f64>,
     upper: Vec<f64>,
