@@ -641,15 +641,13 @@ impl<S: Surface + Sync> Problem for PathProblem<S> {
         // Stretching can leave the box; the box wins (it is the search
         // space). `f64::clamp`'s two tests, without its check of the box
         // or a bounds check per coordinate (those were a fifth of the
-        // repair's instructions).
+        // repair's instructions), and stored whether or not they change
+        // anything: a store only where a test holds kept the loop from
+        // vectorising.
         let bounds = self.lower.iter().zip(&self.upper);
         for (v, (&lo, &hi)) in x.iter_mut().zip(bounds) {
-            if *v < lo {
-                *v = lo;
-            }
-            if *v > hi {
-                *v = hi;
-            }
+            let above = if *v < lo { lo } else { *v };
+            *v = if above > hi { hi } else { above };
         }
     }
 
@@ -869,6 +867,21 @@ mod tests {
         let mut y = vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0];
         p.repair(&mut y);
         assert_eq!(y, vec![30.0, 30.0, 10.0, 60.0, 60.0, 10.0]);
+    }
+
+    #[test]
+    fn repair_clamps_to_the_box_as_f64_clamp_does() {
+        // Spaced points, so only the box acts: out of it on both sides,
+        // and a negative zero at the lower bound, which stays negative.
+        let p = problem();
+        let x = [-0.0, 40.0, -7.0, 60.0, 140.0, -0.0];
+        let mut y = x;
+        p.repair(&mut y);
+        for (i, (v, w)) in x.iter().zip(y).enumerate() {
+            let want = v.clamp(p.lower()[i], p.upper()[i]);
+            assert_eq!(w.to_bits(), want.to_bits(), "coordinate {i}");
+        }
+        assert_eq!(y[0].to_bits(), (-0.0f64).to_bits());
     }
 
     #[test]
