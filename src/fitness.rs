@@ -940,12 +940,18 @@ mod tests {
         )
     }
 
-    #[test]
-    fn cost_below_is_exact_under_the_bound_and_a_floor_from_it() {
-        use rand::{Rng, SeedableRng};
+    /// missions/paper.toml and its terrain.
+    fn paper_world() -> (MissionConfig, crate::plan::World) {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
         let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
         let world = crate::plan::World::new(&cfg).unwrap();
+        (cfg, world)
+    }
+
+    #[test]
+    fn cost_below_is_exact_under_the_bound_and_a_floor_from_it() {
+        use rand::{Rng, SeedableRng};
+        let (cfg, world) = paper_world();
         let p = world.problem(&cfg);
         let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         let mut floors = 0;
@@ -988,9 +994,7 @@ mod tests {
     #[test]
     fn staged_evaluation_equals_one_pass_bit_for_bit() {
         use rand::SeedableRng;
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
-        let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
-        let world = crate::plan::World::new(&cfg).unwrap();
+        let (cfg, world) = paper_world();
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         for samples in [100, 3, 200] {
             let mut cfg = cfg.clone();
@@ -1035,9 +1039,7 @@ mod tests {
         if !crate::cpu::use_avx2() {
             eprintln!("AVX2 is off here: only the baseline build runs");
         }
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
-        let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
-        let world = crate::plan::World::new(&cfg).unwrap();
+        let (cfg, world) = paper_world();
         let wide = world.problem(&cfg);
         let mut plain = world.problem(&cfg);
         plain.avx2 = false;
@@ -1055,10 +1057,7 @@ mod tests {
 
     fn assert_same_terms<S: Surface>(p: &PathProblem<S>, x: &[f64]) {
         let (a, b) = (p.terms(x), one_pass(p, x));
-        assert_eq!(a.total.to_bits(), b.total.to_bits(), "{a:?} vs {b:?}");
-        assert_eq!(a.length.to_bits(), b.length.to_bits());
-        assert_eq!(a.safety.to_bits(), b.safety.to_bits());
-        assert_eq!(a.smoothness.to_bits(), b.smoothness.to_bits());
+        assert_eq!(bits(a), bits(b), "{a:?} vs {b:?}");
     }
 
     #[test]
