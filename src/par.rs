@@ -15,28 +15,33 @@ pub fn cores() -> usize {
 
 /// `out[k] = f(k)` for every k, over up to four threads.
 pub fn fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
+    fill_chunks(out, |offset, chunk| {
+        for (k, v) in chunk.iter_mut().enumerate() {
+            *v = f(offset + k);
+        }
+    });
+}
+
+/// `fill(offset, chunk)` over up to four contiguous chunks of `out`, one
+/// per thread, `offset` being the index in `out` of the chunk's first
+/// element.
+pub fn fill_chunks<T: Send>(out: &mut [T], fill: impl Fn(usize, &mut [T]) + Sync) {
     let threads = cores().min(4);
     if threads == 1 || out.len() < MIN_PARALLEL {
-        return fill_from(0, out, &f);
+        return fill(0, out);
     }
     let per = out.len().div_ceil(threads);
     let mut chunks = out.chunks_mut(per);
     let first = chunks.next();
     std::thread::scope(|s| {
         for (b, chunk) in chunks.enumerate() {
-            let f = &f;
-            s.spawn(move || fill_from((b + 1) * per, chunk, f));
+            let fill = &fill;
+            s.spawn(move || fill((b + 1) * per, chunk));
         }
         if let Some(chunk) = first {
-            fill_from(0, chunk, &f);
+            fill(0, chunk);
         }
     });
-}
-
-fn fill_from<T>(offset: usize, out: &mut [T], f: &impl Fn(usize) -> T) {
-    for (k, v) in out.iter_mut().enumerate() {
-        *v = f(offset + k);
-    }
 }
 
 #[cfg(test)]

@@ -104,17 +104,8 @@ pub fn plan_mission(
     let terrain = plan.terrain();
     let anchor = anchor_for(plan.start, &terrain, home)?;
     let rules = rules_for(plan, vehicle);
-    let spline = plan.spline();
-    let curve = |u: f64| {
-        let p = spline.point(u);
-        MapPoint {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-        }
-    };
     let sampled = sample_curve(
-        &curve,
+        &plan.spline(),
         rules.d_min,
         vehicle.chord_tolerance,
         vehicle.max_turn_angle_deg,

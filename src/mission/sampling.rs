@@ -19,6 +19,7 @@
 use super::check::heading_change_deg;
 use super::limits::{Ending, VehicleConfig};
 use super::model::{Anchor, Item, MapPoint, Mission, Position};
+use crate::path::BSpline;
 
 /// Densest the curve is walked, metres between dense samples.
 const DENSE_STEP_M: f64 = 0.1;
@@ -81,15 +82,43 @@ fn within_segment(p: MapPoint, a: MapPoint, b: MapPoint, tol: f64) -> bool {
     }
 }
 
-/// A curve u in [0, 1] -> map point that threads can share.
-pub type Curve<'a> = dyn Fn(f64) -> MapPoint + Sync + 'a;
+/// A curve u in [0, 1] -> map point that threads can share: a closure, or
+/// a [`BSpline`], which evaluates several points at once.
+pub trait Curve: Sync {
+    /// The point at u.
+    fn at(&self, u: f64) -> MapPoint;
+
+    /// `out[i] = self.at(u[i])` for every i.
+    fn at_each(&self, u: &[f64], out: &mut [MapPoint]) {
+        for (o, &u) in out.iter_mut().zip(u) {
+            *o = self.at(u);
+        }
+    }
+}
+
+impl<F: Fn(f64) -> MapPoint + Sync> Curve for F {
+    fn at(&self, u: f64) -> MapPoint {
+        self(u)
+    }
+}
+
+impl Curve for BSpline {
+    fn at(&self, u: f64) -> MapPoint {
+        let p = self.point(u);
+        MapPoint::from_array([p.x, p.y, p.z])
+    }
+
+    fn at_each(&self, u: &[f64], out: &mut [MapPoint]) {
+        self.each_point(u, |i, p| out[i] = MapPoint::from_array([p.x, p.y, p.z]));
+    }
+}
 
 /// Sample waypoints on `curve` (u in [0, 1] -> map point) with consecutive
 /// waypoints at least `d_min` apart and legs within `chord_tol` of the curve,
 /// then cut out the waypoints where the polyline would turn by more than
 /// `max_turn_deg` (180 keeps them all).
 pub fn sample_curve(
-    curve: &Curve,
+    curve: &dyn Curve,
     d_min: f64,
     chord_tol: f64,
     max_turn_deg: f64,
@@ -340,7 +369,7 @@ fn cut_turnbacks(dense: &[MapPoint], idx: &mut Vec<usize>, max_turn_deg: f64, d_
 
 /// The curve at parameters dense enough that no two samples are more than
 /// about [`DENSE_STEP_M`] apart (capped at [`MAX_DENSE`] samples).
-fn densify(curve: &Curve) -> Result<Vec<MapPoint>, SamplingError> {
+fn densify(curve: &dyn Curve) -> Result<Vec<MapPoint>, SamplingError> {
     let coarse_n = 2000;
     let coarse = points_at(curve, coarse_n)?;
     let longest = coarse
@@ -356,7 +385,7 @@ fn densify(curve: &Curve) -> Result<Vec<MapPoint>, SamplingError> {
 
 /// The curve at u = k / n for k in 0..=n (on all cores); an error names
 /// the first u where it is not finite.
-fn points_at(curve: &Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
+fn points_at(curve: &dyn Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
     let u = |k: usize| k as f64 / n as f64;
     let mut points = vec![
         MapPoint {
@@ -366,7 +395,18 @@ fn points_at(curve: &Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
         };
         n + 1
     ];
-    crate::par::fill(&mut points, |k| curve(u(k)));
+    crate::par::fill_chunks(&mut points, |first, chunk| {
+        // The parameters a block at a time, on the stack.
+        const BLOCK: usize = 256;
+        let mut us = [0.0; BLOCK];
+        for (b, out) in chunk.chunks_mut(BLOCK).enumerate() {
+            let us = &mut us[..out.len()];
+            for (i, v) in us.iter_mut().enumerate() {
+                *v = u(first + b * BLOCK + i);
+            }
+            curve.at_each(us, out);
+        }
+    });
     match points
         .iter()
         .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))

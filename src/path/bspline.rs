@@ -52,6 +52,32 @@ impl BSpline {
         de_boor(self.degree, &self.knots, &self.ctrl, u.clamp(0.0, 1.0))
     }
 
+    /// [`BSpline::point`] at each of `u`, to the bit, handed to `out` with
+    /// its index in order. The cubic case takes [`LANES`] parameters of
+    /// one knot span at a time, in lanes the compiler vectorises (the
+    /// mission sampler evaluates tens of thousands of points).
+    pub fn each_point(&self, u: &[f64], mut out: impl FnMut(usize, Vector3<f64>)) {
+        let (t, n) = (&self.knots, self.ctrl.len());
+        let mut i = 0;
+        while i < u.len() {
+            let first = u[i].clamp(0.0, 1.0);
+            let k = span(self.degree, t, n, first);
+            if self.degree == 3 && i + LANES <= u.len() {
+                let lanes: [f64; LANES] = std::array::from_fn(|l| u[i + l].clamp(0.0, 1.0));
+                if lanes.iter().all(|&v| in_span(t, n, k, v)) {
+                    let d = triangle_lanes(t, k, lanes, &self.ctrl[k - 3..=k]);
+                    for (l, p) in d.into_iter().enumerate() {
+                        out(i + l, Vector3::from(p));
+                    }
+                    i += LANES;
+                    continue;
+                }
+            }
+            out(i, de_boor(self.degree, t, &self.ctrl, first));
+            i += 1;
+        }
+    }
+
     /// The derivative curve dP/du, one degree lower (Piegl & Tiller Eq. 3.3).
     pub fn derivative_curve(&self) -> BSpline {
         let p = self.degree;
@@ -137,6 +163,42 @@ fn span(degree: usize, knots: &[f64], n: usize, u: f64) -> usize {
         k += 1;
     }
     k
+}
+
+/// Whether [`span`] gives k for u, without its search from the first span.
+fn in_span(knots: &[f64], n: usize, k: usize, u: f64) -> bool {
+    if u >= knots[n] {
+        k == n - 1
+    } else {
+        knots[k] <= u && (k + 1 == n || u < knots[k + 1])
+    }
+}
+
+/// Parameters [`BSpline::each_point`] evaluates together.
+const LANES: usize = 4;
+
+/// [`triangle`] of the cubic case for [`LANES`] parameters of span k at
+/// once, from its working points `c` (control points k - 3..=k): each lane
+/// takes the same operations as the scalar form, so the same points.
+fn triangle_lanes(t: &[f64], k: usize, u: [f64; LANES], c: &[Vector3<f64>]) -> [[f64; 3]; LANES] {
+    // d[j][axis][lane]
+    let mut d: [[[f64; LANES]; 3]; 4] =
+        std::array::from_fn(|j| std::array::from_fn(|q| [c[j][q]; LANES]));
+    for r in 1..=3 {
+        for j in (r..=3).rev() {
+            let lo = t[j + k - 3];
+            let hi = t[j + 1 + k - r];
+            let a = u.map(|u| if hi > lo { (u - lo) / (hi - lo) } else { 0.0 });
+            let (below, rest) = d.split_at_mut(j);
+            let (prev, cur) = (&below[j - 1], &mut rest[0]);
+            for (cur, prev) in cur.iter_mut().zip(prev) {
+                for l in 0..LANES {
+                    cur[l] = prev[l] * (1.0 - a[l]) + cur[l] * a[l];
+                }
+            }
+        }
+    }
+    std::array::from_fn(|l| std::array::from_fn(|q| d[3][q][l]))
 }
 
 /// de Boor's algorithm (The NURBS Book, Alg. A3.1 in its triangular form).
@@ -349,6 +411,31 @@ mod tests {
             let k = span(3, &t, c.len(), u);
             let (a, b) = (de_boor(3, &t, &c, u), de_boor_any(3, &t, &c, k, u));
             assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "u {u}");
+        }
+    }
+
+    #[test]
+    fn each_point_is_point_to_the_bit() {
+        let c = polygon();
+        // Dense in order (most groups of four share a span, some straddle
+        // a knot), a knot itself, both ends, outside [0, 1], NaN, and out
+        // of order; odd lengths leave a tail of single points.
+        let mut u: Vec<f64> = (0..=1001).map(|i| i as f64 / 1001.0).collect();
+        u.extend([0.125, 0.125, 0.125, 0.125, 1.0, 1.0, 1.0, 1.0, -0.5, 2.0]);
+        u.extend([0.3, 0.9, 0.1, 0.5, f64::NAN, 0.2, 0.2, 0.2, 0.2, 0.7, 0.71]);
+        // Groups that reach an interior knot of 12 points (2 / 9) exactly.
+        let knot = 2.0 / 9.0;
+        u.extend([knot - 1e-12, knot, knot, knot, knot - 1e-12, knot - 1e-13]);
+        for control in [&c[..], &c[..4], &c[..3]] {
+            let s = BSpline::new(control);
+            for len in [u.len(), 3, 1, 0] {
+                let mut got = vec![None; len];
+                s.each_point(&u[..len], |i, p| got[i] = Some(p.map(f64::to_bits)));
+                for (i, g) in got.iter().enumerate() {
+                    let want = s.point(u[i]).map(f64::to_bits);
+                    assert_eq!(*g, Some(want), "u {} of {len}", u[i]);
+                }
+            }
         }
     }
 
