@@ -48,6 +48,9 @@ const SHARP_TURN_SHARE: f64 = 0.1;
 const CHUNK: usize = 16;
 /// Samples whose bounding box is checked against each obstacle's reach.
 const OBSTACLE_RUN: usize = 8;
+/// Runs of samples each obstacle is checked against at once (at most 32,
+/// the bits of the mask of runs it touches).
+const RUN_GROUP: usize = 16;
 
 /// The fitness and each of its terms (unweighted; `total` applies the weights).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -249,22 +252,45 @@ impl<S: Surface> PathProblem<S> {
     /// at a time: an obstacle whose reach misses the run's bounding box
     /// is skipped (its terms are all zero there), and the rest run over
     /// the run's samples in a loop without branches, which vectorises.
+    /// Each obstacle is tested against the boxes of up to [`RUN_GROUP`]
+    /// runs at once (straight-line code over the runs, which vectorises,
+    /// then a loop over the runs it touches). Each sample still takes the
+    /// obstacles' penalties in obstacle order, so the sums are the same.
     ///
     /// The skip is exact in floating point: rounding is monotone, so no
     /// sample's squared distance is below the box's.
     #[inline(always)]
     fn add_obstacle_runs(&self, [xs, ys, zs]: [&[f64]; 3], pen: &mut [f64]) {
-        for run in runs(xs.len(), OBSTACLE_RUN) {
-            let (x0, x1) = extent(&xs[run.clone()]);
-            let (y0, y1) = extent(&ys[run.clone()]);
+        let group_len = RUN_GROUP * OBSTACLE_RUN;
+        for start in (0..xs.len()).step_by(group_len) {
+            let end = (start + group_len).min(xs.len());
+            // Run r's box [x0, x1] x [y0, y1]; runs past the end stay empty.
+            let mut boxes = [[0.0; RUN_GROUP]; 4];
+            let mut valid = 0u32;
+            for (r, run) in runs(end - start, OBSTACLE_RUN).enumerate() {
+                let run = start + run.start..start + run.end;
+                (boxes[0][r], boxes[1][r]) = extent(&xs[run.clone()]);
+                (boxes[2][r], boxes[3][r]) = extent(&ys[run]);
+                valid |= 1 << r;
+            }
+            let [x0, x1, y0, y1] = &boxes;
             for o in &self.obstacles {
-                let ex = at_least(at_least(x0 - o.x, o.x - x1), 0.0);
-                let ey = at_least(at_least(y0 - o.y, o.y - y1), 0.0);
-                if ex * ex + ey * ey > o.reach2 {
-                    continue;
+                let mut touched = 0u32;
+                for r in 0..RUN_GROUP {
+                    let ex = at_least(at_least(x0[r] - o.x, o.x - x1[r]), 0.0);
+                    let ey = at_least(at_least(y0[r] - o.y, o.y - y1[r]), 0.0);
+                    // Not `<=`: a NaN distance is not skipped, as a NaN
+                    // path is not elsewhere.
+                    let beyond = ex * ex + ey * ey > o.reach2;
+                    touched |= u32::from(!beyond) << r;
                 }
-                for i in run.clone() {
-                    pen[i] += self.obstacle_penalty(o, [xs[i], ys[i], zs[i]]);
+                touched &= valid;
+                while touched != 0 {
+                    let from = start + OBSTACLE_RUN * touched.trailing_zeros() as usize;
+                    touched &= touched - 1;
+                    for i in from..(from + OBSTACLE_RUN).min(end) {
+                        pen[i] += self.obstacle_penalty(o, [xs[i], ys[i], zs[i]]);
+                    }
                 }
             }
         }
@@ -411,8 +437,14 @@ impl<S: Surface> PathProblem<S> {
         for run in runs(m, chunk) {
             self.surface
                 .heights(&xs[run.clone()], &ys[run.clone()], &mut a[run.clone()]);
-            for i in run.clone() {
-                a[i] = self.terrain_penalty([xs[i], ys[i], zs[i]], a[i]);
+            // Zipped: indexed, this loop took twice the instructions
+            // once the obstacle pass below tested runs in groups.
+            let points = xs[run.clone()]
+                .iter()
+                .zip(&ys[run.clone()])
+                .zip(&zs[run.clone()]);
+            for (a, ((&x, &y), &z)) in a[run.clone()].iter_mut().zip(points) {
+                *a = self.terrain_penalty([x, y, z], *a);
             }
             if bound < f64::INFINITY {
                 safety = safety.add(&a[run]);
@@ -1073,22 +1105,25 @@ mod tests {
                 height: 5.0 + (k % 7) as f64 * 4.0,
             })
             .collect();
-        let p = PathProblem::new(
-            Flat(0.0),
-            &cylinders,
-            params(),
-            [1.0, 1.0, 10.0],
-            [99.0, 99.0, 10.0],
-            6,
-            100,
-            [0.0, 40.0],
-        );
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-        for _ in 0..200 {
-            let x: Vec<f64> = (0..p.dim())
-                .map(|i| rng.random_range(p.lower()[i]..=p.upper()[i]))
-                .collect();
-            assert_same_terms(&p, &x);
+        // 300 samples: more runs than one obstacle is tested against at once.
+        for samples in [100, 300] {
+            let p = PathProblem::new(
+                Flat(0.0),
+                &cylinders,
+                params(),
+                [1.0, 1.0, 10.0],
+                [99.0, 99.0, 10.0],
+                6,
+                samples,
+                [0.0, 40.0],
+            );
+            for _ in 0..200 {
+                let x: Vec<f64> = (0..p.dim())
+                    .map(|i| rng.random_range(p.lower()[i]..=p.upper()[i]))
+                    .collect();
+                assert_same_terms(&p, &x);
+            }
         }
     }
 }
