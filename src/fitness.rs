@@ -455,16 +455,16 @@ impl<S: Surface> PathProblem<S> {
         self.add_obstacle_runs([&*xs, &*ys, &*zs], a);
         sums.safety = PairSum::of(a);
         stop(sums)?;
-        // From here on only the steps between samples matter:
-        // [xs, ys, zs][i] becomes sample i minus sample i - 1 (i >= 1),
-        // the same differences the lengths were taken from.
-        for v in [&mut *xs, &mut *ys, &mut *zs] {
-            differences(v);
-        }
-        // a[i]: cosine of the turn at sample i - 1 (Eq. 12); NaN where a
-        // segment has zero length (no direction: contributes nothing).
+        // a[i]: cosine of the turn at sample i - 1 (Eq. 12), from the
+        // steps into and out of it, the same differences the lengths were
+        // taken from (worked out again: cheaper than keeping them); NaN
+        // where a segment has zero length (no direction: contributes
+        // nothing).
         for i in 2..m {
-            let dot = xs[i - 1] * xs[i] + ys[i - 1] * ys[i] + zs[i - 1] * zs[i];
+            let (x0, x1) = (xs[i - 1] - xs[i - 2], xs[i] - xs[i - 1]);
+            let (y0, y1) = (ys[i - 1] - ys[i - 2], ys[i] - ys[i - 1]);
+            let (z0, z1) = (zs[i - 1] - zs[i - 2], zs[i] - zs[i - 1]);
+            let dot = x0 * x1 + y0 * y1 + z0 * z1;
             let cos = (dot / (b[i - 1] * b[i])).clamp(-1.0, 1.0);
             a[i] = if b[i - 1] > 0.0 && b[i] > 0.0 {
                 cos
@@ -581,20 +581,6 @@ impl PairSum {
     #[inline(always)]
     fn total(self) -> f64 {
         self.even + self.odd
-    }
-}
-
-/// `v[i] - v[i - 1]` in place of `v[i]` for i >= 1.
-#[inline(always)]
-fn differences(v: &mut [f64]) {
-    let Some(&first) = v.first() else {
-        return;
-    };
-    let mut prev = first;
-    for x in v.iter_mut().skip(1) {
-        let cur = *x;
-        *x = cur - prev;
-        prev = cur;
     }
 }
 
