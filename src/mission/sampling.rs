@@ -88,10 +88,10 @@ pub trait Curve: Sync {
     /// The point at u.
     fn at(&self, u: f64) -> MapPoint;
 
-    /// `out[i] = self.at(u[i])` for every i.
-    fn at_each(&self, u: &[f64], out: &mut [MapPoint]) {
+    /// `out[i] = self.at(u[i])` for every i, as `[x, y, z]`.
+    fn at_each(&self, u: &[f64], out: &mut [[f64; 3]]) {
         for (o, &u) in out.iter_mut().zip(u) {
-            *o = self.at(u);
+            *o = self.at(u).to_array();
         }
     }
 }
@@ -108,8 +108,8 @@ impl Curve for BSpline {
         MapPoint::from_array([p.x, p.y, p.z])
     }
 
-    fn at_each(&self, u: &[f64], out: &mut [MapPoint]) {
-        self.each_point(u, |i, p| out[i] = MapPoint::from_array([p.x, p.y, p.z]));
+    fn at_each(&self, u: &[f64], out: &mut [[f64; 3]]) {
+        self.each_point(u, |i, p| out[i] = [p.x, p.y, p.z]);
     }
 }
 
@@ -387,14 +387,11 @@ fn densify(curve: &dyn Curve) -> Result<Vec<MapPoint>, SamplingError> {
 /// the first u where it is not finite.
 fn points_at(curve: &dyn Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
     let u = |k: usize| k as f64 / n as f64;
-    let mut points = vec![
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0
-        };
-        n + 1
-    ];
+    // Zeros as arrays come from the allocator as they are, untouched (a
+    // vector of zero map points is written in full first: on a long path
+    // that took as long as the curve itself), so the threads below are
+    // the first to touch the memory.
+    let mut points = vec![[0.0; 3]; n + 1];
     crate::par::fill_chunks(&mut points, |first, chunk| {
         // The parameters a block at a time, on the stack.
         const BLOCK: usize = 256;
@@ -407,12 +404,10 @@ fn points_at(curve: &dyn Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError
             curve.at_each(us, out);
         }
     });
-    match points
-        .iter()
-        .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
-    {
+    match points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
         Some(k) => Err(SamplingError::NonFinite(u(k))),
-        None => Ok(points),
+        // In place: the two have the same size and alignment.
+        None => Ok(points.into_iter().map(MapPoint::from_array).collect()),
     }
 }
 
