@@ -279,8 +279,8 @@ impl<S: Surface> PathProblem<S> {
                 for r in 0..RUN_GROUP {
                     let ex = at_least(at_least(x0[r] - o.x, o.x - x1[r]), 0.0);
                     let ey = at_least(at_least(y0[r] - o.y, o.y - y1[r]), 0.0);
-                    // Not `<=`: a NaN distance is not skipped, as a NaN
-                    // path is not elsewhere.
+                    // Not `<=`: a run with a NaN coordinate is not skipped,
+                    // so its penalties are NaN, as the one-sample form's.
                     let beyond = ex * ex + ey * ey > o.reach2;
                     touched |= u32::from(!beyond) << r;
                 }
