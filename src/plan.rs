@@ -193,7 +193,7 @@ impl Surface for AnySurface<'_> {
 impl World {
     /// Generate the terrain and check start and goal against it.
     pub fn new(cfg: &MissionConfig) -> Result<World, PlanError> {
-        let (terrain, nodes) = terrain::generate_with_nodes(cfg)?;
+        let (terrain, grid) = terrain::generate_with_grid(cfg)?;
         for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
             let ground = terrain.height(p[0], p[1]);
             if p[2] <= ground {
@@ -206,11 +206,7 @@ impl World {
                 });
             }
         }
-        let step = cfg.map.grid_step;
-        let grid = match nodes {
-            Some(z) => Grid::from_nodes(terrain.size(), step, &z),
-            None => terrain.grid(step),
-        };
+        let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
         Ok(World { terrain, grid })
     }
 

@@ -124,8 +124,8 @@ impl Terrain {
     /// come from per-axis factors of each Gaussian).
     pub fn grid(&self, step: f64) -> Grid {
         let n = grid::dims(self.size, step);
-        let z = node_heights(&self.peaks, n, step, [f64::INFINITY; 2]);
-        Grid::from_nodes(self.size, step, &z)
+        let rows = NodeRows::new(&self.peaks, n, step, [f64::INFINITY; 2]);
+        Grid::from_rows(self.size, step, |j, out| rows.row(j, out))
     }
 }
 
@@ -137,14 +137,12 @@ impl Surface for Terrain {
 
 /// Generate the terrain for a mission, honouring every rule of the notes.
 pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
-    generate_with_nodes(cfg).map(|(terrain, _)| terrain)
+    generate_with_grid(cfg).map(|(terrain, _)| terrain)
 }
 
-/// [`generate`], and the heights at the terrain grid's nodes when the
-/// height check has already computed them (see [`Grid::from_nodes`]).
-pub fn generate_with_nodes(
-    cfg: &MissionConfig,
-) -> Result<(Terrain, Option<Vec<f64>>), TerrainError> {
+/// [`generate`], and the terrain's grid every `map.grid_step` metres
+/// ([`Terrain::grid`]) when the height check has already built it.
+pub fn generate_with_grid(cfg: &MissionConfig) -> Result<(Terrain, Option<Grid>), TerrainError> {
     if cfg.terrain.mirror_x {
         // Draw the unmirrored scenario (clear zones around the unmirrored
         // start and goal), then mirror every peak.
@@ -166,7 +164,7 @@ pub fn generate_with_nodes(
     let mut last = String::new();
     for _ in 0..t.max_retries {
         match attempt(cfg, &mut rng) {
-            Ok((peaks, nodes)) => return Ok((Terrain::from_peaks(size, peaks), nodes)),
+            Ok((peaks, grid)) => return Ok((Terrain::from_peaks(size, peaks), grid)),
             Err(why) => last = why,
         }
     }
@@ -177,12 +175,9 @@ pub fn generate_with_nodes(
     })
 }
 
-/// One draw of all peaks (and the grid node heights when reusable); Err
+/// One draw of all peaks (and the grid when it is the terrain's own); Err
 /// names the rule that failed.
-fn attempt(
-    cfg: &MissionConfig,
-    rng: &mut Pcg64Mcg,
-) -> Result<(Vec<Peak>, Option<Vec<f64>>), String> {
+fn attempt(cfg: &MissionConfig, rng: &mut Pcg64Mcg) -> Result<(Vec<Peak>, Option<Grid>), String> {
     let t = &cfg.terrain;
     let n_peaks = rng.random_range(t.peaks_min..=t.peaks_max);
     let mut peaks: Vec<Peak> = Vec::with_capacity(n_peaks + t.hills);
@@ -227,8 +222,8 @@ fn attempt(
             sigma_y: sy,
         });
     }
-    let nodes = check_heights(cfg, &peaks)?;
-    Ok((peaks, nodes))
+    let grid = check_heights(cfg, &peaks)?;
+    Ok((peaks, grid))
 }
 
 /// Rejection-sample a centre inside the map, outside the start/goal clear
@@ -252,9 +247,10 @@ fn place(
 
 /// The summed surface must stay under the cap everywhere (checked on the
 /// grid nodes and at every centre) and nearly flat under start and goal.
-/// Gives back the node heights when they are the grid's own: the map is a
-/// whole number of steps, so no node coordinate was capped at the far edge.
-fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>, String> {
+/// Gives back the grid built on the nodes when it is the terrain's own:
+/// the map is a whole number of steps, so no node coordinate was capped
+/// at the far edge.
+fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Grid>, String> {
     let t = &cfg.terrain;
     let h = |x: f64, y: f64| peaks.iter().map(|p| p.at(x, y)).sum::<f64>();
     for p in [cfg.start, cfg.goal] {
@@ -272,16 +268,17 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>
     let step = cfg.map.grid_step;
     let size = [cfg.map.size_x, cfg.map.size_y];
     let n = grid::dims(size, step);
-    let z = node_heights(peaks, n, step, size);
-    if z.iter().any(|&v| over(v)) {
+    let rows = NodeRows::new(peaks, n, step, size);
+    let grid = Grid::from_rows(size, step, |j, out| rows.row(j, out));
+    if over(grid.max()) {
         return Err("summed surface exceeds terrain.max_height".into());
     }
     let whole = (0..2).all(|k| n[k] as f64 * step <= size[k]);
-    Ok(whole.then_some(z))
+    Ok(whole.then_some(grid))
 }
 
-/// The summed surface at the grid nodes, laid out as [`grid::node_heights`]
-/// gives it (rows of nx + 1, each coordinate capped at `cap`).
+/// The summed surface at the grid nodes (i step, j step), a row of nodes
+/// at a time, each coordinate capped at `cap`.
 ///
 /// Each term of Eq. 1 splits into a factor per axis, h exp(-dx^2 - dy^2) =
 /// (h exp(-dx^2)) exp(-dy^2), so the exponentials are taken once per node
@@ -289,39 +286,51 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Vec<f64>>
 /// nodes and 11 peaks: 400 exponentials instead of 440 000). The product
 /// differs from the joint exponential by a few units in the last place,
 /// some 1e-14 m; the grid's own interpolation error is about 0.1 m.
-fn node_heights(peaks: &[Peak], [nx, ny]: [usize; 2], step: f64, cap: [f64; 2]) -> Vec<f64> {
-    // exp(-(((i step) - centre) / sigma)^2) along one axis, per peak.
-    let factors = |n: usize, cap: f64, axis: fn(&Peak) -> (f64, f64)| -> Vec<Vec<f64>> {
-        peaks
-            .iter()
-            .map(|p| {
-                let (centre, sigma) = axis(p);
-                (0..=n)
-                    .map(|i| {
-                        let d = ((i as f64 * step).min(cap) - centre) / sigma;
-                        (-(d * d)).exp()
-                    })
-                    .collect()
-            })
-            .collect()
-    };
-    let mut xs = factors(nx, cap[0], |p| (p.x, p.sigma_x));
-    for (p, column) in peaks.iter().zip(&mut xs) {
-        column.iter_mut().for_each(|e| *e *= p.height);
+struct NodeRows {
+    /// Per peak, h exp(-dx^2) at each node column.
+    columns: Vec<Vec<f64>>,
+    /// Per peak, exp(-dy^2) at each node row.
+    rows: Vec<Vec<f64>>,
+}
+
+impl NodeRows {
+    fn new(peaks: &[Peak], [nx, ny]: [usize; 2], step: f64, cap: [f64; 2]) -> NodeRows {
+        // exp(-(((i step) - centre) / sigma)^2) along one axis, per peak.
+        let factors = |n: usize, cap: f64, axis: fn(&Peak) -> (f64, f64)| -> Vec<Vec<f64>> {
+            peaks
+                .iter()
+                .map(|p| {
+                    let (centre, sigma) = axis(p);
+                    (0..=n)
+                        .map(|i| {
+                            let d = ((i as f64 * step).min(cap) - centre) / sigma;
+                            (-(d * d)).exp()
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let mut columns = factors(nx, cap[0], |p| (p.x, p.sigma_x));
+        for (p, column) in peaks.iter().zip(&mut columns) {
+            column.iter_mut().for_each(|e| *e *= p.height);
+        }
+        NodeRows {
+            columns,
+            rows: factors(ny, cap[1], |p| (p.y, p.sigma_y)),
+        }
     }
-    let ys = factors(ny, cap[1], |p| (p.y, p.sigma_y));
-    let row = nx + 1;
-    let mut z = vec![0.0; row * (ny + 1)];
-    for (j, heights) in z.chunks_exact_mut(row).enumerate() {
+
+    /// The heights of node row j into `out` (one per node column).
+    fn row(&self, j: usize, out: &mut [f64]) {
+        out.fill(0.0);
         // Peak by peak, so each node's sum is taken in peak order.
-        for (hx, ey) in xs.iter().zip(&ys) {
+        for (hx, ey) in self.columns.iter().zip(&self.rows) {
             let e = ey[j];
-            for (z, &h) in heights.iter_mut().zip(hx) {
+            for (z, &h) in out.iter_mut().zip(hx) {
                 *z += h * e;
             }
         }
     }
-    z
 }
 
 fn uniform(rng: &mut Pcg64Mcg, range: [f64; 2]) -> f64 {
@@ -345,19 +354,18 @@ mod tests {
     }
 
     #[test]
-    fn node_heights_from_the_check_are_the_grid_s_own() {
+    fn the_grid_from_the_check_is_the_terrain_s_own() {
         let mut cfg = paper();
-        let (t, nodes) = generate_with_nodes(&cfg).unwrap();
-        let z = nodes.expect("100 m is a whole number of 0.5 m steps");
-        let reused = Grid::from_nodes(t.size(), 0.5, &z);
+        let (t, grid) = generate_with_grid(&cfg).unwrap();
+        let reused = grid.expect("100 m is a whole number of 0.5 m steps");
         assert_eq!(reused, t.grid(0.5));
         // Not a whole number of steps: the check caps the last node at the
         // edge, the grid does not, so nothing is handed over.
         cfg.map.grid_step = 0.3;
-        assert!(generate_with_nodes(&cfg).unwrap().1.is_none());
+        assert!(generate_with_grid(&cfg).unwrap().1.is_none());
         cfg.map.grid_step = 0.5;
         cfg.terrain.mirror_x = true;
-        assert!(generate_with_nodes(&cfg).unwrap().1.is_none());
+        assert!(generate_with_grid(&cfg).unwrap().1.is_none());
     }
 
     #[test]
@@ -368,7 +376,11 @@ mod tests {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12;
         for step in [0.5, 0.3, 7.0] {
             let n = grid::dims(t.size(), step);
-            let fast = node_heights(t.peaks(), n, step, t.size());
+            let rows = NodeRows::new(t.peaks(), n, step, t.size());
+            let mut fast = vec![0.0; (n[0] + 1) * (n[1] + 1)];
+            for (j, out) in fast.chunks_exact_mut(n[0] + 1).enumerate() {
+                rows.row(j, out);
+            }
             let plain = grid::node_heights(&h, n, step, t.size());
             assert_eq!(fast.len(), plain.len());
             assert!(

@@ -72,19 +72,36 @@ impl Grid {
     pub fn from_nodes(size: [f64; 2], step: f64, z: &[f64]) -> Grid {
         let [nx, ny] = dims(size, step);
         assert_eq!(z.len(), (nx + 1) * (ny + 1), "one height per grid node");
-        let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let row = nx + 1;
-        // Row by row into room made once (a flattened iterator cannot
-        // tell collect its length).
-        let mut pairs = Vec::with_capacity(row * ny);
-        for (lower, upper) in z.chunks_exact(row).zip(z.chunks_exact(row).skip(1)) {
-            pairs.extend(lower.iter().zip(upper).map(|(&a, &b)| [a, b]));
+        Grid::from_rows(size, step, |j, out| {
+            out.copy_from_slice(&z[j * row..(j + 1) * row])
+        })
+    }
+
+    /// A grid over a map of `size` from its rows of node heights every
+    /// `step` metres: `row(j, out)` writes the nx + 1 heights of node row
+    /// j (y = j step) into `out`. Each row is asked for once and held only
+    /// until the next one is in (no array of all the nodes).
+    pub fn from_rows(size: [f64; 2], step: f64, mut row: impl FnMut(usize, &mut [f64])) -> Grid {
+        let [nx, ny] = dims(size, step);
+        let inside = |n: usize| n as f64 * (1.0 - 1e-12);
+        let n = nx + 1;
+        let (mut lower, mut upper) = (vec![0.0; n], vec![0.0; n]);
+        row(0, &mut lower);
+        let mut max = lower.iter().copied().fold(f64::MIN, f64::max);
+        // Row by row into room made once.
+        let mut pairs = Vec::with_capacity(n * ny);
+        for j in 1..=ny {
+            row(j, &mut upper);
+            max = upper.iter().copied().fold(max, f64::max);
+            pairs.extend(lower.iter().zip(&upper).map(|(&a, &b)| [a, b]));
+            std::mem::swap(&mut lower, &mut upper);
         }
         Grid {
-            row,
+            row: n,
             inv_step: 1.0 / step,
             gmax: [inside(nx), inside(ny)],
-            max: z.iter().copied().fold(f64::MIN, f64::max),
+            max,
             pairs,
         }
     }

@@ -4,9 +4,7 @@
 pub mod gaussian;
 pub mod grid;
 
-pub use gaussian::{
-    generate, generate_with_nodes, Cylinder, Peak, PeakKind, Terrain, TerrainError,
-};
+pub use gaussian::{generate, generate_with_grid, Cylinder, Peak, PeakKind, Terrain, TerrainError};
 pub use grid::Grid;
 
 /// Anything that gives a terrain height (metres above the map datum) at a
