@@ -19,6 +19,7 @@
 use super::check::heading_change_deg;
 use super::limits::{Ending, VehicleConfig};
 use super::model::{Anchor, Item, MapPoint, Mission, Position};
+use crate::fastmath::{at_least, at_most};
 use crate::path::BSpline;
 
 /// Densest the curve is walked, metres between dense samples.
@@ -65,20 +66,26 @@ fn nearest_on_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> MapPoint {
     a.lerp(b, t)
 }
 
+/// The square of the distance from `p` to the segment `a`-`b`, without
+/// `hypot`.
+fn squared_distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
+    let c = nearest_on_segment(p, a, b);
+    let (dx, dy, dz) = (c.x - p.x, c.y - p.y, c.z - p.z);
+    dx * dx + dy * dy + dz * dz
+}
+
 /// Exactly `distance_to_segment(p, a, b) <= tol`, but decided from the
 /// squared distance wherever that is clear by far more than rounding (the
 /// exact distance goes through `hypot`, the sampler's largest cost).
 fn within_segment(p: MapPoint, a: MapPoint, b: MapPoint, tol: f64) -> bool {
-    let c = nearest_on_segment(p, a, b);
-    let (dx, dy, dz) = (c.x - p.x, c.y - p.y, c.z - p.z);
-    let q = dx * dx + dy * dy + dz * dz;
+    let q = squared_distance_to_segment(p, a, b);
     let tol2 = tol * tol;
     if q < tol2 * (1.0 - 1e-9) {
         true
     } else if q > tol2 * (1.0 + 1e-9) {
         false
     } else {
-        p.distance(c) <= tol
+        distance_to_segment(p, a, b) <= tol
     }
 }
 
@@ -244,16 +251,20 @@ struct Blocks {
 }
 
 impl Blocks {
+    /// Over finite points (the sampler's are checked): `at_least` and
+    /// `at_most` are then `f64::max` and `min`, in one instruction each.
     fn new(dense: &[MapPoint]) -> Blocks {
-        let (mut centre, mut radius) = (Vec::new(), Vec::new());
+        let blocks = dense.len() / BLOCK;
+        let (mut centre, mut radius) = (Vec::with_capacity(blocks), Vec::with_capacity(blocks));
         let mut scale = 1.0f64;
         for block in dense.chunks_exact(BLOCK) {
             let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
             for p in block {
-                for (k, v) in [p.x, p.y, p.z].into_iter().enumerate() {
-                    lo[k] = lo[k].min(v);
-                    hi[k] = hi[k].max(v);
-                    scale = scale.max(v.abs());
+                let v = p.to_array();
+                for k in 0..3 {
+                    lo[k] = at_most(v[k], lo[k]);
+                    hi[k] = at_least(v[k], hi[k]);
+                    scale = at_least(v[k].abs(), scale);
                 }
             }
             let mid = |k: usize| lo[k] + (hi[k] - lo[k]) / 2.0;
@@ -293,7 +304,10 @@ impl Blocks {
         let sure_out = tol * (1.0 + 1e-6) + self.slack;
         each(first, whole.start * BLOCK)
             && whole.clone().all(|k| {
-                let d = distance_to_segment(self.centre[k], a, b);
+                // Not `distance_to_segment`'s `hypot`: a square root is
+                // within a few units in the last place of it, far inside
+                // the slack.
+                let d = squared_distance_to_segment(self.centre[k], a, b).sqrt();
                 let r = self.radius[k];
                 if d + r < sure_in {
                     true
@@ -314,17 +328,18 @@ fn chord_error(leg: &[MapPoint]) -> f64 {
     let (Some(&a), Some(&b)) = (leg.first(), leg.last()) else {
         return 0.0;
     };
-    let squared = |p: MapPoint| {
-        let c = nearest_on_segment(p, a, b);
-        let (dx, dy, dz) = (c.x - p.x, c.y - p.y, c.z - p.z);
-        dx * dx + dy * dy + dz * dz
-    };
-    let most = leg.iter().map(|&p| squared(p)).fold(0.0, f64::max);
+    let squared: Vec<f64> = leg
+        .iter()
+        .map(|&p| squared_distance_to_segment(p, a, b))
+        .collect();
+    // Finite and never negative: `at_least` is `f64::max` here.
+    let most = squared.iter().fold(0.0, |m, &q| at_least(q, m));
     // Outside normal magnitudes the relative margin below means nothing.
     let all = !(1e-280..1e280).contains(&most);
     leg.iter()
-        .filter(|&&p| all || squared(p) >= most * (1.0 - 1e-9))
-        .map(|&p| distance_to_segment(p, a, b))
+        .zip(&squared)
+        .filter(|&(_, &q)| all || q >= most * (1.0 - 1e-9))
+        .map(|(&p, _)| distance_to_segment(p, a, b))
         .fold(0.0, f64::max)
 }
 
