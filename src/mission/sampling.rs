@@ -408,13 +408,13 @@ fn points_at(curve: &dyn Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError
     // the first to touch the memory.
     let mut points = vec![[0.0; 3]; n + 1];
     crate::par::fill_chunks(&mut points, |first, chunk| {
-        // The parameters a block at a time, on the stack.
-        const BLOCK: usize = 256;
-        let mut us = [0.0; BLOCK];
-        for (b, out) in chunk.chunks_mut(BLOCK).enumerate() {
+        // The parameters a batch at a time, on the stack.
+        const BATCH: usize = 256;
+        let mut us = [0.0; BATCH];
+        for (b, out) in chunk.chunks_mut(BATCH).enumerate() {
             let us = &mut us[..out.len()];
             for (i, v) in us.iter_mut().enumerate() {
-                *v = u(first + b * BLOCK + i);
+                *v = u(first + b * BATCH + i);
             }
             curve.at_each(us, out);
         }

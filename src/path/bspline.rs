@@ -60,10 +60,9 @@ impl BSpline {
         let (t, n) = (&self.knots, self.ctrl.len());
         let mut i = 0;
         while i < u.len() {
-            let first = u[i].clamp(0.0, 1.0);
-            let k = span(self.degree, t, n, first);
             if self.degree == 3 && i + LANES <= u.len() {
                 let lanes: [f64; LANES] = std::array::from_fn(|l| u[i + l].clamp(0.0, 1.0));
+                let k = span(3, t, n, lanes[0]);
                 if lanes.iter().all(|&v| in_span(t, n, k, v)) {
                     let d = triangle_lanes(t, k, lanes, &self.ctrl[k - 3..=k]);
                     for (l, p) in d.into_iter().enumerate() {
@@ -73,7 +72,7 @@ impl BSpline {
                     continue;
                 }
             }
-            out(i, de_boor(self.degree, t, &self.ctrl, first));
+            out(i, de_boor(self.degree, t, &self.ctrl, u[i].clamp(0.0, 1.0)));
             i += 1;
         }
     }

@@ -123,9 +123,7 @@ impl Terrain {
     /// [`Grid::sample`] and equal to its grid within rounding (the nodes
     /// come from per-axis factors of each Gaussian).
     pub fn grid(&self, step: f64) -> Grid {
-        let n = grid::dims(self.size, step);
-        let rows = NodeRows::new(&self.peaks, n, step, [f64::INFINITY; 2]);
-        Grid::from_rows(self.size, step, |j, out| rows.row(j, out))
+        node_grid(&self.peaks, self.size, step, [f64::INFINITY; 2])
     }
 }
 
@@ -267,14 +265,20 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Grid>, St
     }
     let step = cfg.map.grid_step;
     let size = [cfg.map.size_x, cfg.map.size_y];
-    let n = grid::dims(size, step);
-    let rows = NodeRows::new(peaks, n, step, size);
-    let grid = Grid::from_rows(size, step, |j, out| rows.row(j, out));
+    let grid = node_grid(peaks, size, step, size);
     if over(grid.max()) {
         return Err("summed surface exceeds terrain.max_height".into());
     }
+    let n = grid::dims(size, step);
     let whole = (0..2).all(|k| n[k] as f64 * step <= size[k]);
     Ok(whole.then_some(grid))
+}
+
+/// The grid over a map of `size` every `step` metres on the summed surface
+/// of `peaks`, node coordinates capped at `cap` (see [`NodeRows`]).
+fn node_grid(peaks: &[Peak], size: [f64; 2], step: f64, cap: [f64; 2]) -> Grid {
+    let rows = NodeRows::new(peaks, grid::dims(size, step), step, cap);
+    Grid::from_rows(size, step, |j, out| rows.row(j, out))
 }
 
 /// The summed surface at the grid nodes (i step, j step), a row of nodes
