@@ -382,45 +382,54 @@ fn cut_turnbacks(dense: &[MapPoint], idx: &mut Vec<usize>, max_turn_deg: f64, d_
     }
 }
 
+/// Parameters of the coarse pass of [`densify`].
+const COARSE: usize = 2000;
+
 /// The curve at parameters dense enough that no two samples are more than
-/// about [`DENSE_STEP_M`] apart (capped at [`MAX_DENSE`] samples).
+/// about [`DENSE_STEP_M`] apart along it (at most [`MAX_DENSE`] samples).
+/// Each step of a coarse pass is divided by its own length: the parameter
+/// runs 16 times faster on some stretches of an optimised path than on
+/// others, and dividing every step as finely as the fastest needed ten
+/// times the points.
 fn densify(curve: &dyn Curve) -> Result<Vec<MapPoint>, SamplingError> {
-    let coarse_n = 2000;
-    let coarse = points_at(curve, coarse_n)?;
-    let longest = coarse
-        .windows(2)
-        .map(|w| w[0].distance(w[1]))
-        .fold(0.0, f64::max);
-    let n = ((coarse_n as f64 * longest / DENSE_STEP_M).ceil() as usize).clamp(coarse_n, MAX_DENSE);
-    if n == coarse_n {
+    let coarse_u: Vec<f64> = (0..=COARSE).map(|k| k as f64 / COARSE as f64).collect();
+    let coarse = points_at(curve, &coarse_u)?;
+    let steps: Vec<f64> = coarse.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let total: f64 = steps.iter().sum();
+    // Rounding each step's division up adds at most one point per step,
+    // and the end is one more.
+    let spacing = DENSE_STEP_M.max(total / (MAX_DENSE - COARSE - 1) as f64);
+    let mut u = Vec::with_capacity(COARSE + (total / spacing) as usize + 1);
+    for (k, len) in steps.iter().enumerate() {
+        let parts = at_least((len / spacing).ceil(), 1.0) as usize;
+        // j = 0 gives the coarse parameter k / COARSE exactly.
+        u.extend((0..parts).map(|j| (k as f64 + j as f64 / parts as f64) / COARSE as f64));
+    }
+    u.push(1.0);
+    if u.len() == coarse.len() {
         return Ok(coarse);
     }
-    points_at(curve, n)
+    points_at(curve, &u)
 }
 
-/// The curve at u = k / n for k in 0..=n (on all cores); an error names
+/// The curve at each of the parameters `u` (on all cores); an error names
 /// the first u where it is not finite.
-fn points_at(curve: &dyn Curve, n: usize) -> Result<Vec<MapPoint>, SamplingError> {
-    let u = |k: usize| k as f64 / n as f64;
+fn points_at(curve: &dyn Curve, u: &[f64]) -> Result<Vec<MapPoint>, SamplingError> {
     // Zeros as arrays come from the allocator as they are, untouched (a
     // vector of zero map points is written in full first: on a long path
     // that took as long as the curve itself), so the threads below are
     // the first to touch the memory.
-    let mut points = vec![[0.0; 3]; n + 1];
+    let mut points = vec![[0.0; 3]; u.len()];
     crate::par::fill_chunks(&mut points, |first, chunk| {
-        // The parameters a batch at a time, on the stack.
+        // A batch at a time: the B-spline evaluates several points at once.
         const BATCH: usize = 256;
-        let mut us = [0.0; BATCH];
         for (b, out) in chunk.chunks_mut(BATCH).enumerate() {
-            let us = &mut us[..out.len()];
-            for (i, v) in us.iter_mut().enumerate() {
-                *v = u(first + b * BATCH + i);
-            }
-            curve.at_each(us, out);
+            let from = first + b * BATCH;
+            curve.at_each(&u[from..from + out.len()], out);
         }
     });
     match points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-        Some(k) => Err(SamplingError::NonFinite(u(k))),
+        Some(k) => Err(SamplingError::NonFinite(u[k])),
         // In place: the two have the same size and alignment.
         None => Ok(points.into_iter().map(MapPoint::from_array).collect()),
     }
@@ -752,6 +761,29 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn dense_points_follow_the_length_not_the_parameter() {
+        // 100 m along x at a speed that grows as u^3 (every stretch of
+        // parameter a different length), and a curve too long for the cap.
+        let point = |x: f64, y: f64, z: f64| MapPoint { x, y, z };
+        let uneven = |u: f64| point(100.0 * u.powi(4), 10.0, 20.0);
+        let dense = densify(&uneven).unwrap();
+        assert_eq!(dense[0], uneven(0.0));
+        assert_eq!(*dense.last().unwrap(), uneven(1.0));
+        let gaps: Vec<f64> = dense.windows(2).map(|w| w[1].x - w[0].x).collect();
+        assert!(gaps.iter().all(|&g| g > 0.0), "in order along the curve");
+        let widest = gaps.iter().copied().fold(0.0, f64::max);
+        assert!(widest <= DENSE_STEP_M * 1.01, "widest gap {widest} m");
+        // About 1 000 points for the length, at most one more per coarse
+        // step; uniform parameters as fine as the fastest stretch would
+        // take 4 000.
+        assert!(dense.len() <= 1001 + COARSE, "{} points", dense.len());
+        let long = |u: f64| point(1e6 * u, 10.0, 20.0);
+        let dense = densify(&long).unwrap();
+        assert!(dense.len() <= MAX_DENSE, "{} points", dense.len());
+        assert_eq!(*dense.last().unwrap(), long(1.0));
     }
 
     #[test]
