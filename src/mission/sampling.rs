@@ -389,8 +389,8 @@ const COARSE: usize = 2000;
 /// about [`DENSE_STEP_M`] apart along it (at most [`MAX_DENSE`] samples).
 /// Each step of a coarse pass is divided by its own length: the parameter
 /// runs 16 times faster on some stretches of an optimised path than on
-/// others, and dividing every step as finely as the fastest needed ten
-/// times the points.
+/// others, and dividing every step as finely as the fastest took nine
+/// times the points on the paper's path.
 fn densify(curve: &dyn Curve) -> Result<Vec<MapPoint>, SamplingError> {
     let coarse_u: Vec<f64> = (0..=COARSE).map(|k| k as f64 / COARSE as f64).collect();
     let coarse = points_at(curve, &coarse_u)?;
