@@ -12,6 +12,13 @@
 //! one correction term (see [`acos_upper`]), and is accurate to within 1
 //! ulp: results differ from glibc's in the last bit at most, far below
 //! anything the fitness can resolve.
+//!
+//! Cosine and sine of angles within a turn ([`cos_turn`], [`sin_turn`]):
+//! the large-prey attack of DOA and IDOA takes two per coordinate of every
+//! move, and glibc's calls, each with its own range tests, were over half
+//! of building a move. These are fdlibm's kernels (`k_cos.c`, `k_sin.c`)
+//! after a reduction to the nearest quarter turn, without branches, so a
+//! loop over a move's angles vectorises.
 
 // The constants are fdlibm's, digit for digit.
 #![allow(clippy::excessive_precision)]
@@ -105,6 +112,79 @@ pub fn acos_upper(x: f64) -> f64 {
     2.0 * (s + ratio(z) * s)
 }
 
+// fdlibm's e_rem_pio2.c: 2/pi, and pi/2 as 33 bits plus the rest.
+const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
+const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+/// 1.5 * 2^52: adding it rounds a number of magnitude below 2^51 to an
+/// integer, which its low mantissa bits then hold.
+const TO_INT: f64 = 1.5 / f64::EPSILON;
+
+const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+/// fdlibm's __kernel_cos: cos(x + y) for |x| <= pi/4, y the tail of x.
+#[inline(always)]
+fn kernel_cos(x: f64, y: f64) -> f64 {
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
+/// fdlibm's __kernel_sin: sin(x + y) for |x| <= pi/4, y the tail of x.
+#[inline(always)]
+fn kernel_sin(x: f64, y: f64) -> f64 {
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * x;
+    x - ((z * (0.5 * y - v * r) - y) - v * S1)
+}
+
+/// cos(t + shift pi/2) for |t| <= 4 pi, without branches.
+#[inline(always)]
+fn cos_quarters(t: f64, shift: u64) -> f64 {
+    debug_assert!(t.abs() <= 4.0 * PI, "{t} is outside the reduction's range");
+    let big = t * INV_PIO2 + TO_INT;
+    let n = big - TO_INT;
+    // t = n pi/2 + y, y in [-pi/4, pi/4], as the head y0 and tail y1.
+    let r = t - n * PIO2_1;
+    let w = n * PIO2_1T;
+    let y0 = r - w;
+    let y1 = (r - y0) - w;
+    // cos(y + q pi/2) is cos y, -sin y, -cos y, sin y for q = 0, 1, 2, 3.
+    let q = big.to_bits().wrapping_add(shift);
+    let (c, s) = (kernel_cos(y0, y1), kernel_sin(y0, y1));
+    let v = if q & 1 == 0 { c } else { s };
+    f64::from_bits(v.to_bits() ^ (((q + 1) & 2) << 62))
+}
+
+/// cos t for |t| <= 4 pi, within an ulp or so of `f64::cos`.
+#[inline(always)]
+pub fn cos_turn(t: f64) -> f64 {
+    cos_quarters(t, 0)
+}
+
+/// sin t for |t| <= 4 pi, within an ulp or so of `f64::sin`.
+#[inline(always)]
+pub fn sin_turn(t: f64) -> f64 {
+    // sin t = cos(t - pi/2): three quarters on.
+    cos_quarters(t, 3)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -146,5 +226,41 @@ mod tests {
         assert_eq!(acos(-1.0), PI);
         assert!(acos(1.5).is_nan() && acos(f64::NAN).is_nan());
         assert!((acos(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-16);
+    }
+
+    #[test]
+    fn cosine_and_sine_match_libm_within_a_turn() {
+        let (mut worst_c, mut worst_s) = (0.0f64, 0.0f64);
+        let n = 2_000_000;
+        for i in 0..=n {
+            // As the large-prey attack calls them: 2 pi r, r in [0, 1].
+            let t = 2.0 * PI * (i as f64 / n as f64);
+            worst_c = worst_c.max((cos_turn(t) - t.cos()).abs());
+            worst_s = worst_s.max((sin_turn(t) - t.sin()).abs());
+        }
+        assert!(
+            worst_c <= 2.3e-16 && worst_s <= 2.3e-16,
+            "{worst_c:e} {worst_s:e}"
+        );
+        // Negative angles and the whole range, where the quarters wrap.
+        for i in -1000..=1000 {
+            let t = 4.0 * PI * (i as f64 / 1000.0);
+            assert!((cos_turn(t) - t.cos()).abs() <= 2.3e-16, "cos {t}");
+            assert!((sin_turn(t) - t.sin()).abs() <= 2.3e-16, "sin {t}");
+        }
+    }
+
+    #[test]
+    fn cosine_and_sine_at_the_quarter_turns() {
+        for k in 0..=8 {
+            let t = k as f64 * std::f64::consts::FRAC_PI_4;
+            assert!((cos_turn(t) - t.cos()).abs() <= 1.2e-16, "cos {k} pi/4");
+            assert!((sin_turn(t) - t.sin()).abs() <= 1.2e-16, "sin {k} pi/4");
+        }
+        assert_eq!(cos_turn(0.0), 1.0);
+        assert_eq!(sin_turn(0.0), 0.0);
+        // Tiny angles keep their relative accuracy.
+        let t = 1e-300;
+        assert_eq!(sin_turn(t), t);
     }
 }

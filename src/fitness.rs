@@ -475,17 +475,23 @@ impl<S: Surface> PathProblem<S> {
         // b[i]: 50 theta^2 of the turn where it is under 60 degrees (the
         // common case, in a loop without branches that vectorises), then
         // the general acos for the rest; zero where there is no turn.
+        let mut wide = false;
         for i in 2..m {
             let cos = a[i];
             let theta = crate::fastmath::acos_upper(cos);
             let upper = (0.5..1.0).contains(&cos);
             b[i] = select_unpredictable(upper, W_TURN * theta * theta, 0.0);
             sums.sharp += usize::from(cos < COS_SHARP_TURN);
+            wide |= cos < 0.5;
         }
-        for i in 2..m {
-            if a[i] < 0.5 {
-                let theta = crate::fastmath::acos(a[i]);
-                b[i] = W_TURN * theta * theta;
+        // Most paths have no turn of 60 degrees or more: the test above
+        // rides along in the vector loop and spares them this one.
+        if wide {
+            for i in 2..m {
+                if a[i] < 0.5 {
+                    let theta = crate::fastmath::acos(a[i]);
+                    b[i] = W_TURN * theta * theta;
+                }
             }
         }
         sums.turn_sum = PairSum::of(b.get(2..).unwrap_or_default());

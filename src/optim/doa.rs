@@ -16,6 +16,7 @@
 
 use super::pack::{self, Pack, Reads};
 use super::{argmin, uniform_point, Evaluator, Optimizer, Rng};
+use crate::fastmath::{cos_turn, sin_turn};
 use rand::Rng as _;
 use std::f64::consts::PI;
 
@@ -95,11 +96,24 @@ pub fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
 
 /// Eqs. 26-27: the large-prey attack, a rotation-like shake of size ps * W.
 pub fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
+    // A chunk's draws come first (in the order one coordinate at a time
+    // would take them), so its cosines and sines are one loop that
+    // vectorises.
+    const CHUNK: usize = 16;
     let scale = (-1.0 / q).exp();
-    for (xj, pj) in x.iter_mut().zip(prey) {
-        let w = scale * pj;
-        let (r1, r2) = (rng.random::<f64>(), rng.random::<f64>());
-        *xj += (2.0 * PI * r1).cos() * w * ps - (2.0 * PI * r2).sin() * w * ps;
+    let (mut cos, mut sin) = ([0.0; CHUNK], [0.0; CHUNK]);
+    for (xs, prey) in x.chunks_mut(CHUNK).zip(prey.chunks(CHUNK)) {
+        for (c, s) in cos.iter_mut().zip(&mut sin).take(xs.len().min(prey.len())) {
+            *c = 2.0 * PI * rng.random::<f64>();
+            *s = 2.0 * PI * rng.random::<f64>();
+        }
+        for (c, s) in cos.iter_mut().zip(&mut sin) {
+            (*c, *s) = (cos_turn(*c), sin_turn(*s));
+        }
+        for (((xj, pj), c), s) in xs.iter_mut().zip(prey).zip(&cos).zip(&sin) {
+            let w = scale * pj;
+            *xj += c * w * ps - s * w * ps;
+        }
     }
 }
 
