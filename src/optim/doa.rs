@@ -292,6 +292,33 @@ mod tests {
     use crate::optim::{rng, run};
 
     #[test]
+    fn large_prey_attack_is_eqs_26_27_coordinate_by_coordinate() {
+        // 1, 16 and 40 coordinates: one chunk, a full one, and a partial
+        // last chunk; the draws must be taken in the order of the formula.
+        for dim in [1, 16, 40] {
+            let prey: Vec<f64> = (0..dim).map(|j| 10.0 + 3.0 * j as f64).collect();
+            let start: Vec<f64> = (0..dim).map(|j| 50.0 - j as f64).collect();
+            let (q, ps) = (3.7, 0.8);
+            let mut x = start.clone();
+            let mut r = rng(9);
+            large_prey_attack(&mut x, &prey, q, ps, &mut r);
+            let mut plain = rng(9);
+            let scale = (-1.0 / q).exp();
+            for ((xj, sj), pj) in x.iter().zip(&start).zip(&prey) {
+                let w = scale * pj;
+                let (r1, r2) = (plain.random::<f64>(), plain.random::<f64>());
+                let want = sj + (2.0 * PI * r1).cos() * w * ps - (2.0 * PI * r2).sin() * w * ps;
+                assert!(
+                    (xj - want).abs() <= 1e-14 * want.abs(),
+                    "{dim}: {xj} vs {want}"
+                );
+            }
+            // The same number of draws as the formula took.
+            assert_eq!(r.random::<u64>(), plain.random::<u64>(), "{dim}");
+        }
+    }
+
+    #[test]
     fn uses_exactly_its_budget_and_stays_in_bounds() {
         let p = Sphere::new(10, 23.7, 100.0);
         let r = run(
