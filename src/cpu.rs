@@ -16,3 +16,10 @@ pub fn use_avx2() -> bool {
         false
     }
 }
+
+/// [`use_avx2`], asked once per process: for hot code that has no place
+/// to keep the answer (the environment lookup takes a lock).
+pub fn avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(use_avx2)
+}

@@ -112,8 +112,9 @@ pub fn acos_upper(x: f64) -> f64 {
     2.0 * (s + ratio(z) * s)
 }
 
-// fdlibm's e_rem_pio2.c: 2/pi, and pi/2 as 33 bits plus the rest.
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+// fdlibm's e_rem_pio2.c: 2/pi (the same double), and pi/2 as 33 bits
+// plus the rest.
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
 const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
 /// 1.5 * 2^52: adding it rounds a number of magnitude below 2^51 to an

@@ -96,6 +96,26 @@ pub fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
 
 /// Eqs. 26-27: the large-prey attack, a rotation-like shake of size ps * W.
 pub fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::avx2() {
+        // SAFETY: `cpu::avx2` is true only when the CPU reported AVX2, the
+        // one feature the call needs.
+        return unsafe { large_prey_attack_avx2(x, prey, q, ps, rng) };
+    }
+    shake(x, prey, q, ps, rng);
+}
+
+/// [`large_prey_attack`] compiled with AVX2: its cosines and sines four at
+/// a time. The same operations in the same order as the baseline build,
+/// so the same results to the bit (a test compares the two).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn large_prey_attack_avx2(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
+    shake(x, prey, q, ps, rng);
+}
+
+#[inline(always)]
+fn shake(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
     // A chunk's draws come first (in the order one coordinate at a time
     // would take them), so its cosines and sines are one loop that
     // vectorises.
@@ -315,6 +335,25 @@ mod tests {
             }
             // The same number of draws as the formula took.
             assert_eq!(r.random::<u64>(), plain.random::<u64>(), "{dim}");
+        }
+    }
+
+    #[test]
+    fn large_prey_attack_avx2_build_equals_the_baseline_bit_for_bit() {
+        if !crate::cpu::avx2() {
+            return;
+        }
+        let mut draws = rng(4);
+        for dim in [3, 24, 37] {
+            let prey: Vec<f64> = (0..dim).map(|_| 200.0 * draws.random::<f64>()).collect();
+            let start: Vec<f64> = (0..dim).map(|_| 200.0 * draws.random::<f64>()).collect();
+            let (mut wide, mut plain) = (start.clone(), start);
+            let (mut rw, mut rp) = (rng(dim as u64), rng(dim as u64));
+            // SAFETY: the CPU reported AVX2 (checked above).
+            unsafe { large_prey_attack_avx2(&mut wide, &prey, 2.5, 0.7, &mut rw) };
+            shake(&mut plain, &prey, 2.5, 0.7, &mut rp);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&wide), bits(&plain), "{dim}");
         }
     }
 
