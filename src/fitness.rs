@@ -413,19 +413,13 @@ impl<S: Surface> PathProblem<S> {
             }
             Ok(())
         };
-        self.table.points(poly, [&mut *xs, &mut *ys, &mut *zs]);
-        // b[i]: length of the segment from sample i - 1 to sample i.
-        for i in 1..m {
-            let (dx, dy, dz) = (xs[i] - xs[i - 1], ys[i] - ys[i - 1], zs[i] - zs[i - 1]);
-            b[i] = (dx * dx + dy * dy + dz * dz).sqrt();
-        }
         let mut sums = Sums {
-            length: PairSum::of(b.get(1..).unwrap_or_default()),
+            length: 0.0,
             safety: 0.0,
             turn_sum: 0.0,
             sharp: 0,
         };
-        stop(sums)?;
+        let mut safety = PairSum::default();
         // a: ground height, then the safety penalty, per sample, a run of
         // samples at a time so that a path sure to lose stops early.
         let chunk = if bound < f64::INFINITY {
@@ -433,21 +427,31 @@ impl<S: Surface> PathProblem<S> {
         } else {
             m.max(1)
         };
-        let mut safety = PairSum::default();
-        for run in runs(m, chunk) {
-            self.surface
-                .heights(&xs[run.clone()], &ys[run.clone()], &mut a[run.clone()]);
-            // Zipped: indexed, this loop took twice the instructions
-            // once the obstacle pass below tested runs in groups.
-            let points = xs[run.clone()]
-                .iter()
-                .zip(&ys[run.clone()])
-                .zip(&zs[run.clone()]);
-            for (a, ((&x, &y), &z)) in a[run.clone()].iter_mut().zip(points) {
-                *a = self.terrain_penalty([x, y, z], *a);
-            }
+        // With a bound, the first run of samples comes first, with a
+        // floor for the length: many moves are sure to lose by then, and
+        // need neither the rest of the curve nor its lengths.
+        let head = if bound < f64::INFINITY && m > chunk {
+            self.table
+                .points_in(poly, [&mut *xs, &mut *ys, &mut *zs], 0..chunk);
+            segment_lengths([xs, ys, zs], b, 1..chunk);
+            sums.length = self.least_length([xs, ys, zs], b, poly, chunk);
+            stop(sums)?;
+            safety = self.terrain_run([xs, ys, zs], a, 0..chunk, safety);
+            sums.safety = safety.total();
+            stop(sums)?;
+            chunk
+        } else {
+            0
+        };
+        self.table
+            .points_in(poly, [&mut *xs, &mut *ys, &mut *zs], head..m);
+        // b[i]: length of the segment from sample i - 1 to sample i.
+        segment_lengths([xs, ys, zs], b, head.max(1)..m);
+        sums.length = PairSum::of(b.get(1..).unwrap_or_default());
+        stop(sums)?;
+        for run in runs(m - head, chunk).map(|r| r.start + head..r.end + head) {
+            safety = self.terrain_run([xs, ys, zs], a, run, safety);
             if bound < f64::INFINITY {
-                safety = safety.add(&a[run]);
                 sums.safety = safety.total();
                 stop(sums)?;
             }
@@ -496,6 +500,51 @@ impl<S: Surface> PathProblem<S> {
         }
         sums.turn_sum = PairSum::of(b.get(2..).unwrap_or_default());
         Ok(self.combine(m, sums))
+    }
+
+    /// The terrain penalties of samples `run` into `a` (ground heights
+    /// first), and `safety` with them added.
+    #[inline(always)]
+    fn terrain_run(
+        &self,
+        [xs, ys, zs]: [&[f64]; 3],
+        a: &mut [f64],
+        run: std::ops::Range<usize>,
+        safety: PairSum,
+    ) -> PairSum {
+        self.surface
+            .heights(&xs[run.clone()], &ys[run.clone()], &mut a[run.clone()]);
+        // Zipped: indexed, this loop took twice the instructions once the
+        // obstacle pass tested runs in groups.
+        let points = xs[run.clone()]
+            .iter()
+            .zip(&ys[run.clone()])
+            .zip(&zs[run.clone()]);
+        for (a, ((&x, &y), &z)) in a[run.clone()].iter_mut().zip(points) {
+            *a = self.terrain_penalty([x, y, z], *a);
+        }
+        safety.add(&a[run])
+    }
+
+    /// A floor for the path length when only samples 0..k are known
+    /// (b[1..k] their segment lengths): those segments, then a straight
+    /// line from sample k - 1 to the last sample (worked out alone). The
+    /// curve through the samples between is no shorter; the margin covers
+    /// the rounding of this sum and of the whole one (a sum of n rounded
+    /// lengths is within about (n + 3) epsilon of the exact sum), with
+    /// room to spare.
+    #[inline(always)]
+    fn least_length(
+        &self,
+        [xs, ys, zs]: [&[f64]; 3],
+        b: &[f64],
+        poly: &[[f64; 3]],
+        k: usize,
+    ) -> f64 {
+        let last = self.table.point(xs.len() - 1, poly);
+        let rest = dist([xs[k - 1], ys[k - 1], zs[k - 1]], last);
+        let margin = 4.0 * (xs.len() + 8) as f64 * f64::EPSILON;
+        (PairSum::of(&b[1..k]) + rest) * (1.0 - margin)
     }
 
     /// A lower bound of the fitness from sums over part of the samples (no
@@ -731,6 +780,27 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
+/// b[i] = the length of the segment from sample i - 1 to sample i, for i
+/// in `range` (which starts at 1 or later).
+#[inline(always)]
+fn segment_lengths([xs, ys, zs]: [&[f64]; 3], b: &mut [f64], range: std::ops::Range<usize>) {
+    // Zipped slices: indexed over a range, every index was checked and
+    // the loop no longer vectorised.
+    let (from, to) = (range.start, range.end);
+    if from >= to {
+        return;
+    }
+    let ends = xs[from..to].iter().zip(&ys[from..to]).zip(&zs[from..to]);
+    let starts = xs[from - 1..]
+        .iter()
+        .zip(&ys[from - 1..])
+        .zip(&zs[from - 1..]);
+    for (b, (((x1, y1), z1), ((x0, y0), z0))) in b[from..to].iter_mut().zip(ends.zip(starts)) {
+        let (dx, dy, dz) = (x1 - x0, y1 - y0, z1 - z0);
+        *b = (dx * dx + dy * dy + dz * dz).sqrt();
+    }
+}
+
 /// 0..len in consecutive runs of `size` (the last may be shorter).
 #[inline(always)]
 fn runs(len: usize, size: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
@@ -843,6 +913,25 @@ mod tests {
         close(t.loop_penalty, 0.0);
         close(t.safety, 0.0);
         close(t.total, 0.3 * d);
+    }
+
+    #[test]
+    fn the_length_floor_never_passes_the_length_of_a_straight_path() {
+        // On a straight path the floor from the first samples and a line
+        // to the last is the whole length but for rounding: a move that
+        // costs less than the bound must still be costed in full.
+        use rand::Rng as _;
+        let mut draws = crate::optim::rng(3);
+        for _ in 0..2000 {
+            let mut r = || 100.0 * draws.random::<f64>();
+            let (start, goal) = ([r(), r(), r()], [r(), r(), r()]);
+            let p = open_ground(start, goal);
+            let on_line = |t: f64| (0..3).map(move |k| start[k] + t * (goal[k] - start[k]));
+            let x: Vec<f64> = on_line(0.3).chain(on_line(0.6)).collect();
+            let f = p.cost(&x);
+            let above = f.next_up();
+            assert_eq!(p.cost_below(&x, above).to_bits(), f.to_bits(), "{x:?}");
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! giving exactly the points de Boor's algorithm gives (tested).
 
 use nalgebra::Vector3;
+use std::ops::Range;
 
 /// A clamped B-spline curve in 3D with a uniform interior knot vector.
 #[derive(Debug, Clone, PartialEq)]
@@ -344,9 +345,16 @@ impl SampleTable {
     /// run of samples at a time over the same four control points, one
     /// coordinate at a time, which the compiler turns into vector code.
     #[inline(always)]
-    pub fn points(&self, poly: &[[f64; 3]], mut out: [&mut [f64]; 3]) {
+    pub fn points(&self, poly: &[[f64; 3]], out: [&mut [f64]; 3]) {
+        self.points_in(poly, out, 0..self.len());
+    }
+
+    /// Samples `range` only, into the same places of `out` as
+    /// [`SampleTable::points`] puts them (the same values, bit for bit).
+    #[inline(always)]
+    pub fn points_in(&self, poly: &[[f64; 3]], mut out: [&mut [f64]; 3], range: Range<usize>) {
         if self.degree != 3 {
-            for i in 0..self.len() {
+            for i in range {
                 let p = self.point(i, poly);
                 for (o, v) in out.iter_mut().zip(p) {
                     o[i] = v;
@@ -356,6 +364,10 @@ impl SampleTable {
         }
         let [w0, w1, w2, w3] = &self.wj;
         for &(lo, from, to) in &self.runs {
+            let (from, to) = (from.max(range.start), to.min(range.end));
+            if from >= to {
+                continue;
+            }
             let c: &[[f64; 3]; 4] = poly[lo..lo + 4].try_into().expect("4 points");
             for (k, o) in out.iter_mut().enumerate() {
                 let (a, b, c2, d) = (c[0][k], c[1][k], c[2][k], c[3][k]);
