@@ -784,20 +784,21 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// in `range` (which starts at 1 or later).
 #[inline(always)]
 fn segment_lengths([xs, ys, zs]: [&[f64]; 3], b: &mut [f64], range: std::ops::Range<usize>) {
-    // Zipped slices: indexed over a range, every index was checked and
-    // the loop no longer vectorised.
     let (from, to) = (range.start, range.end);
     if from >= to {
         return;
     }
-    let ends = xs[from..to].iter().zip(&ys[from..to]).zip(&zs[from..to]);
-    let starts = xs[from - 1..]
-        .iter()
-        .zip(&ys[from - 1..])
-        .zip(&zs[from - 1..]);
-    for (b, (((x1, y1), z1), ((x0, y0), z0))) in b[from..to].iter_mut().zip(ends.zip(starts)) {
-        let (dx, dy, dz) = (x1 - x0, y1 - y0, z1 - z0);
-        *b = (dx * dx + dy * dy + dz * dz).sqrt();
+    // Slices of one length, so that the loop needs no index checks and
+    // vectorises.
+    let b = &mut b[from..to];
+    let n = b.len();
+    let (x0, x1) = (&xs[from - 1..to - 1], &xs[from..to]);
+    let (y0, y1) = (&ys[from - 1..to - 1], &ys[from..to]);
+    let (z0, z1) = (&zs[from - 1..to - 1], &zs[from..to]);
+    assert!([x0, x1, y0, y1, z0, z1].iter().all(|v| v.len() == n));
+    for i in 0..n {
+        let (dx, dy, dz) = (x1[i] - x0[i], y1[i] - y0[i], z1[i] - z0[i]);
+        b[i] = (dx * dx + dy * dy + dz * dz).sqrt();
     }
 }
 
