@@ -435,7 +435,6 @@ impl<S: Surface> PathProblem<S> {
                 .points_in(poly, [&mut *xs, &mut *ys, &mut *zs], 0..chunk);
             segment_lengths([xs, ys, zs], b, 1..chunk);
             sums.length = self.least_length([xs, ys, zs], b, poly, chunk);
-            stop(sums)?;
             safety = self.terrain_run([xs, ys, zs], a, 0..chunk, safety);
             sums.safety = safety.total();
             stop(sums)?;
