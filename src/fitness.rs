@@ -390,10 +390,12 @@ impl<S: Surface> PathProblem<S> {
     /// lookups), and every sum is a [`PairSum`] in sample order: the
     /// result is bit for bit that of a single pass summing the same way.
     ///
-    /// The length, then the terrain penalties as they are added up, then
-    /// the obstacle penalties give lower bounds of the fitness (the terms
-    /// still to come are never negative); once one reaches `bound` the rest
-    /// is not computed, and Err holds that bound. (Checking the turns a run
+    /// With a bound, the first run of samples and a floor for the length
+    /// ([`PathProblem::least_length`]), then the length, then the terrain
+    /// penalties as they are added up, then the obstacle penalties give
+    /// lower bounds of the fitness (the terms still to come are never
+    /// negative); once one reaches `bound` the rest is not computed, and
+    /// Err holds that bound. (Checking the turns a run
     /// at a time too saved nothing: few paths that get that far are sure to
     /// lose before the end.)
     #[inline(always)]
