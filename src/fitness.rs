@@ -44,8 +44,10 @@ const COS_SHARP_TURN: f64 = -0.5;
 const SHARP_TURN_SHARE: f64 = 0.1;
 
 /// Samples whose terrain penalties are added up before the next check
-/// against the bound.
-const CHUNK: usize = 16;
+/// against the bound (even, for [`PairSum`]). Of runs of 8 to 64, 32
+/// took the fewest instructions over the four optimizers with a bound:
+/// shorter runs check too often, longer ones stop too late.
+const CHUNK: usize = 32;
 /// Samples whose bounding box is checked against each obstacle's reach.
 const OBSTACLE_RUN: usize = 8;
 /// Runs of samples each obstacle is checked against at once (at most 32,
