@@ -49,10 +49,13 @@ const SHARP_TURN_SHARE: f64 = 0.1;
 /// shorter runs check too often, longer ones stop too late.
 const CHUNK: usize = 32;
 /// Samples whose bounding box is checked against each obstacle's reach.
-const OBSTACLE_RUN: usize = 8;
+/// Of 8, 12, 16 and 32, 16 took the fewest instructions over IDOA, GA,
+/// ACO_R and PSO runs together (12 was within 1 % of it for each),
+/// with RUN_GROUP such that the paper's 100 samples are one group.
+const OBSTACLE_RUN: usize = 16;
 /// Runs of samples each obstacle is checked against at once (at most 32,
 /// the bits of the mask of runs it touches).
-const RUN_GROUP: usize = 16;
+const RUN_GROUP: usize = 8;
 
 /// The fitness and each of its terms (unweighted; `total` applies the weights).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
