@@ -154,7 +154,9 @@ impl Surface for Grid {
     /// two points at once, then the reads and interpolations.
     #[inline(always)]
     fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
-        const RUN: usize = 16;
+        // 32: the fitness passes runs of 32 samples; in runs of 16 a
+        // planner run took 0.5 % more instructions, in runs of 8 more still.
+        const RUN: usize = 32;
         let runs = xs.chunks(RUN).zip(ys.chunks(RUN)).zip(out.chunks_mut(RUN));
         for ((xs, ys), out) in runs {
             // Cells and offsets in arrays of their own, which vectorises.
