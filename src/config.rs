@@ -185,6 +185,38 @@ pub struct HomeConfig {
     pub alt_amsl: f64,
 }
 
+/// What the planner optimises, and how long.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    /// Built for flying: an objective along the whole curve's arc length,
+    /// decision variables in the start–goal frame, a converged budget, a
+    /// local polish and a final lift to full clearance (`dhole plan`'s
+    /// default).
+    Flight,
+    /// The paper's method exactly: fitness at u-uniform samples, absolute
+    /// control points, N x T evaluations (`dhole compare`'s default).
+    Paper,
+}
+
+impl Profile {
+    /// Lower-case name as used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Flight => "flight",
+            Profile::Paper => "paper",
+        }
+    }
+}
+
+/// The flight profile's default optimizer.
+pub const FLIGHT_ALGORITHM: Algorithm = Algorithm::Idoa;
+/// Evaluations the flight profile's optimizer gets when `planner.budget`
+/// is 0 (see docs/planner.md for the measurement that chose it).
+pub const FLIGHT_BUDGET: u64 = 20_000;
+/// Evaluations of the flight profile's local polish after the optimizer.
+pub const FLIGHT_POLISH: u64 = 4_000;
+
 /// Optimizer choice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -218,8 +250,14 @@ impl Algorithm {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerConfig {
-    /// Optimizer used by `dhole plan`.
-    pub algorithm: Algorithm,
+    /// Profile; when absent, each command's own default (`dhole plan`:
+    /// flight; `dhole compare`: paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
+    /// Optimizer used by `dhole plan`; when absent, the profile's own
+    /// (see [`PlannerConfig::algorithm_for`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<Algorithm>,
     /// Optimizer seed.
     pub seed: u64,
     /// Population size N.
@@ -251,7 +289,8 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         PlannerConfig {
-            algorithm: Algorithm::Idoa,
+            profile: None,
+            algorithm: None,
             seed: 1,
             population: 50,
             iterations: 250,
@@ -270,7 +309,28 @@ impl Default for PlannerConfig {
 }
 
 impl PlannerConfig {
-    /// The evaluation budget every algorithm gets.
+    /// The optimizer under `profile`: `algorithm` when set, else the
+    /// profile's default (paper: IDOA, the paper's method; flight: the
+    /// algorithm that planned best in the flight-profile experiment,
+    /// docs/planner.md).
+    pub fn algorithm_for(&self, profile: Profile) -> Algorithm {
+        self.algorithm.unwrap_or(match profile {
+            Profile::Paper => Algorithm::Idoa,
+            Profile::Flight => FLIGHT_ALGORITHM,
+        })
+    }
+
+    /// The evaluation budget of the optimizer under `profile`: `budget`
+    /// when set, else the profile's default (paper: N x T).
+    pub fn budget_for(&self, profile: Profile) -> u64 {
+        match profile {
+            Profile::Paper => self.budget(),
+            Profile::Flight if self.budget > 0 => self.budget,
+            Profile::Flight => FLIGHT_BUDGET,
+        }
+    }
+
+    /// The evaluation budget every algorithm gets under the paper profile.
     pub fn budget(&self) -> u64 {
         if self.budget > 0 {
             self.budget

@@ -10,6 +10,7 @@ pub mod cpu;
 pub mod experiment;
 pub mod fastmath;
 pub mod fitness;
+pub mod flight;
 pub mod frames;
 pub mod link;
 pub mod mission;

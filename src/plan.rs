@@ -1,32 +1,61 @@
 //! Planning a mission end to end in memory: terrain, problem, optimizer run,
 //! metrics, and the `plan.json` record that lets anyone recompute the result.
 
-use crate::config::{Algorithm, MissionConfig, TerrainModel};
+use crate::config::{Algorithm, MissionConfig, Profile, TerrainModel};
 use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
+use crate::flight::{self, curve, lift::Lift, FlightParams, FlightProblem, FlightTerms};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::path::BSpline;
 use crate::terrain::{self, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-/// Safety verdicts and path measures of a plan.
+/// Safety verdicts and path measures of a plan, judged on the continuous
+/// curve (see [`crate::flight::curve::judge`]): terrain every
+/// [`VERDICT_SPACING_M`] of arc against the analytic surface, cylinders on
+/// every chord between those samples exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
-    /// Length of the sampled path, metres.
+    /// Arc length of the curve, metres.
     pub path_length_m: f64,
     /// Straight-line distance start -> goal, metres.
     pub straight_line_m: f64,
-    /// Mean of kappa = |P' x P''| / |P'|^3 over the samples, 1/metres.
+    /// Mean of kappa = |P' x P''| / |P'|^3 over 100 u-uniform parameters, 1/metres.
     pub mean_curvature: f64,
-    /// Least height above the analytic terrain over the samples strictly
-    /// between start and goal, metres.
+    /// Least height of the curve strictly between start and goal above the
+    /// analytic terrain, or above the top of a cylinder it passes over or
+    /// through, metres.
     pub min_clearance_m: f64,
-    /// No interior sample below the terrain or inside an obstacle cylinder below its top.
+    /// The curve never goes below the terrain or through a cylinder below its top.
     pub collision_free: bool,
-    /// Every interior sample >= h_safe above the terrain and outside every
-    /// cylinder below its top + h_safe.
+    /// The curve keeps h_safe above the terrain and above the top of every
+    /// cylinder it passes over, ramped from the endpoint's own clearance
+    /// at one metre per metre of arc where start or goal sits lower.
+    pub margin_ok: bool,
+    /// The paper's verdicts, judged only at the fitness's samples (100
+    /// u-uniform points): what the paper's reading certifies, kept for
+    /// comparison. Absent in files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at_samples: Option<SampledVerdicts>,
+}
+
+/// Verdicts at the fitness's u-uniform samples only (the paper's reading).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SampledVerdicts {
+    /// Least height above the terrain over the interior samples, metres.
+    pub min_clearance_m: f64,
+    /// No interior sample below the terrain or inside a cylinder below its top.
+    pub collision_free: bool,
+    /// Every interior sample >= h_safe above the terrain and above every
+    /// cylinder it is inside.
     pub margin_ok: bool,
 }
+
+/// Arc spacing of the continuous verdicts, metres: ten times finer than
+/// the mission check's terrain step, so that a finer spacing changes the
+/// least clearance by well under a centimetre on any terrain the paper's
+/// generator makes.
+pub const VERDICT_SPACING_M: f64 = 0.05;
 
 /// Terrain as stored in plan.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,6 +87,12 @@ pub struct FitnessSettings {
     pub samples: usize,
     /// Altitude search bounds [z_min, z_max], metres.
     pub z_bounds: [f64; 2],
+    /// Flight profile: arc spacing of the objective's samples, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing_m: Option<f64>,
+    /// Flight profile: clearance asked for above h_safe, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buffer_m: Option<f64>,
 }
 
 /// The contents of plan.json.
@@ -67,6 +102,10 @@ pub struct PlanFile {
     pub format: u32,
     /// Mission name.
     pub mission: String,
+    /// Planner profile ("flight" or "paper"); absent in files written
+    /// before profiles existed, which are all "paper".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
     /// Optimizer name.
     pub algorithm: String,
     /// Optimizer seed.
@@ -81,8 +120,20 @@ pub struct PlanFile {
     pub runtime_s: f64,
     /// Fitness evaluations per second of optimizer time.
     pub evals_per_s: f64,
-    /// Fitness of the result.
+    /// The paper's fitness (Eq. 2) of the result, under either profile.
     pub fitness: FitnessTerms,
+    /// Flight profile: the terms of its own objective for the result
+    /// (before the final lift).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<FlightTerms>,
+    /// Flight profile: evaluations of the local polish after the optimizer
+    /// (not in `evaluations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish_evaluations: Option<u64>,
+    /// Flight profile: largest raise of a control point by the final lift
+    /// to full clearance, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve_lift_m: Option<f64>,
     /// Fitness settings.
     pub settings: FitnessSettings,
     /// Path measures and safety verdicts.
@@ -95,7 +146,8 @@ pub struct PlanFile {
     pub goal: [f64; 3],
     /// The n_c free control points after d_min repair, metres.
     pub control_points: Vec<[f64; 3]>,
-    /// The m path samples, metres.
+    /// The samples the fitness was computed on, metres: the paper's m
+    /// u-uniform samples, or the flight objective's arc samples.
     pub path: Vec<[f64; 3]>,
     /// The terrain.
     pub terrain: TerrainRecord,
@@ -248,31 +300,9 @@ pub fn optimizer(algo: Algorithm, cfg: &MissionConfig) -> Box<dyn Optimizer> {
     }
 }
 
-/// Run one optimizer on a world; `seed` seeds the optimizer.
+/// Run one optimizer on a world under the paper profile; `seed` seeds the
+/// optimizer.
 pub fn optimize(
-    world: &World,
-    cfg: &MissionConfig,
-    opt: &mut dyn Optimizer,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> RunResult {
-    optimize_by(optim::run, world, cfg, opt, seed, observer)
-}
-
-/// [`optimize`] with a helper thread (see [`optim::run_with_helper`]): the
-/// same result, sooner on a machine with a core to spare.
-pub fn optimize_with_helper(
-    world: &World,
-    cfg: &MissionConfig,
-    opt: &mut dyn Optimizer,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> RunResult {
-    optimize_by(optim::run_with_helper, world, cfg, opt, seed, observer)
-}
-
-fn optimize_by(
-    run: optim::RunFn,
     world: &World,
     cfg: &MissionConfig,
     opt: &mut dyn Optimizer,
@@ -281,49 +311,173 @@ fn optimize_by(
 ) -> RunResult {
     let problem = world.problem(cfg);
     let mut rng = optim::rng(seed);
-    run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
+    optim::run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
 }
 
-/// Measures and verdicts of the path for decision vector x, judged against
-/// the analytic terrain.
-pub fn metrics(world: &World, cfg: &MissionConfig, x: &[f64]) -> Metrics {
+/// What one planning run produced, under either profile.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The profile it ran under.
+    pub profile: Profile,
+    /// The optimizer's run (points in the profile's decision variables).
+    pub run: RunResult,
+    /// Evaluations of the local polish (flight profile; 0 for paper).
+    pub polish_evals: u64,
+    /// The flight objective's terms of the polished point.
+    pub objective: Option<FlightTerms>,
+    /// The n_c free control points, metres (local map frame), after the
+    /// lift to full clearance under the flight profile.
+    pub control_points: Vec<[f64; 3]>,
+    /// What the final lift did (flight profile).
+    pub lift: Option<Lift>,
+}
+
+impl World {
+    /// The flight-profile problem over this world with the mission's
+    /// surface model.
+    pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<AnySurface<'_>> {
+        let surface = match cfg.terrain.model {
+            TerrainModel::Grid => AnySurface::Grid(&self.grid),
+            TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
+        };
+        let enc = flight::Encoding::new(
+            cfg.start,
+            cfg.goal,
+            cfg.planner.control_points,
+            [cfg.map.size_x, cfg.map.size_y],
+            [cfg.map.z_min, cfg.map.z_max],
+        );
+        FlightProblem::new(surface, self.terrain.obstacles(), enc, flight_params(cfg))
+    }
+}
+
+/// The flight objective's settings for a mission: spacing from the map
+/// (see [`flight::spacing_for`]); the buffer above h_safe covers the
+/// mission's straight legs between waypoints (at most the vehicle's chord
+/// tolerance from the curve) and the terrain grid's interpolation.
+pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
+    FlightParams {
+        h_safe: cfg.planner.h_safe,
+        buffer: cfg.vehicle.chord_tolerance + 0.1,
+        spacing: flight::spacing_for(cfg.map.grid_step, cfg.planner.h_safe),
+        size: [cfg.map.size_x, cfg.map.size_y],
+    }
+}
+
+/// Plan under `profile` with `algo`: the optimizer run with the profile's
+/// budget and, for the flight profile, the local polish and the lift of
+/// the curve to full clearance. `helper` runs the optimizer with a helper
+/// thread (the same result, sooner, on a machine with a core to spare).
+pub fn plan_run(
+    world: &World,
+    cfg: &MissionConfig,
+    profile: Profile,
+    algo: Algorithm,
+    seed: u64,
+    helper: bool,
+    observer: &mut dyn Observer,
+) -> Planned {
+    let mut opt = optimizer(algo, cfg);
+    let mut rng = optim::rng(seed);
+    let run_fn: optim::RunFn = if helper {
+        optim::run_with_helper
+    } else {
+        optim::run
+    };
+    let budget = cfg.planner.budget_for(profile);
+    match profile {
+        Profile::Paper => {
+            let problem = world.problem(cfg);
+            let run = run_fn(opt.as_mut(), &problem, budget, &mut rng, observer);
+            Planned {
+                profile,
+                control_points: to_points(&run.best_x),
+                run,
+                polish_evals: 0,
+                objective: None,
+                lift: None,
+            }
+        }
+        Profile::Flight => {
+            let problem = world.flight_problem(cfg);
+            let run = run_fn(opt.as_mut(), &problem, budget, &mut rng, observer);
+            let polished = optim::polish::nelder_mead(
+                &problem,
+                &run.best_x,
+                run.best,
+                crate::config::FLIGHT_POLISH,
+                0.02,
+            );
+            let objective = problem.terms(&polished.x);
+            let mut poly = problem.polygon(&polished.x);
+            let p = problem.params();
+            let lift = flight::lift::lift(
+                &mut poly,
+                &world.terrain,
+                world.terrain.obstacles(),
+                p.h_safe + p.buffer,
+                cfg.map.z_max,
+            );
+            let n = poly.len();
+            Planned {
+                profile,
+                control_points: poly[1..n - 1].to_vec(),
+                run,
+                polish_evals: polished.evals,
+                objective: Some(objective),
+                lift: Some(lift),
+            }
+        }
+    }
+}
+
+fn to_points(x: &[f64]) -> Vec<[f64; 3]> {
+    x.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+/// The control polygon [start, C1..Cn, goal].
+fn polygon(cfg: &MissionConfig, control: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let mut poly = Vec::with_capacity(control.len() + 2);
+    poly.push(cfg.start);
+    poly.extend_from_slice(control);
+    poly.push(cfg.goal);
+    poly
+}
+
+/// Measures and verdicts of the curve through `control` (absolute free
+/// control points), judged against the analytic terrain.
+pub fn metrics(world: &World, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metrics {
+    let poly = polygon(cfg, control);
+    let v = curve::judge(
+        &poly,
+        &world.terrain,
+        world.terrain.obstacles(),
+        cfg.planner.h_safe,
+        VERDICT_SPACING_M,
+    );
+    let spline = BSpline::new(&poly.iter().map(|p| Vector3::from(*p)).collect::<Vec<_>>());
+    let curv = spline.curvatures(100);
+    // The paper's verdicts at its fitness's samples.
     let exact = PathProblem::from_config(
         cfg,
         AnySurface::Analytic(&world.terrain),
         world.terrain.obstacles(),
     );
-    let samples = exact.samples(x);
-    let spline = BSpline::new(
-        &exact
-            .polygon(x)
-            .into_iter()
-            .map(Vector3::from)
-            .collect::<Vec<_>>(),
-    );
-    let curv = spline.curvatures(samples.len());
-    let length: f64 = samples
-        .windows(2)
-        .map(|w| (Vector3::from(w[1]) - Vector3::from(w[0])).norm())
-        .sum();
+    let x: Vec<f64> = control.iter().flatten().copied().collect();
+    let samples = exact.samples(&x);
     let interior = &samples[1..samples.len() - 1];
-    judge(
-        interior,
-        &world.terrain,
-        cfg.planner.h_safe,
-        length,
-        cfg.straight_line(),
-        curv.iter().sum::<f64>() / curv.len() as f64,
-    )
+    Metrics {
+        path_length_m: v.length_m,
+        straight_line_m: cfg.straight_line(),
+        mean_curvature: curv.iter().sum::<f64>() / curv.len() as f64,
+        min_clearance_m: v.min_clearance_m,
+        collision_free: v.collision_free,
+        margin_ok: v.margin_ok,
+        at_samples: Some(judge_samples(interior, &world.terrain, cfg.planner.h_safe)),
+    }
 }
 
-fn judge(
-    points: &[[f64; 3]],
-    terrain: &Terrain,
-    h_safe: f64,
-    length: f64,
-    straight: f64,
-    mean_curvature: f64,
-) -> Metrics {
+fn judge_samples(points: &[[f64; 3]], terrain: &Terrain, h_safe: f64) -> SampledVerdicts {
     let mut min_clearance = f64::INFINITY;
     let mut collision_free = true;
     let mut margin_ok = true;
@@ -339,10 +493,7 @@ fn judge(
             }
         }
     }
-    Metrics {
-        path_length_m: length,
-        straight_line_m: straight,
-        mean_curvature,
+    SampledVerdicts {
         min_clearance_m: min_clearance,
         collision_free,
         margin_ok,
@@ -359,16 +510,25 @@ pub fn record(
     cfg: &MissionConfig,
     algorithm: &str,
     seed: u64,
-    run: &RunResult,
+    planned: &Planned,
     runtime_s: f64,
 ) -> PlanFile {
-    let problem = world.problem(cfg);
-    let x = &run.best_x;
+    let paper = world.problem(cfg);
+    let x: Vec<f64> = planned.control_points.iter().flatten().copied().collect();
     let p = &cfg.planner;
     let params = FitnessParams::from_config(cfg);
+    let run = &planned.run;
+    let flight = planned.profile == Profile::Flight;
+    let fp = flight_params(cfg);
+    let path = if flight {
+        curve::sample(&polygon(cfg, &planned.control_points), fp.spacing)
+    } else {
+        paper.samples(&x)
+    };
     PlanFile {
         format: 1,
         mission: cfg.name.clone(),
+        profile: Some(planned.profile),
         algorithm: algorithm.to_string(),
         seed,
         terrain_seed: cfg.terrain.seed,
@@ -376,26 +536,31 @@ pub fn record(
         iterations: run.iterations,
         runtime_s,
         evals_per_s: if runtime_s > 0.0 {
-            run.evals as f64 / runtime_s
+            (run.evals + planned.polish_evals) as f64 / runtime_s
         } else {
             0.0
         },
-        fitness: problem.terms(x),
+        fitness: paper.terms(&x),
+        objective: planned.objective,
+        polish_evaluations: flight.then_some(planned.polish_evals),
+        curve_lift_m: planned.lift.map(|l| l.max_raise_m),
         settings: FitnessSettings {
             weights: params.weights,
             h_safe: params.h_safe,
             d_min: params.d_min,
             r_max: params.r_max,
             obstacle_band: params.band,
-            samples: p.samples,
+            samples: if flight { path.len() } else { p.samples },
             z_bounds: [cfg.map.z_min, cfg.map.z_max],
+            spacing_m: flight.then_some(fp.spacing),
+            buffer_m: flight.then_some(fp.buffer),
         },
-        metrics: metrics(world, cfg, x),
+        metrics: metrics(world, cfg, &planned.control_points),
         convergence: run.convergence.clone(),
         start: cfg.start,
         goal: cfg.goal,
-        control_points: x.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
-        path: problem.samples(x),
+        control_points: planned.control_points.clone(),
+        path,
         terrain: TerrainRecord {
             size: world.terrain.size(),
             model: cfg.terrain.model,

@@ -71,14 +71,35 @@ fn plan_writes_every_documented_key() {
     ] {
         assert!(v["metrics"].get(key).is_some(), "metrics.{key}");
     }
-    assert_eq!(v["evaluations"], 12_500);
+    // The default profile: flight, with its budget and arc samples.
+    assert_eq!(v["profile"], "flight");
+    assert_eq!(v["evaluations"], dhole::config::FLIGHT_BUDGET);
     assert_eq!(v["control_points"].as_array().unwrap().len(), 10);
-    assert_eq!(v["path"].as_array().unwrap().len(), 100);
+    let spacing = v["settings"]["spacing_m"].as_f64().unwrap();
+    let path = v["path"].as_array().unwrap();
+    assert!(path.len() as f64 >= v["metrics"]["path_length_m"].as_f64().unwrap() / spacing);
+    assert!(v["metrics"]["at_samples"]["margin_ok"].is_boolean());
     let peak = &v["terrain"]["peaks"][0];
     for key in ["kind", "x", "y", "height", "sigma_x", "sigma_y"] {
         assert!(peak.get(key).is_some(), "terrain.peaks[].{key}");
     }
     assert_eq!(v["metrics"]["collision_free"], true);
+}
+
+#[test]
+fn paper_profile_is_the_papers_method() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = plan_json(dir.path(), &["--seed", "3", "--profile", "paper"]);
+    assert_eq!(v["profile"], "paper");
+    assert_eq!(v["algorithm"], "idoa");
+    assert_eq!(v["evaluations"], 12_500);
+    assert_eq!(v["path"].as_array().unwrap().len(), 100);
+    assert!(v.get("objective").is_none());
+    // The recorded fitness is the best of the run: the last convergence value.
+    let conv = v["convergence"].as_array().unwrap();
+    let last = conv.last().unwrap().as_f64().unwrap();
+    let total = v["fitness"]["total"].as_f64().unwrap();
+    assert!((last - total).abs() <= 1e-9 * total, "{last} vs {total}");
 }
 
 #[test]

@@ -42,15 +42,17 @@ fn recorded_fitness_recomputes_from_the_record() {
     let cfg =
         config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
     let world = World::new(&cfg).unwrap();
-    let mut opt = plan::optimizer(config::Algorithm::Doa, &cfg);
-    let r = plan::optimize(
+    let planned = plan::plan_run(
         &world,
         &cfg,
-        opt.as_mut(),
+        config::Profile::Paper,
+        config::Algorithm::Doa,
         9,
+        false,
         &mut |_: usize, _: u64, _: f64| {},
     );
-    let rec = plan::record(&world, &cfg, "doa", 9, &r, 0.0);
+    let r = &planned.run;
+    let rec = plan::record(&world, &cfg, "doa", 9, &planned, 0.0);
     assert!((rec.fitness.total - r.best).abs() < 1e-9 * r.best);
     // From the stored peaks with the analytic surface: within 1 % of the grid value.
     let terrain = rec.terrain();
@@ -63,4 +65,55 @@ fn recorded_fitness_recomputes_from_the_record() {
         "{f} vs {}",
         rec.fitness.total
     );
+}
+
+/// The flight profile's result keeps the margin along the whole curve,
+/// recomputed here from plan.json's own control points and peaks, and
+/// its objective is reproducible from the record.
+#[test]
+fn flight_plans_keep_the_margin_on_the_whole_curve() {
+    let cfg =
+        config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
+    let world = World::new(&cfg).unwrap();
+    let planned = plan::plan_run(
+        &world,
+        &cfg,
+        config::Profile::Flight,
+        config::Algorithm::Idoa,
+        1,
+        false,
+        &mut |_: usize, _: u64, _: f64| {},
+    );
+    let rec = plan::record(&world, &cfg, "idoa", 1, &planned, 0.0);
+    assert!(
+        rec.metrics.collision_free && rec.metrics.margin_ok,
+        "{:?}",
+        rec.metrics
+    );
+    let terrain = rec.terrain();
+    let mut poly = vec![rec.start];
+    poly.extend(rec.control_points.iter().copied());
+    poly.push(rec.goal);
+    let v = dhole::flight::curve::judge(
+        &poly,
+        &terrain,
+        terrain.obstacles(),
+        rec.settings.h_safe,
+        0.01,
+    );
+    assert!(v.margin_ok, "{v:?}");
+    assert!((v.min_clearance_m - rec.metrics.min_clearance_m).abs() < 0.01);
+    // Within a few percent of the straight line on the bundled scenario.
+    assert!(rec.metrics.path_length_m < 1.3 * rec.metrics.straight_line_m);
+    // The same seed gives the same plan.
+    let again = plan::plan_run(
+        &world,
+        &cfg,
+        config::Profile::Flight,
+        config::Algorithm::Idoa,
+        1,
+        true,
+        &mut |_: usize, _: u64, _: f64| {},
+    );
+    assert_eq!(again.control_points, planned.control_points);
 }

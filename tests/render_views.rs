@@ -80,7 +80,11 @@ fn default_sizes_are_1600x1200_for_the_overview_and_1200x900_otherwise() {
 fn every_view_renders_svg_with_axis_labels_and_legend_entries() {
     let plan = paper_plan("idoa");
     let p = plan_json(&plan);
-    let clearance = format!(
+    // The profile marks the least clearance at the path's own samples
+    // (its unit tests check the value); the overview's title carries the
+    // whole-curve figure of plan.json.
+    let clearance = "min clearance ".to_string();
+    let title_clearance = format!(
         "min clearance {:.1} m",
         p["metrics"]["min_clearance_m"].as_f64().unwrap()
     );
@@ -139,6 +143,7 @@ fn every_view_renders_svg_with_axis_labels_and_legend_entries() {
             vec![
                 "IDOA on paper",
                 fitness.as_str(),
+                title_clearance.as_str(),
                 "path length",
                 "x east (m)",
                 "terrain height (m)",

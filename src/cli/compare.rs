@@ -5,7 +5,7 @@
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::atomic::write_atomic;
-use dhole::config::{self, Algorithm};
+use dhole::config::{self, Algorithm, Profile};
 use dhole::experiment::compare::{self, CompareSpec};
 use dhole::experiment::tables;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -25,6 +25,10 @@ pub struct Args {
         default_value = "idoa,doa,ga,aco,pso"
     )]
     pub algos: Vec<Algorithm>,
+    /// Planner profile: `paper` (default) reproduces the paper's study;
+    /// `flight` measures the planner `dhole plan` uses.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub profile: Profile,
     /// Runs per (algorithm, terrain seed); run r uses seed `--seed + r`.
     #[arg(long, default_value_t = 30)]
     pub runs: usize,
@@ -116,6 +120,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             .map_or_else(|| vec![cfg.terrain.seed], |s| s.0),
         seeds,
         jobs: args.jobs,
+        profile: args.profile,
     };
     let total = (spec.algorithms.len() * spec.terrain_seeds.len() * spec.seeds.len()) as u64;
     let bar = progress_bar(args.quiet, total);

@@ -3,7 +3,7 @@
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::atomic::write_all_atomic;
-use dhole::config::{self, Algorithm};
+use dhole::config::{self, Algorithm, Profile};
 use dhole::plan::{self, PlanFile, World};
 use dhole::render::{self, View};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -17,7 +17,13 @@ use std::time::Instant;
 pub struct Args {
     /// Mission file (TOML), e.g. missions/paper.toml.
     pub mission: PathBuf,
-    /// Optimizer (default: the mission's planner.algorithm).
+    /// Planner profile: `flight` (default) plans for flying, judged on the
+    /// whole curve; `paper` is the paper's method exactly (default: the
+    /// mission's planner.profile, else flight).
+    #[arg(long, value_enum)]
+    pub profile: Option<Profile>,
+    /// Optimizer (default: the mission's planner.algorithm, else the
+    /// profile's: flight -> the measured best, paper -> idoa).
     #[arg(long, value_enum)]
     pub algo: Option<Algorithm>,
     /// Optimizer seed (default: the mission's planner.seed).
@@ -47,29 +53,36 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(s) = args.terrain_seed {
         cfg.terrain.seed = s;
     }
-    let algo = args.algo.unwrap_or(cfg.planner.algorithm);
+    let profile = args
+        .profile
+        .or(cfg.planner.profile)
+        .unwrap_or(Profile::Flight);
+    let algo = args.algo.unwrap_or(cfg.planner.algorithm_for(profile));
     let seed = args.seed.unwrap_or(cfg.planner.seed);
     let world = World::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
 
-    let bar = progress_bar(args.quiet, cfg.planner.iterations as u64);
-    let mut observe = |t: usize, _evals: u64, best: f64| {
-        bar.set_position(t as u64);
+    let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
+    let mut observe = |_t: usize, evals: u64, best: f64| {
+        bar.set_position(evals);
         bar.set_message(format!("best {best:.3}"));
     };
-    let mut opt = plan::optimizer(algo, &cfg);
     let started = Instant::now();
-    let result = if args.single_thread {
-        plan::optimize(&world, &cfg, opt.as_mut(), seed, &mut observe)
-    } else {
-        plan::optimize_with_helper(&world, &cfg, opt.as_mut(), seed, &mut observe)
-    };
+    let planned = plan::plan_run(
+        &world,
+        &cfg,
+        profile,
+        algo,
+        seed,
+        !args.single_thread,
+        &mut observe,
+    );
     let runtime = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
-    let mut record = plan::record(&world, &cfg, algo.name(), seed, &result, runtime);
-    // Mission step (issue 4): waypoints from the spline, margin repair, the
-    // check, mission.plan and mission.waypoints; recorded in plan.json.
+    let mut record = plan::record(&world, &cfg, algo.name(), seed, &planned, runtime);
+    // Waypoints from the spline, margin repair, the check, mission.plan
+    // and mission.waypoints; recorded in plan.json.
     let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
     let path = args.out.join("plan.json");
     let json =
@@ -109,8 +122,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// DIR/overview.png from the plan just written (issue 6: `dhole plan`
-/// draws its result unless `--no-render`).
+/// DIR/overview.png from the plan just written (`dhole plan` draws its
+/// result unless `--no-render`).
 fn render_overview(
     record: &PlanFile,
     plan_json: &std::path::Path,
@@ -123,13 +136,13 @@ fn render_overview(
     Ok(out)
 }
 
-fn progress_bar(quiet: bool, iterations: u64) -> ProgressBar {
+fn progress_bar(quiet: bool, evaluations: u64) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }
-    let bar = ProgressBar::with_draw_target(Some(iterations), ProgressDrawTarget::stderr());
+    let bar = ProgressBar::with_draw_target(Some(evaluations), ProgressDrawTarget::stderr());
     bar.set_style(
-        ProgressStyle::with_template("{spinner} iteration {pos}/{len} {wide_bar} {msg}")
+        ProgressStyle::with_template("{spinner} evaluations {pos}/{len} {wide_bar} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar
@@ -149,8 +162,11 @@ fn write_summary(
     let f = &r.fitness;
     writeln!(
         out,
-        "algorithm        {} (seed {}, terrain seed {})",
-        r.algorithm, r.seed, r.terrain_seed
+        "algorithm        {} (profile {}, seed {}, terrain seed {})",
+        r.algorithm,
+        r.profile.unwrap_or(Profile::Paper).name(),
+        r.seed,
+        r.terrain_seed
     )?;
     writeln!(
         out,
@@ -168,8 +184,11 @@ fn write_summary(
         "min clearance    {:.2} m (h_safe {:.1} m)",
         m.min_clearance_m, r.settings.h_safe
     )?;
-    writeln!(out, "collision free   {}", m.collision_free)?;
-    writeln!(out, "margin ok        {}", m.margin_ok)?;
+    writeln!(out, "collision free   {} (whole curve)", m.collision_free)?;
+    writeln!(out, "margin ok        {} (whole curve)", m.margin_ok)?;
+    if let Some(l) = r.curve_lift_m.filter(|l| *l > 0.0) {
+        writeln!(out, "curve lifted     {l:.2} m to full clearance")?;
+    }
     writeln!(
         out,
         "evaluations      {} in {:.3} s ({:.0} evals/s)",

@@ -8,7 +8,7 @@ use super::{
     checkpoints, convergence_rows, reduction_pct, sample_trace, stats, ConvergenceRow,
     ExperimentError,
 };
-use crate::config::{Algorithm, MissionConfig};
+use crate::config::{Algorithm, MissionConfig, Profile};
 use crate::plan::{self, PlanFile, World};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -33,6 +33,8 @@ pub struct CompareSpec {
     pub seeds: Vec<u64>,
     /// Worker threads (0 = one per core).
     pub jobs: usize,
+    /// Planner profile every run uses.
+    pub profile: Profile,
 }
 
 /// One finished run: its row of results.csv and its plan.
@@ -49,9 +51,13 @@ impl RunRecord {
     pub fn algorithm(&self) -> &str {
         &self.plan.algorithm
     }
-    /// Fitness of the result.
+    /// Cost of the result: the paper's fitness (Eq. 2) under the paper
+    /// profile, the flight objective under the flight profile.
     pub fn fitness(&self) -> f64 {
-        self.plan.fitness.total
+        match &self.plan.objective {
+            Some(o) => o.total,
+            None => self.plan.fitness.total,
+        }
     }
 }
 
@@ -172,7 +178,7 @@ pub fn compare(
         ));
     }
     let pool = super::pool(spec.jobs)?;
-    let budget = cfg.planner.budget();
+    let budget = cfg.planner.budget_for(spec.profile);
     let at = checkpoints(budget);
 
     let worlds: Vec<(MissionConfig, World)> = spec
@@ -204,12 +210,12 @@ pub fn compare(
         jobs.par_iter()
             .map(|&(algo, w, seed)| {
                 let (c, world) = &worlds[w];
-                let mut opt = plan::optimizer(algo, c);
                 let started = Instant::now();
-                let r = plan::optimize(world, c, opt.as_mut(), seed, &mut |_, _, _| {});
+                let r =
+                    plan::plan_run(world, c, spec.profile, algo, seed, false, &mut |_, _, _| {});
                 let runtime = started.elapsed().as_secs_f64();
                 let rec = RunRecord {
-                    checkpoints: sample_trace(&r.trace, &at),
+                    checkpoints: sample_trace(&r.run.trace, &at),
                     plan: plan::record(world, c, algo.name(), seed, &r, runtime),
                 };
                 done(&rec);

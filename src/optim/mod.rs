@@ -13,6 +13,7 @@ pub mod ga;
 pub mod helper;
 pub mod idoa;
 mod pack;
+pub mod polish;
 pub mod pso;
 pub mod random;
 pub mod testfns;

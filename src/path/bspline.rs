@@ -541,3 +541,165 @@ mod tests {
             .all(|k| k.abs() < 1e-9));
     }
 }
+
+/// The pieces of a clamped uniform spline over `n_ctrl` control points as
+/// cubic polynomials: on each non-empty knot span, the curve is
+/// `c0 + c1 t + c2 t^2 + c3 t^3` for the span's local parameter t in
+/// [0, 1], with each `c` a fixed combination of four consecutive control
+/// points. Sampling a span at any density is then a few multiply-adds per
+/// point, and [`cubic_speed_bound`] bounds the curve's speed on the span,
+/// so an arc-length spacing can be guaranteed without searching.
+#[derive(Debug, Clone)]
+pub struct SpanPolynomials {
+    /// Per span: the first of its control points and the 4 x 4 matrix
+    /// `m[p][j]` such that `c_p = sum_j m[p][j] * P[first + j]`.
+    spans: Vec<(usize, [[f64; 4]; 4])>,
+}
+
+impl SpanPolynomials {
+    /// The spans of the spline [`BSpline::new`] builds over `n_ctrl` (at
+    /// least 2) control points, in order from the start.
+    pub fn new(n_ctrl: usize) -> SpanPolynomials {
+        let degree = 3.min(n_ctrl - 1);
+        let knots = clamped_uniform_knots(n_ctrl, degree);
+        let mut spans = Vec::new();
+        for k in degree..n_ctrl {
+            let (lo, hi) = (knots[k], knots[k + 1]);
+            if hi <= lo {
+                continue;
+            }
+            let first = k - degree;
+            // Basis weights of the span's control points at t = 0, 1/3, 2/3, 1,
+            // then the cubic through them (exact: each weight is a
+            // polynomial of degree <= 3 in t).
+            let ts = [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0];
+            let mut m = [[0.0; 4]; 4];
+            for j in 0..=degree {
+                let mut unit = vec![Vector3::zeros(); n_ctrl];
+                unit[first + j] = Vector3::new(1.0, 0.0, 0.0);
+                let w: [f64; 4] = ts.map(|t| {
+                    let u = lo + t * (hi - lo);
+                    let k = span(degree, &knots, n_ctrl, u).min(k);
+                    de_boor_any(degree, &knots, &unit, k, u).x
+                });
+                let c = cubic_through(w);
+                for p in 0..4 {
+                    m[p][j] = c[p];
+                }
+            }
+            spans.push((first, m));
+        }
+        SpanPolynomials { spans }
+    }
+
+    /// Number of spans.
+    pub fn len(&self) -> usize {
+        self.spans.len()
+    }
+
+    /// True when there are no spans (never, for 2 or more control points).
+    pub fn is_empty(&self) -> bool {
+        self.spans.is_empty()
+    }
+
+    /// The first control point of span `s` and the weights of its four
+    /// control points at local parameter t (zero past the degree).
+    pub fn weights(&self, s: usize, t: f64) -> (usize, [f64; 4]) {
+        let (first, m) = &self.spans[s];
+        let w = std::array::from_fn(|j| m[0][j] + t * (m[1][j] + t * (m[2][j] + t * m[3][j])));
+        (*first, w)
+    }
+
+    /// Coefficients [c0, c1, c2, c3] of span `s` over the control polygon
+    /// `poly` (as many points as the table was built for).
+    #[inline(always)]
+    pub fn coefficients(&self, s: usize, poly: &[[f64; 3]]) -> [[f64; 3]; 4] {
+        let (first, m) = &self.spans[s];
+        let mut c = [[0.0; 3]; 4];
+        for (p, row) in m.iter().enumerate() {
+            for (j, w) in row.iter().enumerate() {
+                if let Some(q) = poly.get(first + j) {
+                    for a in 0..3 {
+                        c[p][a] += w * q[a];
+                    }
+                }
+            }
+        }
+        c
+    }
+}
+
+/// The cubic's coefficients through values at t = 0, 1/3, 2/3, 1.
+fn cubic_through([y0, y1, y2, y3]: [f64; 4]) -> [f64; 4] {
+    // Newton's divided differences on the equally spaced nodes, expanded.
+    let c0 = y0;
+    let c1 = (-11.0 * y0 + 18.0 * y1 - 9.0 * y2 + 2.0 * y3) / 2.0;
+    let c2 = 9.0 * (2.0 * y0 - 5.0 * y1 + 4.0 * y2 - y3) / 2.0;
+    let c3 = 27.0 * (-y0 + 3.0 * y1 - 3.0 * y2 + y3) / 6.0;
+    [c0, c1, c2, c3]
+}
+
+/// A point of the cubic with coefficients `c` at t.
+#[inline(always)]
+pub fn cubic_point(c: &[[f64; 3]; 4], t: f64) -> [f64; 3] {
+    std::array::from_fn(|a| c[0][a] + t * (c[1][a] + t * (c[2][a] + t * c[3][a])))
+}
+
+/// An upper bound of the speed `|dC/dt|` of the cubic over t in [0, 1]:
+/// the derivative `c1 + 2 c2 t + 3 c3 t^2` is a quadratic Bézier curve with
+/// control points `c1`, `c1 + c2` and `c1 + 2 c2 + 3 c3`, and a Bézier
+/// curve stays within the convex hull of its control points, so no speed
+/// exceeds the longest of the three.
+pub fn cubic_speed_bound(c: &[[f64; 3]; 4]) -> f64 {
+    let d0 = c[1];
+    let d1: [f64; 3] = std::array::from_fn(|a| c[1][a] + c[2][a]);
+    let d2: [f64; 3] = std::array::from_fn(|a| c[1][a] + 2.0 * c[2][a] + 3.0 * c[3][a]);
+    let n2 = |v: [f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    n2(d0).max(n2(d1)).max(n2(d2)).sqrt()
+}
+
+#[cfg(test)]
+mod span_tests {
+    use super::*;
+
+    #[test]
+    fn span_polynomials_give_de_boor_points() {
+        for n in [3usize, 4, 5, 12] {
+            let ctrl: Vec<Vector3<f64>> = (0..n)
+                .map(|i| {
+                    let f = i as f64;
+                    Vector3::new(f * 7.0, (f * 1.3).sin() * 20.0, 10.0 + f * f)
+                })
+                .collect();
+            let poly: Vec<[f64; 3]> = ctrl.iter().map(|v| [v.x, v.y, v.z]).collect();
+            let spline = BSpline::new(&ctrl);
+            let table = SpanPolynomials::new(n);
+            let spans = table.len() as f64;
+            for s in 0..table.len() {
+                let c = table.coefficients(s, &poly);
+                for t in [0.0, 0.25, 0.5, 0.9, 1.0] {
+                    let u = (s as f64 + t) / spans;
+                    let want = spline.point(u);
+                    let got = cubic_point(&c, t);
+                    for a in 0..3 {
+                        assert!((got[a] - want[a]).abs() < 1e-9, "n {n} span {s} t {t}");
+                    }
+                }
+                // The speed bound holds (checked against central differences).
+                let bound = cubic_speed_bound(&c);
+                for k in 0..=100 {
+                    let t = k as f64 / 100.0;
+                    let h = 1e-6;
+                    let (a, b) = (cubic_point(&c, t - h), cubic_point(&c, t + h));
+                    let v = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2))
+                        .sqrt()
+                        / (2.0 * h);
+                    assert!(
+                        v <= bound * (1.0 + 1e-6) + 1e-9,
+                        "speed {v} above bound {bound}"
+                    );
+                }
+            }
+        }
+    }
+}

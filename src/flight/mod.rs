@@ -1,0 +1,415 @@
+//! The flight profile: an objective that sees the whole curve, decision
+//! variables in the frame of the start–goal line, and the step that brings
+//! the optimised curve to full clearance.
+//!
+//! The paper's fitness ([`crate::fitness`]) judges the spline at 100
+//! parameters equally spaced in u and averages its safety penalty over
+//! them; control points crowded near one end leave the rest of the curve
+//! unseen. Here every term is measured along arc length:
+//!
+//! F = L + W_SAFE * S + W_SMOOTH * K + W_OUT * O
+//!
+//! - L: length of the curve, metres (chords between samples at most
+//!   `spacing` metres of arc apart, see [`curve`]);
+//! - S: integral over arc length of the squared shortfall below the
+//!   required clearance (h_safe plus a buffer, ramped near the endpoints,
+//!   see [`curve::required`]) above the terrain and, where the curve is
+//!   over a cylinder's disc widened by the buffer, above its top (chords
+//!   judged exactly), m^3;
+//! - K: integral of squared curvature, approximated by the squared change
+//!   of unit direction between chords over the arc they span, 1/m;
+//! - O: integral of (1 + squared distance outside the map), m^3.
+//!
+//! Each penalty is weighted by the length of curve it covers, so no
+//! distribution of samples can dilute it.
+
+pub mod curve;
+pub mod encoding;
+pub mod lift;
+
+use crate::optim::{Problem, Workspace};
+use crate::path::bspline::{cubic_point, cubic_speed_bound, SpanPolynomials};
+use crate::terrain::{Cylinder, Surface};
+pub use encoding::Encoding;
+
+/// Weight of the shortfall integral S, 1/m^2.
+pub const W_SAFE: f64 = 100.0;
+/// Weight of the bending integral K, metres.
+pub const W_SMOOTH: f64 = 10.0;
+/// Weight of the outside-the-map integral O, 1/m^2.
+pub const W_OUT: f64 = 1000.0;
+/// Samples in a run whose bounding box is tested against each cylinder
+/// before its chords are.
+const RUN: usize = 16;
+
+/// The sample spacing of the flight objective for a map: twice the terrain
+/// grid step, but no coarser than h_safe / 10 and no finer than 0.25 m,
+/// metres (1 m on the paper's map: grid step 0.5 m, h_safe 10 m).
+/// Between two samples the terrain can rise above the chord by at most
+/// its curvature times spacing^2 / 8; at h_safe / 10 that is a small
+/// fraction of the margin on any terrain the grid resolves.
+pub fn spacing_for(grid_step: f64, h_safe: f64) -> f64 {
+    let s = (2.0 * grid_step).min(h_safe / 10.0);
+    if s.is_finite() {
+        s.max(0.25)
+    } else {
+        1.0
+    }
+}
+
+/// Settings of the flight objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightParams {
+    /// Clearance to keep above terrain and obstacle tops, metres.
+    pub h_safe: f64,
+    /// Extra clearance the objective asks for on top of h_safe, metres:
+    /// room for the straight legs of the mission between waypoints and
+    /// for the terrain grid's interpolation error.
+    pub buffer: f64,
+    /// Largest arc length between samples, metres.
+    pub spacing: f64,
+    /// Map extent [x, y], metres.
+    pub size: [f64; 2],
+}
+
+/// The terms of the flight objective for one candidate.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct FlightTerms {
+    /// F.
+    pub total: f64,
+    /// L, metres.
+    pub length: f64,
+    /// S, m^3.
+    pub safety: f64,
+    /// K, 1/m.
+    pub smoothness: f64,
+    /// O, m^3.
+    pub outside: f64,
+    /// Samples the curve was cut into.
+    pub samples: usize,
+}
+
+/// The flight-profile path problem: decision vector as in [`Encoding`].
+pub struct FlightProblem<S> {
+    surface: S,
+    /// The cylinders, each wider by the buffer: a curve that passes low
+    /// beside one keeps the buffer from its side as well as from its top.
+    wide: Vec<Cylinder>,
+    enc: Encoding,
+    spans: SpanPolynomials,
+    params: FlightParams,
+    start_clear: f64,
+    goal_clear: f64,
+}
+
+impl<S: Surface> FlightProblem<S> {
+    /// The problem over `surface` with `cylinders`, start and goal as
+    /// `enc` has them.
+    pub fn new(surface: S, cylinders: &[Cylinder], enc: Encoding, params: FlightParams) -> Self {
+        let clear = |p: [f64; 3]| p[2] - surface.height(p[0], p[1]);
+        let start_clear = clear(enc.start());
+        let goal_clear = clear(enc.goal());
+        FlightProblem {
+            spans: SpanPolynomials::new(enc.dim() / 3 + 2),
+            surface,
+            wide: cylinders
+                .iter()
+                .map(|c| Cylinder {
+                    radius: c.radius + params.buffer,
+                    ..*c
+                })
+                .collect(),
+            enc,
+            params,
+            start_clear,
+            goal_clear,
+        }
+    }
+
+    /// The encoding of the decision variables.
+    pub fn encoding(&self) -> &Encoding {
+        &self.enc
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &FlightParams {
+        &self.params
+    }
+
+    /// The control polygon [start, C1..Cn, goal] of x.
+    pub fn polygon(&self, x: &[f64]) -> Vec<[f64; 3]> {
+        self.enc.decode(x)
+    }
+
+    /// The objective's samples of the curve of x.
+    pub fn samples(&self, x: &[f64]) -> Vec<[f64; 3]> {
+        curve::sample(&self.polygon(x), self.params.spacing)
+    }
+
+    /// Every term of x.
+    pub fn terms(&self, x: &[f64]) -> FlightTerms {
+        self.terms_below(x, f64::INFINITY, &mut Workspace::default())
+    }
+
+    /// The terms of x, or, once the total is sure to reach `bound`, the
+    /// terms known by then (the total is then a lower bound, at least
+    /// `bound`).
+    pub fn terms_below(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FlightTerms {
+        let poly = self.enc.decode(x);
+        let spacing = self.params.spacing;
+        // Steps per span so that no step covers more than `spacing` of arc.
+        let mut steps: Vec<([[f64; 3]; 4], usize)> = Vec::with_capacity(self.spans.len());
+        let mut m = 1usize;
+        for s in 0..self.spans.len() {
+            let c = self.spans.coefficients(s, &poly);
+            let n = (cubic_speed_bound(&c) / spacing).ceil();
+            let n = if n.is_finite() {
+                (n.max(1.0) as usize).min(curve::MAX_SAMPLES)
+            } else {
+                1
+            };
+            m += n;
+            steps.push((c, n));
+        }
+        if m > curve::MAX_SAMPLES {
+            // Only a candidate far outside any sensible path gets here.
+            return FlightTerms {
+                total: f64::INFINITY,
+                samples: m,
+                ..Default::default()
+            };
+        }
+        let buf = work.take(5 * m);
+        let (xs, rest) = buf.split_at_mut(m);
+        let (ys, rest) = rest.split_at_mut(m);
+        let (zs, rest) = rest.split_at_mut(m);
+        let (ground, seg) = rest.split_at_mut(m);
+        [xs[0], ys[0], zs[0]] = poly[0];
+        let mut i = 1;
+        for (c, n) in &steps {
+            let dt = 1.0 / *n as f64;
+            for k in 1..=*n {
+                [xs[i], ys[i], zs[i]] = cubic_point(c, k as f64 * dt);
+                i += 1;
+            }
+        }
+        let mut length = 0.0;
+        for k in 0..m - 1 {
+            let (dx, dy, dz) = (xs[k + 1] - xs[k], ys[k + 1] - ys[k], zs[k + 1] - zs[k]);
+            seg[k] = (dx * dx + dy * dy + dz * dz).sqrt();
+            length += seg[k];
+        }
+        seg[m - 1] = 0.0;
+        let mut t = FlightTerms {
+            length,
+            total: length,
+            samples: m,
+            ..Default::default()
+        };
+        if !(length < bound) {
+            return t;
+        }
+
+        // Terrain and map: each interior sample stands for half of each
+        // chord beside it.
+        self.surface.heights(xs, ys, ground);
+        let target = self.params.h_safe + self.params.buffer;
+        let (start_clear, goal_clear) = (self.start_clear, self.goal_clear);
+        let [sx, sy] = self.params.size;
+        let mut safety = 0.0;
+        let mut outside = 0.0;
+        let mut s = 0.0;
+        for k in 1..m - 1 {
+            s += seg[k - 1];
+            let ds = 0.5 * (seg[k - 1] + seg[k]);
+            let need = curve::required(s, length, target, start_clear, goal_clear);
+            let short = (need - (zs[k] - ground[k])).max(0.0);
+            safety += ds * short * short;
+            let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
+            let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
+            if ox > 0.0 || oy > 0.0 {
+                outside += ds * (1.0 + ox * ox + oy * oy);
+            }
+        }
+        // Cylinders, on the chords of each run whose box reaches them and
+        // whose lowest sample is below their top plus the target.
+        let mut run_start = 0;
+        while run_start < m - 1 {
+            let run_end = (run_start + RUN).min(m - 1);
+            let (mut x0, mut x1, mut y0, mut y1, mut z0) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+            );
+            for k in run_start..=run_end {
+                x0 = x0.min(xs[k]);
+                x1 = x1.max(xs[k]);
+                y0 = y0.min(ys[k]);
+                y1 = y1.max(ys[k]);
+                z0 = z0.min(zs[k]);
+            }
+            for c in &self.wide {
+                let ex = (x0 - c.x).max(c.x - x1).max(0.0);
+                let ey = (y0 - c.y).max(c.y - y1).max(0.0);
+                let beyond = ex * ex + ey * ey >= c.radius * c.radius;
+                if beyond || z0 >= c.height + target {
+                    continue;
+                }
+                for k in run_start..run_end {
+                    let a = [xs[k], ys[k], zs[k]];
+                    let b = [xs[k + 1], ys[k + 1], zs[k + 1]];
+                    if let Some((t0, t1)) = curve::chord_inside(a, b, c) {
+                        let za = a[2] + t0 * (b[2] - a[2]);
+                        let zb = a[2] + t1 * (b[2] - a[2]);
+                        let short = (c.height + target - za.min(zb)).max(0.0);
+                        safety += (t1 - t0) * seg[k] * short * short;
+                    }
+                }
+            }
+            run_start = run_end;
+        }
+        t.safety = safety;
+        t.outside = outside;
+        t.total = length + W_SAFE * safety + W_OUT * outside;
+        if !(t.total < bound) {
+            return t;
+        }
+
+        // Bending: squared change of unit direction over the arc it spans.
+        let mut bend = 0.0;
+        let mut prev: Option<[f64; 3]> = None;
+        for k in 0..m - 1 {
+            if seg[k] <= 1e-9 {
+                continue;
+            }
+            let inv = 1.0 / seg[k];
+            let d = [
+                (xs[k + 1] - xs[k]) * inv,
+                (ys[k + 1] - ys[k]) * inv,
+                (zs[k + 1] - zs[k]) * inv,
+            ];
+            if let Some(p) = prev {
+                let dd = (d[0] - p[0]).powi(2) + (d[1] - p[1]).powi(2) + (d[2] - p[2]).powi(2);
+                bend += dd / seg[k];
+            }
+            prev = Some(d);
+        }
+        t.smoothness = bend;
+        t.total += W_SMOOTH * bend;
+        t
+    }
+}
+
+impl<S: Surface + Sync> Problem for FlightProblem<S> {
+    fn dim(&self) -> usize {
+        self.enc.dim()
+    }
+
+    fn lower(&self) -> &[f64] {
+        self.enc.lower()
+    }
+
+    fn upper(&self) -> &[f64] {
+        self.enc.upper()
+    }
+
+    fn cost(&self, x: &[f64]) -> f64 {
+        self.terms(x).total
+    }
+
+    fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
+        self.terms_below(x, bound, &mut Workspace::default()).total
+    }
+
+    fn cost_below_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> f64 {
+        self.terms_below(x, bound, work).total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Flat;
+    impl Surface for Flat {
+        fn height(&self, _x: f64, _y: f64) -> f64 {
+            0.0
+        }
+    }
+
+    fn problem(cyl: &[Cylinder]) -> FlightProblem<Flat> {
+        let enc = Encoding::new(
+            [10.0, 50.0, 12.0],
+            [90.0, 50.0, 12.0],
+            5,
+            [100.0; 2],
+            [0.0, 100.0],
+        );
+        let params = FlightParams {
+            h_safe: 10.0,
+            buffer: 0.5,
+            spacing: 1.0,
+            size: [100.0; 2],
+        };
+        FlightProblem::new(Flat, cyl, enc, params)
+    }
+
+    #[test]
+    fn the_straight_line_over_flat_ground_costs_its_length() {
+        let p = problem(&[]);
+        let x = vec![0.0; p.dim()];
+        let t = p.terms(&x);
+        assert!((t.length - 80.0).abs() < 1e-9, "{t:?}");
+        assert_eq!(t.safety, 0.0);
+        assert!(t.smoothness < 1e-12);
+        assert!((t.total - 80.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn crowding_samples_cannot_hide_a_cylinder() {
+        // A cylinder across the straight line at x = 70: the line's cost
+        // includes it, and no candidate that crosses it low is cheap.
+        let c = Cylinder {
+            x: 70.0,
+            y: 50.0,
+            radius: 3.0,
+            height: 30.0,
+        };
+        let p = problem(&[c]);
+        let x = vec![0.0; p.dim()];
+        let t = p.terms(&x);
+        // Shortfall 30 + 10.5 - 12 = 28.5 m over 7 m of chord (radius 3 plus
+        // the 0.5 m buffer, both sides).
+        assert!((t.safety - 7.0 * 28.5 * 28.5).abs() < 1e-6, "{t:?}");
+        // Shifting every station towards the start (crowding) does not help.
+        let mut crowd = x.clone();
+        for k in (0..crowd.len()).step_by(3) {
+            crowd[k] = -encoding::MAX_SHIFT;
+        }
+        assert!((p.terms(&crowd).safety - t.safety).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_bound_stops_early_with_a_lower_bound() {
+        let c = Cylinder {
+            x: 70.0,
+            y: 50.0,
+            radius: 3.0,
+            height: 30.0,
+        };
+        let p = problem(&[c]);
+        let x = vec![0.0; p.dim()];
+        let full = p.terms(&x).total;
+        let mut w = Workspace::default();
+        for bound in [10.0, 81.0, full * 0.5, full * 2.0] {
+            let got = p.terms_below(&x, bound, &mut w).total;
+            if full < bound {
+                assert_eq!(got, full);
+            } else {
+                assert!(got >= bound && got <= full);
+            }
+        }
+    }
+}
