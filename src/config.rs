@@ -209,11 +209,17 @@ impl Profile {
     }
 }
 
+/// Largest evaluation budget a mission file or `--budget` may ask for.
+pub const MAX_BUDGET: u64 = 100_000_000;
+
 /// The flight profile's default optimizer.
-pub const FLIGHT_ALGORITHM: Algorithm = Algorithm::Idoa;
+pub const FLIGHT_ALGORITHM: Algorithm = Algorithm::Pso;
 /// Evaluations the flight profile's optimizer gets when `planner.budget`
 /// is 0 (see docs/planner.md for the measurement that chose it).
 pub const FLIGHT_BUDGET: u64 = 20_000;
+/// Independent optimizer runs of the flight profile (see
+/// [`PlannerConfig::restarts`]).
+pub const FLIGHT_RESTARTS: usize = 2;
 /// Evaluations of the flight profile's local polish after the optimizer.
 pub const FLIGHT_POLISH: u64 = 4_000;
 
@@ -264,8 +270,12 @@ pub struct PlannerConfig {
     pub population: usize,
     /// Iterations T; the evaluation budget is N * T unless `budget` is set.
     pub iterations: usize,
-    /// Fitness-evaluation budget; 0 means population * iterations.
+    /// Fitness-evaluation budget; 0 means the profile's (paper:
+    /// population * iterations; flight: [`FLIGHT_BUDGET`]).
     pub budget: u64,
+    /// Flight profile: independent optimizer runs the budget is split
+    /// into, the best of which is polished; 0 means [`FLIGHT_RESTARTS`].
+    pub restarts: usize,
     /// Free control points n_c.
     pub control_points: usize,
     /// Path samples m.
@@ -295,6 +305,7 @@ impl Default for PlannerConfig {
             population: 50,
             iterations: 250,
             budget: 0,
+            restarts: 0,
             control_points: 10,
             samples: 100,
             weights: [0.3, 0.4, 0.3],
@@ -327,6 +338,15 @@ impl PlannerConfig {
             Profile::Paper => self.budget(),
             Profile::Flight if self.budget > 0 => self.budget,
             Profile::Flight => FLIGHT_BUDGET,
+        }
+    }
+
+    /// Independent optimizer runs under the flight profile.
+    pub fn restarts(&self) -> usize {
+        if self.restarts > 0 {
+            self.restarts
+        } else {
+            FLIGHT_RESTARTS
         }
     }
 
@@ -574,10 +594,26 @@ impl MissionConfig {
                 format!("{} is below one population ({})", p.budget(), p.population),
             ));
         }
-        if p.budget() > 100_000_000 {
+        if p.budget() > MAX_BUDGET {
             return Err(bad(
                 "budget",
-                format!("{} evaluations is more than 1e8", p.budget()),
+                format!("{} evaluations is more than {MAX_BUDGET}", p.budget()),
+            ));
+        }
+        if p.restarts > 100 {
+            return Err(bad(
+                "restarts",
+                format!("must be in 0..=100, got {}", p.restarts),
+            ));
+        }
+        if p.budget_for(Profile::Flight) / (p.restarts() as u64) < p.population as u64 {
+            return Err(bad(
+                "restarts",
+                format!(
+                    "{} runs leave less than one population ({}) of the budget each",
+                    p.restarts(),
+                    p.population
+                ),
             ));
         }
         if p.control_points < 2 || p.control_points > 100 {

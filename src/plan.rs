@@ -208,12 +208,17 @@ pub enum PlanError {
     },
 }
 
-/// The terrain of a mission and the surface the fitness reads.
+/// The terrain of a mission and the surfaces the objectives read.
 pub struct World {
     /// Analytic terrain.
     pub terrain: Terrain,
     /// Its grid, for the grid model.
     pub grid: Grid,
+    /// The grid raised to its highest height within the vehicle's chord
+    /// tolerance horizontally ([`Grid::dilated`]): what the flight
+    /// objective keeps its clearance above, so the mission's straight legs,
+    /// which stay within that tolerance of the curve, keep it too.
+    pub dilated: Grid,
 }
 
 /// Which surface a problem reads from.
@@ -259,7 +264,16 @@ impl World {
             }
         }
         let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
-        Ok(World { terrain, grid })
+        let dilated = grid.dilated(
+            [cfg.map.size_x, cfg.map.size_y],
+            cfg.map.grid_step,
+            cfg.vehicle.chord_tolerance,
+        );
+        Ok(World {
+            terrain,
+            grid,
+            dilated,
+        })
     }
 
     /// The path problem over this world with the mission's surface model.
@@ -335,11 +349,8 @@ pub struct Planned {
 impl World {
     /// The flight-profile problem over this world with the mission's
     /// surface model.
-    pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<AnySurface<'_>> {
-        let surface = match cfg.terrain.model {
-            TerrainModel::Grid => AnySurface::Grid(&self.grid),
-            TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
-        };
+    pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<&Grid> {
+        let surface = &self.dilated;
         let enc = flight::Encoding::new(
             cfg.start,
             cfg.goal,
@@ -361,6 +372,8 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
         buffer: cfg.vehicle.chord_tolerance + 0.1,
         spacing: flight::spacing_for(cfg.map.grid_step, cfg.planner.h_safe),
         size: [cfg.map.size_x, cfg.map.size_y],
+        max_climb_slope: cfg.vehicle.max_climb_angle_deg.to_radians().tan(),
+        max_descent_slope: cfg.vehicle.max_descent_angle_deg.to_radians().tan(),
     }
 }
 
@@ -400,7 +413,31 @@ pub fn plan_run(
         }
         Profile::Flight => {
             let problem = world.flight_problem(cfg);
-            let run = run_fn(opt.as_mut(), &problem, budget, &mut rng, observer);
+            let restarts = cfg.planner.restarts() as u64;
+            let mut run = run_fn(
+                opt.as_mut(),
+                &problem,
+                budget / restarts,
+                &mut rng,
+                observer,
+            );
+            for r in 1..restarts {
+                // Each further run starts from its own stream of the seed.
+                let mut rng = optim::rng(seed ^ r.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                let mut opt = optimizer(algo, cfg);
+                let share = budget / restarts
+                    + if r + 1 == restarts {
+                        budget % restarts
+                    } else {
+                        0
+                    };
+                let done = run.evals;
+                let mut report = |t: usize, evals: u64, best: f64| {
+                    observer.observe(t, done + evals, best.min(run.best))
+                };
+                let more = run_fn(opt.as_mut(), &problem, share, &mut rng, &mut report);
+                run = merge_runs(run, more);
+            }
             let polished = optim::polish::nelder_mead(
                 &problem,
                 &run.best_x,
@@ -415,7 +452,8 @@ pub fn plan_run(
                 &mut poly,
                 &world.terrain,
                 world.terrain.obstacles(),
-                p.h_safe + p.buffer,
+                p.h_safe,
+                p.buffer,
                 cfg.map.z_max,
             );
             let n = poly.len();
@@ -428,6 +466,30 @@ pub fn plan_run(
                 lift: Some(lift),
             }
         }
+    }
+}
+
+/// Two runs as one: the better point, every evaluation, and the traces
+/// one after the other as best-so-far.
+fn merge_runs(a: RunResult, b: RunResult) -> RunResult {
+    let best_a = a.best;
+    let so_far = |v: &[f64]| -> Vec<f64> { v.iter().map(|f| f.min(best_a)).collect() };
+    let mut convergence = a.convergence;
+    convergence.extend(so_far(&b.convergence));
+    let mut trace = a.trace;
+    trace.extend(so_far(&b.trace));
+    let (best, best_x) = if b.best < a.best {
+        (b.best, b.best_x)
+    } else {
+        (a.best, a.best_x)
+    };
+    RunResult {
+        best_x,
+        best,
+        evals: a.evals + b.evals,
+        iterations: a.iterations + b.iterations,
+        convergence,
+        trace,
     }
 }
 

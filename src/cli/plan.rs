@@ -29,6 +29,10 @@ pub struct Args {
     /// Optimizer seed (default: the mission's planner.seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Evaluation budget of the optimizer (default: the mission's
+    /// planner.budget, else the profile's: flight 20 000, paper N x T).
+    #[arg(long)]
+    pub budget: Option<u64>,
     /// Terrain seed (default: the mission's terrain.seed).
     #[arg(long)]
     pub terrain_seed: Option<u64>,

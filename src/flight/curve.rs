@@ -113,15 +113,24 @@ pub fn chord_over_top(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, [f
 }
 
 /// The clearance a curve of length `length` must keep at arc position `s`
-/// (metres): `h_safe`, except near an endpoint that sits lower. Within
-/// `h_safe` metres of arc of such an endpoint the curve must keep the
-/// endpoint's own clearance; beyond that the requirement ramps up by one
-/// metre per metre of arc to `h_safe`. (`start_clear` and `goal_clear` are
-/// the endpoints' own heights above the terrain and obstacles.)
+/// (metres): `h_safe + buffer`, except near an endpoint that sits lower.
+/// Within `h_safe` metres of arc of such an endpoint the curve must keep
+/// the endpoint's own clearance (plus up to `buffer`, gained one metre
+/// per metre from the endpoint); beyond that the requirement ramps up by
+/// one metre per metre of arc to `h_safe + buffer`. `start_clear` and
+/// `goal_clear` are the endpoints' own heights above terrain and
+/// obstacles. The verdicts use `buffer = 0`.
 #[inline]
-pub fn required(s: f64, length: f64, h_safe: f64, start_clear: f64, goal_clear: f64) -> f64 {
-    let near = |own: f64, d: f64| own.max(0.0) + (d - h_safe).max(0.0);
-    h_safe
+pub fn required(
+    s: f64,
+    length: f64,
+    h_safe: f64,
+    buffer: f64,
+    start_clear: f64,
+    goal_clear: f64,
+) -> f64 {
+    let near = |own: f64, d: f64| own.max(0.0) + d.clamp(0.0, buffer) + (d - h_safe).max(0.0);
+    (h_safe + buffer)
         .min(near(start_clear, s))
         .min(near(goal_clear, length - s))
 }
@@ -183,18 +192,18 @@ pub fn judge(
     };
     let note = |clear: f64, at: [f64; 3], s: f64, v: &mut CurveVerdict| {
         // NaN never passes.
-        if !(clear >= 0.0) {
+        if clear.is_nan() || clear < 0.0 {
             v.collision_free = false;
         }
-        let need = required(s, length, h_safe, start_clear, goal_clear);
+        let need = required(s, length, h_safe, 0.0, start_clear, goal_clear);
         let short = need - clear;
-        if !(short <= 1e-9) {
+        if short.is_nan() || short > 1e-9 {
             v.margin_ok = false;
             v.worst_shortfall_m =
                 v.worst_shortfall_m
                     .max(if short.is_nan() { f64::INFINITY } else { short });
         }
-        if !(clear >= v.min_clearance_m) {
+        if clear.is_nan() || clear < v.min_clearance_m {
             v.min_clearance_m = clear;
             v.min_clearance_at = at;
         }

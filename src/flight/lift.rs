@@ -47,14 +47,16 @@ pub struct Lift {
 }
 
 /// Raise the free control points of `poly` (all but the first and last)
-/// until the curve keeps `target` metres above `surface` and above the top
-/// of every cylinder it passes over, ramped near the endpoints as
-/// [`curve::required`] does, without raising any point above `z_max`.
+/// until the curve keeps `h_safe + buffer` metres above `surface` and
+/// above the top of every cylinder it passes over, ramped near the
+/// endpoints as [`curve::required`] does, without raising any point above
+/// `z_max`.
 pub fn lift(
     poly: &mut [[f64; 3]],
     surface: &dyn Surface,
     cylinders: &[Cylinder],
-    target: f64,
+    h_safe: f64,
+    buffer: f64,
     z_max: f64,
 ) -> Lift {
     let n = poly.len();
@@ -110,7 +112,7 @@ pub fn lift(
                     }
                 }
                 last = p;
-                let need = curve::required(arc, length, target, start_clear, goal_clear);
+                let need = curve::required(arc, length, h_safe, buffer, start_clear, goal_clear);
                 let short = need - (p[2] - top);
                 if short > 0.0 && w.is_none_or(|(ws, _)| short > ws) {
                     w = Some((short, t));
@@ -185,7 +187,7 @@ mod tests {
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
         let before = poly.clone();
-        let l = lift(&mut poly, &Hill, &[], 10.0, 100.0);
+        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 100.0);
         assert!(l.cleared, "{l:?}");
         let v = curve::judge(&poly, &Hill, &[], 10.0, 0.05);
         assert!(v.margin_ok, "{v:?}");
@@ -217,7 +219,7 @@ mod tests {
         let mut poly: Vec<[f64; 3]> = (0..8)
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
-        let l = lift(&mut poly, &Flat, &[c], 10.0, 100.0);
+        let l = lift(&mut poly, &Flat, &[c], 10.0, 0.0, 100.0);
         assert!(l.cleared);
         let v = curve::judge(&poly, &Flat, &[c], 10.0, 0.05);
         assert!(v.margin_ok && v.collision_free, "{v:?}");
@@ -228,7 +230,7 @@ mod tests {
         let mut poly: Vec<[f64; 3]> = (0..8)
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
-        let l = lift(&mut poly, &Hill, &[], 10.0, 30.0);
+        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 30.0);
         assert!(!l.cleared);
         assert!(poly.iter().all(|p| p[2] <= 30.0));
     }

@@ -20,6 +20,10 @@
 //!   of unit direction between chords over the arc they span, 1/m;
 //! - O: integral of (1 + squared distance outside the map), m^3.
 //!
+//! S also holds, for every chord steeper than the vehicle climbs or
+//! descends, the square of the height it rises or falls beyond that slope
+//! (m^2), so the curve stays within the climb limits.
+//!
 //! Each penalty is weighted by the length of curve it covers, so no
 //! distribution of samples can dilute it.
 
@@ -70,6 +74,10 @@ pub struct FlightParams {
     pub spacing: f64,
     /// Map extent [x, y], metres.
     pub size: [f64; 2],
+    /// Steepest climb the vehicle flies, as dz / horizontal distance.
+    pub max_climb_slope: f64,
+    /// Steepest descent the vehicle flies, as -dz / horizontal distance.
+    pub max_descent_slope: f64,
 }
 
 /// The terms of the flight objective for one candidate.
@@ -206,7 +214,7 @@ impl<S: Surface> FlightProblem<S> {
             samples: m,
             ..Default::default()
         };
-        if !(length < bound) {
+        if length.is_nan() || length >= bound {
             return t;
         }
 
@@ -222,7 +230,14 @@ impl<S: Surface> FlightProblem<S> {
         for k in 1..m - 1 {
             s += seg[k - 1];
             let ds = 0.5 * (seg[k - 1] + seg[k]);
-            let need = curve::required(s, length, target, start_clear, goal_clear);
+            let need = curve::required(
+                s,
+                length,
+                self.params.h_safe,
+                self.params.buffer,
+                start_clear,
+                goal_clear,
+            );
             let short = (need - (zs[k] - ground[k])).max(0.0);
             safety += ds * short * short;
             let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
@@ -230,6 +245,14 @@ impl<S: Surface> FlightProblem<S> {
             if ox > 0.0 || oy > 0.0 {
                 outside += ds * (1.0 + ox * ox + oy * oy);
             }
+        }
+        // Climb and descent limits, per chord.
+        let (up, down) = (self.params.max_climb_slope, self.params.max_descent_slope);
+        for k in 0..m - 1 {
+            let dz = zs[k + 1] - zs[k];
+            let dh = ((xs[k + 1] - xs[k]).powi(2) + (ys[k + 1] - ys[k]).powi(2)).sqrt();
+            let excess = (dz - up * dh).max(-dz - down * dh).max(0.0);
+            safety += excess * excess;
         }
         // Cylinders, on the chords of each run whose box reaches them and
         // whose lowest sample is below their top plus the target.
@@ -273,7 +296,7 @@ impl<S: Surface> FlightProblem<S> {
         t.safety = safety;
         t.outside = outside;
         t.total = length + W_SAFE * safety + W_OUT * outside;
-        if !(t.total < bound) {
+        if t.total.is_nan() || t.total >= bound {
             return t;
         }
 
@@ -352,6 +375,8 @@ mod tests {
             buffer: 0.5,
             spacing: 1.0,
             size: [100.0; 2],
+            max_climb_slope: 1.7,
+            max_descent_slope: 1.7,
         };
         FlightProblem::new(Flat, cyl, enc, params)
     }

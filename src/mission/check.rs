@@ -28,8 +28,11 @@ use super::raw::{Firmware, RawMission};
 use crate::terrain::{Cylinder, Surface};
 use std::fmt;
 
-/// Longest distance between clearance samples along a leg, metres.
-pub const SAMPLE_STEP_M: f64 = 1.0;
+/// Longest distance between terrain clearance samples along a leg, metres:
+/// half the paper map's grid step, so a leg cannot pass between two
+/// samples over a ridge the grid resolves. Obstacle cylinders are judged
+/// exactly on each leg, not at samples (see [`leg_over_cylinders`]).
+pub const SAMPLE_STEP_M: f64 = 0.25;
 /// Slack on every comparison (metres, degrees, m/s): what mission files
 /// keep of a position is about a millimetre, so a mission repaired to its
 /// limits still passes after a round trip through a file.
@@ -319,6 +322,51 @@ pub(crate) fn ceiling(world: &World<'_>, x: f64, y: f64) -> (f64, bool) {
     }
 }
 
+/// Where the straight leg a-b passes over or through each cylinder's disc:
+/// the lowest point of the leg inside the disc (the leg's height is linear,
+/// so it is where the leg enters or leaves it) and its height above the
+/// cylinder's top, metres. Exact: no cylinder edge can fall between samples.
+pub(crate) fn leg_over_cylinders(
+    world: &World<'_>,
+    a: MapPoint,
+    b: MapPoint,
+) -> Vec<(f64, MapPoint)> {
+    let (pa, pb) = ([a.x, a.y, a.z], [b.x, b.y, b.z]);
+    world
+        .obstacles
+        .iter()
+        .filter_map(|o| crate::flight::curve::chord_over_top(pa, pb, o))
+        .map(|(c, p)| {
+            (
+                c,
+                MapPoint {
+                    x: p[0],
+                    y: p[1],
+                    z: p[2],
+                },
+            )
+        })
+        .collect()
+}
+
+/// The parameters t in [0, 1] at which the leg a-b enters and leaves each
+/// cylinder's disc, with the cylinder's top, metres.
+pub(crate) fn leg_cylinder_crossings(
+    world: &World<'_>,
+    a: MapPoint,
+    b: MapPoint,
+) -> Vec<(f64, f64)> {
+    let (pa, pb) = ([a.x, a.y, a.z], [b.x, b.y, b.z]);
+    let mut out = Vec::new();
+    for o in world.obstacles {
+        if let Some((t0, t1)) = crate::flight::curve::chord_inside(pa, pb, o) {
+            out.push((t0, o.height));
+            out.push((t1, o.height));
+        }
+    }
+    out
+}
+
 /// Clearance of a point: height above the obstacle surface, metres.
 pub(crate) fn clearance(world: &World<'_>, p: MapPoint) -> f64 {
     p.z - ceiling(world, p.x, p.y).0
@@ -503,6 +551,16 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
             }
             if worst.is_none_or(|(wc, _, _)| c < wc) {
                 worst = Some((c, p, is_obstacle));
+            }
+        }
+        for (c, p) in leg_over_cylinders(world, a.at, b.at) {
+            samples += 1;
+            if c < min_clear {
+                min_clear = c;
+                min_item = b.item;
+            }
+            if worst.is_none_or(|(wc, _, _)| c < wc) {
+                worst = Some((c, p, true));
             }
         }
         if let Some((c, p, is_obstacle)) = worst {
@@ -729,6 +787,54 @@ mod tests {
         assert_eq!(v.len(), 1);
         assert_eq!(v[0].item, 3);
         assert!((v[0].measured - 2.0).abs() < 1e-9 && v[0].limit == 5.0);
+    }
+
+    #[test]
+    fn a_leg_clipping_a_cylinder_edge_is_caught_exactly() {
+        // The leg at y = 10 passes 0.02 m inside the edge of a cylinder
+        // centred 2.98 m off it, inside for only 0.69 m of its length:
+        // samples a quarter metre apart can straddle that, the exact test
+        // cannot.
+        let obstacles = [Cylinder {
+            x: 30.13,
+            y: 12.98,
+            radius: 3.0,
+            height: 30.0,
+        }];
+        let w = World {
+            surface: &Hill,
+            obstacles: &obstacles,
+            map_size: [100.0, 100.0],
+        };
+        let m = mission(&[[10.0, 10.0, 25.0], [50.0, 10.0, 25.0]]);
+        let mut rules = rules();
+        rules.vehicle.max_climb_angle_deg = 90.0;
+        rules.vehicle.max_climb_rate = 100.0;
+        let r = check(&m, &w, &rules);
+        assert!(
+            r.violations
+                .iter()
+                .any(|v| v.rule == Rule::ObstacleClearance && v.measured < -4.9),
+            "{:#?}",
+            r.violations
+        );
+        // 0.02 m outside the edge: no obstacle violation.
+        let obstacles = [Cylinder {
+            y: 13.02,
+            ..obstacles[0]
+        }];
+        let w = World {
+            obstacles: &obstacles,
+            ..w
+        };
+        let r = check(&m, &w, &rules);
+        assert!(
+            r.violations
+                .iter()
+                .all(|v| v.rule != Rule::ObstacleClearance),
+            "{:#?}",
+            r.violations
+        );
     }
 
     #[test]

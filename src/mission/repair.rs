@@ -23,7 +23,8 @@
 //! exactly over those candidate lines.
 
 use super::check::{
-    ceiling, flight_points, leg_intervals, leg_margin, FlightPoint, World, SAMPLE_STEP_M,
+    ceiling, flight_points, leg_cylinder_crossings, leg_intervals, leg_margin, FlightPoint, World,
+    SAMPLE_STEP_M,
 };
 use super::limits::VehicleConfig;
 use super::model::{Item, Mission};
@@ -202,6 +203,16 @@ pub fn repair(
                     let p = a.lerp(b, t);
                     (t, ceiling(world, p.x, p.y).0)
                 })
+                // Where the leg enters and leaves a cylinder's disc, its
+                // top: the check judges cylinders there exactly.
+                .chain(
+                    leg_cylinder_crossings(world, a, b)
+                        .into_iter()
+                        .map(|(t, top)| {
+                            let p = a.lerp(b, t);
+                            (t, top.max(ceiling(world, p.x, p.y).0))
+                        }),
+                )
                 .collect()
         })
         .collect();

@@ -110,6 +110,52 @@ impl Grid {
     pub fn max(&self) -> f64 {
         self.max
     }
+
+    /// The height of node (i, j).
+    fn node(&self, i: usize, j: usize) -> f64 {
+        let ny = self.pairs.len() / self.row;
+        if j < ny {
+            self.pairs[j * self.row + i][0]
+        } else {
+            self.pairs[(ny - 1) * self.row + i][1]
+        }
+    }
+
+    /// This grid (over a map of `size` at `step`, as it was built) with
+    /// every node raised to the highest node within `radius` metres plus
+    /// one node along each axis: at any point, at least as high as this
+    /// grid anywhere within `radius` horizontally of it (a point's cell
+    /// corners and those of any point within `radius` are all within that
+    /// many nodes of each other). A path that keeps a clearance over it
+    /// keeps that clearance over this grid along any track within `radius`
+    /// of its own.
+    pub fn dilated(&self, size: [f64; 2], step: f64, radius: f64) -> Grid {
+        let [nx, ny] = dims(size, step);
+        let k = if radius > 0.0 && radius.is_finite() {
+            (radius / step).ceil() as usize + 1
+        } else {
+            0
+        };
+        // Separable: the maximum over rows, then over columns.
+        let mut along = vec![0.0; (nx + 1) * (ny + 1)];
+        for j in 0..=ny {
+            for i in 0..=nx {
+                let (lo, hi) = (i.saturating_sub(k), (i + k).min(nx));
+                along[j * (nx + 1) + i] =
+                    (lo..=hi).map(|q| self.node(q, j)).fold(f64::MIN, f64::max);
+            }
+        }
+        let mut z = vec![0.0; (nx + 1) * (ny + 1)];
+        for j in 0..=ny {
+            let (lo, hi) = (j.saturating_sub(k), (j + k).min(ny));
+            for i in 0..=nx {
+                z[j * (nx + 1) + i] = (lo..=hi)
+                    .map(|q| along[q * (nx + 1) + i])
+                    .fold(f64::MIN, f64::max);
+            }
+        }
+        Grid::from_nodes(size, step, &z)
+    }
 }
 
 impl Grid {
@@ -187,6 +233,42 @@ fn floor(g: f64) -> f64 {
         nearest - 1.0
     } else {
         nearest
+    }
+}
+
+#[cfg(test)]
+mod dilation_tests {
+    use super::*;
+
+    #[test]
+    fn dilation_covers_every_point_within_the_radius() {
+        let size = [20.0, 10.0];
+        let hill =
+            |x: f64, y: f64| 10.0 * (-((x - 8.0) / 2.0).powi(2) - ((y - 5.0) / 1.5).powi(2)).exp();
+        struct F<G>(G);
+        impl<G: Fn(f64, f64) -> f64> Surface for F<G> {
+            fn height(&self, x: f64, y: f64) -> f64 {
+                (self.0)(x, y)
+            }
+        }
+        let g = Grid::sample(&F(hill), size, 0.5);
+        let r = 0.6;
+        let d = g.dilated(size, 0.5, r);
+        for i in 0..80 {
+            for j in 0..40 {
+                let (x, y) = (i as f64 * 0.25 + 0.07, j as f64 * 0.25 + 0.11);
+                for a in 0..16 {
+                    let t = a as f64 * std::f64::consts::PI / 8.0;
+                    let (qx, qy) = (x + r * t.cos(), y + r * t.sin());
+                    if !(0.0..=20.0).contains(&qx) || !(0.0..=10.0).contains(&qy) {
+                        continue;
+                    }
+                    assert!(d.height(x, y) >= g.height(qx, qy) - 1e-12, "at ({x}, {y})");
+                }
+            }
+        }
+        assert_eq!(g.dilated(size, 0.5, 0.0), g);
+        assert!(d.max() == g.max());
     }
 }
 

@@ -21,3 +21,15 @@ pub trait Surface {
         }
     }
 }
+
+impl<S: Surface + ?Sized> Surface for &S {
+    #[inline(always)]
+    fn height(&self, x: f64, y: f64) -> f64 {
+        (**self).height(x, y)
+    }
+
+    #[inline(always)]
+    fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
+        (**self).heights(xs, ys, out)
+    }
+}
