@@ -253,3 +253,35 @@ fn bundled_missions_plan() {
         );
     }
 }
+
+/// A mission whose ceiling leaves no room for the margin over its hills is
+/// refused (exit 1) with a message saying why, and writes nothing.
+#[test]
+fn a_mission_that_cannot_keep_the_margin_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/valley-1km.toml"),
+    )
+    .unwrap()
+    .replace("z_max = 500.0", "z_max = 70.0");
+    let mission = dir.path().join("low.toml");
+    std::fs::write(&mission, text).unwrap();
+    let out = dhole(
+        &[
+            "plan",
+            mission.to_str().unwrap(),
+            "--quiet",
+            "--no-render",
+            "--budget",
+            "2000",
+            "--out",
+            "out",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no path keeps h_safe = 30 m"), "{err}");
+    assert!(err.contains("map.z_max"), "{err}");
+    assert!(!dir.path().join("out").exists());
+}

@@ -85,6 +85,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     bar.finish_and_clear();
 
     let mut record = plan::record(&world, &cfg, algo.name(), seed, &planned, runtime);
+    if profile == Profile::Flight && !record.metrics.margin_ok {
+        // Nothing is written: a mission that cannot keep the margin is not
+        // one to fly. The paper profile keeps its soft verdicts (it
+        // reproduces a study, and says so in plan.json).
+        let m = &record.metrics;
+        eprintln!(
+            "error: {}: no path keeps h_safe = {} m along the whole curve within the altitude bounds \
+             [{}, {}] m (best found: least clearance {:.2} m, collision free: {}); \
+             raise map.z_max or lower planner.h_safe, or see the curve with --profile paper",
+            args.mission.display(),
+            cfg.planner.h_safe,
+            cfg.map.z_min,
+            cfg.map.z_max,
+            m.min_clearance_m,
+            m.collision_free,
+        );
+        return Ok(ExitCode::from(1));
+    }
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
     let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
