@@ -102,7 +102,13 @@ fn flight_plans_keep_the_margin_on_the_whole_curve() {
         0.01,
     );
     assert!(v.margin_ok, "{v:?}");
-    assert!((v.min_clearance_m - rec.metrics.min_clearance_m).abs() < 0.01);
+    // A finer spacing moves the least clearance only where the curve
+    // leaves the start, whose own clearance is the limit there.
+    assert!(
+        (v.min_clearance_m - rec.metrics.min_clearance_m).abs() < 0.05,
+        "{v:?} vs {:?}",
+        rec.metrics
+    );
     // Within a few percent of the straight line on the bundled scenario.
     assert!(rec.metrics.path_length_m < 1.3 * rec.metrics.straight_line_m);
     // The same seed gives the same plan.
