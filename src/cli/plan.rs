@@ -57,6 +57,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(s) = args.terrain_seed {
         cfg.terrain.seed = s;
     }
+    if let Some(b) = args.budget {
+        if !(1..=config::MAX_BUDGET).contains(&b) {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--budget must be in 1..={}, got {b}",
+                config::MAX_BUDGET
+            )));
+        }
+        cfg.planner.budget = b;
+    }
     let profile = args
         .profile
         .or(cfg.planner.profile)

@@ -22,6 +22,24 @@ pub const PAPER_LENGTH_PCT: f64 = 10.58;
 /// Mean curvature reduction claimed by the paper, percent.
 pub const PAPER_CURVATURE_PCT: f64 = 45.28;
 
+/// The mission `dhole plan` would write for `plan`, recorded in it (its
+/// check, lift and turn-backs), when the mission file gives a home.
+fn attach_mission(cfg: &MissionConfig, plan: &mut PlanFile) {
+    let Some(h) = cfg.home else { return };
+    let home = crate::mission::raw::RawHome {
+        lat: h.lat,
+        lon: h.lon,
+        alt_amsl: h.alt_amsl,
+    };
+    let v = &cfg.vehicle;
+    if let Ok(m) = crate::mission::pipeline::plan_mission(plan, home, v, v.firmware, v.alt_ref) {
+        m.record_in(plan, v);
+    }
+}
+
+/// Most lift a mission may need and still count as clean, metres.
+pub const CLEAN_LIFT_M: f64 = 1.0;
+
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct CompareSpec {
@@ -78,6 +96,12 @@ pub struct AlgorithmSummary {
     pub collision_free_rate: f64,
     /// Share of runs whose path keeps the h_safe margin, in [0, 1].
     pub margin_ok_rate: f64,
+    /// Median of path length / straight-line distance.
+    pub median_length_ratio: f64,
+    /// Share of runs whose mission needed at most [`CLEAN_LIFT_M`] of lift
+    /// and no cut turn-back, in [0, 1] (absent without a home to build
+    /// missions from).
+    pub clean_mission_rate: Option<f64>,
     /// Mean optimizer wall-clock time per run, seconds.
     pub mean_runtime_s: f64,
     /// Mean evaluations per run.
@@ -214,9 +238,11 @@ pub fn compare(
                 let r =
                     plan::plan_run(world, c, spec.profile, algo, seed, false, &mut |_, _, _| {});
                 let runtime = started.elapsed().as_secs_f64();
+                let mut plan = plan::record(world, c, algo.name(), seed, &r, runtime);
+                attach_mission(c, &mut plan);
                 let rec = RunRecord {
                     checkpoints: sample_trace(&r.run.trace, &at),
-                    plan: plan::record(world, c, algo.name(), seed, &r, runtime),
+                    plan,
                 };
                 done(&rec);
                 rec
@@ -285,6 +311,20 @@ fn summarize(
                     f64::from(u8::from(p.metrics.collision_free))
                 }),
                 margin_ok_rate: mean_of(&rs, &|p| f64::from(u8::from(p.metrics.margin_ok))),
+                median_length_ratio: stats::Summary::of(
+                    &rs.iter()
+                        .map(|r| r.plan.metrics.path_length_m / r.plan.metrics.straight_line_m)
+                        .collect::<Vec<_>>(),
+                )
+                .median,
+                clean_mission_rate: rs.iter().all(|r| r.plan.mission_check.is_some()).then(|| {
+                    mean_of(&rs, &|p| {
+                        let c = p.mission_check.as_ref().expect("checked above");
+                        f64::from(u8::from(
+                            c.max_lift_m <= CLEAN_LIFT_M && c.turnbacks_cut == 0,
+                        ))
+                    })
+                }),
                 mean_runtime_s: mean_of(&rs, &|p| p.runtime_s),
                 mean_evaluations: mean_of(&rs, &|p| p.evaluations as f64),
                 vs_idoa: match &idoa_fit {

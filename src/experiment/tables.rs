@@ -14,7 +14,8 @@ use std::fmt::Write as _;
 /// Header of results.csv.
 pub const RESULTS_HEADER: &str = "algorithm,terrain_seed,seed,evaluations,fitness_total,\
 fitness_length,fitness_safety,fitness_smoothness,fitness_loop_penalty,path_length_m,\
-mean_curvature,min_clearance_m,collision_free,margin_ok,runtime_s";
+mean_curvature,min_clearance_m,collision_free,margin_ok,runtime_s,straight_line_m,\
+mission_passed,mission_max_lift_m,turnbacks_cut";
 
 /// Header of every convergence CSV.
 pub const CONVERGENCE_HEADER: &str = "algorithm,evaluations,mean_best,std_best,min_best,max_best";
@@ -27,10 +28,11 @@ pub fn results_csv(runs: &[RunRecord]) -> String {
     for r in runs {
         let p = &r.plan;
         let (f, m) = (&p.fitness, &p.metrics);
+        let mc = p.mission_check.as_ref();
         // Writing into a String cannot fail.
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.algorithm,
             p.terrain_seed,
             p.seed,
@@ -45,7 +47,11 @@ pub fn results_csv(runs: &[RunRecord]) -> String {
             m.min_clearance_m,
             m.collision_free,
             m.margin_ok,
-            p.runtime_s
+            p.runtime_s,
+            m.straight_line_m,
+            mc.map_or(String::new(), |c| c.passed.to_string()),
+            mc.map_or(String::new(), |c| c.max_lift_m.to_string()),
+            mc.map_or(String::new(), |c| c.turnbacks_cut.to_string()),
         );
     }
     s
@@ -124,14 +130,15 @@ pub fn summary_md(s: &CompareSummary) -> String {
     );
     o.push_str(
         "| algorithm | runs | best | mean | std | median | worst | mean length (m) | \
-         mean curvature (1/m) | collision free | margin ok | mean runtime (s) | p vs IDOA |\n",
+         mean curvature (1/m) | collision free | margin ok | median length / straight line | \
+         clean missions | mean runtime (s) | p vs IDOA |\n",
     );
-    o.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    o.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for a in &s.algorithms {
         let f = &a.fitness;
         let _ = writeln!(
             o,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             a.algorithm,
             a.runs,
             num(f.best, 3),
@@ -143,12 +150,18 @@ pub fn summary_md(s: &CompareSummary) -> String {
             num(a.mean_curvature, 4),
             pct(100.0 * a.collision_free_rate),
             pct(100.0 * a.margin_ok_rate),
+            num(a.median_length_ratio, 4),
+            a.clean_mission_rate
+                .map_or("-".to_string(), |r| pct(100.0 * r)),
             num(a.mean_runtime_s, 3),
             a.vs_idoa.map_or("-".to_string(), |t| sci(t.p)),
         );
     }
     o.push_str(
-        "\nFitness is F of Eq. 2 (lower is better). p vs IDOA: two-sided Wilcoxon rank-sum \
+        "\nFitness is F of Eq. 2 under the paper profile and the flight objective under the \
+         flight profile (lower is better). Collision free and margin ok are judged on the whole \
+         curve. Clean missions: the mission made from the plan needed at most 1 m of lift and \
+         no cut turn-back. p vs IDOA: two-sided Wilcoxon rank-sum \
          test of the fitness against IDOA's (normal approximation with tie and continuity \
          corrections).\n",
     );
