@@ -9,7 +9,7 @@ use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session};
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::mock_runner::{serve, MockServer, ServeOptions};
-use dhole::link::signing::SigningKey;
+use dhole::link::signing::{Signer, SignerState, SigningKey};
 use dhole::link::upload::{ProtocolError, Timing};
 use dhole::link::verify::compare;
 use dhole::link::wire::encode;
@@ -19,7 +19,7 @@ use link_common::mission;
 use mavlink::dialects::ardupilotmega::{
     MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA,
 };
-use mavlink::{MavHeader, SigningData};
+use mavlink::MavHeader;
 use std::future::Future;
 use std::time::Duration;
 
@@ -39,7 +39,7 @@ async fn mock(listen: &str, p: Personality, signing: Option<SigningKey>) -> Mock
         ServeOptions {
             require_signing: signing.is_some(),
             signing,
-            on_store: None,
+            ..Default::default()
         },
     )
     .await
@@ -179,7 +179,7 @@ async fn a_replayed_signed_frame_is_rejected() {
         };
         let sock = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
         // A legitimately signed MISSION_CLEAR_ALL, recorded by an attacker.
-        let signer = SigningData::from_config(SigningKey(KEY).config(0));
+        let signer = Signer::new(&SigningKey(KEY), 0, false, SignerState::default());
         let clear = MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
             target_system: 1,
             target_component: 1,
@@ -216,6 +216,144 @@ async fn a_replayed_signed_frame_is_rejected() {
             "a fresh signed clear is obeyed"
         );
         drop(s);
+    })
+    .await;
+}
+
+/// A signed MISSION_CLEAR_ALL from our GCS's stream (link 0, 255/190),
+/// stamped `ahead_10us` past the clock.
+fn signed_clear(ahead_10us: u64) -> Vec<u8> {
+    let state = SignerState {
+        own: dhole::link::signing::clock_10us() + ahead_10us,
+        ..Default::default()
+    };
+    let signer = Signer::new(&SigningKey(KEY), 0, false, state);
+    let clear = MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    });
+    let header = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    encode(header, &clear, Some(&signer)).unwrap()
+}
+
+#[tokio::test]
+async fn a_frame_from_the_future_neither_acts_nor_locks_the_link() {
+    within(async {
+        let server = mock(
+            "udpin:127.0.0.1:0",
+            Personality::ArduPilot,
+            Some(SigningKey(KEY)),
+        )
+        .await;
+        let Address::UdpIn(vehicle) = server.address().clone() else {
+            panic!()
+        };
+        let mut c = config(&server);
+        c.signing = Some(SigningKey(KEY));
+        let m = mission(Firmware::ArduPilot, 3);
+        Session::open(&c)
+            .await
+            .expect("vehicle")
+            .upload(&m, &mut |_| {})
+            .await
+            .expect("signed upload");
+        // A correctly signed frame stamped a year ahead, on our stream.
+        let year = 365 * 24 * 3600 * 100_000;
+        let sock = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        sock.send_to(&signed_clear(year), vehicle.as_str())
+            .await
+            .unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        assert!(
+            compare(&m, &server.mission()).is_empty(),
+            "a frame from the future is not obeyed"
+        );
+        // The next upload, with timestamps from our clock, still works.
+        let m2 = mission(Firmware::ArduPilot, 5);
+        Session::open(&c)
+            .await
+            .expect("vehicle after the future frame")
+            .upload(&m2, &mut |_| {})
+            .await
+            .expect("upload after the future frame");
+        assert!(compare(&m2, &server.mission()).is_empty());
+    })
+    .await;
+}
+
+#[tokio::test]
+async fn a_replay_to_a_restarted_mock_is_rejected() {
+    within(async {
+        let dir = tempfile::tempdir().unwrap();
+        let state_file = dir.path().join("vehicle.signing");
+        let start = |state: SignerState| {
+            let path = state_file.clone();
+            let addr: Address = "udpin:127.0.0.1:0".parse().unwrap();
+            async move {
+                serve(
+                    &addr,
+                    MockVehicle::new(MockConfig::new(Personality::Px4)),
+                    ServeOptions {
+                        require_signing: true,
+                        signing: Some(SigningKey(KEY)),
+                        signing_state: Some(state),
+                        on_signing_state: Some(Box::new(move |st: &SignerState| {
+                            st.save(&path).unwrap()
+                        })),
+                        ..Default::default()
+                    },
+                )
+                .await
+                .unwrap()
+            }
+        };
+        let first = start(SignerState::default()).await;
+        let Address::UdpIn(vehicle) = first.address().clone() else {
+            panic!()
+        };
+        let mut c = config(&first);
+        c.signing = Some(SigningKey(KEY));
+        let m = mission(Firmware::Px4, 3);
+        Session::open(&c)
+            .await
+            .expect("vehicle")
+            .upload(&m, &mut |_| {})
+            .await
+            .expect("signed upload");
+        // A signed clear the vehicle obeys; an attacker records it.
+        let recorded = signed_clear(0);
+        let sock = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        sock.send_to(&recorded, vehicle.as_str()).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        assert!(first.mission().items.is_empty(), "the clear was obeyed");
+        drop(first);
+        // Restarted from its state file, the vehicle gets a new mission...
+        let state = SignerState::load(&state_file).unwrap();
+        assert!(!state.streams.is_empty(), "the streams were persisted");
+        let second = start(state).await;
+        let Address::UdpIn(vehicle) = second.address().clone() else {
+            panic!()
+        };
+        let mut c = config(&second);
+        c.signing = Some(SigningKey(KEY));
+        Session::open(&c)
+            .await
+            .expect("vehicle after restart")
+            .upload(&m, &mut |_| {})
+            .await
+            .expect("signed upload after restart");
+        // ...and the recorded clear, replayed, changes nothing.
+        sock.send_to(&recorded, vehicle.as_str()).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        assert!(
+            compare(&m, &second.mission()).is_empty(),
+            "a replay after a restart must be refused"
+        );
     })
     .await;
 }

@@ -39,9 +39,13 @@ pub struct Args {
     /// `30D`, `shifted`).
     #[arg(long)]
     pub only: Option<String>,
-    /// Worker threads (0: one per core).
+    /// Worker threads (0: one per core; at most the core count unless
+    /// --force-jobs).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Allow --jobs above the core count (up to 256).
+    #[arg(long)]
+    pub force_jobs: bool,
     /// Output directory.
     #[arg(long, default_value = "out/benchfn")]
     pub out: PathBuf,
@@ -57,6 +61,16 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             "--runs and --iterations must be at least 1, --population at least 2".into(),
         ));
     }
+    super::limits::jobs(args.jobs, args.force_jobs)?;
+    let budget = (args.population as u64).saturating_mul(args.iterations as u64);
+    if budget > super::limits::MAX_BUDGET {
+        return Err(bad(format!(
+            "--population {} x --iterations {}: {budget} evaluations per run; at most {}",
+            args.population,
+            args.iterations,
+            super::limits::MAX_BUDGET
+        )));
+    }
     let mut spec = BenchSpec::paper(args.algos.clone());
     spec.runs = args.runs;
     spec.first_seed = args.seed;
@@ -71,6 +85,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             return Err(bad(format!("--only {only}: no function label contains it")));
         }
     }
+    super::limits::runs(args.runs, spec.functions.len() * spec.algorithms.len())?;
     let total = (spec.functions.len() * spec.algorithms.len() * spec.runs) as u64;
     let bar = if args.quiet {
         ProgressBar::hidden()

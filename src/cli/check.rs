@@ -11,12 +11,15 @@ use super::CliError;
 use anyhow::anyhow;
 use clap::Args as ClapArgs;
 use dhole::config;
+use dhole::frames::Geodetic;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
+use dhole::mission::model::MapPoint;
 use dhole::mission::model::Mission;
 use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
 use dhole::mission::raw::{RawHome, RawMission};
+use dhole::mission::validate::{validate_home, validate_home_on_terrain, validate_plan_record};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
 use dhole::plan::{PlanFile, World};
 use dhole::terrain::{Surface, Terrain};
@@ -45,16 +48,21 @@ struct Context {
 }
 
 /// Read a plan.json as the planner's record.
+/// Read a plan.json as the planner's record; a file that is not a valid
+/// plan (see [`validate_plan_record`]) is bad input.
 pub(super) fn read_plan_file(path: &Path) -> Result<PlanFile, CliError> {
     let text = read_bounded_text(path).map_err(CliError::bad_input)?;
-    serde_json::from_str(&text).map_err(|e| {
+    let plan: PlanFile = serde_json::from_str(&text).map_err(|e| {
         CliError::bad_input(anyhow!(
             "{}: line {}, column {}: {e}",
             path.display(),
             e.line(),
             e.column()
         ))
-    })
+    })?;
+    validate_plan_record(&plan)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
+    Ok(plan)
 }
 
 fn from_plan(plan: &PlanFile, source: String) -> Context {
@@ -149,8 +157,29 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             ctx.source
         ))
     })?;
+    validate_home(&home).map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
     let anchor = anchor_for(ctx.start, &ctx.terrain, home)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
+    // The file's own home is what its relative altitudes count from; it
+    // must stand on this terrain, or every clearance is off by the gap.
+    if let Some(h) = raw.home {
+        let at = anchor.to_map(Geodetic {
+            lat_deg: h.lat,
+            lon_deg: h.lon,
+            height_m: h.alt_amsl,
+        });
+        let ground = anchor.to_geodetic(MapPoint {
+            z: ctx.terrain.height(at.x, at.y),
+            ..at
+        });
+        validate_home_on_terrain(&h, ground.height_m).map_err(|e| {
+            CliError::bad_input(anyhow!(
+                "{}: {e} (terrain from {})",
+                args.file.display(),
+                ctx.source
+            ))
+        })?;
+    }
     let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
     let mission = Mission::from_raw(&raw, anchor, &ground)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.file.display())))?;

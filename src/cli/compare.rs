@@ -4,7 +4,7 @@
 
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::atomic::write_atomic;
+use dhole::atomic::{write_atomic, OutputSet};
 use dhole::config::{self, Algorithm};
 use dhole::experiment::compare::{self, CompareSpec};
 use dhole::experiment::tables;
@@ -35,9 +35,13 @@ pub struct Args {
     /// (default: the mission's terrain.seed).
     #[arg(long, value_parser = parse_seeds)]
     pub terrain_seeds: Option<SeedList>,
-    /// Worker threads (0: one per core).
+    /// Worker threads (0: one per core; at most the core count unless
+    /// --force-jobs).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Allow --jobs above the core count (up to 256).
+    #[arg(long)]
+    pub force_jobs: bool,
     /// Evaluation budget per run, overriding the mission's N * T (for quick
     /// checks; the paper's comparison uses the mission's budget).
     #[arg(long)]
@@ -91,13 +95,11 @@ pub fn parse_seeds(s: &str) -> Result<SeedList, String> {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut cfg = config::load(&args.mission).map_err(CliError::bad_input)?;
+    super::limits::jobs(args.jobs, args.force_jobs)?;
+    let per_seed = args.algos.len() * args.terrain_seeds.as_ref().map_or(1, |s| s.0.len());
+    super::limits::runs(args.runs, per_seed)?;
     if let Some(b) = args.budget {
-        if b == 0 {
-            return Err(CliError::bad_input(anyhow::anyhow!(
-                "--budget must be at least 1"
-            )));
-        }
-        cfg.planner.budget = b;
+        cfg.planner.budget = super::limits::budget(b)?;
     }
     if args.runs == 0 {
         return Err(CliError::bad_input(anyhow::anyhow!(
@@ -130,21 +132,27 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     bar.finish_and_clear();
 
     let out = &args.out;
-    write(
-        &out.join("results.csv"),
-        tables::results_csv(&outcome.runs).as_bytes(),
-    )?;
-    write(
-        &out.join("convergence.csv"),
-        tables::convergence_csv(&outcome.convergence).as_bytes(),
-    )?;
-    write(&out.join("summary.json"), &to_json(&outcome.summary)?)?;
+    // One output set: the old results or the new ones, never a mix; the
+    // old pictures go with the old set and are drawn anew below.
+    let mut set = OutputSet::new();
+    set.add(
+        out.join("results.csv"),
+        tables::results_csv(&outcome.runs).into_bytes(),
+    )
+    .add(
+        out.join("convergence.csv"),
+        tables::convergence_csv(&outcome.convergence).into_bytes(),
+    )
+    .add(out.join("summary.json"), to_json(&outcome.summary)?)
+    .remove(out.join("convergence.png"))
+    .remove(out.join("paths.png"));
     let md = tables::summary_md(&outcome.summary);
-    write(&out.join("summary.md"), md.as_bytes())?;
+    set.add(out.join("summary.md"), md.clone().into_bytes());
     for p in &outcome.best {
         let name = format!("{}.plan.json", p.algorithm);
-        write(&out.join("best").join(name), &to_json(p)?)?;
+        set.add(out.join("best").join(name), to_json(p)?);
     }
+    set.commit().map_err(CliError::bad_input)?;
     if !args.no_render {
         render_pictures(out)?;
     }

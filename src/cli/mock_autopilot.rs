@@ -8,7 +8,7 @@ use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
 use dhole::link::mock::{Faults, MockConfig, MockVehicle, Personality};
 use dhole::link::mock_runner::{serve, ServeOptions};
-use dhole::link::signing::SigningKey;
+use dhole::link::signing::{SignerState, SigningKey};
 use dhole::link::upload::{parse_result, result_name};
 use std::io::Write;
 use std::path::PathBuf;
@@ -55,6 +55,11 @@ pub struct Args {
     /// Lose the ACK that ends each accepted upload (the GCS must settle it otherwise).
     #[arg(long)]
     pub lose_final_ack: bool,
+    /// Store paramN of every NAV_WAYPOINT as VALUE instead of what was
+    /// sent (N in 1..=4, e.g. `2=50`), and still accept the upload: a
+    /// vehicle that only `dhole upload --verify` can catch.
+    #[arg(long, value_name = "N=VALUE")]
+    pub alter_param: Option<String>,
     /// Seed for the fault injection.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -68,6 +73,12 @@ pub struct Args {
     /// replayed messages are ignored whenever a key is given.
     #[arg(long, requires = "signing_key")]
     pub require_signing: bool,
+    /// File that keeps the signing timestamps across restarts, so a replay
+    /// of frames accepted before a restart is still refused (default, with
+    /// --store FILE: FILE.signing beside it; without either, nothing is
+    /// kept and a restart accepts replays up to a minute old).
+    #[arg(long, requires = "signing_key")]
+    pub signing_state: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -90,6 +101,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             })?;
             Some((seq, r))
         }
+    };
+    let alter_param = match &args.alter_param {
+        None => None,
+        Some(spec) => Some(parse_alter(spec).map_err(|reason| {
+            CliError::bad_input(anyhow::anyhow!("--alter-param {spec}: {reason}"))
+        })?),
     };
     if let Some(store) = &args.store {
         let ext = store.extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -120,6 +137,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         seed: args.seed,
         reject,
         lose_final_ack: args.lose_final_ack,
+        alter_param,
     };
     let on_store =
         args.store.clone().map(|path| {
@@ -130,6 +148,27 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 }
             }) as dhole::link::mock_runner::OnStore
         });
+    let state_path = match (&args.signing_key, &args.signing_state, &args.store) {
+        (None, _, _) => None,
+        (Some(_), Some(p), _) => Some(p.clone()),
+        (Some(_), None, Some(store)) => {
+            let mut name = store.file_name().unwrap_or_default().to_os_string();
+            name.push(".signing");
+            Some(store.with_file_name(name))
+        }
+        (Some(_), None, None) => None,
+    };
+    let signing_state = match &state_path {
+        Some(p) => Some(SignerState::load(p).map_err(CliError::bad_input)?),
+        None => None,
+    };
+    let on_signing_state = state_path.map(|path| {
+        Box::new(move |st: &SignerState| {
+            if let Err(e) = st.save(&path) {
+                eprintln!("error: --signing-state: {e}");
+            }
+        }) as dhole::link::mock_runner::OnSigningState
+    });
     let rt = super::upload::runtime()?;
     rt.block_on(async {
         let server = serve(
@@ -139,6 +178,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 signing,
                 require_signing: args.require_signing,
                 on_store,
+                signing_state,
+                on_signing_state,
             },
         )
         .await
@@ -151,4 +192,22 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         server.wait().await;
         Ok(ExitCode::SUCCESS)
     })
+}
+
+/// `N=VALUE` with N in 1..=4 as (0-based param index, value).
+fn parse_alter(spec: &str) -> Result<(usize, f32), String> {
+    let (n, v) = spec.split_once('=').ok_or("expected N=VALUE, e.g. 2=50")?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .ok()
+        .filter(|n| (1..=4).contains(n))
+        .ok_or("N must be 1, 2, 3 or 4")?;
+    let v: f32 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f32| v.is_finite())
+        .ok_or("VALUE must be a finite number")?;
+    Ok((n - 1, v))
 }

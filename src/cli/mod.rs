@@ -16,6 +16,7 @@ mod upload;
 // Experiments (issue 3).
 mod benchfn;
 mod compare;
+mod limits;
 mod render;
 
 /// Offline 3D path planning for quadrotor UAVs over hilly terrain, and the

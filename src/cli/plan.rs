@@ -2,7 +2,7 @@
 
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::atomic::write_all_atomic;
+use dhole::atomic::write_output_set;
 use dhole::config::{self, Algorithm};
 use dhole::plan::{self, PlanFile, World};
 use dhole::render::{self, View};
@@ -81,7 +81,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         files.extend(m.files.iter().map(|(p, b)| (p.as_path(), b.as_slice())));
     }
     files.push((&path, &json));
-    write_all_atomic(&files).map_err(CliError::bad_input)?;
+    // The old overview.png belongs to the old set: it goes with it.
+    write_output_set(&files, &[args.out.join("overview.png")]).map_err(CliError::bad_input)?;
     let picture = if args.no_render {
         None
     } else {

@@ -7,7 +7,7 @@
 
 use super::address::Address;
 use super::items::{from_wire, to_wire, ItemError};
-use super::signing::SigningKey;
+use super::signing::{Signer, SignerState, SigningKey};
 use super::upload::{
     Clear, Download, Downloaded, Endpoints, Event, ProtocolError, Timing, Transaction, Upload,
     Uploaded,
@@ -135,6 +135,7 @@ type Conn = mavlink::AsyncConnection<MavMessage>;
 struct Sender {
     v1: AtomicBool,
     sequence: AtomicU8,
+    signer: Option<Arc<Signer>>,
 }
 
 impl Sender {
@@ -154,6 +155,9 @@ impl Sender {
             conn.send_raw(&mavlink::MAVLinkMessageRaw::V1(raw))
                 .await
                 .map_err(|e| e.to_string())
+        } else if let Some(signer) = &self.signer {
+            let raw = mavlink::MAVLinkMessageRaw::V2(signer.sign(header, msg));
+            conn.send_raw(&raw).await.map_err(|e| e.to_string())
         } else {
             conn.send(&header, msg).await.map_err(|e| e.to_string())
         }
@@ -211,13 +215,17 @@ impl Session {
                 Ok(Ok(c)) => c,
             };
         conn.set_allow_recv_any_version(true);
-        if let Some(key) = &cfg.signing {
-            conn.setup_signing(Some(key.config(0)));
-        }
+        // Our own signer, not rust-mavlink's: it refuses frames stamped
+        // far in the future instead of adopting their timestamp.
+        let signer = cfg
+            .signing
+            .as_ref()
+            .map(|key| Arc::new(Signer::new(key, 0, false, SignerState::default())));
         let conn = Arc::new(conn);
         let out = Arc::new(Sender {
             v1: AtomicBool::new(false),
             sequence: AtomicU8::new(0),
+            signer: signer.clone(),
         });
         let header = MavHeader {
             system_id: u32::from(cfg.own_system),
@@ -241,6 +249,11 @@ impl Session {
             loop {
                 match rx_conn.recv_raw().await {
                     Ok(raw) => {
+                        if let Some(signer) = &signer {
+                            if signer.check(&raw).is_err() {
+                                continue;
+                            }
+                        }
                         let Ok(msg) = <MavMessage as mavlink::Message>::parse(
                             raw.version(),
                             raw.message_id(),

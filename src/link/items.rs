@@ -79,11 +79,7 @@ pub fn normalise_frame(frame: u8) -> u8 {
     }
 }
 
-/// Does this command carry a position in x/y/z? (NAV commands that fly to or
-/// act at a place, and DO_SET_HOME.) RTL, DO_CHANGE_SPEED and friends do not.
-pub fn has_position(command: u16) -> bool {
-    matches!(command, 16..=19 | 21 | 22 | 31 | 82 | 84 | 85 | 179)
-}
+pub use crate::mission::validate::has_position;
 
 fn check_position(index: usize, lat: f64, lon: f64) -> Result<(), ItemError> {
     for (field, value, limit) in [("lat", lat, 90.0), ("lon", lon, 180.0)] {

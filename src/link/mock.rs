@@ -108,6 +108,11 @@ pub struct MockConfig {
     /// ArduPilot then answers the GCS's repeated last item with ERROR, PX4
     /// repeats the ACK).
     pub lose_final_ack: bool,
+    /// Store `param[k]` (0-based k, 0..=3) of every NAV_WAYPOINT as this
+    /// value instead of what was sent, and accept the upload as if nothing
+    /// happened: a vehicle whose stored mission differs from the sent one,
+    /// which only a verify can catch.
+    pub alter_param: Option<(usize, f32)>,
 }
 
 impl MockConfig {
@@ -121,6 +126,7 @@ impl MockConfig {
             seed: 0,
             reject: None,
             lose_final_ack: false,
+            alter_param: None,
         }
     }
 }
@@ -703,6 +709,16 @@ impl MockVehicle {
         if self.cfg.personality == Personality::ArduPilot && has_position(item.command as u16) {
             // ArduPilot keeps altitudes as whole centimetres.
             item.z = (f64::from(item.z) * 100.0).round() as f32 / 100.0;
+        }
+        if let Some((k, v)) = self.cfg.alter_param {
+            if item.command == MavCmd::MAV_CMD_NAV_WAYPOINT {
+                match k {
+                    0 => item.param1 = v,
+                    1 => item.param2 = v,
+                    2 => item.param3 = v,
+                    _ => item.param4 = v,
+                }
+            }
         }
         let Some(r) = self.receiving.as_mut() else {
             return;

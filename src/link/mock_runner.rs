@@ -8,11 +8,11 @@
 
 use super::address::Address;
 use super::mock::{Dest, MockStats, MockVehicle, Outgoing, PeerId};
-use super::signing::SigningKey;
-use super::wire::{decode_datagram, encode};
+use super::signing::{Signer, SignerState, SigningKey};
+use super::wire::{accept, decode_datagram, encode};
 use super::MavMessage;
 use crate::mission::raw::RawMission;
-use mavlink::{AsyncMavConnection, AsyncMavlinkReader, MavHeader, SigningData};
+use mavlink::{AsyncMavConnection, AsyncMavlinkReader, MavHeader};
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::net::SocketAddr;
@@ -51,7 +51,15 @@ pub struct ServeOptions {
     pub require_signing: bool,
     /// Store hook (`--store FILE`).
     pub on_store: Option<OnStore>,
+    /// With `signing`: the persisted signing state to start from.
+    pub signing_state: Option<SignerState>,
+    /// With `signing`: called with the signing state whenever it changed
+    /// (at most every 50 ms), to persist it.
+    pub on_signing_state: Option<OnSigningState>,
 }
+
+/// Called with the signing state to persist.
+pub type OnSigningState = Box<dyn FnMut(&SignerState) + Send>;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum PeerKey {
@@ -119,7 +127,7 @@ fn spawn_tcp(
     id: u64,
     stream: TcpStream,
     inbound: mpsc::UnboundedSender<Inbound>,
-    signing: Option<Arc<SigningData>>,
+    signing: Option<Arc<Signer>>,
 ) {
     let (read, mut write) = stream.into_split();
     let (out_tx, mut out_rx) = mpsc::unbounded_channel::<Vec<u8>>();
@@ -136,11 +144,11 @@ fn spawn_tcp(
     tokio::spawn(async move {
         let mut reader = AsyncMavlinkReader::new(read);
         loop {
-            match reader
-                .read_any_message_signed::<MavMessage>(signing.as_deref())
-                .await
-            {
-                Ok((h, m)) => {
+            match reader.read_any_raw_message::<MavMessage>().await {
+                Ok(raw) => {
+                    let Some((h, m)) = accept(&raw, signing.as_deref()) else {
+                        continue;
+                    };
                     if inbound
                         .send(Inbound::Message(PeerKey::Tcp(id), h, Box::new(m)))
                         .is_err()
@@ -159,7 +167,7 @@ fn spawn_tcp(
 fn spawn_udp(
     socket: Arc<UdpSocket>,
     inbound: mpsc::UnboundedSender<Inbound>,
-    signing: Option<Arc<SigningData>>,
+    signing: Option<Arc<Signer>>,
 ) {
     tokio::spawn(async move {
         let mut buf = vec![0u8; 65_536];
@@ -182,11 +190,11 @@ fn spawn_udp(
 type Conn = mavlink::AsyncConnection<MavMessage>;
 
 /// Serial devices: rust-mavlink's connection (tokio-serial underneath), one
-/// peer. It signs and checks signatures itself.
+/// peer. Frames are checked by our [`Signer`], as on the other transports.
 async fn open_serial(
     address: &Address,
     inbound: mpsc::UnboundedSender<Inbound>,
-    signing: Option<mavlink::SigningConfig>,
+    signing: Option<Arc<Signer>>,
 ) -> Result<Arc<Conn>, MockError> {
     let mut conn = mavlink::connect_async::<MavMessage>(&address.to_string())
         .await
@@ -195,13 +203,15 @@ async fn open_serial(
             source,
         })?;
     conn.set_allow_recv_any_version(true);
-    conn.setup_signing(signing);
     let conn = Arc::new(conn);
     let rx = conn.clone();
     tokio::spawn(async move {
         loop {
-            match rx.recv().await {
-                Ok((h, m)) => {
+            match rx.recv_raw().await {
+                Ok(raw) => {
+                    let Some((h, m)) = accept(&raw, signing.as_deref()) else {
+                        continue;
+                    };
                     if inbound
                         .send(Inbound::Message(PeerKey::Tcp(0), h, Box::new(m)))
                         .is_err()
@@ -228,18 +238,15 @@ pub async fn serve(
         address: address.to_string(),
         source,
     };
-    let require = opts.require_signing;
-    let signing_config = |k: &SigningKey| {
-        if require {
-            k.config(0)
-        } else {
-            k.config_allow_unsigned(0)
-        }
-    };
-    let signing = opts
-        .signing
-        .as_ref()
-        .map(|k| Arc::new(SigningData::from_config(signing_config(k))));
+    let allow_unsigned = !opts.require_signing;
+    let signing = opts.signing.as_ref().map(|k| {
+        Arc::new(Signer::new(
+            k,
+            0,
+            allow_unsigned,
+            opts.signing_state.clone().unwrap_or_default(),
+        ))
+    });
     let (in_tx, in_rx) = mpsc::unbounded_channel();
     let mut udp: Option<Arc<UdpSocket>> = None;
     let mut fixed_peer: Option<PeerKey> = None;
@@ -295,8 +302,7 @@ pub async fn serve(
             address.clone()
         }
         Address::Serial { .. } => {
-            let config = opts.signing.as_ref().map(signing_config);
-            serial = Some(open_serial(address, in_tx.clone(), config).await?);
+            serial = Some(open_serial(address, in_tx.clone(), signing.clone()).await?);
             fixed_peer = Some(PeerKey::Tcp(0));
             address.clone()
         }
@@ -310,6 +316,7 @@ pub async fn serve(
         serial,
         signing,
         opts.on_store,
+        opts.on_signing_state,
     ));
     drop(in_tx);
     Ok(MockServer {
@@ -369,8 +376,9 @@ async fn run_loop(
     udp: Option<Arc<UdpSocket>>,
     fixed_peer: Option<PeerKey>,
     serial: Option<Arc<Conn>>,
-    signing: Option<Arc<SigningData>>,
+    signing: Option<Arc<Signer>>,
     mut on_store: Option<OnStore>,
+    mut on_signing_state: Option<OnSigningState>,
 ) {
     let start = Instant::now();
     let (system, component) = {
@@ -425,6 +433,13 @@ async fn run_loop(
                 }
             }
             _ = tick.tick() => {
+                // The signing state goes to disk every tick it changed, so
+                // a restart refuses replays of what was accepted before.
+                if let (Some(s), Some(hook)) = (&signing, on_signing_state.as_mut()) {
+                    if let Some(state) = s.take_changed() {
+                        hook(&state);
+                    }
+                }
                 let mut v = vehicle.lock().unwrap_or_else(|p| p.into_inner());
                 outs.extend(v.on_tick(start.elapsed()));
                 if v.take_changed() && !v.is_receiving() {
@@ -475,7 +490,13 @@ async fn run_loop(
                         let _ = tx.send(bytes.clone());
                     }
                     Some(Sink::Conn(c)) => {
-                        let _ = c.send(&header, &o.msg).await;
+                        let _ = match signing.as_deref() {
+                            Some(sg) => {
+                                let raw = mavlink::MAVLinkMessageRaw::V2(sg.sign(header, &o.msg));
+                                c.send_raw(&raw).await
+                            }
+                            None => c.send(&header, &o.msg).await,
+                        };
                     }
                     _ => {}
                 }

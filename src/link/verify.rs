@@ -1,17 +1,28 @@
 //! Does the vehicle hold the mission we sent? Compares the uploaded raw
-//! mission with the one downloaded back.
+//! mission with the one downloaded back, every field of every item.
 //!
-//! What is compared follows what autopilots keep: the command of every item;
-//! for items with a position, the frame (with the _INT frames 5/6/11 equal to
-//! 0/3/10), latitude and longitude to 1e-7 degree (one unit of
-//! MISSION_ITEM_INT; PX4 may truncate by that much) and the altitude to
-//! 1.1 cm (ArduPilot keeps whole centimetres); for items without a
-//! position (RTL, DO_CHANGE_SPEED, ...), param1 and param2 (speed type and
-//! speed). Other params are not compared: ArduPilot drops some on download.
-//! Home is not compared either: ArduPilot overwrites seq 0 with its own home.
+//! What is compared, and to what precision (the storage of each firmware):
+//! - command and autocontinue, exactly;
+//! - frame, with the _INT frames 5/6/11 equal to 0/3/10; an item without a
+//!   position (RTL, DO_*) may come back in MAV_FRAME_MISSION (2) whatever
+//!   frame it went out in (PX4 does that), as the frame means nothing there;
+//! - latitude and longitude to one unit of MISSION_ITEM_INT (1e-7 degree;
+//!   PX4 may truncate by that much); x/y of an item without a position as
+//!   the integers MISSION_ITEM_INT carries;
+//! - the altitude (z, param7) to 1.1 cm (ArduPilot keeps whole centimetres);
+//! - param1..param4 as the f32 the message carries (NaN equal to NaN), to
+//!   1e-4 or 1e-6 relative, whichever is larger; the params ArduPilot does
+//!   not store (a NAV_WAYPOINT's pass radius and yaw, param3 and param4)
+//!   may come back as 0 from an ArduPilot vehicle, and only as 0.
+//!
+//! mission_type is MISSION for every stored item by construction: the
+//! download takes no item of another type. Home is not compared: ArduPilot
+//! overwrites seq 0 with its own home.
+//!
+//! Items are numbered as `dhole check` numbers them: 1 is the first item.
 
 use super::items::{deg_to_e7, has_position, normalise_frame};
-use crate::mission::raw::{RawItem, RawMission};
+use crate::mission::raw::{Firmware, RawItem, RawMission};
 use std::fmt;
 
 /// One difference between the sent and the stored mission.
@@ -26,9 +37,10 @@ pub enum Mismatch {
     },
     /// An item differs in one field.
     Field {
-        /// Index of the item (0 = first real item, like `RawMission::items`).
-        index: usize,
-        /// Which field: command, frame, lat, lon, alt, param1, param2.
+        /// Item number as `dhole check` gives it (1 = first item; home is 0).
+        item: usize,
+        /// Which field: command, frame, lat, lon, alt, param1..param4,
+        /// autocontinue.
         field: &'static str,
         /// What we sent.
         sent: String,
@@ -44,14 +56,14 @@ impl fmt::Display for Mismatch {
                 write!(f, "the vehicle holds {stored} items, {sent} were sent")
             }
             Mismatch::Field {
-                index,
+                item,
                 field,
                 sent,
                 stored,
             } => {
                 write!(
                     f,
-                    "item {index}: {field} is {stored} on the vehicle, {sent} was sent"
+                    "item {item}: {field} is {stored} on the vehicle, {sent} was sent"
                 )
             }
         }
@@ -66,13 +78,25 @@ fn e7_apart(a: f64, b: f64) -> i64 {
 const ALT_TOL: f32 = 0.011;
 
 fn same_param(a: f32, b: f32) -> bool {
-    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1.0e-4
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1.0e-4_f32.max(1.0e-6 * a.abs())
 }
 
-fn compare_item(index: usize, a: &RawItem, b: &RawItem, out: &mut Vec<Mismatch>) {
+/// Params (0-based) a firmware does not store for a command, so they may
+/// come back as 0.
+fn dropped(firmware: Firmware, command: u16, k: usize) -> bool {
+    firmware == Firmware::ArduPilot && command == 16 && matches!(k, 2 | 3)
+}
+
+fn compare_item(
+    firmware: Firmware,
+    index: usize,
+    a: &RawItem,
+    b: &RawItem,
+    out: &mut Vec<Mismatch>,
+) {
     let mut diff = |field: &'static str, sent: String, stored: String| {
         out.push(Mismatch::Field {
-            index,
+            item: index + 1,
             field,
             sent,
             stored,
@@ -82,30 +106,49 @@ fn compare_item(index: usize, a: &RawItem, b: &RawItem, out: &mut Vec<Mismatch>)
         diff("command", a.command.to_string(), b.command.to_string());
         return;
     }
-    if has_position(a.command) {
-        let (fa, fb) = (normalise_frame(a.frame), normalise_frame(b.frame));
-        if fa != fb {
-            diff("frame", a.frame.to_string(), b.frame.to_string());
-        }
+    let positional = has_position(a.command);
+    let (fa, fb) = (normalise_frame(a.frame), normalise_frame(b.frame));
+    if fa != fb && (positional || fb != 2) {
+        diff("frame", a.frame.to_string(), b.frame.to_string());
+    }
+    if positional {
         if e7_apart(a.lat, b.lat) > 1 {
             diff("lat", format!("{:.7}", a.lat), format!("{:.7}", b.lat));
         }
         if e7_apart(a.lon, b.lon) > 1 {
             diff("lon", format!("{:.7}", a.lon), format!("{:.7}", b.lon));
         }
-        if (a.alt - b.alt).abs() > ALT_TOL {
-            diff("alt", a.alt.to_string(), b.alt.to_string());
-        }
     } else {
-        for (i, field) in [(0, "param1"), (1, "param2")] {
-            if !same_param(a.params[i], b.params[i]) {
-                diff(field, a.params[i].to_string(), b.params[i].to_string());
-            }
+        // x and y are plain integers in MISSION_ITEM_INT here.
+        if a.lat.round() != b.lat.round() {
+            diff("param5", a.lat.to_string(), b.lat.to_string());
         }
+        if a.lon.round() != b.lon.round() {
+            diff("param6", a.lon.to_string(), b.lon.to_string());
+        }
+    }
+    if !((a.alt - b.alt).abs() <= ALT_TOL || a.alt.is_nan() && b.alt.is_nan()) {
+        diff("alt", a.alt.to_string(), b.alt.to_string());
+    }
+    const NAMES: [&str; 4] = ["param1", "param2", "param3", "param4"];
+    for (k, name) in NAMES.iter().enumerate() {
+        let (p, q) = (a.params[k], b.params[k]);
+        let kept = same_param(p, q) || dropped(firmware, a.command, k) && q == 0.0;
+        if !kept {
+            diff(name, p.to_string(), q.to_string());
+        }
+    }
+    if a.autocontinue != b.autocontinue {
+        diff(
+            "autocontinue",
+            u8::from(a.autocontinue).to_string(),
+            u8::from(b.autocontinue).to_string(),
+        );
     }
 }
 
-/// Every difference between `sent` and `stored`; empty means verified.
+/// Every difference between `sent` and `stored` (the firmware of `stored`
+/// says what it keeps); empty means verified.
 pub fn compare(sent: &RawMission, stored: &RawMission) -> Vec<Mismatch> {
     let mut out = Vec::new();
     if sent.items.len() != stored.items.len() {
@@ -115,7 +158,7 @@ pub fn compare(sent: &RawMission, stored: &RawMission) -> Vec<Mismatch> {
         });
     }
     for (i, (a, b)) in sent.items.iter().zip(&stored.items).enumerate() {
-        compare_item(i, a, b, &mut out);
+        compare_item(stored.firmware, i, a, b, &mut out);
     }
     out
 }
@@ -150,7 +193,7 @@ mod tests {
         assert!(matches!(
             m[0],
             Mismatch::Field {
-                index: 2,
+                item: 3,
                 field: "lat",
                 ..
             }
@@ -184,8 +227,39 @@ mod tests {
         let mut b = a.clone();
         b.items[2].lon += 1.0e-7;
         b.home = None;
-        b.items[1].params[2] = 99.0; // a dropped param3 on a waypoint
+        b.items[1].params[2] = 0.0; // ArduPilot drops a waypoint's param3
+        b.items[1].params[3] = 0.0; // and its yaw
         assert!(compare(&a, &b).is_empty());
+    }
+
+    #[test]
+    fn any_changed_param_or_flag_is_a_mismatch() {
+        for fw in [Firmware::ArduPilot, Firmware::Px4] {
+            let a = sample(fw, 3);
+            for (k, field) in ["param1", "param2", "param3", "param4"].iter().enumerate() {
+                let mut b = a.clone();
+                b.items[2].params[k] = 30.0;
+                let m = compare(&a, &b);
+                assert!(
+                    matches!(&m[..], [Mismatch::Field { item: 3, field: f, .. }] if f == field),
+                    "{fw:?} {field}: {m:?}"
+                );
+            }
+            let mut b = a.clone();
+            b.items[0].autocontinue = false;
+            assert!(matches!(
+                &compare(&a, &b)[..],
+                [Mismatch::Field {
+                    item: 1,
+                    field: "autocontinue",
+                    ..
+                }]
+            ));
+            // A NaN yaw that comes back as a number was changed.
+            let mut b = a.clone();
+            b.items[0].params[3] = 5.0;
+            assert_eq!(compare(&a, &b).len(), 1, "{fw:?}");
+        }
     }
 
     #[test]

@@ -4,8 +4,9 @@
 //! connections hide). Always the ardupilotmega dialect, MAVLink 2 out, 1 or 2
 //! in; with signing data, unsigned or badly signed frames are dropped here.
 
+use super::signing::Signer;
 use super::MavMessage;
-use mavlink::{MavHeader, MavlinkReader, MavlinkVersion, SigningData};
+use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkReader, MavlinkVersion};
 
 /// Why a frame could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -20,30 +21,55 @@ pub enum WireError {
     },
 }
 
-/// One MAVLink 2 frame, signed when `signing` says so.
+/// One MAVLink 2 frame, signed when a signer is given.
 pub fn encode(
     header: MavHeader,
     msg: &MavMessage,
-    signing: Option<&SigningData>,
+    signing: Option<&Signer>,
 ) -> Result<Vec<u8>, WireError> {
+    if let Some(signer) = signing {
+        return Ok(signer.sign(header, msg).raw_bytes().to_vec());
+    }
     let mut out = Vec::with_capacity(64);
-    mavlink::write_versioned_msg_signed(&mut out, MavlinkVersion::V2, header, msg, signing)
-        .map_err(|e| WireError::Encode {
+    mavlink::write_versioned_msg(&mut out, MavlinkVersion::V2, header, msg).map_err(|e| {
+        WireError::Encode {
             name: mavlink::Message::message_name(msg),
             reason: e.to_string(),
-        })?;
+        }
+    })?;
     Ok(out)
 }
 
+/// The message in a raw frame the signer (if any) accepts; `None` for a
+/// refused frame or one that does not parse (e.g. a MAV_CMD unknown to the
+/// dialect).
+pub fn accept(
+    raw: &MAVLinkMessageRaw,
+    signing: Option<&Signer>,
+) -> Option<(MavHeader, MavMessage)> {
+    if let Some(signer) = signing {
+        signer.check(raw).ok()?;
+    }
+    let msg =
+        <MavMessage as mavlink::Message>::parse(raw.version(), raw.message_id(), raw.payload())
+            .ok()?;
+    let header = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    Some((header, msg))
+}
+
 /// Every valid frame in one datagram. Frames that fail the CRC, the
-/// signature check or parsing (e.g. a MAV_CMD unknown to the dialect) are
-/// skipped; the rest of the datagram is still read.
-pub fn decode_datagram(buf: &[u8], signing: Option<&SigningData>) -> Vec<(MavHeader, MavMessage)> {
+/// signature check or parsing are skipped; the rest of the datagram is
+/// still read.
+pub fn decode_datagram(buf: &[u8], signing: Option<&Signer>) -> Vec<(MavHeader, MavMessage)> {
     let mut reader = MavlinkReader::new(buf);
     let mut out = Vec::new();
     loop {
-        match reader.read_any_message_signed::<MavMessage>(signing) {
-            Ok(m) => out.push(m),
+        match reader.read_any_raw_message::<MavMessage>() {
+            Ok(raw) => out.extend(accept(&raw, signing)),
             Err(mavlink::error::MessageReadError::Parse(_)) => continue,
             Err(_) => break,
         }
@@ -54,8 +80,8 @@ pub fn decode_datagram(buf: &[u8], signing: Option<&SigningData>) -> Vec<(MavHea
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::signing::{SignerState, SigningKey};
     use mavlink::dialects::ardupilotmega::MISSION_CLEAR_ALL_DATA;
-    use mavlink::{SigningConfig, SigningData};
 
     fn msg() -> MavMessage {
         MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
@@ -82,10 +108,9 @@ mod tests {
 
     #[test]
     fn signing_rejects_unsigned_wrong_key_and_replay() {
-        let key = [7u8; 32];
-        let sender = SigningData::from_config(SigningConfig::new(key, 0, true, false));
-        let receiver = SigningData::from_config(SigningConfig::new(key, 0, true, false));
-        let stranger = SigningData::from_config(SigningConfig::new([8u8; 32], 0, true, false));
+        let key = SigningKey([7u8; 32]);
+        let new = |k: &SigningKey| Signer::new(k, 0, false, SignerState::default());
+        let (sender, receiver, stranger) = (new(&key), new(&key), new(&SigningKey([8u8; 32])));
         let unsigned = encode(H, &msg(), None).unwrap();
         assert!(decode_datagram(&unsigned, Some(&receiver)).is_empty());
         let wrong = encode(H, &msg(), Some(&stranger)).unwrap();

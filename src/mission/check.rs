@@ -84,6 +84,9 @@ pub enum Rule {
     TakeoffFirst,
     /// An item the firmware refuses on upload (frame or NaN param).
     Firmware,
+    /// A flight point or leg below the terrain or an obstacle top: never
+    /// flyable, whatever h_safe or the start/goal allowance say.
+    BelowSurface,
 }
 
 impl Rule {
@@ -101,6 +104,7 @@ impl Rule {
             Rule::AltitudeAboveHome => "altitude above home",
             Rule::TakeoffFirst => "first command",
             Rule::Firmware => "firmware rule",
+            Rule::BelowSurface => "clearance below the surface",
         }
     }
 
@@ -116,7 +120,7 @@ impl Rule {
     fn is_maximum(self) -> bool {
         !matches!(
             self,
-            Rule::Spacing | Rule::TerrainClearance | Rule::ObstacleClearance
+            Rule::Spacing | Rule::TerrainClearance | Rule::ObstacleClearance | Rule::BelowSurface
         )
     }
 }
@@ -256,6 +260,48 @@ pub fn check_firmware(raw: &RawMission) -> Vec<Violation> {
         }
     }
     out
+}
+
+/// The floor under every verdict: a flight point, or the lowest sample of
+/// the legs (`lowest` = clearance, item), below the obstacle surface is a
+/// violation even where a lower start/goal clearance let the leg pass the
+/// h_safe rule. Nothing below ground is ever a PASS.
+fn below_surface(
+    world: &World<'_>,
+    pts: &[FlightPoint],
+    lowest: (f64, usize),
+    out: &mut Vec<Violation>,
+) {
+    let mut flagged = Vec::new();
+    for p in pts {
+        let c = clearance(world, p.at);
+        if !(c >= -EPS) {
+            flagged.push(p.item);
+            out.push(Violation {
+                item: p.item,
+                rule: Rule::BelowSurface,
+                measured: c,
+                limit: 0.0,
+                detail: format!("at ({:.1}, {:.1}, {:.1})", p.at.x, p.at.y, p.at.z),
+            });
+        }
+    }
+    let (c, item) = lowest;
+    let covered = flagged.contains(&item)
+        || out.iter().any(|v| {
+            v.item == item
+                && matches!(v.rule, Rule::TerrainClearance | Rule::ObstacleClearance)
+                && v.measured < 0.0
+        });
+    if c < -EPS && !covered {
+        out.push(Violation {
+            item,
+            rule: Rule::BelowSurface,
+            measured: c,
+            limit: 0.0,
+            detail: "lowest point of the leg to it".into(),
+        });
+    }
 }
 
 /// A point the vehicle flies through, with the item it belongs to.
@@ -545,6 +591,7 @@ pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport
         }
     }
 
+    below_surface(world, &pts, (min_clear, min_item), &mut out);
     out.sort_by_key(|v| v.item);
     CheckReport {
         violations: out,

@@ -29,6 +29,7 @@ pub mod raw;
 pub mod repair;
 pub mod sampling;
 pub mod speed;
+pub mod validate;
 pub mod wpl;
 
 use raw::RawMission;
@@ -139,6 +140,14 @@ pub enum MissionFileError {
         /// Line, field and reason.
         source: wpl::WplError,
     },
+    /// The file parses, but a value is not one a vehicle may be given.
+    #[error("{}: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Item, field and reason.
+        source: validate::ValidationError,
+    },
     /// A plan.json file is malformed or holds no mission.
     #[error("{}: {source}", path.display())]
     PlanJson {
@@ -161,7 +170,7 @@ pub fn read_raw_mission(path: &Path) -> Result<RawMission, MissionFileError> {
             path: path.to_path_buf(),
         })?;
     let text = read_bounded_text(path)?;
-    match format {
+    let mission = match format {
         MissionFormat::Plan => {
             plan_file::read_plan(&text).map_err(|source| MissionFileError::Plan {
                 path: path.to_path_buf(),
@@ -178,12 +187,29 @@ pub fn read_raw_mission(path: &Path) -> Result<RawMission, MissionFileError> {
                 source,
             })
         }
-    }
+    }?;
+    validate::validate_mission(&mission).map_err(|source| MissionFileError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(mission)
 }
 
 /// Write a mission as `.plan` or `.waypoints`, chosen by extension, through
 /// a temporary file in the same directory renamed over `path`.
 pub fn write_raw_mission(path: &Path, m: &RawMission) -> Result<(), MissionFileError> {
+    let bytes = encode_raw_mission(path, m)?;
+    write_file(path, &bytes)
+}
+
+/// The bytes of `m` as the `.plan` or `.waypoints` file `path` names, after
+/// the mission passes [`validate::validate_mission`]: nothing invalid is
+/// ever written as a mission file.
+pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, MissionFileError> {
+    validate::validate_mission(m).map_err(|source| MissionFileError::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let mut bytes = Vec::new();
     match MissionFormat::from_path(path) {
         Some(MissionFormat::Plan) => {
@@ -205,7 +231,7 @@ pub fn write_raw_mission(path: &Path, m: &RawMission) -> Result<(), MissionFileE
             })
         }
     }
-    write_file(path, &bytes)
+    Ok(bytes)
 }
 
 /// Write finished bytes to `path` atomically (temporary file + rename).
@@ -300,11 +326,37 @@ pub(crate) fn frame_name(frame: u8) -> &'static str {
 /// position (DO commands, RTL) often carry 0 or NaN there; NaN is mapped to
 /// 0 by the callers before this check.
 pub(crate) fn check_lat_lon(lat: f64, lon: f64) -> Result<(), String> {
+    if lat.is_nan() || lon.is_nan() {
+        let which = if lat.is_nan() {
+            "latitude"
+        } else {
+            "longitude"
+        };
+        return Err(format!(
+            "{which} is NaN (nan or null); a position needs a number"
+        ));
+    }
     if !lat.is_finite() || !(-90.0..=90.0).contains(&lat) {
         return Err(format!("latitude {lat} is outside -90..90 degrees"));
     }
     if !lon.is_finite() || !(-180.0..=180.0).contains(&lon) {
         return Err(format!("longitude {lon} is outside -180..180 degrees"));
+    }
+    Ok(())
+}
+
+/// Check an altitude read from a file (metres in the item's frame): a
+/// number within [`validate::ITEM_ALT_M`].
+pub(crate) fn check_alt(alt: f64) -> Result<(), String> {
+    if alt.is_nan() {
+        return Err("altitude is NaN (nan or null); a position needs a number".into());
+    }
+    if !validate::ITEM_ALT_M.contains(&alt) {
+        return Err(format!(
+            "altitude {alt:e} m is outside {}..={} m",
+            validate::ITEM_ALT_M.start(),
+            validate::ITEM_ALT_M.end()
+        ));
     }
     Ok(())
 }

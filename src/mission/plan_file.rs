@@ -19,7 +19,7 @@
 //! waypoints exist only inside QGroundControl.
 
 use super::raw::{Firmware, RawHome, RawItem, RawMission};
-use super::{check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
+use super::{check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
 use serde_json::{json, Map, Value};
 use std::io::Write;
 
@@ -327,15 +327,19 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
         as_number_or_nan(&home_v[1], hk)?,
     );
     let halt = as_number_or_nan(&home_v[2], hk)?;
-    let home = if hlat.is_nan() || hlon.is_nan() || (hlat == 0.0 && hlon == 0.0) {
+    // [null, null, x] and [0, 0, x] are "no home"; a home with only some
+    // of its numbers is refused rather than completed with zeros.
+    let home = if (hlat.is_nan() && hlon.is_nan()) || (hlat == 0.0 && hlon == 0.0) {
         None
     } else {
         check_lat_lon(hlat, hlon).map_err(|r| key_err(hk, r))?;
-        Some(RawHome {
+        let home = RawHome {
             lat: hlat,
             lon: hlon,
-            alt_amsl: if halt.is_finite() { halt } else { 0.0 },
-        })
+            alt_amsl: halt,
+        };
+        super::validate::validate_home(&home).map_err(|e| key_err(hk, e.to_string()))?;
+        Some(home)
     };
 
     let items_v = as_array(get(mission, "items", "mission")?, "mission.items")?;
@@ -436,15 +440,13 @@ fn read_item(v: &Value, key: &str) -> Result<RawItem, PlanFileError> {
             ));
         }
     }
-    let zero_nan = |v: f64| if v.is_nan() { 0.0 } else { v };
+    // Only the unused x/y/z of an item without a position (RTL, DO_*) read
+    // null as 0; a position with a null in it is refused.
+    let positioned = super::validate::has_position(command);
+    let zero_nan = |v: f64| if v.is_nan() && !positioned { 0.0 } else { v };
     let (lat, lon, alt) = (zero_nan(p[4]), zero_nan(p[5]), zero_nan(p[6]));
     check_lat_lon(lat, lon).map_err(|r| key_err(&pk, r))?;
-    if !alt.is_finite() || alt.abs() > 1e6 {
-        return Err(key_err(
-            &pk,
-            format!("altitude {alt:e} m is not a usable altitude"),
-        ));
-    }
+    check_alt(alt).map_err(|r| key_err(&pk, r))?;
     Ok(RawItem {
         command,
         frame,

@@ -14,7 +14,8 @@
 //! read as well.
 
 use super::raw::{Firmware, RawHome, RawItem, RawMission};
-use super::{check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
+use super::validate::has_position;
+use super::{check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
 use std::io::{self, Write};
 
 /// What is wrong in a .waypoints text, with the 1-based line and field.
@@ -123,14 +124,18 @@ pub fn read_wpl(text: &str) -> Result<RawMission, WplError> {
                 expected: row,
             });
         }
-        let item = parse_item(line, &fields)?;
-        if row == 0 && has_home_row {
+        let is_home = row == 0 && has_home_row;
+        let item = parse_item(line, &fields, is_home)?;
+        if is_home {
             if item.lat != 0.0 || item.lon != 0.0 {
-                home = Some(RawHome {
+                let h = RawHome {
                     lat: item.lat,
                     lon: item.lon,
                     alt_amsl: f64::from(item.alt),
-                });
+                };
+                super::validate::validate_home(&h)
+                    .map_err(|e| field_err(line, 10, e.to_string()))?;
+                home = Some(h);
             }
         } else {
             if items.len() >= MAX_ITEMS {
@@ -171,7 +176,10 @@ fn parse_field<T: std::str::FromStr>(line: usize, field: usize, s: &str) -> Resu
     })
 }
 
-fn parse_item(line: usize, f: &[&str]) -> Result<RawItem, WplError> {
+/// One row. A NaN (`nan`) latitude, longitude or altitude is refused for
+/// home and for commands with a position; only the unused x/y/z of items
+/// without one (RTL, DO_*) read NaN as 0.
+fn parse_item(line: usize, f: &[&str], is_home: bool) -> Result<RawItem, WplError> {
     let current: u8 = parse_field(line, 1, f[1])?;
     if current > 1 {
         return Err(field_err(line, 1, format!("{current} is not 0 or 1")));
@@ -196,8 +204,10 @@ fn parse_item(line: usize, f: &[&str]) -> Result<RawItem, WplError> {
             return Err(field_err(line, 4 + i, "infinite value".into()));
         }
     }
-    let lat = nan_to_zero(parse_field(line, 8, f[8])?);
-    let lon = nan_to_zero(parse_field(line, 9, f[9])?);
+    let positioned = is_home || has_position(command);
+    let unused_nan = |v: f64| if positioned { v } else { nan_to_zero(v) };
+    let lat = unused_nan(parse_field(line, 8, f[8])?);
+    let lon = unused_nan(parse_field(line, 9, f[9])?);
     if let Err(reason) = check_lat_lon(lat, 0.0) {
         return Err(field_err(line, 8, reason));
     }
@@ -205,13 +215,9 @@ fn parse_item(line: usize, f: &[&str]) -> Result<RawItem, WplError> {
         return Err(field_err(line, 9, reason));
     }
     let alt: f64 = parse_field(line, 10, f[10])?;
-    let alt = nan_to_zero(alt);
-    if !alt.is_finite() || alt.abs() > 1e6 {
-        return Err(field_err(
-            line,
-            10,
-            format!("altitude {alt:e} m is not a usable altitude"),
-        ));
+    let alt = unused_nan(alt);
+    if let Err(reason) = check_alt(alt) {
+        return Err(field_err(line, 10, reason));
     }
     let autocontinue: u8 = parse_field(line, 11, f[11])?;
     if autocontinue > 1 {
