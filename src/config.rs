@@ -280,6 +280,19 @@ impl PlannerConfig {
     }
 }
 
+/// Largest magnitude of any number in a mission file, metres or plain
+/// (home latitude and longitude have their own ranges): a 1000 km map is
+/// far beyond what the planner is for.
+pub const MAX_MAGNITUDE: f64 = 1.0e6;
+
+/// Highest planner.h_safe, metres.
+pub const MAX_H_SAFE_M: f64 = 10_000.0;
+
+/// Most terrain regenerations (`terrain.max_retries`): a few seconds of
+/// draws at the paper's settings before a scenario that cannot be met is
+/// reported.
+pub const MAX_TERRAIN_RETRIES: usize = 100_000;
+
 /// Largest mission file read, bytes. A real one is a few kilobytes;
 /// anything bigger is refused before it is read into memory.
 pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
@@ -322,6 +335,7 @@ pub fn load(path: &Path) -> Result<MissionConfig, ConfigError> {
 
 /// Parse and validate mission-file text; `file` is used in messages only.
 pub fn parse(text: &str, file: &Path) -> Result<MissionConfig, ConfigError> {
+    check_shapes(text, file)?;
     let de = toml::Deserializer::new(text);
     let cfg: MissionConfig = serde_path_to_error::deserialize(de).map_err(|e| {
         let key = match e.path().to_string() {
@@ -350,6 +364,65 @@ pub fn parse(text: &str, file: &Path) -> Result<MissionConfig, ConfigError> {
     Ok(cfg)
 }
 
+/// Fixed-length arrays of the mission file, with their lengths: serde
+/// would read the first N values of a longer array and drop the rest.
+const ARRAY_KEYS: [(&str, usize); 7] = [
+    ("start", 3),
+    ("goal", 3),
+    ("planner.weights", 3),
+    ("terrain.peak_height", 2),
+    ("terrain.peak_radius", 2),
+    ("terrain.hill_height", 2),
+    ("terrain.hill_sigma", 2),
+];
+
+/// Sections that must be tables: serde would read `home = [lat, lon, alt]`
+/// as a struct by position, which is not a documented form.
+const TABLE_KEYS: [&str; 5] = ["home", "map", "terrain", "planner", "vehicle"];
+
+/// Refuse arrays of the wrong length and sections written as arrays,
+/// before serde reads the file. Syntax errors are left to serde, which
+/// gives their line and column.
+fn check_shapes(text: &str, file: &Path) -> Result<(), ConfigError> {
+    let Ok(doc) = text.parse::<toml::Table>() else {
+        return Ok(());
+    };
+    let bad = |key: &str, reason: String| ConfigError::Invalid {
+        file: file.to_path_buf(),
+        key: key.to_string(),
+        reason,
+    };
+    let lookup = |key: &str| {
+        let mut parts = key.split('.');
+        let first = doc.get(parts.next()?)?;
+        parts.try_fold(first, |v, k| v.as_table()?.get(k))
+    };
+    for key in TABLE_KEYS {
+        if let Some(v) = doc.get(key) {
+            if !v.is_table() {
+                return Err(bad(
+                    key,
+                    format!(
+                        "must be a [{key}] section (a table of named keys), found {}",
+                        v.type_str()
+                    ),
+                ));
+            }
+        }
+    }
+    for (key, len) in ARRAY_KEYS {
+        if let Some(toml::Value::Array(a)) = lookup(key) {
+            if a.len() != len {
+                return Err(bad(
+                    key,
+                    format!("must have exactly {len} values, found {}", a.len()),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
@@ -370,6 +443,24 @@ impl MissionConfig {
             if !v.is_finite() {
                 return Err(bad(key, format!("must be a finite number, got {v}")));
             }
+            if v.abs() > MAX_MAGNITUDE {
+                return Err(bad(
+                    key,
+                    format!(
+                        "{} is beyond ±{MAX_MAGNITUDE:e}, the largest number any key takes",
+                        crate::mission::validate::show(v)
+                    ),
+                ));
+            }
+        }
+        if self.planner.h_safe > MAX_H_SAFE_M {
+            return Err(bad(
+                "planner.h_safe",
+                format!(
+                    "{} m is above {MAX_H_SAFE_M} m",
+                    crate::mission::validate::show(self.planner.h_safe)
+                ),
+            ));
         }
         let m = &self.map;
         for (key, v) in [
@@ -486,8 +577,14 @@ impl MissionConfig {
                 return Err(bad(key, format!("must be >= 0, got {v}")));
             }
         }
-        if t.max_retries == 0 {
-            return Err(bad("max_retries", "must be at least 1".into()));
+        if t.max_retries == 0 || t.max_retries > MAX_TERRAIN_RETRIES {
+            return Err(bad(
+                "max_retries",
+                format!(
+                    "must be in 1..={MAX_TERRAIN_RETRIES}, got {}",
+                    t.max_retries
+                ),
+            ));
         }
         Ok(())
     }

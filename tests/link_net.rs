@@ -376,6 +376,7 @@ async fn second_gcs_mid_upload_is_denied_by_ardupilot() {
         tokio::time::sleep(Duration::from_millis(100)).await;
         let mut c = config(&server);
         c.own_system = 254;
+        c.busy_retries = 0;
         let mut b = Session::open(&c).await.expect("GCS B");
         let e = b
             .upload(&mission(Firmware::ArduPilot, 2), &mut |_| {})
@@ -390,6 +391,41 @@ async fn second_gcs_mid_upload_is_denied_by_ardupilot() {
         }
         assert!(e.to_string().contains("another ground station"), "{e}");
         assert_eq!(server.stats().denied, 1);
+    })
+    .await;
+}
+
+#[tokio::test]
+async fn a_busy_vehicle_is_asked_again_until_it_takes_the_upload() {
+    within(async {
+        let server = mock("udpin:127.0.0.1:0", Personality::ArduPilot, None).await;
+        let a = Session::open(&config(&server)).await.expect("GCS A");
+        // GCS A starts an upload and goes quiet: ArduPilot denies others
+        // until it cancels A's upload, 8 s after A's last message.
+        a.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 5,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }))
+        .await
+        .unwrap();
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        let mut c = config(&server);
+        c.own_system = 254;
+        let mut b = Session::open(&c).await.expect("GCS B");
+        let m = mission(Firmware::ArduPilot, 2);
+        let mut busy = 0;
+        b.upload(&m, &mut |e| {
+            if matches!(e, dhole::link::upload::Event::Busy { .. }) {
+                busy += 1;
+            }
+        })
+        .await
+        .expect("taken once A's upload is cancelled");
+        assert!(busy >= 1 && server.stats().denied >= 1, "{busy}");
+        assert!(compare(&m, &server.mission()).is_empty());
     })
     .await;
 }

@@ -14,6 +14,7 @@ use dhole::mission::model::{MapPoint, Mission};
 use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
 use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
+use dhole::mission::validate::{validate_mission, validate_plan_record};
 use dhole::mission::{geojson, kml, plan_file, read_bounded_text, wpl, write_file};
 use dhole::plan::PlanFile;
 use std::io::Write;
@@ -98,6 +99,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             e.column()
         ))
     })?;
+    validate_plan_record(&plan)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.plan.display())))?;
     let home = plan.home.ok_or_else(|| {
         CliError::bad_input(anyhow!(
             "{}: key `home`: missing; add a [home] section to the mission file and plan again",
@@ -128,6 +131,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             .mission
     };
     let raw = lower(&mission, firmware, alt_ref).map_err(|e| named(&e))?;
+    validate_mission(&raw).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
@@ -196,6 +200,10 @@ pub(super) fn mission_for_plan(
     let v = &cfg.vehicle;
     let planned =
         plan_mission(record, home, v, v.firmware, v.alt_ref).map_err(CliError::bad_input)?;
+    // The planner's own items pass the same gate as a file's.
+    validate_mission(&planned.raw).map_err(|e| {
+        CliError::bad_input(anyhow!("the planned mission for {}: {e}", out.display()))
+    })?;
     planned.record_in(record, v);
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();

@@ -100,6 +100,7 @@ impl LinkArgs {
                 retries: self.retries,
             },
             signing,
+            busy_retries: dhole::link::driver::DENIED_RETRIES,
         })
     }
 }
@@ -174,6 +175,14 @@ impl Progress {
                 });
             }
             Event::Ignored(_) => {}
+            Event::Busy { attempt, of, wait } => {
+                self.bar.suspend(|| {
+                    eprintln!(
+                        "retry {attempt}/{of}: the vehicle is busy (MAV_MISSION_DENIED); asking again in {} ms",
+                        wait.as_millis()
+                    )
+                });
+            }
         }
     }
 

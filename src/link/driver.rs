@@ -15,7 +15,7 @@ use super::upload::{
 use super::MavMessage;
 use crate::mission::raw::{Firmware, RawMission};
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+    MavAutopilot, MavMissionResult, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::{AsyncMavConnection, MavHeader};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
@@ -44,6 +44,9 @@ pub struct GcsConfig {
     pub timing: Timing,
     /// MAVLink 2 signing key: sign everything, accept only signed frames.
     pub signing: Option<SigningKey>,
+    /// Uploads re-started after a DENIED (busy vehicle) before giving up
+    /// ([`DENIED_RETRIES`] by default).
+    pub busy_retries: u8,
 }
 
 impl GcsConfig {
@@ -58,6 +61,7 @@ impl GcsConfig {
             wait: Duration::from_secs(5),
             timing: Timing::default(),
             signing: None,
+            busy_retries: DENIED_RETRIES,
         }
     }
 }
@@ -163,6 +167,17 @@ impl Sender {
         }
     }
 }
+
+/// Uploads re-started after a DENIED before giving up, by default.
+pub const DENIED_RETRIES: u8 = 5;
+
+/// Wait before the first re-start after a DENIED; doubled each time up to
+/// [`DENIED_BACKOFF_MAX`]: 0.5 + 1 + 2 + 4 + 4 s, past ArduPilot's 8 s
+/// cancel of a stalled upload.
+pub const DENIED_BACKOFF: Duration = Duration::from_millis(500);
+
+/// Longest wait between re-starts after a DENIED.
+pub const DENIED_BACKOFF_MAX: Duration = Duration::from_secs(4);
 
 /// An open link with a discovered vehicle.
 pub struct Session {
@@ -412,7 +427,11 @@ impl Session {
         }
     }
 
-    /// Upload `mission` with the vehicle's firmware conventions.
+    /// Upload `mission` with the vehicle's firmware conventions. A vehicle
+    /// that answers DENIED (busy: ArduPilot still in an earlier, aborted
+    /// upload until its 8 s cancel timer fires) is asked again after
+    /// [`DENIED_BACKOFF`], doubling up to [`DENIED_BACKOFF_MAX`], at most
+    /// `busy_retries` times.
     pub async fn upload(
         &mut self,
         mission: &RawMission,
@@ -424,8 +443,30 @@ impl Session {
             self.vehicle.firmware,
             (ep.target_system, ep.target_component),
         )?;
-        let mut up = Upload::new(ep, items, self.cfg.timing);
-        self.run(&mut up, on_event).await
+        let retries = self.cfg.busy_retries;
+        let mut wait = DENIED_BACKOFF;
+        for attempt in 1..=retries.saturating_add(1) {
+            let mut up = Upload::new(ep, items.clone(), self.cfg.timing);
+            match self.run(&mut up, on_event).await {
+                Err(DriverError::Protocol(ProtocolError::Rejected {
+                    result: MavMissionResult::MAV_MISSION_DENIED,
+                    ..
+                })) if attempt <= retries => {
+                    on_event(&Event::Busy {
+                        attempt,
+                        of: retries,
+                        wait,
+                    });
+                    tokio::time::sleep(wait).await;
+                    wait = (wait * 2).min(DENIED_BACKOFF_MAX);
+                }
+                other => return other,
+            }
+        }
+        Err(DriverError::Protocol(ProtocolError::Rejected {
+            operation: "upload",
+            result: MavMissionResult::MAV_MISSION_DENIED,
+        }))
     }
 
     /// Download the vehicle's mission (and its opaque_id, 0 if none).

@@ -78,6 +78,16 @@ pub enum Event {
     InvalidSequence,
     /// A message that does not fit the transfer was ignored.
     Ignored(String),
+    /// The vehicle answered DENIED (busy, e.g. still in an earlier
+    /// upload); the upload starts again after `wait`.
+    Busy {
+        /// Which retry this is (1-based).
+        attempt: u8,
+        /// The most we will make.
+        of: u8,
+        /// The back-off before it.
+        wait: Duration,
+    },
 }
 
 /// What the runner must do next.
@@ -687,7 +697,7 @@ impl Transaction for Download {
                     Action::Send(resend),
                     Action::StartTimer(self.retries.timing.timeout),
                     Action::Event(Event::Retry {
-                        waiting_for: format!("an answer other than {}", result_name(m.mavtype)),
+                        waiting_for: format!("answer other than {}", result_name(m.mavtype)),
                         attempt,
                         of: self.retries.timing.retries,
                     }),

@@ -135,16 +135,24 @@ impl VehicleConfig {
     /// Check every value; `planner_d_min` is what `d_min` falls back to.
     pub fn validate(&self) -> Result<(), LimitsError> {
         let bad = |key, reason: String| Err(LimitsError { key, reason });
+        // Upper ends: beyond any multirotor, so a larger value is a typing
+        // or units error (and would write `inf` into a mission file).
         let positive = [
-            ("cruise_speed", self.cruise_speed),
-            ("max_climb_rate", self.max_climb_rate),
-            ("max_descent_rate", self.max_descent_rate),
-            ("max_alt_above_home", self.max_alt_above_home),
-            ("chord_tolerance", self.chord_tolerance),
+            ("cruise_speed", self.cruise_speed, 100.0),
+            ("max_climb_rate", self.max_climb_rate, 50.0),
+            ("max_descent_rate", self.max_descent_rate, 50.0),
+            ("max_alt_above_home", self.max_alt_above_home, 10_000.0),
+            ("chord_tolerance", self.chord_tolerance, 1000.0),
         ];
-        for (key, v) in positive {
-            if !v.is_finite() || v <= 0.0 {
-                return bad(key, format!("must be a finite number > 0, got {v}"));
+        for (key, v, max) in positive {
+            if !v.is_finite() || v <= 0.0 || v > max {
+                return bad(
+                    key,
+                    format!(
+                        "must be a number in (0, {max}], got {}",
+                        crate::mission::validate::show(v)
+                    ),
+                );
             }
         }
         for (key, v) in [
@@ -168,8 +176,14 @@ impl VehicleConfig {
             );
         }
         if let Some(d) = self.d_min {
-            if !d.is_finite() || d < 0.0 {
-                return bad("d_min", format!("must be a finite number >= 0, got {d}"));
+            if !d.is_finite() || !(0.0..=10_000.0).contains(&d) {
+                return bad(
+                    "d_min",
+                    format!(
+                        "must be a number in [0, 10000] m, got {}",
+                        crate::mission::validate::show(d)
+                    ),
+                );
             }
         }
         if !self.loiter_time_s.is_finite()
@@ -181,12 +195,14 @@ impl VehicleConfig {
                 format!("must be in [0, 86400] s, got {}", self.loiter_time_s),
             );
         }
-        if !self.acceptance_radius.is_finite() || self.acceptance_radius < 0.0 {
+        // The NAV_WAYPOINT param2 range every mission item is held to.
+        if !self.acceptance_radius.is_finite() || !(0.0..=1000.0).contains(&self.acceptance_radius)
+        {
             return bad(
                 "acceptance_radius",
                 format!(
-                    "must be a finite number >= 0, got {}",
-                    self.acceptance_radius
+                    "must be a number in [0, 1000] m, got {}",
+                    crate::mission::validate::show(self.acceptance_radius)
                 ),
             );
         }

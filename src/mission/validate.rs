@@ -175,8 +175,10 @@ pub fn validate_home_on_terrain(h: &RawHome, ground_amsl: f64) -> Result<(), Val
         return Err(ValidationError::Home {
             field: "altitude",
             reason: format!(
-                "{} m AMSL is {off:.1} m from the terrain under the start ({ground_amsl:.1} m AMSL); at most {HOME_TERRAIN_TOLERANCE_M} m apart",
-                h.alt_amsl
+                "{} m AMSL is {} m from the terrain under it ({} m AMSL); at most {HOME_TERRAIN_TOLERANCE_M} m apart",
+                show(h.alt_amsl),
+                show(off),
+                show(ground_amsl)
             ),
         });
     }
@@ -215,7 +217,7 @@ pub fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> 
         if !p.is_finite() || p.abs() > PARAM_LIMIT {
             return Err(bad(
                 PARAMS[k],
-                format!("{p} is not finite or beyond ±{PARAM_LIMIT:e}"),
+                format!("{} is not finite or beyond ±{PARAM_LIMIT:e}", show(p)),
             ));
         }
         if let Some((range, what)) = param_range(it.command, k) {
@@ -223,7 +225,8 @@ pub fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> 
                 return Err(bad(
                     PARAMS[k],
                     format!(
-                        "({what}) {p} is outside {}..={}",
+                        "({what}) {} is outside {}..={}",
+                        show(p),
                         range.start(),
                         range.end()
                     ),
@@ -247,7 +250,7 @@ pub fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> 
             if !v.is_finite() || v.abs() > PARAM_LIMIT {
                 return Err(bad(
                     field,
-                    format!("{v} is not finite or beyond ±{PARAM_LIMIT:e}"),
+                    format!("{} is not finite or beyond ±{PARAM_LIMIT:e}", show(v)),
                 ));
             }
         }
@@ -272,12 +275,22 @@ pub fn validate_mission(m: &RawMission) -> Result<(), ValidationError> {
         .try_for_each(|(i, it)| validate_item(i, it))
 }
 
+/// A number for a message: plain when ordinary, `1e308` style when huge
+/// or tiny (Rust's plain form of 1e308 has 309 digits).
+pub(crate) fn show(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-3..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 fn check_degrees(v: f64, limit: f64) -> Result<(), String> {
     if v.is_nan() {
         return Err("is NaN (null or nan in the file); a position needs a number".into());
     }
     if !v.is_finite() || v.abs() > limit {
-        return Err(format!("{v} is outside -{limit}..={limit} degrees"));
+        return Err(format!("{} is outside -{limit}..={limit} degrees", show(v)));
     }
     Ok(())
 }
@@ -288,7 +301,8 @@ fn in_range(v: f64, range: &RangeInclusive<f64>, unit: &str) -> Result<(), Strin
     }
     if !range.contains(&v) {
         return Err(format!(
-            "{v} {unit} is outside {}..={} {unit}",
+            "{} {unit} is outside {}..={} {unit}",
+            show(v),
             range.start(),
             range.end()
         ));
@@ -385,7 +399,10 @@ pub fn validate_plan_record(plan: &crate::plan::PlanFile) -> Result<(), PlanReco
         ("settings.obstacle_band", s.obstacle_band),
     ] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(key, format!("must be a finite number >= 0, got {v}")));
+            return Err(bad(
+                key,
+                format!("must be a finite number >= 0, got {}", show(v)),
+            ));
         }
     }
     let [sx, sy] = plan.terrain.size;

@@ -289,10 +289,7 @@ fn strip_prefix(msg: &str, file: &Path) -> String {
 /// Read one plan.json; its `waypoints` (when the mission step wrote them)
 /// come along.
 pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
-    let text = std::fs::read(file).map_err(|source| RenderError::Read {
-        file: file.to_path_buf(),
-        source,
-    })?;
+    let text = read_bounded(file)?;
     let bad = |reason: String| RenderError::Input {
         file: file.to_path_buf(),
         reason,
@@ -303,7 +300,35 @@ pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
         bad(format!("key `{key}`: {}", e.into_inner()))
     })?;
     check_plan(&plan).map_err(bad)?;
+    crate::mission::validate::validate_plan_record(&plan).map_err(|e| bad(e.to_string()))?;
     Ok(run_of(plan))
+}
+
+/// Largest plan.json rendered, bytes: a plan of the most samples and
+/// control points a mission file allows takes a few megabytes.
+pub const MAX_PLAN_BYTES: u64 = 32 * 1024 * 1024;
+
+/// A plan.json's bytes, refusing one over [`MAX_PLAN_BYTES`] before
+/// reading it.
+fn read_bounded(file: &Path) -> Result<Vec<u8>, RenderError> {
+    use std::io::Read;
+    let read = |source| RenderError::Read {
+        file: file.to_path_buf(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(file)
+        .map_err(read)?
+        .take(MAX_PLAN_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read)?;
+    if bytes.len() as u64 > MAX_PLAN_BYTES {
+        return Err(RenderError::Input {
+            file: file.to_path_buf(),
+            reason: format!("larger than {MAX_PLAN_BYTES} bytes, not a plan.json"),
+        });
+    }
+    Ok(bytes)
 }
 
 fn run_of(plan: PlanFile) -> Run {
