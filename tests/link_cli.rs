@@ -435,13 +435,30 @@ fn a_second_ground_station_mid_upload_is_told_denied() {
     )
     .unwrap();
     std::thread::sleep(Duration::from_millis(100));
-    let out = upload(&file, &m.connect, &[]);
+    let out = upload(&file, &m.connect, &["--busy-retries", "0"]);
     assert_eq!(code(&out), 1, "{}", text(&out));
     let t = text(&out);
     assert!(
         t.contains("MAV_MISSION_DENIED") && t.contains("another ground station"),
         "{t}"
     );
+    // With the default retries dhole waits, asks again, and gets through
+    // once ArduPilot has cancelled A's stalled upload (8 s after A's
+    // last message).
+    a.send_to(
+        &encode(header, &count, None).unwrap(),
+        m.connect.trim_start_matches("udpout:"),
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    let out = upload(&file, &m.connect, &[]);
+    let t = text(&out);
+    assert_eq!(code(&out), 0, "{t}");
+    assert!(
+        t.contains("the vehicle is busy (MAV_MISSION_DENIED)"),
+        "{t}"
+    );
+    assert!(t.contains("verified"), "{t}");
 }
 
 #[test]
@@ -573,4 +590,115 @@ fn a_lost_final_ack_is_settled_by_download() {
             ),
         }
     }
+}
+
+/// `text` with row `row` (0 = home) field `field` (0-based) of a
+/// .waypoints file replaced by `value`.
+fn with_field(text: &str, row: usize, field: usize, value: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = lines[row + 1].split('\t').map(str::to_string).collect();
+    f[field] = value.to_string();
+    lines[row + 1] = f.join("\t");
+    lines.join("\n") + "\n"
+}
+
+#[test]
+fn nan_or_null_positions_are_refused_before_the_link_and_the_vehicle_keeps_its_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store.plan");
+    let m = mock(&[
+        "--listen",
+        "udpin:127.0.0.1:0",
+        "--store",
+        store.to_str().unwrap(),
+    ]);
+    let good = mission_file(
+        dir.path(),
+        "good.waypoints",
+        &mission(Firmware::ArduPilot, 3),
+    );
+    assert_eq!(code(&upload(&good, &m.connect, &[])), 0);
+    let before = std::fs::read(&store).expect("store written");
+    let wpl = std::fs::read_to_string(&good).unwrap();
+    let plan_file = mission_file(dir.path(), "good.plan", &mission(Firmware::ArduPilot, 3));
+    let plan = std::fs::read_to_string(&plan_file).unwrap();
+    let mut cases: Vec<(String, String, &str)> = Vec::new();
+    // .waypoints: item 2 (row 2) latitude, longitude, altitude as nan.
+    for (field, name) in [(8, "LATITUDE"), (9, "LONGITUDE"), (10, "ALTITUDE")] {
+        cases.push((
+            format!("nan-{field}.waypoints"),
+            with_field(&wpl, 2, field, "nan"),
+            name,
+        ));
+    }
+    // .plan: the second item's latitude, longitude, altitude as null.
+    let doc: serde_json::Value = serde_json::from_str(&plan).unwrap();
+    for (k, name) in [(4, "latitude"), (5, "longitude"), (6, "altitude")] {
+        let mut d = doc.clone();
+        d["mission"]["items"][1]["params"][k] = serde_json::Value::Null;
+        cases.push((format!("null-{k}.plan"), d.to_string(), name));
+    }
+    for (name, body, field) in cases {
+        let path = dir.path().join(&name);
+        std::fs::write(&path, body).unwrap();
+        let out = upload(&path, &m.connect, &[]);
+        let t = text(&out);
+        assert_eq!(code(&out), 2, "{name}: {t}");
+        assert!(
+            t.contains(&name) && t.contains(field) && t.contains("NaN"),
+            "{name}: {t}"
+        );
+        assert!(!t.contains("vehicle:"), "{name}: a link was opened: {t}");
+        assert_eq!(
+            std::fs::read(&store).unwrap(),
+            before,
+            "{name} changed the vehicle"
+        );
+    }
+}
+
+#[test]
+fn verify_fails_on_a_vehicle_that_stores_another_param1_or_param2() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = mission_file(dir.path(), "m.plan", &mission(Firmware::ArduPilot, 3));
+    for (alter, field) in [("1=30", "param1"), ("2=50", "param2")] {
+        for fw in ["ardupilot", "px4"] {
+            let m = mock(&[
+                "--listen",
+                "udpin:127.0.0.1:0",
+                "--firmware",
+                fw,
+                "--alter-param",
+                alter,
+            ]);
+            let out = upload(&file, &m.connect, &[]);
+            let t = text(&out);
+            assert_eq!(code(&out), 1, "{fw} {alter}: {t}");
+            // The first waypoint is item 2, as `dhole check` numbers it.
+            assert!(
+                t.contains(&format!("mismatch: item 2: {field} is")),
+                "{fw} {alter}: {t}"
+            );
+            assert!(t.contains("verify failed"), "{t}");
+        }
+    }
+}
+
+#[test]
+fn a_huge_signing_key_file_is_refused_by_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("huge.key");
+    std::fs::write(&key, vec![b'0'; 10_000]).unwrap();
+    let file = mission_file(dir.path(), "m.plan", &mission(Firmware::ArduPilot, 1));
+    let out = upload(
+        &file,
+        "udpout:127.0.0.1:9",
+        &["--signing-key", key.to_str().unwrap()],
+    );
+    let t = text(&out);
+    assert_eq!(code(&out), 2, "{t}");
+    assert!(
+        t.contains("huge.key") && t.contains("larger than 1024 bytes"),
+        "{t}"
+    );
 }

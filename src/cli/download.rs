@@ -40,6 +40,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         progress.finish();
         result.map_err(driver_error)
     })?;
+    // What the vehicle holds passes the same gate as a file: an item that
+    // fails it is reported (exit 1) and nothing is written, so a NaN is
+    // never saved as a 0.
+    if let Err(e) = dhole::mission::validate::validate_mission(&mission) {
+        return Err(CliError::failed(anyhow::anyhow!(
+            "the vehicle's mission: {e}; not written to {}",
+            args.output.display()
+        )));
+    }
     dhole::mission::write_raw_mission(&args.output, &mission).map_err(CliError::bad_input)?;
     let opaque = if opaque_id != 0 {
         format!(" (opaque_id {opaque_id})")

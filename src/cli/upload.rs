@@ -40,6 +40,12 @@ impl FirmwareArg {
     }
 }
 
+/// Most `--busy-retries`.
+pub const MAX_BUSY_RETRIES: u8 = 10;
+
+/// Longest `--timeout-ms` and `--wait-ms`: ten minutes.
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+
 /// Options for reaching a vehicle (upload, download, clear).
 #[derive(ClapArgs, Debug, Clone)]
 pub struct LinkArgs {
@@ -65,6 +71,10 @@ pub struct LinkArgs {
     /// Re-sends per message before giving up.
     #[arg(long, default_value_t = 5)]
     pub retries: u8,
+    /// Uploads re-started when the vehicle answers DENIED (busy), with a
+    /// back-off of 0.5, 1, 2, 4, 4... s (at most 10).
+    #[arg(long, default_value_t = dhole::link::driver::DENIED_RETRIES)]
+    pub busy_retries: u8,
     /// How long to wait for the vehicle's first HEARTBEAT, in milliseconds.
     #[arg(long, default_value_t = 5000)]
     pub wait_ms: u64,
@@ -84,6 +94,17 @@ impl LinkArgs {
                 "--timeout-ms must be at least 1"
             )));
         }
+        if self.busy_retries > MAX_BUSY_RETRIES {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--busy-retries {}: at most {MAX_BUSY_RETRIES}",
+                self.busy_retries
+            )));
+        }
+        if self.timeout_ms > MAX_TIMEOUT_MS || self.wait_ms > MAX_TIMEOUT_MS {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--timeout-ms and --wait-ms: at most {MAX_TIMEOUT_MS} ms"
+            )));
+        }
         let signing = match &self.signing_key {
             Some(p) => Some(SigningKey::load(p).map_err(CliError::bad_input)?),
             None => None,
@@ -100,7 +121,7 @@ impl LinkArgs {
                 retries: self.retries,
             },
             signing,
-            busy_retries: dhole::link::driver::DENIED_RETRIES,
+            busy_retries: self.busy_retries,
         })
     }
 }
@@ -129,7 +150,8 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
 /// silence or a broken link 3.
 pub fn driver_error(e: DriverError) -> CliError {
     match e {
-        DriverError::Protocol(ProtocolError::Rejected { .. }) => CliError::failed(e),
+        DriverError::Protocol(ProtocolError::Rejected { .. })
+        | DriverError::UnreadableItem { .. } => CliError::failed(e),
         DriverError::Items(_) => CliError::bad_input(e),
         _ => CliError::link(e),
     }

@@ -124,6 +124,19 @@ pub enum DriverError {
         /// The vehicle's system id.
         system: u8,
     },
+    /// The vehicle sent an item our dialect cannot read (a MAV_CMD or
+    /// MAV_FRAME it does not know): the download cannot hold it.
+    #[error("the vehicle's item {item} (seq {seq}) has MAV_CMD {command} in frame {frame}, which the MAVLink dialect does not know; it cannot be downloaded")]
+    UnreadableItem {
+        /// Item number as `dhole check` gives it (1 = first item).
+        item: usize,
+        /// Its seq on the wire.
+        seq: u16,
+        /// Its MAV_CMD number.
+        command: u16,
+        /// Its MAV_FRAME number.
+        frame: u8,
+    },
     /// The mission cannot be put into MISSION_ITEM_INT.
     #[error(transparent)]
     Items(#[from] ItemError),
@@ -133,6 +146,25 @@ pub enum DriverError {
 }
 
 type Conn = mavlink::AsyncConnection<MavMessage>;
+
+/// MISSION_ITEM_INT's id, and the offsets of seq, command and frame in its
+/// payload (fields ordered by size on the wire).
+const MISSION_ITEM_INT_ID: u32 = 73;
+const SEQ_AT: usize = 28;
+const COMMAND_AT: usize = 30;
+const FRAME_AT: usize = 34;
+
+/// (seq, command, frame) of a MISSION_ITEM_INT frame that did not parse.
+/// MAVLink 2 drops trailing zero bytes of a payload: missing bytes are 0.
+fn unparsed_item(raw: &mavlink::MAVLinkMessageRaw) -> Option<(u16, u16, u8)> {
+    if raw.message_id() != MISSION_ITEM_INT_ID {
+        return None;
+    }
+    let p = raw.payload();
+    let byte = |i: usize| p.get(i).copied().unwrap_or(0);
+    let word = |i: usize| u16::from_le_bytes([byte(i), byte(i + 1)]);
+    Some((word(SEQ_AT), word(COMMAND_AT), byte(FRAME_AT)))
+}
 
 /// Sends as MAVLink 2 (signed when configured) until the vehicle turns out
 /// to speak only MAVLink 1: then as MAVLink 1, as QGroundControl does.
@@ -184,6 +216,8 @@ pub struct Session {
     conn: Arc<Conn>,
     out: Arc<Sender>,
     rx: mpsc::UnboundedReceiver<(mavlink::MavlinkVersion, MavHeader, MavMessage)>,
+    /// (seq, command, frame) of MISSION_ITEM_INTs that did not parse.
+    unreadable: Arc<std::sync::Mutex<Vec<(u16, u16, u8)>>>,
     cfg: GcsConfig,
     vehicle: VehicleInfo,
     tasks: Vec<JoinHandle<()>>,
@@ -259,6 +293,8 @@ impl Session {
             }
         });
         let (tx, mut rx) = mpsc::unbounded_channel();
+        let unreadable = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let rx_unreadable = unreadable.clone();
         let rx_conn = conn.clone();
         let receiver = tokio::spawn(async move {
             loop {
@@ -274,7 +310,16 @@ impl Session {
                             raw.message_id(),
                             raw.payload(),
                         ) else {
-                            // Unknown messages and MAV_CMD values: keep reading.
+                            // Unknown messages and MAV_CMD values: keep
+                            // reading, but remember an item that did not
+                            // parse, to name it if the download stalls on it.
+                            if let Some(note) = unparsed_item(&raw) {
+                                if let Ok(mut v) = rx_unreadable.lock() {
+                                    if v.len() < 64 {
+                                        v.push(note);
+                                    }
+                                }
+                            }
                             continue;
                         };
                         let header = MavHeader {
@@ -351,6 +396,7 @@ impl Session {
             conn,
             out,
             rx,
+            unreadable,
             cfg: cfg.clone(),
             vehicle,
             tasks,
@@ -475,7 +521,33 @@ impl Session {
         on_event: &mut (dyn FnMut(&Event) + Send),
     ) -> Result<(RawMission, u32), DriverError> {
         let mut d = Download::new(self.endpoints(), self.cfg.timing);
-        let Downloaded { items, opaque_id } = self.run(&mut d, on_event).await?;
+        if let Ok(mut v) = self.unreadable.lock() {
+            v.clear();
+        }
+        let result = self.run(&mut d, on_event).await;
+        let Downloaded { items, opaque_id } = match result {
+            Err(e @ DriverError::Protocol(ProtocolError::Timeout { .. })) => {
+                // A stall on an item the vehicle did send, but that we
+                // could not read, is that item's fault, not the link's.
+                let next = d.received() as u16;
+                let seen = self
+                    .unreadable
+                    .lock()
+                    .ok()
+                    .and_then(|v| v.iter().find(|n| n.0 == next).copied());
+                if let Some((seq, command, frame)) = seen {
+                    let home = usize::from(self.vehicle.firmware == Firmware::ArduPilot);
+                    return Err(DriverError::UnreadableItem {
+                        item: usize::from(seq) + 1 - home,
+                        seq,
+                        command,
+                        frame,
+                    });
+                }
+                return Err(e);
+            }
+            other => other?,
+        };
         Ok((from_wire(&items, self.vehicle.firmware), opaque_id))
     }
 
@@ -486,5 +558,40 @@ impl Session {
     ) -> Result<(), DriverError> {
         let mut c = Clear::new(self.endpoints(), self.cfg.timing);
         self.run(&mut c, on_event).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::ardupilotmega::{MavCmd, MavFrame, MISSION_ITEM_INT_DATA};
+
+    #[test]
+    fn an_item_with_an_unknown_command_is_named_by_seq_command_and_frame() {
+        let item = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            seq: 3,
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            x: 473_977_420,
+            ..Default::default()
+        });
+        let header = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+        raw.serialize_message(header, &item);
+        // A command no dialect knows, where the payload keeps it (the
+        // frame header is 10 bytes).
+        raw.as_mut_slice()[10 + COMMAND_AT..10 + COMMAND_AT + 2]
+            .copy_from_slice(&60_000u16.to_le_bytes());
+        let raw = mavlink::MAVLinkMessageRaw::V2(raw);
+        assert!(
+            <MavMessage as mavlink::Message>::parse(raw.version(), raw.message_id(), raw.payload())
+                .is_err(),
+            "an unknown MAV_CMD does not parse"
+        );
+        assert_eq!(unparsed_item(&raw), Some((3, 60_000, 6)));
     }
 }

@@ -539,6 +539,11 @@ pub struct Download {
 }
 
 impl Download {
+    /// Items received so far (the next one asked for has this seq).
+    pub fn received(&self) -> usize {
+        self.items.len()
+    }
+
     /// A download from the vehicle in `ep`.
     pub fn new(ep: Endpoints, timing: Timing) -> Self {
         Download {
