@@ -149,6 +149,11 @@ pub(super) fn print_report(out: &mut dyn Write, report: &CheckReport) -> std::io
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let raw = read_raw_mission(&args.file).map_err(CliError::bad_input)?;
+    if MissionFormat::from_path(&args.file) == Some(MissionFormat::PlanJson) {
+        // A plan.json is judged only when it is a valid plan as a whole,
+        // whatever the terrain is taken from.
+        read_plan_file(&args.file)?;
+    }
     let ctx = context(&args)?;
     let home = ctx.home.or(raw.home).ok_or_else(|| {
         CliError::bad_input(anyhow!(

@@ -426,7 +426,17 @@ pub fn validate_plan_record(plan: &crate::plan::PlanFile) -> Result<(), PlanReco
         }
     }
     if let Some(h) = &plan.home {
-        validate_home(h).map_err(|e| bad("home", e.to_string()))?;
+        validate_home(h).map_err(|e| match e {
+            ValidationError::Home { field, reason } => {
+                let key = match field {
+                    "latitude" => "home.lat",
+                    "longitude" => "home.lon",
+                    _ => "home.alt_amsl",
+                };
+                bad(key, format!("{field} {reason}"))
+            }
+            other => bad("home", other.to_string()),
+        })?;
     }
     let spline = plan.spline().sample(s.samples);
     for (i, (want, got)) in spline.iter().zip(&plan.path).enumerate() {
