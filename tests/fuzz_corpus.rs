@@ -8,6 +8,7 @@
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::upload::{Action, Clear, Download, Endpoints, Timing, Transaction, Upload};
 use dhole::link::wire::decode_datagram;
+use dhole::mission::validate::nan_free_positions;
 use dhole::mission::{plan_file, plan_json, wpl};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -61,6 +62,11 @@ fn plan_and_wpl_seeds_read_and_round_trip() {
     for (path, bytes) in inputs("plan_file") {
         let Some(t) = text(&bytes) else { continue };
         if let Ok(m) = plan_file::read_plan(t) {
+            assert!(
+                nan_free_positions(&m),
+                "{}: NaN position read",
+                path.display()
+            );
             let mut out = Vec::new();
             plan_file::write_plan(&mut out, &m, &plan_file::PlanOptions::for_mission(&m)).unwrap();
             let back = plan_file::read_plan(std::str::from_utf8(&out).unwrap())
@@ -71,6 +77,11 @@ fn plan_and_wpl_seeds_read_and_round_trip() {
     for (path, bytes) in inputs("wpl") {
         let Some(t) = text(&bytes) else { continue };
         if let Ok(m) = wpl::read_wpl(t) {
+            assert!(
+                nan_free_positions(&m),
+                "{}: NaN position read",
+                path.display()
+            );
             let mut out = Vec::new();
             wpl::write_wpl(&mut out, &m).unwrap();
             let back = wpl::read_wpl(std::str::from_utf8(&out).unwrap())
@@ -211,4 +222,25 @@ fn a_vehicle_announcing_65535_items_is_downloaded_one_at_a_time() {
             total: 65535
         })
     )));
+}
+
+#[test]
+fn nan_and_null_positions_in_the_seeds_are_refused() {
+    let mut seen = 0;
+    for target in ["wpl", "plan_file"] {
+        for (path, bytes) in inputs(target) {
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if !(name.contains("nan") || name.contains("null") || name.contains("1e308")) {
+                continue;
+            }
+            seen += 1;
+            let t = text(&bytes).unwrap();
+            let refused = match target {
+                "wpl" => wpl::read_wpl(t).is_err(),
+                _ => plan_file::read_plan(t).is_err(),
+            };
+            assert!(refused, "{name} was accepted");
+        }
+    }
+    assert!(seen >= 9, "only {seen} NaN/null seeds");
 }

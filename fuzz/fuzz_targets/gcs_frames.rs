@@ -6,7 +6,7 @@
 use dhole::link::wire::decode_datagram;
 use dhole_fuzz::{run_gcs, split, Which};
 use libfuzzer_sys::fuzz_target;
-use mavlink::{SigningConfig, SigningData};
+use dhole::link::signing::{Signer, SignerState, SigningKey};
 
 fuzz_target!(|data: &[u8]| {
     let (opts, bytes) = split(data);
@@ -16,7 +16,7 @@ fuzz_target!(|data: &[u8]| {
         _ => Which::Clear,
     };
     let signing = (opts & 0x80 != 0)
-        .then(|| SigningData::from_config(SigningConfig::new([7u8; 32], 0, true, false)));
+        .then(|| Signer::new(&SigningKey([7u8; 32]), 0, false, SignerState::default()));
     let frames = decode_datagram(bytes, signing.as_ref());
     // As the driver does: a system id that is no u8 is not the vehicle.
     let inputs = frames.into_iter().flat_map(|(h, m)| {

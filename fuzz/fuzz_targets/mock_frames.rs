@@ -7,14 +7,14 @@
 use dhole::link::wire::decode_datagram;
 use dhole_fuzz::{split, vehicle, vehicle_step};
 use libfuzzer_sys::fuzz_target;
-use mavlink::{SigningConfig, SigningData};
+use dhole::link::signing::{Signer, SignerState, SigningKey};
 use std::time::Duration;
 
 fuzz_target!(|data: &[u8]| {
     let (opts, bytes) = split(data);
     let mut v = vehicle(opts & 1 != 0);
     let signing = (opts & 0x80 != 0)
-        .then(|| SigningData::from_config(SigningConfig::new([7u8; 32], 0, true, false)));
+        .then(|| Signer::new(&SigningKey([7u8; 32]), 0, false, SignerState::default()));
     let mut now = Duration::ZERO;
     for (h, m) in decode_datagram(bytes, signing.as_ref()) {
         // As the mock runner does: a system id that is no u8 reads as 0.

@@ -10,6 +10,9 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(m) = read_plan(text) {
+        // Nothing accepted carries a NaN where a position or home goes:
+        // a NaN must never reach a vehicle as 0.
+        assert!(dhole::mission::validate::nan_free_positions(&m), "NaN position accepted");
         let mut out = Vec::new();
         write_plan(&mut out, &m, &PlanOptions::for_mission(&m)).expect("write accepted .plan");
         let text = String::from_utf8(out).expect("the writer writes UTF-8");

@@ -10,6 +10,9 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(m) = read_wpl(text) {
+        // Nothing accepted carries a NaN where a position or home goes:
+        // a NaN must never reach a vehicle as 0.
+        assert!(dhole::mission::validate::nan_free_positions(&m), "NaN position accepted");
         let mut out = Vec::new();
         write_wpl(&mut out, &m).expect("write accepted .waypoints");
         let text = String::from_utf8(out).expect("the writer writes UTF-8");

@@ -258,6 +258,20 @@ pub fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> 
     Ok(())
 }
 
+/// Whether home and every positioned item have numbers (no NaN) in
+/// latitude, longitude and altitude: what every reader guarantees of what
+/// it accepts (the fuzz targets assert it).
+pub fn nan_free_positions(m: &RawMission) -> bool {
+    let home = m
+        .home
+        .is_none_or(|h| !(h.lat.is_nan() || h.lon.is_nan() || h.alt_amsl.is_nan()));
+    home && m
+        .items
+        .iter()
+        .filter(|it| has_position(it.command))
+        .all(|it| !(it.lat.is_nan() || it.lon.is_nan() || it.alt.is_nan()))
+}
+
 /// Check a whole mission: the item count, home (when it has one), every item.
 pub fn validate_mission(m: &RawMission) -> Result<(), ValidationError> {
     if m.items.len() > MAX_ITEMS {
