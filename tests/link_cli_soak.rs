@@ -12,7 +12,8 @@
 //! It takes minutes, so it is ignored by default:
 //! `cargo test --release --test link_cli_soak -- --ignored --nocapture`
 //! (`SOAK_RUNS=N` for another count, `SOAK_JOBS=N` uploads at once,
-//! default 4: the runs wait on the link, not the CPU).
+//! default 4: the runs wait on the link, not the CPU; `SOAK_BIN=PATH` to
+//! test a copy of the binary).
 
 mod link_common;
 
@@ -26,7 +27,11 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
+/// The binary under test: `SOAK_BIN` (a copy, so that rebuilding the tree
+/// during a long soak does not change it), or the one cargo built.
+fn bin() -> String {
+    std::env::var("SOAK_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_dhole").to_string())
+}
 
 #[derive(Debug, Default)]
 struct Counts {
@@ -47,7 +52,7 @@ fn one(run: u32, dir: &std::path::Path) -> (&'static str, String, Duration) {
     write_raw_mission(&file, &sent).unwrap();
     let store = dir.join(format!("store{run}.plan"));
     let seed = run.to_string();
-    let mut child = Command::new(BIN)
+    let mut child = Command::new(bin())
         .args([
             "mock-autopilot",
             "--listen",
@@ -70,7 +75,7 @@ fn one(run: u32, dir: &std::path::Path) -> (&'static str, String, Duration) {
         .trim_start_matches("listening on ")
         .replacen("udpin:", "udpout:", 1);
     let t = Instant::now();
-    let out = Command::new(BIN)
+    let out = Command::new(bin())
         .args([
             "upload",
             file.to_str().unwrap(),
