@@ -68,7 +68,8 @@ pub struct LinkArgs {
     /// Per-message timeout in milliseconds.
     #[arg(long, default_value_t = 1500)]
     pub timeout_ms: u64,
-    /// Re-sends per message before giving up.
+    /// Re-sends per message before giving up on a silent link; four times
+    /// as many while the vehicle's messages (its HEARTBEAT) still arrive.
     #[arg(long, default_value_t = 5)]
     pub retries: u8,
     /// Uploads re-started when the vehicle answers DENIED (busy), with a

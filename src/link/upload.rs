@@ -42,7 +42,9 @@ pub struct Endpoints {
 pub struct Timing {
     /// Wait this long for each answer (MAVLink's default: 1500 ms).
     pub timeout: Duration,
-    /// Re-send at most this many times without progress (MAVLink: 5).
+    /// Re-send at most this many times without progress (MAVLink: 5) on a
+    /// silent link; [`ALIVE_RETRY_FACTOR`] times as many while the
+    /// vehicle's messages (its HEARTBEAT) still arrive between timeouts.
     pub retries: u8,
 }
 
@@ -222,19 +224,60 @@ fn ack(ep: &Endpoints, result: MavMissionResult) -> MavMessage {
     })
 }
 
+/// On a live link (the vehicle was heard since the last timeout, e.g. its
+/// HEARTBEAT) a transaction makes this many times `Timing::retries`
+/// re-sends before giving up: a lossy link that still carries the
+/// vehicle's messages is worth asking longer, a silent one is not.
+pub const ALIVE_RETRY_FACTOR: u8 = 4;
+
 /// Retry bookkeeping shared by the three machines.
 #[derive(Debug, Clone)]
 struct Retries {
     timing: Timing,
     attempt: u8,
+    /// The vehicle sent something since the last timeout.
+    heard: bool,
 }
 
 impl Retries {
     fn new(timing: Timing) -> Self {
-        Retries { timing, attempt: 0 }
+        Retries {
+            timing,
+            attempt: 0,
+            heard: false,
+        }
     }
     fn progress(&mut self) {
         self.attempt = 0;
+    }
+    /// Note a message from `from` (anything: a HEARTBEAT will do).
+    fn hear(&mut self, from: u8, ep: &Endpoints) {
+        if from == ep.target_system {
+            self.heard = true;
+        }
+    }
+    /// `Some(attempt)` when one more re-send after a timeout is allowed:
+    /// up to `retries` on a silent link, up to `retries *
+    /// ALIVE_RETRY_FACTOR` while the vehicle is heard between timeouts.
+    fn next_after_timeout(&mut self) -> Option<u8> {
+        let heard = std::mem::take(&mut self.heard);
+        if self.attempt < self.timing.retries || (heard && self.attempt < self.alive_limit()) {
+            self.attempt += 1;
+            Some(self.attempt)
+        } else {
+            None
+        }
+    }
+    fn alive_limit(&self) -> u8 {
+        self.timing.retries.saturating_mul(ALIVE_RETRY_FACTOR)
+    }
+    /// The bound shown with a retry: the silent-link one until it is passed.
+    fn shown_limit(&self) -> u8 {
+        if self.attempt > self.timing.retries {
+            self.alive_limit()
+        } else {
+            self.timing.retries
+        }
     }
     /// `Some(attempt)` when one more re-send is allowed.
     fn next(&mut self) -> Option<u8> {
@@ -387,6 +430,7 @@ impl Transaction for Upload {
 
     #[allow(deprecated)] // ArduPilot still requests with MISSION_REQUEST
     fn on_message(&mut self, from: u8, msg: &MavMessage) -> Vec<Action<Uploaded>> {
+        self.retries.hear(from, &self.ep);
         if self.phase == UpPhase::Finished {
             return Vec::new();
         }
@@ -484,7 +528,7 @@ impl Transaction for Upload {
             _ => "MISSION_REQUEST after MISSION_COUNT".to_string(),
         };
         let all_sent = self.sent_count == self.count() && self.count() > 0;
-        let Some(attempt) = self.retries.next() else {
+        let Some(attempt) = self.retries.next_after_timeout() else {
             self.phase = UpPhase::Finished;
             if all_sent {
                 return vec![Action::Done(Err(ProtocolError::Unconfirmed {
@@ -506,7 +550,7 @@ impl Transaction for Upload {
         out.push(Action::Event(Event::Retry {
             waiting_for,
             attempt,
-            of: self.retries.timing.retries,
+            of: self.retries.shown_limit(),
         }));
         out
     }
@@ -619,6 +663,7 @@ impl Transaction for Download {
 
     #[allow(deprecated)] // older vehicles still send MISSION_ITEM
     fn on_message(&mut self, from: u8, msg: &MavMessage) -> Vec<Action<Downloaded>> {
+        self.retries.hear(from, &self.ep);
         match (self.phase, msg) {
             (DownPhase::Listing, MavMessage::MISSION_COUNT(m))
                 if for_us(&self.ep, from, m.target_system, m.target_component)
@@ -724,7 +769,7 @@ impl Transaction for Download {
                 (format!("MISSION_ITEM_INT {next}"), self.request_msg(next))
             }
         };
-        let Some(attempt) = self.retries.next() else {
+        let Some(attempt) = self.retries.next_after_timeout() else {
             self.phase = DownPhase::Finished;
             return vec![self.retries.timeout(waiting_for)];
         };
@@ -734,7 +779,7 @@ impl Transaction for Download {
             Action::Event(Event::Retry {
                 waiting_for,
                 attempt,
-                of: self.retries.timing.retries,
+                of: self.retries.shown_limit(),
             }),
         ]
     }
@@ -778,6 +823,7 @@ impl Transaction for Clear {
     }
 
     fn on_message(&mut self, from: u8, msg: &MavMessage) -> Vec<Action<()>> {
+        self.retries.hear(from, &self.ep);
         match msg {
             MavMessage::MISSION_ACK(m)
                 if !self.finished
@@ -823,7 +869,7 @@ impl Transaction for Clear {
             return Vec::new();
         }
         let waiting_for = "MISSION_ACK after MISSION_CLEAR_ALL".to_string();
-        let Some(attempt) = self.retries.next() else {
+        let Some(attempt) = self.retries.next_after_timeout() else {
             self.finished = true;
             return vec![self.retries.timeout(waiting_for)];
         };
@@ -833,7 +879,7 @@ impl Transaction for Clear {
             Action::Event(Event::Retry {
                 waiting_for,
                 attempt,
-                of: self.retries.timing.retries,
+                of: self.retries.shown_limit(),
             }),
         ]
     }
@@ -1085,8 +1131,9 @@ mod tests {
             assert!(done(&up.on_timeout()).is_none());
             up.on_message(1, &inv);
         }
-        // ...until the bound is used up; then the retries run out as usual.
-        for _ in 0..3 {
+        // ...until the bound is used up; then the retries run out as on
+        // any link the vehicle is heard on.
+        for _ in 0..3 * usize::from(ALIVE_RETRY_FACTOR) {
             assert!(done(&up.on_timeout()).is_none());
             up.on_message(1, &inv);
         }
@@ -1094,6 +1141,43 @@ mod tests {
             done(&up.on_timeout()),
             Some(Err(ProtocolError::Timeout { .. }))
         ));
+    }
+
+    #[test]
+    fn a_silent_link_gives_up_after_retries_a_heard_one_after_four_times_as_many() {
+        let heartbeat = MavMessage::HEARTBEAT(Default::default());
+        for heard in [false, true] {
+            let mut d = Download::new(EP, T);
+            d.start();
+            let mut timeouts = 0;
+            loop {
+                if heard {
+                    d.on_message(1, &heartbeat);
+                }
+                timeouts += 1;
+                if done(&d.on_timeout()).is_some() {
+                    break;
+                }
+            }
+            let want = if heard {
+                3 * usize::from(ALIVE_RETRY_FACTOR) + 1
+            } else {
+                3 + 1
+            };
+            assert_eq!(timeouts, want, "heard {heard}");
+        }
+        // Messages from another system do not count.
+        let mut d = Download::new(EP, T);
+        d.start();
+        let mut timeouts = 0;
+        loop {
+            d.on_message(7, &heartbeat);
+            timeouts += 1;
+            if done(&d.on_timeout()).is_some() {
+                break;
+            }
+        }
+        assert_eq!(timeouts, 4);
     }
 
     #[test]
