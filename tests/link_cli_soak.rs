@@ -42,7 +42,7 @@ struct Counts {
 }
 
 fn one(run: u32, dir: &std::path::Path) -> (&'static str, String, Duration) {
-    let (fw, name) = if run % 2 == 0 {
+    let (fw, name) = if run.is_multiple_of(2) {
         (Firmware::ArduPilot, "ardupilot")
     } else {
         (Firmware::Px4, "px4")

@@ -159,14 +159,14 @@ fn sigint_or_sigterm_at_50_random_moments_never_leaves_a_mixed_set() {
     let us = took.as_micros() as u64;
     let mut rng = 27;
     let (mut kept_old, mut got_new) = (0, 0);
-    for i in 0..50 {
+    for i in 0..50u32 {
         let r = next(&mut rng);
         let at = Duration::from_micros(if i < 25 {
             r % (us * 12 / 10 + 1)
         } else {
             us * 8 / 10 + r % (us * 3 / 10 + 1)
         });
-        let sig = if i % 2 == 0 {
+        let sig = if i.is_multiple_of(2) {
             libc::SIGINT
         } else {
             libc::SIGTERM

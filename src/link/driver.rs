@@ -571,7 +571,7 @@ mod tests {
         let item = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
             seq: 3,
             command: MavCmd::MAV_CMD_NAV_WAYPOINT,
-            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
             x: 473_977_420,
             ..Default::default()
         });
@@ -592,6 +592,6 @@ mod tests {
                 .is_err(),
             "an unknown MAV_CMD does not parse"
         );
-        assert_eq!(unparsed_item(&raw), Some((3, 60_000, 6)));
+        assert_eq!(unparsed_item(&raw), Some((3, 60_000, 3)));
     }
 }

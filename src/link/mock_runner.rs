@@ -58,6 +58,12 @@ pub struct ServeOptions {
     pub on_signing_state: Option<OnSigningState>,
 }
 
+/// What the serving loop reports to its owner.
+struct Hooks {
+    on_store: Option<OnStore>,
+    on_signing_state: Option<OnSigningState>,
+}
+
 /// Called with the signing state to persist.
 pub type OnSigningState = Box<dyn FnMut(&SignerState) + Send>;
 
@@ -315,8 +321,10 @@ pub async fn serve(
         fixed_peer,
         serial,
         signing,
-        opts.on_store,
-        opts.on_signing_state,
+        Hooks {
+            on_store: opts.on_store,
+            on_signing_state: opts.on_signing_state,
+        },
     ));
     drop(in_tx);
     Ok(MockServer {
@@ -377,9 +385,12 @@ async fn run_loop(
     fixed_peer: Option<PeerKey>,
     serial: Option<Arc<Conn>>,
     signing: Option<Arc<Signer>>,
-    mut on_store: Option<OnStore>,
-    mut on_signing_state: Option<OnSigningState>,
+    hooks: Hooks,
 ) {
+    let Hooks {
+        mut on_store,
+        mut on_signing_state,
+    } = hooks;
     let start = Instant::now();
     let (system, component) = {
         let v = vehicle.lock().unwrap_or_else(|p| p.into_inner());

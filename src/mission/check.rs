@@ -275,7 +275,7 @@ fn below_surface(
     let mut flagged = Vec::new();
     for p in pts {
         let c = clearance(world, p.at);
-        if !(c >= -EPS) {
+        if c.is_nan() || c < -EPS {
             flagged.push(p.item);
             out.push(Violation {
                 item: p.item,

@@ -455,7 +455,7 @@ pub fn validate_plan_record(plan: &crate::plan::PlanFile) -> Result<(), PlanReco
     let spline = plan.spline().sample(s.samples);
     for (i, (want, got)) in spline.iter().zip(&plan.path).enumerate() {
         let off = (want - nalgebra::Vector3::from(*got)).norm();
-        if !(off <= PLAN_PATH_TOLERANCE_M) {
+        if off.is_nan() || off > PLAN_PATH_TOLERANCE_M {
             return Err(bad(
                 &format!("path[{i}]"),
                 format!(
