@@ -815,6 +815,23 @@ mod tests {
     }
 
     #[test]
+    fn nothing_below_the_surface_passes_whatever_the_allowance() {
+        // The goal is 5 m under flat ground: its own clearance (-5 m)
+        // would be the allowance for the last leg, which then "keeps" it.
+        let m = mission(&[[10.0, 10.0, 12.0], [25.0, 10.0, 12.0], [40.0, 10.0, -5.0]]);
+        let r = check(&m, &world(), &rules());
+        assert!(!r.passed());
+        assert!(
+            r.violations
+                .iter()
+                .any(|v| v.rule == Rule::BelowSurface && v.item == 3 && v.measured < -4.9),
+            "{:#?}",
+            r.violations
+        );
+        assert!(r.summary().starts_with("FAIL"), "{}", r.summary());
+    }
+
+    #[test]
     fn start_and_goal_legs_are_held_to_their_own_clearance() {
         // The start sits 8 m above flat ground; the first leg may keep 8 m.
         let m = mission(&[
