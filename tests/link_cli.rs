@@ -645,7 +645,7 @@ fn nan_or_null_positions_are_refused_before_the_link_and_the_vehicle_keeps_its_m
         let t = text(&out);
         assert_eq!(code(&out), 2, "{name}: {t}");
         assert!(
-            t.contains(&name) && t.contains(field) && t.contains("NaN"),
+            t.contains(&name) && t.contains("item 2") && t.contains(field) && t.contains("NaN"),
             "{name}: {t}"
         );
         assert!(!t.contains("vehicle:"), "{name}: a link was opened: {t}");

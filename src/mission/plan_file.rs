@@ -352,7 +352,16 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
     let items = items_v
         .iter()
         .enumerate()
-        .map(|(i, v)| read_item(v, &format!("mission.items[{i}]")))
+        .map(|(i, v)| {
+            // Named by key and by item number as `dhole check` gives it.
+            read_item(v, &format!("mission.items[{i}]")).map_err(|e| match e {
+                PlanFileError::Key { key, reason } => PlanFileError::Key {
+                    key,
+                    reason: format!("item {}: {reason}", i + 1),
+                },
+                other => other,
+            })
+        })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(RawMission {
         firmware,
@@ -564,7 +573,7 @@ mod tests {
         let e = read_plan(&bad).unwrap_err().to_string();
         assert_eq!(
             e,
-            "key `mission.items[1].params`: expected 7 values, found 6"
+            "key `mission.items[1].params`: item 2: expected 7 values, found 6"
         );
         let bad = QGC.replace("\"frame\": 6", "\"frame\": 1");
         let e = read_plan(&bad).unwrap_err().to_string();

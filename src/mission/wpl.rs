@@ -125,7 +125,26 @@ pub fn read_wpl(text: &str) -> Result<RawMission, WplError> {
             });
         }
         let is_home = row == 0 && has_home_row;
-        let item = parse_item(line, &fields, is_home)?;
+        // Items are numbered as `dhole check` numbers them; home is 0.
+        let number = if has_home_row { row } else { row + 1 };
+        let item = parse_item(line, &fields, is_home).map_err(|e| match e {
+            WplError::Field {
+                line,
+                field,
+                name,
+                reason,
+            } => WplError::Field {
+                line,
+                field,
+                name,
+                reason: if is_home {
+                    format!("home: {reason}")
+                } else {
+                    format!("item {number}: {reason}")
+                },
+            },
+            other => other,
+        })?;
         if is_home {
             if item.lat != 0.0 || item.lon != 0.0 {
                 let h = RawHome {
@@ -357,7 +376,7 @@ mod tests {
         let e = read_wpl("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t95\t2\t3\t1\n").unwrap_err();
         assert!(
             e.to_string()
-                .starts_with("line 2, field 9 (LATITUDE): latitude 95"),
+                .starts_with("line 2, field 9 (LATITUDE): home: latitude 95"),
             "{e}"
         );
         let e = read_wpl("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n5\t0\t3\t16\t0\t0\t0\t0\t1\t2\t3\t1\n")
