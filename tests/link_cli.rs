@@ -702,3 +702,38 @@ fn a_huge_signing_key_file_is_refused_by_size() {
         "{t}"
     );
 }
+
+#[test]
+fn a_signing_mock_keeps_its_timestamps_beside_its_store() {
+    use dhole::link::signing::SignerState;
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("k.key");
+    std::fs::write(&key, "ab".repeat(32)).unwrap();
+    let store = dir.path().join("store.plan");
+    let file = mission_file(dir.path(), "m.plan", &mission(Firmware::Px4, 2));
+    let k = key.to_str().unwrap();
+    let state_file = dir.path().join("store.plan.signing");
+    for round in 0..2 {
+        let m = mock(&[
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--firmware",
+            "px4",
+            "--signing-key",
+            k,
+            "--require-signing",
+            "--store",
+            store.to_str().unwrap(),
+        ]);
+        let out = upload(&file, &m.connect, &["--signing-key", k]);
+        assert_eq!(code(&out), 0, "round {round}: {}", text(&out));
+        std::thread::sleep(Duration::from_millis(200));
+        drop(m);
+        let state = SignerState::load(&state_file).expect("state file reads");
+        assert!(
+            state.streams.contains_key(&(0, 255, 190)),
+            "round {round}: our stream is kept: {state:?}"
+        );
+        assert!(state.own > 0);
+    }
+}
