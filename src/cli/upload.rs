@@ -40,6 +40,12 @@ impl FirmwareArg {
     }
 }
 
+/// Most `--busy-retries`.
+pub const MAX_BUSY_RETRIES: u8 = 10;
+
+/// Longest `--timeout-ms` and `--wait-ms`: ten minutes.
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+
 /// Options for reaching a vehicle (upload, download, clear).
 #[derive(ClapArgs, Debug, Clone)]
 pub struct LinkArgs {
@@ -62,9 +68,14 @@ pub struct LinkArgs {
     /// Per-message timeout in milliseconds.
     #[arg(long, default_value_t = 1500)]
     pub timeout_ms: u64,
-    /// Re-sends per message before giving up.
+    /// Re-sends per message before giving up on a silent link; four times
+    /// as many while the vehicle's messages (its HEARTBEAT) still arrive.
     #[arg(long, default_value_t = 5)]
     pub retries: u8,
+    /// Uploads re-started when the vehicle answers DENIED (busy), with a
+    /// back-off of 0.5, 1, 2, 4, 4... s (at most 10).
+    #[arg(long, default_value_t = dhole::link::driver::DENIED_RETRIES)]
+    pub busy_retries: u8,
     /// How long to wait for the vehicle's first HEARTBEAT, in milliseconds.
     #[arg(long, default_value_t = 5000)]
     pub wait_ms: u64,
@@ -84,6 +95,17 @@ impl LinkArgs {
                 "--timeout-ms must be at least 1"
             )));
         }
+        if self.busy_retries > MAX_BUSY_RETRIES {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--busy-retries {}: at most {MAX_BUSY_RETRIES}",
+                self.busy_retries
+            )));
+        }
+        if self.timeout_ms > MAX_TIMEOUT_MS || self.wait_ms > MAX_TIMEOUT_MS {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--timeout-ms and --wait-ms: at most {MAX_TIMEOUT_MS} ms"
+            )));
+        }
         let signing = match &self.signing_key {
             Some(p) => Some(SigningKey::load(p).map_err(CliError::bad_input)?),
             None => None,
@@ -100,6 +122,7 @@ impl LinkArgs {
                 retries: self.retries,
             },
             signing,
+            busy_retries: self.busy_retries,
         })
     }
 }
@@ -128,7 +151,8 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
 /// silence or a broken link 3.
 pub fn driver_error(e: DriverError) -> CliError {
     match e {
-        DriverError::Protocol(ProtocolError::Rejected { .. }) => CliError::failed(e),
+        DriverError::Protocol(ProtocolError::Rejected { .. })
+        | DriverError::UnreadableItem { .. } => CliError::failed(e),
         DriverError::Items(_) => CliError::bad_input(e),
         _ => CliError::link(e),
     }
@@ -174,6 +198,14 @@ impl Progress {
                 });
             }
             Event::Ignored(_) => {}
+            Event::Busy { attempt, of, wait } => {
+                self.bar.suspend(|| {
+                    eprintln!(
+                        "retry {attempt}/{of}: the vehicle is busy (MAV_MISSION_DENIED); asking again in {} ms",
+                        wait.as_millis()
+                    )
+                });
+            }
         }
     }
 

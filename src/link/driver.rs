@@ -7,7 +7,7 @@
 
 use super::address::Address;
 use super::items::{from_wire, to_wire, ItemError};
-use super::signing::SigningKey;
+use super::signing::{Signer, SignerState, SigningKey};
 use super::upload::{
     Clear, Download, Downloaded, Endpoints, Event, ProtocolError, Timing, Transaction, Upload,
     Uploaded,
@@ -15,7 +15,7 @@ use super::upload::{
 use super::MavMessage;
 use crate::mission::raw::{Firmware, RawMission};
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+    MavAutopilot, MavMissionResult, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::{AsyncMavConnection, MavHeader};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
@@ -44,6 +44,9 @@ pub struct GcsConfig {
     pub timing: Timing,
     /// MAVLink 2 signing key: sign everything, accept only signed frames.
     pub signing: Option<SigningKey>,
+    /// Uploads re-started after a DENIED (busy vehicle) before giving up
+    /// ([`DENIED_RETRIES`] by default).
+    pub busy_retries: u8,
 }
 
 impl GcsConfig {
@@ -58,6 +61,7 @@ impl GcsConfig {
             wait: Duration::from_secs(5),
             timing: Timing::default(),
             signing: None,
+            busy_retries: DENIED_RETRIES,
         }
     }
 }
@@ -120,6 +124,19 @@ pub enum DriverError {
         /// The vehicle's system id.
         system: u8,
     },
+    /// The vehicle sent an item our dialect cannot read (a MAV_CMD or
+    /// MAV_FRAME it does not know): the download cannot hold it.
+    #[error("the vehicle's item {item} (seq {seq}) has MAV_CMD {command} in frame {frame}, which the MAVLink dialect does not know; it cannot be downloaded")]
+    UnreadableItem {
+        /// Item number as `dhole check` gives it (1 = first item).
+        item: usize,
+        /// Its seq on the wire.
+        seq: u16,
+        /// Its MAV_CMD number.
+        command: u16,
+        /// Its MAV_FRAME number.
+        frame: u8,
+    },
     /// The mission cannot be put into MISSION_ITEM_INT.
     #[error(transparent)]
     Items(#[from] ItemError),
@@ -130,11 +147,31 @@ pub enum DriverError {
 
 type Conn = mavlink::AsyncConnection<MavMessage>;
 
+/// MISSION_ITEM_INT's id, and the offsets of seq, command and frame in its
+/// payload (fields ordered by size on the wire).
+const MISSION_ITEM_INT_ID: u32 = 73;
+const SEQ_AT: usize = 28;
+const COMMAND_AT: usize = 30;
+const FRAME_AT: usize = 34;
+
+/// (seq, command, frame) of a MISSION_ITEM_INT frame that did not parse.
+/// MAVLink 2 drops trailing zero bytes of a payload: missing bytes are 0.
+fn unparsed_item(raw: &mavlink::MAVLinkMessageRaw) -> Option<(u16, u16, u8)> {
+    if raw.message_id() != MISSION_ITEM_INT_ID {
+        return None;
+    }
+    let p = raw.payload();
+    let byte = |i: usize| p.get(i).copied().unwrap_or(0);
+    let word = |i: usize| u16::from_le_bytes([byte(i), byte(i + 1)]);
+    Some((word(SEQ_AT), word(COMMAND_AT), byte(FRAME_AT)))
+}
+
 /// Sends as MAVLink 2 (signed when configured) until the vehicle turns out
 /// to speak only MAVLink 1: then as MAVLink 1, as QGroundControl does.
 struct Sender {
     v1: AtomicBool,
     sequence: AtomicU8,
+    signer: Option<Arc<Signer>>,
 }
 
 impl Sender {
@@ -154,17 +191,33 @@ impl Sender {
             conn.send_raw(&mavlink::MAVLinkMessageRaw::V1(raw))
                 .await
                 .map_err(|e| e.to_string())
+        } else if let Some(signer) = &self.signer {
+            let raw = mavlink::MAVLinkMessageRaw::V2(signer.sign(header, msg));
+            conn.send_raw(&raw).await.map_err(|e| e.to_string())
         } else {
             conn.send(&header, msg).await.map_err(|e| e.to_string())
         }
     }
 }
 
+/// Uploads re-started after a DENIED before giving up, by default.
+pub const DENIED_RETRIES: u8 = 5;
+
+/// Wait before the first re-start after a DENIED; doubled each time up to
+/// [`DENIED_BACKOFF_MAX`]: 0.5 + 1 + 2 + 4 + 4 s, past ArduPilot's 8 s
+/// cancel of a stalled upload.
+pub const DENIED_BACKOFF: Duration = Duration::from_millis(500);
+
+/// Longest wait between re-starts after a DENIED.
+pub const DENIED_BACKOFF_MAX: Duration = Duration::from_secs(4);
+
 /// An open link with a discovered vehicle.
 pub struct Session {
     conn: Arc<Conn>,
     out: Arc<Sender>,
     rx: mpsc::UnboundedReceiver<(mavlink::MavlinkVersion, MavHeader, MavMessage)>,
+    /// (seq, command, frame) of MISSION_ITEM_INTs that did not parse.
+    unreadable: Arc<std::sync::Mutex<Vec<(u16, u16, u8)>>>,
     cfg: GcsConfig,
     vehicle: VehicleInfo,
     tasks: Vec<JoinHandle<()>>,
@@ -211,13 +264,17 @@ impl Session {
                 Ok(Ok(c)) => c,
             };
         conn.set_allow_recv_any_version(true);
-        if let Some(key) = &cfg.signing {
-            conn.setup_signing(Some(key.config(0)));
-        }
+        // Our own signer, not rust-mavlink's: it refuses frames stamped
+        // far in the future instead of adopting their timestamp.
+        let signer = cfg
+            .signing
+            .as_ref()
+            .map(|key| Arc::new(Signer::new(key, 0, false, SignerState::default())));
         let conn = Arc::new(conn);
         let out = Arc::new(Sender {
             v1: AtomicBool::new(false),
             sequence: AtomicU8::new(0),
+            signer: signer.clone(),
         });
         let header = MavHeader {
             system_id: u32::from(cfg.own_system),
@@ -236,17 +293,33 @@ impl Session {
             }
         });
         let (tx, mut rx) = mpsc::unbounded_channel();
+        let unreadable = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let rx_unreadable = unreadable.clone();
         let rx_conn = conn.clone();
         let receiver = tokio::spawn(async move {
             loop {
                 match rx_conn.recv_raw().await {
                     Ok(raw) => {
+                        if let Some(signer) = &signer {
+                            if signer.check(&raw).is_err() {
+                                continue;
+                            }
+                        }
                         let Ok(msg) = <MavMessage as mavlink::Message>::parse(
                             raw.version(),
                             raw.message_id(),
                             raw.payload(),
                         ) else {
-                            // Unknown messages and MAV_CMD values: keep reading.
+                            // Unknown messages and MAV_CMD values: keep
+                            // reading, but remember an item that did not
+                            // parse, to name it if the download stalls on it.
+                            if let Some(note) = unparsed_item(&raw) {
+                                if let Ok(mut v) = rx_unreadable.lock() {
+                                    if v.len() < 64 {
+                                        v.push(note);
+                                    }
+                                }
+                            }
                             continue;
                         };
                         let header = MavHeader {
@@ -323,6 +396,7 @@ impl Session {
             conn,
             out,
             rx,
+            unreadable,
             cfg: cfg.clone(),
             vehicle,
             tasks,
@@ -399,7 +473,11 @@ impl Session {
         }
     }
 
-    /// Upload `mission` with the vehicle's firmware conventions.
+    /// Upload `mission` with the vehicle's firmware conventions. A vehicle
+    /// that answers DENIED (busy: ArduPilot still in an earlier, aborted
+    /// upload until its 8 s cancel timer fires) is asked again after
+    /// [`DENIED_BACKOFF`], doubling up to [`DENIED_BACKOFF_MAX`], at most
+    /// `busy_retries` times.
     pub async fn upload(
         &mut self,
         mission: &RawMission,
@@ -411,8 +489,30 @@ impl Session {
             self.vehicle.firmware,
             (ep.target_system, ep.target_component),
         )?;
-        let mut up = Upload::new(ep, items, self.cfg.timing);
-        self.run(&mut up, on_event).await
+        let retries = self.cfg.busy_retries;
+        let mut wait = DENIED_BACKOFF;
+        for attempt in 1..=retries.saturating_add(1) {
+            let mut up = Upload::new(ep, items.clone(), self.cfg.timing);
+            match self.run(&mut up, on_event).await {
+                Err(DriverError::Protocol(ProtocolError::Rejected {
+                    result: MavMissionResult::MAV_MISSION_DENIED,
+                    ..
+                })) if attempt <= retries => {
+                    on_event(&Event::Busy {
+                        attempt,
+                        of: retries,
+                        wait,
+                    });
+                    tokio::time::sleep(wait).await;
+                    wait = (wait * 2).min(DENIED_BACKOFF_MAX);
+                }
+                other => return other,
+            }
+        }
+        Err(DriverError::Protocol(ProtocolError::Rejected {
+            operation: "upload",
+            result: MavMissionResult::MAV_MISSION_DENIED,
+        }))
     }
 
     /// Download the vehicle's mission (and its opaque_id, 0 if none).
@@ -421,7 +521,33 @@ impl Session {
         on_event: &mut (dyn FnMut(&Event) + Send),
     ) -> Result<(RawMission, u32), DriverError> {
         let mut d = Download::new(self.endpoints(), self.cfg.timing);
-        let Downloaded { items, opaque_id } = self.run(&mut d, on_event).await?;
+        if let Ok(mut v) = self.unreadable.lock() {
+            v.clear();
+        }
+        let result = self.run(&mut d, on_event).await;
+        let Downloaded { items, opaque_id } = match result {
+            Err(e @ DriverError::Protocol(ProtocolError::Timeout { .. })) => {
+                // A stall on an item the vehicle did send, but that we
+                // could not read, is that item's fault, not the link's.
+                let next = d.received() as u16;
+                let seen = self
+                    .unreadable
+                    .lock()
+                    .ok()
+                    .and_then(|v| v.iter().find(|n| n.0 == next).copied());
+                if let Some((seq, command, frame)) = seen {
+                    let home = usize::from(self.vehicle.firmware == Firmware::ArduPilot);
+                    return Err(DriverError::UnreadableItem {
+                        item: usize::from(seq) + 1 - home,
+                        seq,
+                        command,
+                        frame,
+                    });
+                }
+                return Err(e);
+            }
+            other => other?,
+        };
         Ok((from_wire(&items, self.vehicle.firmware), opaque_id))
     }
 
@@ -432,5 +558,40 @@ impl Session {
     ) -> Result<(), DriverError> {
         let mut c = Clear::new(self.endpoints(), self.cfg.timing);
         self.run(&mut c, on_event).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::ardupilotmega::{MavCmd, MavFrame, MISSION_ITEM_INT_DATA};
+
+    #[test]
+    fn an_item_with_an_unknown_command_is_named_by_seq_command_and_frame() {
+        let item = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            seq: 3,
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            x: 473_977_420,
+            ..Default::default()
+        });
+        let header = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+        raw.serialize_message(header, &item);
+        // A command no dialect knows, where the payload keeps it (the
+        // frame header is 10 bytes).
+        raw.as_mut_slice()[10 + COMMAND_AT..10 + COMMAND_AT + 2]
+            .copy_from_slice(&60_000u16.to_le_bytes());
+        let raw = mavlink::MAVLinkMessageRaw::V2(raw);
+        assert!(
+            <MavMessage as mavlink::Message>::parse(raw.version(), raw.message_id(), raw.payload())
+                .is_err(),
+            "an unknown MAV_CMD does not parse"
+        );
+        assert_eq!(unparsed_item(&raw), Some((3, 60_000, 3)));
     }
 }
