@@ -91,8 +91,8 @@ fn compare_writes_every_file_and_the_summary_matches_the_rows() {
         header.join(","),
         "algorithm,terrain_seed,seed,evaluations,fitness_total,fitness_length,fitness_safety,\
          fitness_smoothness,fitness_loop_penalty,path_length_m,mean_curvature,min_clearance_m,\
-         collision_free,margin_ok,runtime_s,straight_line_m,mission_passed,mission_max_lift_m,\
-         turnbacks_cut"
+         collision_free,margin_ok,straight_line_m,mission_passed,mission_max_lift_m,turnbacks_cut,\
+         runtime_s"
     );
     assert_eq!(rows.len(), 10);
     // Sorted by (algorithm in --algos order, terrain seed, seed).

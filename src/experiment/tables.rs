@@ -14,8 +14,8 @@ use std::fmt::Write as _;
 /// Header of results.csv.
 pub const RESULTS_HEADER: &str = "algorithm,terrain_seed,seed,evaluations,fitness_total,\
 fitness_length,fitness_safety,fitness_smoothness,fitness_loop_penalty,path_length_m,\
-mean_curvature,min_clearance_m,collision_free,margin_ok,runtime_s,straight_line_m,\
-mission_passed,mission_max_lift_m,turnbacks_cut";
+mean_curvature,min_clearance_m,collision_free,margin_ok,straight_line_m,mission_passed,\
+mission_max_lift_m,turnbacks_cut,runtime_s";
 
 /// Header of every convergence CSV.
 pub const CONVERGENCE_HEADER: &str = "algorithm,evaluations,mean_best,std_best,min_best,max_best";
@@ -47,11 +47,11 @@ pub fn results_csv(runs: &[RunRecord]) -> String {
             m.min_clearance_m,
             m.collision_free,
             m.margin_ok,
-            p.runtime_s,
             m.straight_line_m,
             mc.map_or(String::new(), |c| c.passed.to_string()),
             mc.map_or(String::new(), |c| c.max_lift_m.to_string()),
             mc.map_or(String::new(), |c| c.turnbacks_cut.to_string()),
+            p.runtime_s,
         );
     }
     s
