@@ -379,8 +379,9 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
 
 /// Plan under `profile` with `algo`: the optimizer run with the profile's
 /// budget and, for the flight profile, the local polish and the lift of
-/// the curve to full clearance. `helper` runs the optimizer with a helper
-/// thread (the same result, sooner, on a machine with a core to spare).
+/// the curve to full clearance. `helper` runs the paper profile's
+/// optimizer with a helper thread (the same result, sooner, on a machine
+/// with a core to spare); the flight profile always runs on one thread.
 pub fn plan_run(
     world: &World,
     cfg: &MissionConfig,
@@ -412,6 +413,9 @@ pub fn plan_run(
             }
         }
         Profile::Flight => {
+            // One thread: the helper thread's lookahead does not pay under
+            // this objective (docs/planner.md, Speed).
+            let run_fn: optim::RunFn = optim::run;
             let problem = world.flight_problem(cfg);
             let restarts = cfg.planner.restarts() as u64;
             let mut run = run_fn(

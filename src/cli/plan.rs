@@ -45,9 +45,10 @@ pub struct Args {
     /// Do not render overview.png.
     #[arg(long)]
     pub no_render: bool,
-    /// Run the optimizer on one thread. By default it costs the next
-    /// candidate on a second core while it costs the current one (same
-    /// result, sooner); use this when several runs share the cores.
+    /// Run the paper profile's optimizer on one thread. By default it
+    /// costs the next candidate on a second core while it costs the
+    /// current one (same result, sooner); use this when several runs share
+    /// the cores. The flight profile always runs on one thread.
     #[arg(long)]
     pub single_thread: bool,
 }
