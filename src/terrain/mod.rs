@@ -1,8 +1,11 @@
 //! Terrain: the paper's sum of Gaussian peaks (Eq. 1), its obstacles as
 //! cylinders, and a bilinear grid the optimizer reads heights from.
 
+pub mod dem;
 pub mod gaussian;
 pub mod grid;
+pub mod obstacle_file;
+pub mod obstacles;
 
 pub use gaussian::{generate, generate_with_grid, Cylinder, Peak, PeakKind, Terrain, TerrainError};
 pub use grid::Grid;
