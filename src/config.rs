@@ -5,6 +5,9 @@
 //! Errors name the file, the key (as a dotted path) and the reason, so a user
 //! can fix a broken file without reading the source.
 
+use crate::terrain::dem::VerticalDatum;
+use crate::terrain::geo_mission::PointSpec;
+use crate::terrain::Peak;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -50,10 +53,23 @@ pub struct MissionConfig {
     /// Free-form scenario name, shown in summaries.
     #[serde(default = "default_name")]
     pub name: String,
-    /// Local start point [x, y, z] in metres (x east, y north, z up above the map datum).
+    /// Start as the file gives it: local [x, y, z] metres, or
+    /// { lat, lon, agl } / { lat, lon, amsl } over a DEM.
+    #[serde(rename = "start")]
+    pub start_at: PointSpec,
+    /// Goal as the file gives it (as `start`).
+    #[serde(rename = "goal")]
+    pub goal_at: PointSpec,
+    /// Local start point [x, y, z] in metres (x east, y north, z up above
+    /// the map datum), resolved from `start_at`.
+    #[serde(skip)]
     pub start: [f64; 3],
-    /// Local goal point [x, y, z] in metres.
+    /// Local goal point [x, y, z] in metres, resolved from `goal_at`.
+    #[serde(skip)]
     pub goal: [f64; 3],
+    /// The DEM world of a mission over a DEM (resolved on loading).
+    #[serde(skip)]
+    pub geo: Option<std::sync::Arc<crate::terrain::geo_mission::GeoMission>>,
     /// Map extent and search bounds.
     #[serde(default)]
     pub map: MapConfig,
@@ -149,6 +165,19 @@ pub struct TerrainConfig {
     /// an optimizer without a bias towards the origin scores the same on
     /// both (see missions/paper-mirrored.toml).
     pub mirror_x: bool,
+    /// Explicit Gaussian terms (`[[terrain.peaks]]`, the fields plan.json
+    /// writes); when given, the generator is not used.
+    pub peaks: Vec<Peak>,
+    /// DEM file (GeoTIFF or SRTM .hgt), relative to the mission file; when
+    /// given, the ground is this DEM and start and goal are geodetic.
+    pub dem: Option<PathBuf>,
+    /// Vertical datum of the DEM's heights: "egm96" (mean sea level, as
+    /// SRTM and MAVLink's AMSL frames use) or "wgs84" (the ellipsoid).
+    pub datum: VerticalDatum,
+    /// GeoJSON obstacle file, relative to the mission file (needs `dem`).
+    pub obstacles: Option<PathBuf>,
+    /// Margin around the start-goal box for a DEM mission's map, metres.
+    pub margin: f64,
 }
 
 impl Default for TerrainConfig {
@@ -169,6 +198,11 @@ impl Default for TerrainConfig {
             clear_height: 1.0,
             max_retries: 1000,
             mirror_x: false,
+            peaks: Vec::new(),
+            dem: None,
+            datum: VerticalDatum::Egm96,
+            obstacles: None,
+            margin: 500.0,
         }
     }
 }
@@ -323,7 +357,7 @@ pub fn load(path: &Path) -> Result<MissionConfig, ConfigError> {
 /// Parse and validate mission-file text; `file` is used in messages only.
 pub fn parse(text: &str, file: &Path) -> Result<MissionConfig, ConfigError> {
     let de = toml::Deserializer::new(text);
-    let cfg: MissionConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+    let mut cfg: MissionConfig = serde_path_to_error::deserialize(de).map_err(|e| {
         let key = match e.path().to_string() {
             k if k == "." => String::new(),
             k => k,
@@ -346,6 +380,7 @@ pub fn parse(text: &str, file: &Path) -> Result<MissionConfig, ConfigError> {
             reason: inner.message().trim().to_string(),
         }
     })?;
+    crate::terrain::geo_mission::resolve_mission(&mut cfg, file)?;
     cfg.validate(file)?;
     Ok(cfg)
 }
@@ -484,6 +519,22 @@ impl MissionConfig {
         ] {
             if v < 0.0 {
                 return Err(bad(key, format!("must be >= 0, got {v}")));
+            }
+        }
+        for (k, p) in t.peaks.iter().enumerate() {
+            let ok = [p.x, p.y, p.height, p.sigma_x, p.sigma_y]
+                .iter()
+                .all(|v| v.is_finite())
+                && p.sigma_x > 0.0
+                && p.sigma_y > 0.0;
+            if !ok {
+                return Err(bad(
+                    &format!("peaks[{k}]"),
+                    format!(
+                        "x, y and height must be finite and sigma_x, sigma_y > 0, got {:?}",
+                        p
+                    ),
+                ));
             }
         }
         if t.max_retries == 0 {

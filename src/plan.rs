@@ -5,7 +5,7 @@ use crate::config::{Algorithm, MissionConfig, TerrainModel};
 use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::path::BSpline;
-use crate::terrain::{self, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
+use crate::terrain::{self, Cylinder, Grid, Ground, Peak, Surface, Terrain, TerrainError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +39,10 @@ pub struct TerrainRecord {
     pub grid_step: f64,
     /// Every Gaussian term of Eq. 1.
     pub peaks: Vec<Peak>,
+    /// The DEM the ground came from, when it came from one (then `peaks`
+    /// is empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dem: Option<crate::terrain::dem_record::DemRecord>,
 }
 
 /// Everything needed to recompute the fitness from the file alone.
@@ -118,9 +122,19 @@ pub struct PlanFile {
 }
 
 impl PlanFile {
-    /// The analytic terrain the plan was made over.
+    /// The analytic terrain the plan was made over (no peaks when the
+    /// ground is a DEM: see [`PlanFile::ground`]).
     pub fn terrain(&self) -> Terrain {
         Terrain::from_peaks(self.terrain.size, self.terrain.peaks.clone())
+    }
+
+    /// The exact ground the plan was made over: its Eq. 1 terrain, or its
+    /// DEM read again from the file it names, with the obstacles.
+    pub fn ground(&self) -> Result<Ground, crate::terrain::dem::DemError> {
+        match &self.terrain.dem {
+            None => Ok(Ground::Peaks(self.terrain())),
+            Some(d) => d.ground(self.terrain.size).map(Ground::Dem),
+        }
     }
 
     /// The spline through [start, control points, goal].
@@ -158,10 +172,14 @@ pub enum PlanError {
 
 /// The terrain of a mission and the surface the fitness reads.
 pub struct World {
-    /// Analytic terrain.
+    /// Analytic terrain (no peaks when the ground is a DEM).
     pub terrain: Terrain,
-    /// Its grid, for the grid model.
+    /// The grid of the ground, for the grid model.
     pub grid: Grid,
+    /// The exact ground and its obstacles, whatever the source.
+    pub ground: Ground,
+    /// The obstacle cylinders the fitness penalises.
+    pub cylinders: Vec<Cylinder>,
 }
 
 /// Which surface a problem reads from.
@@ -193,9 +211,23 @@ impl Surface for AnySurface<'_> {
 impl World {
     /// Generate the terrain and check start and goal against it.
     pub fn new(cfg: &MissionConfig) -> Result<World, PlanError> {
-        let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+        let (terrain, grid, ground, cylinders) = match &cfg.geo {
+            Some(geo) => (
+                Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
+                Some(geo.grid.clone()),
+                Ground::Dem(geo.world.clone()),
+                // A no-fly zone reaches above every altitude a path may take.
+                geo.world
+                    .fitness_cylinders(cfg.map.z_max + cfg.planner.h_safe + 100.0),
+            ),
+            None => {
+                let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+                let cylinders = terrain.obstacles().to_vec();
+                (terrain.clone(), grid, Ground::Peaks(terrain), cylinders)
+            }
+        };
         for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
-            let ground = terrain.height(p[0], p[1]);
+            let ground = ground.height(p[0], p[1]);
             if p[2] <= ground {
                 return Err(PlanError::BelowTerrain {
                     key,
@@ -207,7 +239,12 @@ impl World {
             }
         }
         let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
-        Ok(World { terrain, grid })
+        Ok(World {
+            terrain,
+            grid,
+            ground,
+            cylinders,
+        })
     }
 
     /// The path problem over this world with the mission's surface model.
@@ -216,7 +253,7 @@ impl World {
             TerrainModel::Grid => AnySurface::Grid(&self.grid),
             TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
         };
-        PathProblem::from_config(cfg, surface, self.terrain.obstacles())
+        PathProblem::from_config(cfg, surface, &self.cylinders)
     }
 }
 
@@ -285,7 +322,7 @@ fn optimize_by(
 }
 
 /// Measures and verdicts of the path for decision vector x, judged against
-/// the analytic terrain.
+/// the exact ground (Eq. 1 summed, or the DEM) and its obstacles.
 pub fn metrics(world: &World, cfg: &MissionConfig, x: &[f64]) -> Metrics {
     let exact = PathProblem::from_config(
         cfg,
@@ -308,7 +345,7 @@ pub fn metrics(world: &World, cfg: &MissionConfig, x: &[f64]) -> Metrics {
     let interior = &samples[1..samples.len() - 1];
     judge(
         interior,
-        &world.terrain,
+        &world.ground,
         cfg.planner.h_safe,
         length,
         cfg.straight_line(),
@@ -318,7 +355,7 @@ pub fn metrics(world: &World, cfg: &MissionConfig, x: &[f64]) -> Metrics {
 
 fn judge(
     points: &[[f64; 3]],
-    terrain: &Terrain,
+    terrain: &Ground,
     h_safe: f64,
     length: f64,
     straight: f64,
@@ -332,12 +369,15 @@ fn judge(
         min_clearance = min_clearance.min(clearance);
         collision_free &= clearance >= 0.0;
         margin_ok &= clearance >= h_safe;
-        for o in terrain.obstacles() {
+        for o in terrain.cylinders() {
             if inside(o, x, y) {
                 collision_free &= z >= o.height;
                 margin_ok &= z >= o.height + h_safe;
             }
         }
+        let shapes = terrain.shapes();
+        collision_free &= terrain::obstacles::shortfall(shapes, [x, y, z], 0.0, z) == 0.0;
+        margin_ok &= terrain::obstacles::shortfall(shapes, [x, y, z], h_safe, z) == 0.0;
     }
     Metrics {
         path_length_m: length,
@@ -401,6 +441,7 @@ pub fn record(
             model: cfg.terrain.model,
             grid_step: cfg.map.grid_step,
             peaks: world.terrain.peaks().to_vec(),
+            dem: cfg.geo.as_ref().map(|g| crate::terrain::dem_record::DemRecord::of(g)),
         },
         home: None,
         firmware: None,

@@ -19,7 +19,8 @@ use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
 use dhole::plan::{PlanFile, World};
-use dhole::terrain::{Surface, Terrain};
+use dhole::mission::check_shapes::check_shapes;
+use dhole::terrain::{Ground, Surface};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,7 +38,7 @@ pub struct Args {
 
 /// What a mission is judged against.
 struct Context {
-    terrain: Terrain,
+    terrain: Ground,
     start: [f64; 3],
     home: Option<RawHome>,
     rules: Rules,
@@ -57,15 +58,18 @@ pub(super) fn read_plan_file(path: &Path) -> Result<PlanFile, CliError> {
     })
 }
 
-fn from_plan(plan: &PlanFile, source: String) -> Context {
+fn from_plan(plan: &PlanFile, source: String) -> Result<Context, CliError> {
     let vehicle = plan.vehicle.clone().unwrap_or_default();
-    Context {
-        terrain: plan.terrain(),
+    let terrain = plan
+        .ground()
+        .map_err(|e| CliError::bad_input(anyhow!("{source}: {e}")))?;
+    Ok(Context {
+        terrain,
         start: plan.start,
         home: plan.home,
         rules: rules_for(plan, &vehicle),
         source,
-    }
+    })
 }
 
 fn context(args: &Args) -> Result<Context, CliError> {
@@ -75,7 +79,7 @@ fn context(args: &Args) -> Result<Context, CliError> {
             .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
         let vehicle: VehicleConfig = cfg.vehicle.clone();
         return Ok(Context {
-            terrain: world.terrain,
+            terrain: world.ground,
             start: cfg.start,
             home: cfg.home.map(|h| RawHome {
                 lat: h.lat,
@@ -92,7 +96,7 @@ fn context(args: &Args) -> Result<Context, CliError> {
     }
     if MissionFormat::from_path(&args.file) == Some(MissionFormat::PlanJson) {
         let plan = read_plan_file(&args.file)?;
-        return Ok(from_plan(&plan, args.file.display().to_string()));
+        return from_plan(&plan, args.file.display().to_string());
     }
     let beside = args
         .file
@@ -101,7 +105,7 @@ fn context(args: &Args) -> Result<Context, CliError> {
         .join("plan.json");
     if beside.is_file() {
         let plan = read_plan_file(&beside)?;
-        return Ok(from_plan(&plan, beside.display().to_string()));
+        return from_plan(&plan, beside.display().to_string());
     }
     Err(CliError::bad_input(anyhow!(
         "{}: no terrain to check against: pass --mission MISSION.toml (or keep the plan.json that `dhole plan` wrote beside it)",
@@ -155,6 +159,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mission = Mission::from_raw(&raw, anchor, &ground)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.file.display())))?;
     let mut report = check(&mission, &world_of(&ctx.terrain), &ctx.rules);
+    report.violations.extend(check_shapes(
+        &mission,
+        ctx.terrain.shapes(),
+        ctx.rules.h_safe,
+    ));
     report.violations.extend(check_firmware(&raw));
     report.violations.sort_by_key(|v| v.item);
     let v = &ctx.rules.vehicle;

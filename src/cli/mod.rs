@@ -16,6 +16,7 @@ mod upload;
 // Experiments (issue 3).
 mod benchfn;
 mod compare;
+mod dem;
 mod render;
 
 /// Offline 3D path planning for quadrotor UAVs over hilly terrain, and the
@@ -49,6 +50,8 @@ enum Command {
     Benchfn(benchfn::Args),
     /// Draw a plan.json, a mission file's terrain or a compare folder as PNG or SVG.
     Render(render::Args),
+    /// Read a DEM file (GeoTIFF or SRTM .hgt): extent, heights, lookups.
+    Dem(dem::Args),
 }
 
 /// A failure with the exit code it maps to (see `main.rs`).
@@ -108,6 +111,7 @@ pub fn main() -> ExitCode {
         Command::Compare(a) => compare::run(a),
         Command::Benchfn(a) => benchfn::run(a),
         Command::Render(a) => render::run(a),
+        Command::Dem(a) => dem::run(a),
     };
     match outcome {
         Ok(code) => code,

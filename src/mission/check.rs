@@ -84,6 +84,8 @@ pub enum Rule {
     TakeoffFirst,
     /// An item the firmware refuses on upload (frame or NaN param).
     Firmware,
+    /// A leg enters a no-fly zone.
+    NoFlyZone,
 }
 
 impl Rule {
@@ -101,6 +103,7 @@ impl Rule {
             Rule::AltitudeAboveHome => "altitude above home",
             Rule::TakeoffFirst => "first command",
             Rule::Firmware => "firmware rule",
+            Rule::NoFlyZone => "no-fly zone",
         }
     }
 
@@ -139,7 +142,7 @@ pub struct Violation {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.rule == Rule::Firmware {
+        if matches!(self.rule, Rule::Firmware | Rule::NoFlyZone) {
             return write!(f, "item {}: {}", self.item, self.detail);
         }
         if self.rule == Rule::TakeoffFirst {

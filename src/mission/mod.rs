@@ -16,6 +16,7 @@
 //! failed export never leaves half a mission behind.
 
 pub mod check;
+pub mod check_shapes;
 pub mod geodesy;
 pub mod geojson;
 pub mod kml;

@@ -15,7 +15,8 @@ use super::sampling::{build_mission, sample_curve, Sampled, SamplingError};
 use super::speed::slow_steep_legs;
 use crate::frames::FrameError;
 use crate::plan::PlanFile;
-use crate::terrain::{Surface, Terrain};
+use crate::terrain::dem::DemError;
+use crate::terrain::{Ground, Surface};
 
 /// Why a mission could not be made from a plan.
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +36,9 @@ pub enum PipelineError {
     /// A stored mission could not be read back into the model.
     #[error(transparent)]
     Import(#[from] ImportError),
+    /// The DEM the plan was made over cannot be read again.
+    #[error(transparent)]
+    Dem(#[from] DemError),
 }
 
 /// A mission made from a plan, with everything learned on the way.
@@ -83,12 +87,13 @@ pub fn rules_for(plan: &PlanFile, vehicle: &VehicleConfig) -> Rules {
     }
 }
 
-/// The world a plan is judged in: its analytic terrain and obstacles.
-pub fn world_of(terrain: &Terrain) -> World<'_> {
+/// The world a plan is judged in: its exact ground and obstacle cylinders
+/// (the other obstacles are judged by [`super::check_shapes`]).
+pub fn world_of(ground: &Ground) -> World<'_> {
     World {
-        surface: terrain,
-        obstacles: terrain.obstacles(),
-        map_size: terrain.size(),
+        surface: ground,
+        obstacles: ground.cylinders(),
+        map_size: ground.size(),
     }
 }
 
@@ -101,7 +106,7 @@ pub fn plan_mission(
     alt_ref: AltitudeReference,
 ) -> Result<Planned, PipelineError> {
     vehicle.validate()?;
-    let terrain = plan.terrain();
+    let terrain = plan.ground()?;
     let anchor = anchor_for(plan.start, &terrain, home)?;
     let rules = rules_for(plan, vehicle);
     let sampled = sample_curve(
@@ -128,6 +133,11 @@ pub fn plan_mission(
         repair.lifted.extend(again.lifted);
     }
     let mut check = check(&mission, &world, &rules);
+    check.violations.extend(super::check_shapes::check_shapes(
+        &mission,
+        terrain.shapes(),
+        rules.h_safe,
+    ));
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));
@@ -191,7 +201,7 @@ pub fn recorded_mission(
     raw: &RawMission,
     home: RawHome,
 ) -> Result<Mission, PipelineError> {
-    let terrain = plan.terrain();
+    let terrain = plan.ground()?;
     let anchor = anchor_for(plan.start, &terrain, home)?;
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut m = Mission::from_raw(raw, anchor, &ground)?;

@@ -141,6 +141,11 @@ pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
 /// [`generate`], and the terrain's grid every `map.grid_step` metres
 /// ([`Terrain::grid`]) when the height check has already built it.
 pub fn generate_with_grid(cfg: &MissionConfig) -> Result<(Terrain, Option<Grid>), TerrainError> {
+    if !cfg.terrain.peaks.is_empty() {
+        // Written down term by term: nothing to draw.
+        let size = [cfg.map.size_x, cfg.map.size_y];
+        return Ok((Terrain::from_peaks(size, cfg.terrain.peaks.clone()), None));
+    }
     if cfg.terrain.mirror_x {
         // Draw the unmirrored scenario (clear zones around the unmirrored
         // start and goal), then mirror every peak.

@@ -1,14 +1,20 @@
 //! Terrain: the paper's sum of Gaussian peaks (Eq. 1), its obstacles as
-//! cylinders, and a bilinear grid the optimizer reads heights from.
+//! cylinders, DEM files in the map frame with obstacles given as data, and
+//! a bilinear grid the optimizer reads heights from whatever the source.
 
 pub mod dem;
+pub mod dem_ground;
+pub mod dem_record;
 pub mod gaussian;
+pub mod geo_mission;
 pub mod grid;
 pub mod obstacle_file;
 pub mod obstacles;
+pub mod source;
 
 pub use gaussian::{generate, generate_with_grid, Cylinder, Peak, PeakKind, Terrain, TerrainError};
 pub use grid::Grid;
+pub use source::Ground;
 
 /// Anything that gives a terrain height (metres above the map datum) at a
 /// local point (x east, y north, metres).

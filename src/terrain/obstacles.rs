@@ -12,8 +12,11 @@
 //! no sampling step can miss a corner. Footprints are closed sets: a leg
 //! that only touches an edge or a corner is over the obstacle there.
 
+use serde::{Deserialize, Serialize};
+
 /// Where an obstacle stands: its ground footprint in the map frame.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Footprint {
     /// A simple polygon, vertices in order (either sense), not repeating
     /// the first at the end, metres.
@@ -28,17 +31,20 @@ pub enum Footprint {
 }
 
 /// How high an obstacle reaches.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Top {
     /// A flat top at this map altitude, metres (the leg must keep h_safe
     /// above it inside the footprint).
+    #[serde(rename = "at")]
     At(f64),
     /// No top: a no-fly zone the leg must not enter at any altitude.
+    #[serde(rename = "nofly")]
     NoFly,
 }
 
 /// One obstacle.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
     /// Name for messages (the GeoJSON feature's `name`, or its index).
     pub name: String,

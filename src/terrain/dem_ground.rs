@@ -1,0 +1,332 @@
+//! A DEM seen in a mission's map frame: the ground height under every map
+//! point, through the exact ellipsoidal transform of [`crate::frames`].
+//!
+//! The map frame is the local east-north-up frame at home (the ground
+//! point below the start), shifted so that home is at map (hx, hy, hz)
+//! with hz = home's AMSL altitude: map z is then close to an AMSL altitude
+//! near home, and exactly the ENU up component plus hz everywhere. The
+//! ground at map (x, y) is the z for which the map point (x, y, z) lies at
+//! the DEM's height (plus `shift`, see [`DemGround::new`]) at its own
+//! latitude and longitude; 5 km from home that is about 2 m below the
+//! DEM height, the earth's curvature.
+//!
+//! The transform is evaluated exactly on a lattice every
+//! [`PROJECTION_STEP`] metres at two altitudes and interpolated between
+//! (bilinear across, linear in altitude). The map -> geodetic transform is
+//! smooth at the scale of the earth's radius R, so the interpolation is
+//! off by about step^2 / (8 R) = 0.2 mm in position; each height lookup
+//! then costs a few multiplications instead of an iterated latitude.
+
+use super::dem::{Dem, LookupError, VerticalDatum};
+use super::Surface;
+use crate::frames::{Enu, FrameError, Geodetic, LocalFrame};
+use std::path::{Path, PathBuf};
+
+/// Spacing of the exactly transformed lattice, metres.
+pub const PROJECTION_STEP: f64 = 100.0;
+
+/// Why a map point has no ground height.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum GroundError {
+    /// The DEM has no height there.
+    #[error("map ({x:.1}, {y:.1}) m: {source}")]
+    Dem {
+        /// Map x, metres.
+        x: f64,
+        /// Map y, metres.
+        y: f64,
+        /// Why the DEM has no height.
+        source: LookupError,
+    },
+    /// The point is beyond the lattice built around the map.
+    #[error("map ({x:.1}, {y:.1}) m is beyond the map's surroundings")]
+    OffMap {
+        /// Map x, metres.
+        x: f64,
+        /// Map y, metres.
+        y: f64,
+    },
+}
+
+/// The DEM in a mission's map frame.
+#[derive(Debug, Clone)]
+pub struct DemGround {
+    dem: Dem,
+    datum: VerticalDatum,
+    frame: LocalFrame,
+    home_map: [f64; 3],
+    shift: f64,
+    size: [f64; 2],
+    lattice: Lattice,
+}
+
+/// Geodetic (lat, lon, height) of map points on a lattice at two altitudes.
+#[derive(Debug, Clone)]
+struct Lattice {
+    origin: [f64; 2],
+    n: [usize; 2],
+    z: [f64; 2],
+    /// Per node, [lat, lon, h] at z[0] and at z[1], row-major (n[0] + 1 per row).
+    nodes: Vec<[[f64; 3]; 2]>,
+}
+
+impl DemGround {
+    /// The DEM `dem` over a map of `size` metres whose home (WGS84, AMSL
+    /// altitude `home.height_m`) is at map point `home_map_xy` (map z of
+    /// home = its AMSL altitude). `shift` metres are added to every DEM
+    /// height: home's altitude minus the DEM under it, so the ground under
+    /// the start is home, even when the mission file gives a home altitude
+    /// that differs from the DEM (0 when home comes from the DEM).
+    pub fn new(
+        dem: Dem,
+        datum: VerticalDatum,
+        home: Geodetic,
+        home_map_xy: [f64; 2],
+        shift: f64,
+        size: [f64; 2],
+    ) -> Result<DemGround, FrameError> {
+        let frame = LocalFrame::new(home)?;
+        let home_map = [home_map_xy[0], home_map_xy[1], home.height_m];
+        // Two altitudes bracketing any ground or flight altitude over the
+        // DEM (interpolation in altitude is linear and exact in ECEF).
+        let range = dem.range().unwrap_or([0.0, 0.0]);
+        let z = [range[0] + shift - 1000.0, range[1] + shift + 2000.0];
+        let margin = 2.0 * PROJECTION_STEP;
+        let origin = [-margin, -margin];
+        let n = [
+            ((size[0] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
+            ((size[1] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
+        ];
+        let row = n[0] + 1;
+        let mut nodes = vec![[[0.0; 3]; 2]; row * (n[1] + 1)];
+        crate::par::fill(&mut nodes, |k| {
+            let x = origin[0] + (k % row) as f64 * PROJECTION_STEP;
+            let y = origin[1] + (k / row) as f64 * PROJECTION_STEP;
+            z.map(|zz| {
+                let g = frame.to_geodetic(Enu {
+                    east: x - home_map[0],
+                    north: y - home_map[1],
+                    up: zz - home_map[2],
+                });
+                [g.lat_deg, g.lon_deg, g.height_m]
+            })
+        });
+        Ok(DemGround {
+            dem,
+            datum,
+            frame,
+            home_map,
+            shift,
+            size,
+            lattice: Lattice {
+                origin,
+                n,
+                z,
+                nodes,
+            },
+        })
+    }
+
+    /// The DEM file.
+    pub fn file(&self) -> &Path {
+        self.dem.source()
+    }
+
+    /// The DEM.
+    pub fn dem(&self) -> &Dem {
+        &self.dem
+    }
+
+    /// The DEM's vertical datum.
+    pub fn datum(&self) -> VerticalDatum {
+        self.datum
+    }
+
+    /// Metres added to every DEM height (see [`DemGround::new`]).
+    pub fn shift(&self) -> f64 {
+        self.shift
+    }
+
+    /// Map extent [x, y], metres.
+    pub fn size(&self) -> [f64; 2] {
+        self.size
+    }
+
+    /// Home as a map point.
+    pub fn home_map(&self) -> [f64; 3] {
+        self.home_map
+    }
+
+    /// WGS84 position of a map point, exactly (height: AMSL altitude).
+    pub fn geodetic_exact(&self, p: [f64; 3]) -> Geodetic {
+        self.frame.to_geodetic(Enu {
+            east: p[0] - self.home_map[0],
+            north: p[1] - self.home_map[1],
+            up: p[2] - self.home_map[2],
+        })
+    }
+
+    /// Map point of a WGS84 position (height: AMSL altitude), exactly.
+    pub fn map_point(&self, g: Geodetic) -> [f64; 3] {
+        let e = self.frame.to_enu(g);
+        [
+            e.east + self.home_map[0],
+            e.north + self.home_map[1],
+            e.up + self.home_map[2],
+        ]
+    }
+
+    /// [lat, lon, height] of map point (x, y, z) from the lattice.
+    fn geodetic(&self, x: f64, y: f64, z: f64) -> Option<[f64; 3]> {
+        let l = &self.lattice;
+        let fx = (x - l.origin[0]) / PROJECTION_STEP;
+        let fy = (y - l.origin[1]) / PROJECTION_STEP;
+        if !(fx >= 0.0 && fy >= 0.0 && fx <= l.n[0] as f64 && fy <= l.n[1] as f64) {
+            return None;
+        }
+        let i = (fx.floor() as usize).min(l.n[0] - 1);
+        let j = (fy.floor() as usize).min(l.n[1] - 1);
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let tz = (z - l.z[0]) / (l.z[1] - l.z[0]);
+        let row = l.n[0] + 1;
+        let mut out = [0.0; 3];
+        for (w, k) in [
+            ((1.0 - tx) * (1.0 - ty), j * row + i),
+            (tx * (1.0 - ty), j * row + i + 1),
+            ((1.0 - tx) * ty, (j + 1) * row + i),
+            (tx * ty, (j + 1) * row + i + 1),
+        ] {
+            let [lo, hi] = l.nodes[k];
+            for c in 0..3 {
+                out[c] += w * (lo[c] + tz * (hi[c] - lo[c]));
+            }
+        }
+        Some(out)
+    }
+
+    /// Ground height at map (x, y): map z, metres. Refused where the DEM
+    /// has no height (outside it, or a void).
+    pub fn ground(&self, x: f64, y: f64) -> Result<f64, GroundError> {
+        let dem_at = |g: [f64; 3]| {
+            self.dem
+                .height(g[0], g[1])
+                .map(|h| h + self.shift)
+                .map_err(|source| GroundError::Dem { x, y, source })
+        };
+        let off = GroundError::OffMap { x, y };
+        // Start at home's altitude; each step moves z by the height error,
+        // which shrinks by the tilt between the verticals at home and here
+        // (below 1e-3 within 6 km), so three steps leave it at rounding.
+        let mut z = self.home_map[2];
+        for _ in 0..3 {
+            let g = self.geodetic(x, y, z).ok_or(off)?;
+            z += dem_at(g)? - g[2];
+        }
+        Ok(z)
+    }
+
+    /// Map altitude of AMSL altitude `amsl` above map (x, y).
+    pub fn z_of_amsl(&self, x: f64, y: f64, amsl: f64) -> Option<f64> {
+        let mut z = amsl;
+        for _ in 0..3 {
+            let g = self.geodetic(x, y, z)?;
+            z += amsl - g[2];
+        }
+        Some(z)
+    }
+
+    /// The optimizer's grid of this ground every `step` metres over the
+    /// map; refused at the first node without a height (the map leaves the
+    /// DEM or crosses a void).
+    pub fn grid(&self, step: f64) -> Result<super::Grid, GroundError> {
+        let [nx, ny] = super::grid::dims(self.size, step);
+        let row = nx + 1;
+        let mut z = vec![Ok(0.0); row * (ny + 1)];
+        crate::par::fill(&mut z, |k| {
+            self.ground((k % row) as f64 * step, (k / row) as f64 * step)
+        });
+        let z = z.into_iter().collect::<Result<Vec<f64>, _>>()?;
+        Ok(super::Grid::from_nodes(self.size, step, &z))
+    }
+}
+
+impl Surface for DemGround {
+    /// Ground height, or +infinity where there is none: a point without
+    /// ground under it never has clearance.
+    fn height(&self, x: f64, y: f64) -> f64 {
+        self.ground(x, y).unwrap_or(f64::INFINITY)
+    }
+}
+
+/// A DEM file resolved relative to the directory of the file naming it.
+pub fn resolve(base: &Path, name: &Path) -> PathBuf {
+    if name.is_absolute() {
+        name.to_path_buf()
+    } else {
+        base.parent().unwrap_or(Path::new(".")).join(name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::dem::SampleLattice;
+
+    /// A plane DEM around (36.5 N, 84.25 W) at 3" steps: 500 m plus 1 m per
+    /// 3" east.
+    fn plane_dem() -> Dem {
+        let step = 1.0 / 1200.0;
+        let (cols, rows) = (400, 300);
+        let z = (0..cols * rows).map(|k| (500 + k % cols) as f32).collect();
+        Dem::new(
+            "plane.tif".into(),
+            cols,
+            rows,
+            SampleLattice {
+                lon0: -84.4,
+                lat0: 36.6,
+                dlon: step,
+                dlat: -step,
+            },
+            z,
+            VerticalDatum::Egm96,
+        )
+    }
+
+    #[test]
+    fn ground_lies_on_the_dem_at_its_own_position() {
+        let dem = plane_dem();
+        let home_h = dem.height(36.5, -84.25).unwrap();
+        let home = Geodetic {
+            lat_deg: 36.5,
+            lon_deg: -84.25,
+            height_m: home_h,
+        };
+        let g = DemGround::new(dem.clone(), VerticalDatum::Egm96, home, [3000.0, 2000.0], 0.0, [9000.0, 6000.0]).unwrap();
+        assert!((g.ground(3000.0, 2000.0).unwrap() - home_h).abs() < 1e-6);
+        for (x, y) in [(0.0, 0.0), (8999.0, 5999.0), (4321.0, 123.0), (7000.0, 4000.0)] {
+            let z = g.ground(x, y).unwrap();
+            let p = g.geodetic_exact([x, y, z]);
+            let want = dem.height(p.lat_deg, p.lon_deg).unwrap();
+            assert!((p.height_m - want).abs() < 1e-3, "({x}, {y}): {} vs {want}", p.height_m);
+        }
+        // 6 km west of home the tangent plane is about 3 m above the earth.
+        let p = g.geodetic_exact([-3000.0 + 3000.0, 2000.0, home_h]);
+        assert!(p.height_m > home_h + 0.5);
+        assert!(g.grid(50.0).is_ok());
+    }
+
+    #[test]
+    fn a_map_leaving_the_dem_is_refused() {
+        let dem = plane_dem();
+        let home = Geodetic {
+            lat_deg: 36.5,
+            lon_deg: -84.25,
+            height_m: 680.0,
+        };
+        // The DEM reaches 0.15 deg (13 km) east of home's longitude: 20 km is too far.
+        let g = DemGround::new(dem, VerticalDatum::Egm96, home, [1000.0, 1000.0], 0.0, [20_000.0, 2000.0]).unwrap();
+        let e = g.grid(100.0).unwrap_err().to_string();
+        assert!(e.contains("outside the DEM"), "{e}");
+    }
+}

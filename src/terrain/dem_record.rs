@@ -1,0 +1,69 @@
+//! How plan.json records a ground that came from a DEM: the file, the
+//! datum, where home is, and the obstacles in the map frame, so that
+//! `dhole check` and `dhole export` rebuild the same ground from the
+//! record and the DEM file alone.
+
+use super::dem::{Dem, DemError, VerticalDatum};
+use super::dem_ground::DemGround;
+use super::geo_mission::GeoMission;
+use super::obstacles::Obstacle;
+use super::source::DemWorld;
+use crate::frames::Geodetic;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A DEM ground as plan.json stores it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemRecord {
+    /// The DEM file (absolute when it could be made so).
+    pub file: PathBuf,
+    /// Vertical datum of its heights.
+    pub datum: VerticalDatum,
+    /// Home [lat, lon, alt_amsl] (degrees, degrees, metres).
+    pub home: [f64; 3],
+    /// Home's map [x, y], metres.
+    pub home_map: [f64; 2],
+    /// Metres added to every DEM height (home's altitude minus the DEM
+    /// under the start).
+    pub shift_m: f64,
+    /// The obstacle file the obstacles were read from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle_file: Option<PathBuf>,
+    /// The obstacles in the map frame.
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl DemRecord {
+    /// The record of a resolved DEM mission.
+    pub fn of(g: &GeoMission) -> DemRecord {
+        let abs = |p: &PathBuf| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        let ground = &g.world.ground;
+        let hm = ground.home_map();
+        DemRecord {
+            file: abs(&g.dem_file),
+            datum: ground.datum(),
+            home: [g.home.lat, g.home.lon, g.home.alt_amsl],
+            home_map: [hm[0], hm[1]],
+            shift_m: ground.shift(),
+            obstacle_file: g.obstacle_file.as_ref().map(abs),
+            obstacles: g.world.obstacles.clone(),
+        }
+    }
+
+    /// The ground again, from the DEM file, over a map of `size` metres.
+    pub fn ground(&self, size: [f64; 2]) -> Result<DemWorld, DemError> {
+        let dem = Dem::load(&self.file)?.with_datum(self.datum);
+        let home = Geodetic {
+            lat_deg: self.home[0],
+            lon_deg: self.home[1],
+            height_m: self.home[2],
+        };
+        let ground = DemGround::new(dem, self.datum, home, self.home_map, self.shift_m, size)
+            .map_err(|e| DemError::Name {
+                file: self.file.clone(),
+                reason: format!("cannot place the DEM around the recorded home: {e}"),
+            })?;
+        Ok(DemWorld::new(ground, self.obstacles.clone()))
+    }
+}

@@ -1,0 +1,313 @@
+//! Missions in geodetic terms over a DEM: start and goal as latitude,
+//! longitude and a height above the ground or above mean sea level,
+//! resolved into the local map the planner works in.
+//!
+//! The rules, applied when a mission file names `terrain.dem`:
+//! - home is the ground point below the start: the start's latitude and
+//!   longitude at the DEM's height there. A `[home]` table may give
+//!   another altitude (the one the autopilot will use); the plan warns
+//!   when it differs from the DEM by more than [`HOME_WARN_M`], and the
+//!   DEM is then shifted by the difference so that the ground under the
+//!   start is home;
+//! - the map is the box around start and goal in the local east-north
+//!   frame at home, plus `terrain.margin` metres on every side; every
+//!   point of it must have DEM data;
+//! - the optimizer's grid step is a quarter of the DEM's north-south
+//!   sample spacing (23 m for 3" data, 8 m for 1");
+//! - control points and samples grow with the horizontal start-goal
+//!   distance D: at least D / [`CONTROL_POINT_SPACING_M`] free control
+//!   points (a 5 km mission gets 17) and D / [`SAMPLE_SPACING_M`] path
+//!   samples, never fewer than the planner section asks for;
+//! - the altitude bounds span the map's lowest ground to its highest
+//!   plus [`HEADROOM_M`], and always include start and goal.
+
+use super::dem::Dem;
+use super::dem_ground::{resolve, DemGround};
+use super::obstacle_file;
+use super::source::DemWorld;
+use super::{Grid, Surface};
+use crate::config::{ConfigError, HomeConfig, MissionConfig};
+use crate::frames::{Geodetic, LocalFrame};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A home altitude this far from the DEM under the start draws a warning, metres.
+pub const HOME_WARN_M: f64 = 3.0;
+/// Horizontal distance per free control point, metres.
+pub const CONTROL_POINT_SPACING_M: f64 = 300.0;
+/// Horizontal distance per path sample, metres.
+pub const SAMPLE_SPACING_M: f64 = 10.0;
+/// Room above the map's highest ground for the altitude bound, metres.
+pub const HEADROOM_M: f64 = 300.0;
+
+/// A start or goal: local map coordinates, or a geodetic position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PointSpec {
+    /// [x, y, z] in metres in the map frame (x east, y north, z up).
+    Local([f64; 3]),
+    /// Latitude, longitude and a height (needs `terrain.dem`).
+    Geo(GeoPoint),
+}
+
+impl Default for PointSpec {
+    fn default() -> Self {
+        PointSpec::Local([0.0; 3])
+    }
+}
+
+/// A geodetic start or goal: exactly one of `agl` and `amsl`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeoPoint {
+    /// Latitude, degrees (WGS84).
+    pub lat: f64,
+    /// Longitude, degrees (WGS84).
+    pub lon: f64,
+    /// Height above the ground (the DEM), metres.
+    pub agl: Option<f64>,
+    /// Altitude above mean sea level, metres.
+    pub amsl: Option<f64>,
+}
+
+/// A mission resolved over its DEM.
+#[derive(Debug)]
+pub struct GeoMission {
+    /// The DEM in the map frame and the obstacles.
+    pub world: DemWorld,
+    /// The optimizer's grid of the ground.
+    pub grid: Grid,
+    /// Grid spacing, metres.
+    pub grid_step: f64,
+    /// The DEM file as opened.
+    pub dem_file: PathBuf,
+    /// The obstacle file as opened.
+    pub obstacle_file: Option<PathBuf>,
+    /// Home (WGS84, AMSL altitude).
+    pub home: HomeConfig,
+    /// What the user should know (home altitude differing from the DEM).
+    pub warnings: Vec<String>,
+}
+
+/// Resolve `start_at` / `goal_at` into `start` / `goal`; for a mission
+/// over a DEM, also the map, home, bounds and scaled planner settings,
+/// recorded in `cfg.geo`. `file` is the mission file (DEM and obstacle
+/// paths are relative to it).
+pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), ConfigError> {
+    let bad = |key: &str, reason: String| ConfigError::Invalid {
+        file: file.to_path_buf(),
+        key: key.to_string(),
+        reason,
+    };
+    let Some(dem_name) = cfg.terrain.dem.clone() else {
+        for (key, spec, out) in [
+            ("start", cfg.start_at, &mut cfg.start),
+            ("goal", cfg.goal_at, &mut cfg.goal),
+        ] {
+            match spec {
+                PointSpec::Local(p) => *out = p,
+                PointSpec::Geo(_) => {
+                    return Err(bad(
+                        key,
+                        "a { lat, lon, ... } position needs a DEM: set terrain.dem".into(),
+                    ))
+                }
+            }
+        }
+        if cfg.terrain.obstacles.is_some() {
+            return Err(bad(
+                "terrain.obstacles",
+                "an obstacle file is placed on a DEM: set terrain.dem".into(),
+            ));
+        }
+        return Ok(());
+    };
+    if !cfg.terrain.peaks.is_empty() {
+        return Err(bad(
+            "terrain.peaks",
+            "give either terrain.dem or terrain.peaks, not both".into(),
+        ));
+    }
+    let geo = |key: &str, spec: PointSpec| -> Result<GeoPoint, ConfigError> {
+        let PointSpec::Geo(g) = spec else {
+            return Err(bad(
+                key,
+                "over a DEM, give { lat, lon, agl } or { lat, lon, amsl }".into(),
+            ));
+        };
+        if !(g.lat.is_finite() && (-90.0..=90.0).contains(&g.lat)) {
+            return Err(bad(key, format!("lat must be in [-90, 90], got {}", g.lat)));
+        }
+        if !(g.lon.is_finite() && (-180.0..=180.0).contains(&g.lon)) {
+            return Err(bad(key, format!("lon must be in [-180, 180], got {}", g.lon)));
+        }
+        match (g.agl, g.amsl) {
+            (Some(h), None) | (None, Some(h)) if h.is_finite() => Ok(g),
+            (Some(_), Some(_)) => Err(bad(key, "give agl or amsl, not both".into())),
+            (None, None) => Err(bad(key, "needs agl or amsl (metres)".into())),
+            _ => Err(bad(key, "the height must be a finite number".into())),
+        }
+    };
+    let start = geo("start", cfg.start_at)?;
+    let goal = geo("goal", cfg.goal_at)?;
+    let t = &cfg.terrain;
+    if !(t.margin.is_finite() && t.margin > 0.0) {
+        return Err(bad("terrain.margin", format!("must be > 0 metres, got {}", t.margin)));
+    }
+    let dem_file = resolve(file, &dem_name);
+    let dem = Dem::load(&dem_file)
+        .map_err(|e| bad("terrain.dem", e.to_string()))?
+        .with_datum(t.datum);
+    let ground_at = |key: &str, g: &GeoPoint| {
+        dem.height(g.lat, g.lon)
+            .map_err(|e| bad(key, format!("{}: {e}", dem_file.display())))
+    };
+    let start_dem = ground_at("start", &start)?;
+    ground_at("goal", &goal)?;
+
+    let mut warnings = Vec::new();
+    let home = match cfg.home {
+        None => HomeConfig {
+            lat: start.lat,
+            lon: start.lon,
+            alt_amsl: start_dem,
+        },
+        Some(h) => {
+            let frame = LocalFrame::new(Geodetic {
+                lat_deg: start.lat,
+                lon_deg: start.lon,
+                height_m: start_dem,
+            })
+            .map_err(|e| bad("start", e.to_string()))?;
+            let e = frame.to_enu(Geodetic {
+                lat_deg: h.lat,
+                lon_deg: h.lon,
+                height_m: start_dem,
+            });
+            if e.east.hypot(e.north) > 1.0 {
+                return Err(bad(
+                    "home",
+                    format!(
+                        "home is the ground point below the start, but it is {:.1} m away from it",
+                        e.east.hypot(e.north)
+                    ),
+                ));
+            }
+            if (h.alt_amsl - start_dem).abs() > HOME_WARN_M {
+                warnings.push(format!(
+                    "{}: home.alt_amsl {:.1} m differs from the DEM under the start ({:.1} m) by {:.1} m; the ground is taken as home's altitude there, and AMSL altitudes in the mission shift with it",
+                    file.display(),
+                    h.alt_amsl,
+                    start_dem,
+                    h.alt_amsl - start_dem
+                ));
+            }
+            h
+        }
+    };
+    let shift = home.alt_amsl - start_dem;
+    let home_geo = Geodetic {
+        lat_deg: home.lat,
+        lon_deg: home.lon,
+        height_m: home.alt_amsl,
+    };
+    let frame = LocalFrame::new(home_geo).map_err(|e| bad("home", e.to_string()))?;
+    let g_enu = frame.to_enu(Geodetic {
+        lat_deg: goal.lat,
+        lon_deg: goal.lon,
+        height_m: home.alt_amsl,
+    });
+    let m = t.margin;
+    let lo = [g_enu.east.min(0.0) - m, g_enu.north.min(0.0) - m];
+    let size = [g_enu.east.abs() + 2.0 * m, g_enu.north.abs() + 2.0 * m];
+    let home_xy = [-lo[0], -lo[1]];
+    let goal_xy = [g_enu.east - lo[0], g_enu.north - lo[1]];
+    let dem_step_m = dem.lattice().dlat.abs() * 111_320.0;
+    let ground = DemGround::new(dem, t.datum, home_geo, home_xy, shift, size)
+        .map_err(|e| bad("home", e.to_string()))?;
+    let grid_step = (dem_step_m / 4.0).max(1.0);
+    let grid = ground.grid(grid_step).map_err(|e| {
+        bad(
+            "terrain.margin",
+            format!(
+                "the map (the start-goal box plus {m} m) leaves the DEM {}: {e}",
+                dem_file.display()
+            ),
+        )
+    })?;
+    let z_of = |key: &str, g: &GeoPoint, xy: [f64; 2]| -> Result<f64, ConfigError> {
+        let ground_z = ground
+            .ground(xy[0], xy[1])
+            .map_err(|e| bad(key, e.to_string()))?;
+        match (g.agl, g.amsl) {
+            (Some(agl), _) => Ok(ground_z + agl),
+            (_, Some(amsl)) => ground
+                .z_of_amsl(xy[0], xy[1], amsl)
+                .ok_or_else(|| bad(key, "outside the map".into())),
+            _ => Err(bad(key, "needs agl or amsl".into())),
+        }
+    };
+    let start_z = z_of("start", &start, home_xy)?;
+    let goal_z = z_of("goal", &goal, goal_xy)?;
+
+    let obstacle_file = t.obstacles.as_ref().map(|o| resolve(file, o));
+    let obstacles = match &obstacle_file {
+        None => Vec::new(),
+        Some(path) => {
+            let geo = obstacle_file::read(path).map_err(|e| bad("terrain.obstacles", e.to_string()))?;
+            let to_map = |lat: f64, lon: f64| {
+                let h = ground.dem().height(lat, lon).unwrap_or(home.alt_amsl) + shift;
+                let p = ground.map_point(Geodetic {
+                    lat_deg: lat,
+                    lon_deg: lon,
+                    height_m: h,
+                });
+                [p[0], p[1]]
+            };
+            let ground_h = |x: f64, y: f64| ground.ground(x, y).map_err(|e| e.to_string());
+            let amsl = |x: f64, y: f64, h: f64| ground.z_of_amsl(x, y, h).unwrap_or(h);
+            obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, grid_step)
+                .map_err(|e| bad("terrain.obstacles", e.to_string()))?
+        }
+    };
+
+    // Bounds and scaled settings.
+    let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let [nx, ny] = super::grid::dims(size, grid_step);
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let z = grid.height(i as f64 * grid_step, j as f64 * grid_step);
+            zmin = zmin.min(z);
+            zmax = zmax.max(z);
+        }
+    }
+    let distance = (goal_xy[0] - home_xy[0]).hypot(goal_xy[1] - home_xy[1]);
+    cfg.map.size_x = size[0];
+    cfg.map.size_y = size[1];
+    cfg.map.grid_step = grid_step;
+    cfg.map.z_min = zmin.min(start_z).min(goal_z) - 1.0;
+    cfg.map.z_max = (zmax + HEADROOM_M).max(start_z + 1.0).max(goal_z + 1.0);
+    cfg.start = [home_xy[0], home_xy[1], start_z];
+    cfg.goal = [goal_xy[0], goal_xy[1], goal_z];
+    cfg.home = Some(home);
+    let p = &mut cfg.planner;
+    p.control_points = p
+        .control_points
+        .max((distance / CONTROL_POINT_SPACING_M).ceil() as usize)
+        .min(100);
+    p.samples = p
+        .samples
+        .max((distance / SAMPLE_SPACING_M).ceil() as usize)
+        .min(100_000);
+    cfg.geo = Some(Arc::new(GeoMission {
+        world: DemWorld::new(ground, obstacles),
+        grid,
+        grid_step,
+        dem_file,
+        obstacle_file,
+        home,
+        warnings,
+    }));
+    Ok(())
+}
