@@ -133,7 +133,9 @@ impl PlanFile {
     pub fn ground(&self) -> Result<Ground, crate::terrain::dem::DemError> {
         match &self.terrain.dem {
             None => Ok(Ground::Peaks(self.terrain())),
-            Some(d) => d.ground(self.terrain.size).map(Ground::Dem),
+            Some(d) => d
+                .ground(self.terrain.size)
+                .map(|w| Ground::Dem(Box::new(w))),
         }
     }
 
@@ -215,7 +217,7 @@ impl World {
             Some(geo) => (
                 Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
                 Some(geo.grid.clone()),
-                Ground::Dem(geo.world.clone()),
+                Ground::Dem(Box::new(geo.world.clone())),
                 // A no-fly zone reaches above every altitude a path may take.
                 geo.world
                     .fitness_cylinders(cfg.map.z_max + cfg.planner.h_safe + 100.0),
@@ -441,7 +443,10 @@ pub fn record(
             model: cfg.terrain.model,
             grid_step: cfg.map.grid_step,
             peaks: world.terrain.peaks().to_vec(),
-            dem: cfg.geo.as_ref().map(|g| crate::terrain::dem_record::DemRecord::of(g)),
+            dem: cfg
+                .geo
+                .as_ref()
+                .map(|g| crate::terrain::dem_record::DemRecord::of(g)),
         },
         home: None,
         firmware: None,

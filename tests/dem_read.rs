@@ -135,7 +135,10 @@ fn a_plane_reads_back_exactly_in_every_encoding() {
             let h = dem.height(lat, lon).unwrap();
             // Bilinear interpolation reproduces a plane; the samples are
             // whole metres, exact in int16 and float32.
-            assert!((h - plane(lat, lon)).abs() < 1e-6, "{name} at ({lat}, {lon}): {h}");
+            assert!(
+                (h - plane(lat, lon)).abs() < 1e-6,
+                "{name} at ({lat}, {lon}): {h}"
+            );
         }
         let [lat_min, lat_max, lon_min, lon_max] = dem.extent();
         let (n, w) = sample_pos(0, 0);
@@ -163,13 +166,19 @@ fn a_gaussian_reads_back_in_every_encoding() {
                 let (lat, lon) = sample_pos(c, r);
                 let h = dem.height(lat, lon).unwrap();
                 let tol = if round { 0.5 + 1e-9 } else { 1e-3 };
-                assert!((h - gauss(lat, lon)).abs() <= tol, "{name} sample ({c}, {r}): {h}");
+                assert!(
+                    (h - gauss(lat, lon)).abs() <= tol,
+                    "{name} sample ({c}, {r}): {h}"
+                );
             }
         }
         for &(lat, lon) in &pts {
             let h = dem.height(lat, lon).unwrap();
             let want = expected_bilinear(gauss, lat, lon, round);
-            assert!((h - want).abs() < 1e-6, "{name} at ({lat}, {lon}): {h} vs {want}");
+            assert!(
+                (h - want).abs() < 1e-6,
+                "{name} at ({lat}, {lon}): {h} vs {want}"
+            );
         }
     }
 }
@@ -178,7 +187,9 @@ fn a_gaussian_reads_back_in_every_encoding() {
 fn an_srtm_tile_reads_the_same_surfaces() {
     let dir = tempfile::tempdir().unwrap();
     for (f, tol) in [(plane as fn(f64, f64) -> f64, 1e-6), (gauss, 1e-6)] {
-        let bytes = hgt_bytes(1201, |c, r| f(37.0 - r as f64 * STEP, -85.0 + c as f64 * STEP));
+        let bytes = hgt_bytes(1201, |c, r| {
+            f(37.0 - r as f64 * STEP, -85.0 + c as f64 * STEP)
+        });
         let path = write(dir.path(), "N36W085.hgt", &bytes);
         let dem = Dem::load(&path).unwrap();
         assert_eq!(dem.dims(), [1201, 1201]);
@@ -246,8 +257,14 @@ fn the_jacksboro_geotiff_is_where_its_provenance_says() {
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
     }
     // The first sample of the source array and its highest point.
-    assert_eq!(dem.height(36.7325, -84.413333333333).unwrap().round(), 483.0);
-    assert_eq!(dem.height(36.485, -84.2308333333333).unwrap().round(), 1076.0);
+    assert_eq!(
+        dem.height(36.7325, -84.413333333333).unwrap().round(),
+        483.0
+    );
+    assert_eq!(
+        dem.height(36.485, -84.2308333333333).unwrap().round(),
+        1076.0
+    );
 }
 
 /// The Jacksboro samples read with the `tiff` crate alone, for the
@@ -284,7 +301,10 @@ fn jacksboro_as_an_srtm_tile_gives_the_same_heights_to_the_cm() {
         let lat = rng.random_range(lat_min..lat_max);
         let lon = rng.random_range(lon_min..lon_max);
         let (a, b) = (tif.height(lat, lon).unwrap(), hgt.height(lat, lon).unwrap());
-        assert!((a - b).abs() < 0.01, "({lat}, {lon}): GeoTIFF {a} m, .hgt {b} m");
+        assert!(
+            (a - b).abs() < 0.01,
+            "({lat}, {lon}): GeoTIFF {a} m, .hgt {b} m"
+        );
     }
     // Just outside the GeoTIFF's samples the tile is void.
     assert!(hgt.height(lat_max + 0.5 * STEP, lon_min + 0.1).is_err());
@@ -322,7 +342,9 @@ fn broken_files_are_refused_by_name_and_reason() {
         let (e, msg) = refused(d, &format!("c{code}.tif"), &s.bytes());
         assert!(matches!(e, DemError::Unsupported { .. }), "{msg}");
         assert!(
-            msg.contains(&format!("unsupported compression: TIFF compression {code} ({name})")),
+            msg.contains(&format!(
+                "unsupported compression: TIFF compression {code} ({name})"
+            )),
             "{msg}"
         );
     }
@@ -338,11 +360,17 @@ fn broken_files_are_refused_by_name_and_reason() {
     let mut plain = good.clone();
     plain.geokeys = None;
     let (_, msg) = refused(d, "plain.tif", &plain.bytes());
-    assert!(msg.contains("missing geokeys: no GeoKeyDirectoryTag (34735)"), "{msg}");
+    assert!(
+        msg.contains("missing geokeys: no GeoKeyDirectoryTag (34735)"),
+        "{msg}"
+    );
     let mut no_gcs = good.clone();
     no_gcs.geokeys = Some(vec![(1024, 2), (1025, 1)]);
     let (_, msg) = refused(d, "no-gcs.tif", &no_gcs.bytes());
-    assert!(msg.contains("missing geokeys: no GeographicTypeGeoKey (2048)"), "{msg}");
+    assert!(
+        msg.contains("missing geokeys: no GeographicTypeGeoKey (2048)"),
+        "{msg}"
+    );
 
     let mut bad_nodata = good.clone();
     bad_nodata.nodata = Some("none".into());

@@ -44,6 +44,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut cfg = config::load(&args.mission).map_err(CliError::bad_input)?;
+    for w in cfg.geo.iter().flat_map(|g| &g.warnings) {
+        eprintln!("warning: {w}");
+    }
     if let Some(s) = args.terrain_seed {
         cfg.terrain.seed = s;
     }

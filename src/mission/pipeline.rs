@@ -118,7 +118,15 @@ pub fn plan_mission(
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut mission = build_mission(&sampled.points, vehicle, anchor, &ground);
     let world = world_of(&terrain);
-    let mut repair = repair(&mut mission, &world, rules.h_safe, vehicle);
+    // Repair lifts over the data obstacles too, each seen as the cylinder
+    // around it (the check then judges their exact shapes).
+    let mut lift_over = terrain.cylinders().to_vec();
+    lift_over.extend(terrain.shape_cylinders());
+    let repair_world = World {
+        obstacles: &lift_over,
+        ..world_of(&terrain)
+    };
+    let mut repair = repair(&mut mission, &repair_world, rules.h_safe, vehicle);
     let slowed = if vehicle.slow_steep_legs {
         slow_steep_legs(&mut mission, vehicle)
     } else {
@@ -128,7 +136,7 @@ pub fn plan_mission(
         // The inserted speed changes renumbered the items: say what is
         // left in the numbers of the mission as written (a second repair
         // finds the same problems and nothing more to lift).
-        let again = super::repair::repair(&mut mission, &world, rules.h_safe, vehicle);
+        let again = super::repair::repair(&mut mission, &repair_world, rules.h_safe, vehicle);
         repair.unresolved = again.unresolved;
         repair.lifted.extend(again.lifted);
     }

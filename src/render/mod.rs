@@ -21,7 +21,7 @@ mod top;
 use crate::atomic::write_atomic;
 use crate::config;
 use crate::plan::{PlanFile, World};
-use crate::terrain::{Surface, Terrain};
+use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -188,8 +188,8 @@ pub struct Scene {
     pub mission: String,
     /// Terrain seed (of the first run for a compare folder).
     pub terrain_seed: u64,
-    /// The terrain (of the first run for a compare folder).
-    pub terrain: Terrain,
+    /// The ground (of the first run for a compare folder).
+    pub terrain: Ground,
     /// Start [x, y, z], metres.
     pub start: [f64; 3],
     /// Goal [x, y, z], metres.
@@ -270,7 +270,7 @@ fn load_mission(input: &Path) -> Result<Scene, RenderError> {
         source: Source::Mission,
         mission: cfg.name.clone(),
         terrain_seed: cfg.terrain.seed,
-        terrain: world.terrain,
+        terrain: world.ground,
         start: cfg.start,
         goal: cfg.goal,
         h_safe: cfg.planner.h_safe,
@@ -384,12 +384,16 @@ fn scene_of_runs(input: &Path, source: Source, runs: Vec<Run>, curves: Vec<Curve
             differs.join(", ")
         ));
     }
+    let terrain = first.ground().unwrap_or_else(|e| {
+        note = Some(format!("ground not shown: {e}"));
+        Ground::Peaks(first.terrain())
+    });
     Scene {
         input: input.to_path_buf(),
         source,
         mission: first.mission.clone(),
         terrain_seed: first.terrain_seed,
-        terrain: first.terrain(),
+        terrain,
         start: first.start,
         goal: first.goal,
         h_safe: first.settings.h_safe,
@@ -883,7 +887,7 @@ pub(crate) fn terrain_colour(t: f64) -> RGBColor {
 }
 
 /// Highest terrain point over a grid of the map, metres (at least 1).
-pub(crate) fn terrain_max(terrain: &Terrain) -> f64 {
+pub(crate) fn terrain_max(terrain: &Ground) -> f64 {
     let [sx, sy] = terrain.size();
     let n = 120;
     let mut m: f64 = 1.0;
@@ -913,7 +917,7 @@ pub(crate) fn distances(points: &[[f64; 3]]) -> Vec<f64> {
 
 /// The interior sample with least height above the analytic terrain: its
 /// index and clearance (metres), as plan.json's `min_clearance_m` counts it.
-pub(crate) fn min_clearance(terrain: &Terrain, path: &[[f64; 3]]) -> Option<(usize, f64)> {
+pub(crate) fn min_clearance(terrain: &Ground, path: &[[f64; 3]]) -> Option<(usize, f64)> {
     (1..path.len().saturating_sub(1))
         .map(|i| {
             let [x, y, z] = path[i];

@@ -62,7 +62,7 @@ pub(crate) fn title(scene: &Scene) -> (String, String) {
                 scene.goal[0],
                 scene.goal[1],
                 scene.goal[2],
-                scene.terrain.obstacles().len()
+                scene.terrain.cylinders().len()
             ),
         ),
         Source::Plan => {

@@ -10,7 +10,7 @@ use super::{
     distances, draw_along_path_mesh, draw_legend, draw_series_legend, legend_size, min_clearance,
     padded, series_colour, Drawn, Ink, Key, Run, Scene, FAMILY,
 };
-use crate::terrain::{Surface, Terrain};
+use crate::terrain::{Ground, Surface};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -59,7 +59,7 @@ struct Track {
 /// Spacing of the dense points, metres: fine against the narrowest hill.
 const DENSE_STEP_M: f64 = 0.5;
 
-fn track(terrain: &Terrain, run: &Run) -> Track {
+fn track(terrain: &Ground, run: &Run) -> Track {
     let m = run.plan.path.len();
     // Points per sample interval, so that the longest interval is cut into
     // DENSE_STEP_M pieces; sample i is then dense point i * sub.
@@ -81,7 +81,7 @@ fn track(terrain: &Terrain, run: &Run) -> Track {
         .iter()
         .map(|&[x, y, _]| {
             terrain
-                .obstacles()
+                .cylinders()
                 .iter()
                 .filter(|c| (x - c.x).powi(2) + (y - c.y).powi(2) < c.radius * c.radius)
                 .map(|c| c.height)
@@ -356,11 +356,11 @@ fn legend_side(
 
 /// True when a path point is less than h_safe above the terrain, or inside
 /// a cylinder's footprint less than h_safe above its top.
-fn below_margin(terrain: &Terrain, [x, y, z]: [f64; 3], h_safe: f64) -> bool {
+fn below_margin(terrain: &Ground, [x, y, z]: [f64; 3], h_safe: f64) -> bool {
     if z - terrain.height(x, y) < h_safe {
         return true;
     }
-    terrain.obstacles().iter().any(|c| {
+    terrain.cylinders().iter().any(|c| {
         (x - c.x).powi(2) + (y - c.y).powi(2) < c.radius * c.radius && z < c.height + h_safe
     })
 }
@@ -376,7 +376,7 @@ fn draw_clearances<DB: DrawingBackend>(
     for run in &scene.runs {
         let path = &run.plan.path;
         let dist = distances(path);
-        let terrain = run.plan.terrain();
+        let terrain = run_ground(scene, run);
         let clear: Vec<(f64, f64)> = dist
             .iter()
             .zip(path)
@@ -407,7 +407,7 @@ fn draw_clearances<DB: DrawingBackend>(
         .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], BAND.mix(0.3).filled()));
     for (i, (run, clear)) in scene.runs.iter().zip(&series).enumerate() {
         let colour = series_colour(i);
-        let min = min_clearance(&run.plan.terrain(), &run.plan.path);
+        let min = min_clearance(&run_ground(scene, run), &run.plan.path);
         let label = match min {
             Some((_, c)) => format!("{} (min {c:.1} m)", run.label),
             None => run.label.clone(),
@@ -430,6 +430,16 @@ fn draw_clearances<DB: DrawingBackend>(
         }
     }
     draw_series_legend(&mut chart, k)
+}
+
+/// The ground a run flew over: its own Eq. 1 terrain, or the scene's DEM
+/// (a DEM plan's record names the file the scene read).
+fn run_ground(scene: &Scene, run: &Run) -> Ground {
+    if run.plan.terrain.dem.is_some() {
+        scene.terrain.clone()
+    } else {
+        Ground::Peaks(run.plan.terrain())
+    }
 }
 
 #[cfg(test)]

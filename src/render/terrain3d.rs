@@ -39,7 +39,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
             top = top.max(w.local[2]);
         }
     }
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         top = top.max(c.height);
     }
     let top = (top * 1.08).ceil();
@@ -152,7 +152,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
     // Obstacle cylinders: top and bottom rings and four posts.
     let cyl = CYLINDER.mix(0.7).stroke_width(1);
     let mut first = true;
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         let ring = |z: f64| -> Vec<(f64, f64, f64)> {
             (0..=48)
                 .map(|s| {

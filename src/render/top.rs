@@ -9,7 +9,7 @@ use super::{
     draw_legend, legend_size, series_colour, terrain_colour, terrain_max, Drawn, Ink, Key, Scene,
     CYLINDER, FAMILY, GOAL, START,
 };
-use crate::terrain::{Surface, Terrain};
+use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -117,7 +117,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
     // Cylinders, each with its top height.
     let cyl = CYLINDER.stroke_width(2);
     let note = (FAMILY, k.tick * 0.85).into_font().color(&CYLINDER);
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         let ring: Vec<(f64, f64)> = (0..=64)
             .map(|s| {
                 let a = s as f64 / 64.0 * std::f64::consts::TAU;
@@ -258,7 +258,7 @@ fn quiet_corner(scene: &Scene) -> (bool, bool) {
     }
     weighted.push(((scene.start[0], scene.start[1]), 30.0));
     weighted.push(((scene.goal[0], scene.goal[1]), 30.0));
-    weighted.extend(scene.terrain.obstacles().iter().map(|c| ((c.x, c.y), 5.0)));
+    weighted.extend(scene.terrain.cylinders().iter().map(|c| ((c.x, c.y), 5.0)));
     let corners = [(false, true), (true, true), (false, false), (true, false)];
     let (bw, bh) = (0.45 * sx, 0.3 * sy);
     let cost = |right: bool, upper: bool| -> f64 {
@@ -334,12 +334,7 @@ fn nice_ceil(v: f64) -> f64 {
 
 /// Contour segments of the terrain at every multiple of `interval` up to
 /// `hmax`, by marching squares over an n x n grid.
-fn contours(
-    terrain: &Terrain,
-    n: usize,
-    interval: f64,
-    hmax: f64,
-) -> Vec<((f64, f64), (f64, f64))> {
+fn contours(terrain: &Ground, n: usize, interval: f64, hmax: f64) -> Vec<((f64, f64), (f64, f64))> {
     let [sx, sy] = terrain.size();
     let (dx, dy) = (sx / n as f64, sy / n as f64);
     let h: Vec<Vec<f64>> = (0..=n)
@@ -395,7 +390,7 @@ mod tests {
 
     #[test]
     fn contour_of_one_peak_circles_its_centre() {
-        let t = Terrain::from_peaks(
+        let t = Ground::Peaks(crate::terrain::Terrain::from_peaks(
             [100.0, 100.0],
             vec![Peak {
                 kind: PeakKind::Peak,
@@ -405,7 +400,7 @@ mod tests {
                 sigma_x: 10.0,
                 sigma_y: 10.0,
             }],
-        );
+        ));
         // h = 40 exp(-r^2/100) = 20  =>  r = 10 sqrt(ln 2).
         let segs = contours(&t, 100, 20.0, 40.0);
         assert!(segs.len() > 20);

@@ -51,7 +51,7 @@ pub enum GroundError {
 /// The DEM in a mission's map frame.
 #[derive(Debug, Clone)]
 pub struct DemGround {
-    dem: Dem,
+    dem: std::sync::Arc<Dem>,
     datum: VerticalDatum,
     frame: LocalFrame,
     home_map: [f64; 3],
@@ -112,7 +112,7 @@ impl DemGround {
             })
         });
         Ok(DemGround {
-            dem,
+            dem: std::sync::Arc::new(dem),
             datum,
             frame,
             home_map,
@@ -302,13 +302,30 @@ mod tests {
             lon_deg: -84.25,
             height_m: home_h,
         };
-        let g = DemGround::new(dem.clone(), VerticalDatum::Egm96, home, [3000.0, 2000.0], 0.0, [9000.0, 6000.0]).unwrap();
+        let g = DemGround::new(
+            dem.clone(),
+            VerticalDatum::Egm96,
+            home,
+            [3000.0, 2000.0],
+            0.0,
+            [9000.0, 6000.0],
+        )
+        .unwrap();
         assert!((g.ground(3000.0, 2000.0).unwrap() - home_h).abs() < 1e-6);
-        for (x, y) in [(0.0, 0.0), (8999.0, 5999.0), (4321.0, 123.0), (7000.0, 4000.0)] {
+        for (x, y) in [
+            (0.0, 0.0),
+            (8999.0, 5999.0),
+            (4321.0, 123.0),
+            (7000.0, 4000.0),
+        ] {
             let z = g.ground(x, y).unwrap();
             let p = g.geodetic_exact([x, y, z]);
             let want = dem.height(p.lat_deg, p.lon_deg).unwrap();
-            assert!((p.height_m - want).abs() < 1e-3, "({x}, {y}): {} vs {want}", p.height_m);
+            assert!(
+                (p.height_m - want).abs() < 1e-3,
+                "({x}, {y}): {} vs {want}",
+                p.height_m
+            );
         }
         // 6 km west of home the tangent plane is about 3 m above the earth.
         let p = g.geodetic_exact([-3000.0 + 3000.0, 2000.0, home_h]);
@@ -325,7 +342,15 @@ mod tests {
             height_m: 680.0,
         };
         // The DEM reaches 0.15 deg (13 km) east of home's longitude: 20 km is too far.
-        let g = DemGround::new(dem, VerticalDatum::Egm96, home, [1000.0, 1000.0], 0.0, [20_000.0, 2000.0]).unwrap();
+        let g = DemGround::new(
+            dem,
+            VerticalDatum::Egm96,
+            home,
+            [1000.0, 1000.0],
+            0.0,
+            [20_000.0, 2000.0],
+        )
+        .unwrap();
         let e = g.grid(100.0).unwrap_err().to_string();
         assert!(e.contains("outside the DEM"), "{e}");
     }

@@ -140,7 +140,10 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             return Err(bad(key, format!("lat must be in [-90, 90], got {}", g.lat)));
         }
         if !(g.lon.is_finite() && (-180.0..=180.0).contains(&g.lon)) {
-            return Err(bad(key, format!("lon must be in [-180, 180], got {}", g.lon)));
+            return Err(bad(
+                key,
+                format!("lon must be in [-180, 180], got {}", g.lon),
+            ));
         }
         match (g.agl, g.amsl) {
             (Some(h), None) | (None, Some(h)) if h.is_finite() => Ok(g),
@@ -153,7 +156,10 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     let goal = geo("goal", cfg.goal_at)?;
     let t = &cfg.terrain;
     if !(t.margin.is_finite() && t.margin > 0.0) {
-        return Err(bad("terrain.margin", format!("must be > 0 metres, got {}", t.margin)));
+        return Err(bad(
+            "terrain.margin",
+            format!("must be > 0 metres, got {}", t.margin),
+        ));
     }
     let dem_file = resolve(file, &dem_name);
     let dem = Dem::load(&dem_file)
@@ -255,7 +261,8 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     let obstacles = match &obstacle_file {
         None => Vec::new(),
         Some(path) => {
-            let geo = obstacle_file::read(path).map_err(|e| bad("terrain.obstacles", e.to_string()))?;
+            let geo =
+                obstacle_file::read(path).map_err(|e| bad("terrain.obstacles", e.to_string()))?;
             let to_map = |lat: f64, lon: f64| {
                 let h = ground.dem().height(lat, lon).unwrap_or(home.alt_amsl) + shift;
                 let p = ground.map_point(Geodetic {
@@ -267,7 +274,7 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             };
             let ground_h = |x: f64, y: f64| ground.ground(x, y).map_err(|e| e.to_string());
             let amsl = |x: f64, y: f64, h: f64| ground.z_of_amsl(x, y, h).unwrap_or(h);
-            obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, grid_step)
+            obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, 1.0)
                 .map_err(|e| bad("terrain.obstacles", e.to_string()))?
         }
     };

@@ -163,7 +163,11 @@ pub fn parse(text: &str, file: &Path) -> Result<Vec<GeoObstacle>, ObstacleFileEr
         for (k, footprint) in footprints.into_iter().enumerate() {
             let base = name.clone().unwrap_or_else(|| format!("feature {index}"));
             out.push(GeoObstacle {
-                name: if k == 0 { base } else { format!("{base} part {k}") },
+                name: if k == 0 {
+                    base
+                } else {
+                    format!("{base} part {k}")
+                },
                 footprint,
                 top,
             });
@@ -195,7 +199,11 @@ fn top(props: &serde_json::Map<String, Json>) -> Result<GeoTop, String> {
             None => false,
             Some(u) if u.eq_ignore_ascii_case("m") => false,
             Some(u) if u.eq_ignore_ascii_case("ft") => true,
-            Some(u) => return Err(format!("property \"uom\" must be \"m\" or \"ft\", got {u:?}")),
+            Some(u) => {
+                return Err(format!(
+                    "property \"uom\" must be \"m\" or \"ft\", got {u:?}"
+                ))
+            }
         };
         (
             Some(if feet { h * 0.3048 } else { h }),
@@ -239,7 +247,9 @@ fn position(p: &Json) -> Result<[f64; 2], String> {
         _ => return Err(format!("a position must be [lon, lat] numbers, got {p}")),
     };
     if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
-        return Err(format!("position [{lon}, {lat}] is not on the earth (lon, lat order)"));
+        return Err(format!(
+            "position [{lon}, {lat}] is not on the earth (lon, lat order)"
+        ));
     }
     Ok([lat, lon])
 }
@@ -291,7 +301,9 @@ fn polygon(coords: &Json) -> Result<GeoFootprint, String> {
         ));
     }
     if pts.first() != pts.last() {
-        return Err("a Polygon ring must be closed: its last position must repeat the first".into());
+        return Err(
+            "a Polygon ring must be closed: its last position must repeat the first".into(),
+        );
     }
     let mut v = pts[..pts.len() - 1].to_vec();
     v.dedup();
@@ -324,10 +336,18 @@ fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
         }
     };
     let within = |a: [f64; 2], b: [f64; 2], p: [f64; 2]| {
-        p[0] >= a[0].min(b[0]) && p[0] <= a[0].max(b[0]) && p[1] >= a[1].min(b[1]) && p[1] <= a[1].max(b[1])
+        p[0] >= a[0].min(b[0])
+            && p[0] <= a[0].max(b[0])
+            && p[1] >= a[1].min(b[1])
+            && p[1] <= a[1].max(b[1])
     };
     let meet = |a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]| {
-        let (o1, o2, o3, o4) = (orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b));
+        let (o1, o2, o3, o4) = (
+            orient(a, b, c),
+            orient(a, b, d),
+            orient(c, d, a),
+            orient(c, d, b),
+        );
         (o1 != o2 && o3 != o4)
             || (o1 == 0 && within(a, b, c))
             || (o2 == 0 && within(a, b, d))
@@ -412,10 +432,12 @@ fn highest_ground(
 ) -> Result<f64, String> {
     let (lo, hi, mut pts) = match f {
         Footprint::Polygon(v) => {
-            let lo = v.iter().fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
-            let hi = v
+            let lo = v
                 .iter()
-                .fold([f64::NEG_INFINITY; 2], |m, p| [m[0].max(p[0]), m[1].max(p[1])]);
+                .fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
+            let hi = v.iter().fold([f64::NEG_INFINITY; 2], |m, p| {
+                [m[0].max(p[0]), m[1].max(p[1])]
+            });
             (lo, hi, v.clone())
         }
         Footprint::Circle { centre, radius } => (
@@ -539,7 +561,9 @@ mod tests {
         }
         let e = parse("[1, 2", file()).unwrap_err().to_string();
         assert!(e.contains("not JSON"), "{e}");
-        let e = parse(r#"{"type": "Feature"}"#, file()).unwrap_err().to_string();
+        let e = parse(r#"{"type": "Feature"}"#, file())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not a GeoJSON FeatureCollection"), "{e}");
     }
 
@@ -561,7 +585,11 @@ mod tests {
             7.0,
         )
         .unwrap();
-        assert!(matches!(m[0].top, Top::At(t) if (t - 110.0).abs() < 1e-6), "{:?}", m[0].top);
+        assert!(
+            matches!(m[0].top, Top::At(t) if (t - 110.0).abs() < 1e-6),
+            "{:?}",
+            m[0].top
+        );
         let e = to_map(
             file(),
             &o,

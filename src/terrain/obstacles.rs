@@ -261,7 +261,10 @@ mod tests {
         // Descending west to east across the square: lowest over it where
         // it leaves, at x = 10 (t = 15 / 30 = 0.5).
         let (c, t) = over(leg_clearance(&o, [-5.0, 5.0, 60.0], [25.0, 5.0, 0.0]));
-        assert!((t - 0.5).abs() < 1e-12 && (c - 0.0).abs() < 1e-9, "{c} at {t}");
+        assert!(
+            (t - 0.5).abs() < 1e-12 && (c - 0.0).abs() < 1e-9,
+            "{c} at {t}"
+        );
         // The same leg 50 m higher clears it by 50 m.
         let (c, _) = over(leg_clearance(&o, [-5.0, 5.0, 110.0], [25.0, 5.0, 50.0]));
         assert!((c - 50.0).abs() < 1e-9);
@@ -298,7 +301,10 @@ mod tests {
         assert!((c - 5.0).abs() < 1e-9 && (t - 0.5).abs() < 1e-12);
         // Along an edge: the overlap's ends count.
         let (c, t) = over(leg_clearance(&o, [-10.0, 0.0, 50.0], [20.0, 0.0, 20.0]));
-        assert!((t - 2.0 / 3.0).abs() < 1e-12 && (c + 0.0).abs() < 1e-9, "{c} at {t}");
+        assert!(
+            (t - 2.0 / 3.0).abs() < 1e-12 && (c + 0.0).abs() < 1e-9,
+            "{c} at {t}"
+        );
     }
 
     #[test]
@@ -317,7 +323,11 @@ mod tests {
     #[test]
     fn a_leg_through_a_mast_and_a_no_fly_zone() {
         // Chord of the mast's disc at y = 53: x in 46..54.
-        let (c, t) = over(leg_clearance(&mast(), [0.0, 53.0, 60.0], [100.0, 53.0, 100.0]));
+        let (c, t) = over(leg_clearance(
+            &mast(),
+            [0.0, 53.0, 60.0],
+            [100.0, 53.0, 100.0],
+        ));
         assert!((t - 0.46).abs() < 1e-12 && (c - (60.0 + 0.46 * 40.0 - 80.0)).abs() < 1e-9);
         let nofly = square(Top::NoFly);
         match leg_clearance(&nofly, [-10.0, 5.0, 500.0], [20.0, 5.0, 500.0]) {

@@ -17,7 +17,7 @@ pub enum Ground {
     /// Eq. 1: Gaussian peaks, each an obstacle cylinder.
     Peaks(Terrain),
     /// A DEM with data obstacles.
-    Dem(DemWorld),
+    Dem(Box<DemWorld>),
 }
 
 /// A DEM in the map frame and the obstacles standing on it.
@@ -109,6 +109,24 @@ impl Ground {
         match self {
             Ground::Peaks(t) => t.obstacles(),
             Ground::Dem(d) => &d.cylinders,
+        }
+    }
+
+    /// The flat-topped polygons among [`Ground::shapes`] as the cylinders
+    /// around them (what the mission repair lifts over; no-fly zones
+    /// cannot be lifted over and are left out).
+    pub fn shape_cylinders(&self) -> Vec<Cylinder> {
+        match self {
+            Ground::Peaks(_) => Vec::new(),
+            Ground::Dem(d) => d
+                .fitness_cylinders(0.0)
+                .into_iter()
+                .zip(&d.obstacles)
+                .filter(|(_, o)| {
+                    matches!(o.footprint, Footprint::Polygon(_)) && matches!(o.top, Top::At(_))
+                })
+                .map(|(c, _)| c)
+                .collect(),
         }
     }
 

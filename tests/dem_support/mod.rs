@@ -227,10 +227,7 @@ impl Spec {
             tags.push((34264, V::D(m)));
         } else {
             tags.push((33550, V::D(vec![self.step[0], self.step[1], 0.0])));
-            tags.push((
-                33922,
-                V::D(vec![0.0, 0.0, 0.0, self.west, self.north, 0.0]),
-            ));
+            tags.push((33922, V::D(vec![0.0, 0.0, 0.0, self.west, self.north, 0.0])));
         }
         if let Some(keys) = &self.geokeys {
             let mut d = vec![1u16, 1, 0, keys.len() as u16];

@@ -95,7 +95,10 @@ impl GeoKeys {
     pub fn parse(dir: &[u16]) -> Result<GeoKeys, GeorefError> {
         let bad = |s: String| Err(GeorefError::BadDirectory(s));
         if dir.len() < 4 {
-            return bad(format!("{} values, fewer than the 4 of its header", dir.len()));
+            return bad(format!(
+                "{} values, fewer than the 4 of its header",
+                dir.len()
+            ));
         }
         if dir[0] != 1 {
             return bad(format!("KeyDirectoryVersion {} (only 1 exists)", dir[0]));
@@ -194,7 +197,9 @@ pub fn lattice(
         dlon: m.dlon,
         dlat: m.dlat,
     };
-    let finite = [l.lon0, l.lat0, l.dlon, l.dlat].iter().all(|v| v.is_finite());
+    let finite = [l.lon0, l.lat0, l.dlon, l.dlat]
+        .iter()
+        .all(|v| v.is_finite());
     if !finite || l.dlon <= 0.0 || l.dlat == 0.0 {
         return Err(GeorefError::BadTransform {
             tag: "georeferencing",
@@ -208,7 +213,7 @@ pub fn lattice(
 }
 
 fn from_tiepoint(t: &[f64], s: &[f64]) -> Result<RasterToModel, GeorefError> {
-    if t.len() < 6 || t.len() % 6 != 0 {
+    if t.len() < 6 || !t.len().is_multiple_of(6) {
         return Err(GeorefError::BadTransform {
             tag: "ModelTiepointTag",
             reason: format!("{} values; expected 6 (I, J, K, X, Y, Z)", t.len()),
@@ -339,7 +344,9 @@ mod tests {
     fn refuses_what_it_cannot_place() {
         let utm = GeoKeys::parse(&dir(&[(GT_MODEL_TYPE, 1), (PROJECTED_CS_TYPE, 32616)])).unwrap();
         let e = utm.pixel_is_point().unwrap_err();
-        assert!(e.to_string().contains("unsupported projection: projected coordinates (EPSG:32616)"));
+        assert!(e
+            .to_string()
+            .contains("unsupported projection: projected coordinates (EPSG:32616)"));
         let nad27 = GeoKeys::parse(&dir(&[(GT_MODEL_TYPE, 2), (GEOGRAPHIC_TYPE, 4267)])).unwrap();
         assert!(matches!(
             nad27.pixel_is_point(),

@@ -36,8 +36,16 @@ pub fn corner_from_name(path: &Path) -> Result<[f64; 2], DemError> {
     }
     let lat: f64 = stem[1..3].parse().unwrap_or(f64::NAN);
     let lon: f64 = stem[4..7].parse().unwrap_or(f64::NAN);
-    let lat = if b[0].eq_ignore_ascii_case(&b'S') { -lat } else { lat };
-    let lon = if b[3].eq_ignore_ascii_case(&b'W') { -lon } else { lon };
+    let lat = if b[0].eq_ignore_ascii_case(&b'S') {
+        -lat
+    } else {
+        lat
+    };
+    let lon = if b[3].eq_ignore_ascii_case(&b'W') {
+        -lon
+    } else {
+        lon
+    };
     if !(-90.0..90.0).contains(&lat) || !(-180.0..180.0).contains(&lon) {
         return Err(bad(format!(
             "corner lat {lat}, lon {lon} is not a tile on the earth"
@@ -116,7 +124,13 @@ mod tests {
         ] {
             assert_eq!(corner_from_name(Path::new(name)).unwrap(), want, "{name}");
         }
-        for name in ["N36W85.hgt", "X36W085.hgt", "N36W085x.hgt", "N90E000.hgt", "N10E180.hgt"] {
+        for name in [
+            "N36W85.hgt",
+            "X36W085.hgt",
+            "N36W085x.hgt",
+            "N90E000.hgt",
+            "N10E180.hgt",
+        ] {
             let e = corner_from_name(Path::new(name)).unwrap_err().to_string();
             assert!(e.starts_with(name), "{e}");
         }

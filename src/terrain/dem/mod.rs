@@ -368,7 +368,9 @@ mod tests {
 
     /// 3 x 3 samples of z = 10 col + 100 row at 1-degree steps, north row first.
     fn ramp(void: Option<(usize, usize)>) -> Dem {
-        let mut z: Vec<f32> = (0..9).map(|k| (10 * (k % 3) + 100 * (k / 3)) as f32).collect();
+        let mut z: Vec<f32> = (0..9)
+            .map(|k| (10 * (k % 3) + 100 * (k / 3)) as f32)
+            .collect();
         if let Some((c, r)) = void {
             z[r * 3 + c] = f32::NAN;
         }

@@ -1,0 +1,282 @@
+//! The main job on real ground: `dhole plan missions/jacksboro.toml`, and
+//! an independent recomputation of the mission's clearance from the
+//! GeoTIFF itself (decoded with the `tiff` crate, georeferenced and
+//! interpolated here, none of dhole's DEM code), along the legs of the
+//! written mission.plan.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn dhole(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dhole"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run dhole")
+}
+
+/// The Jacksboro GeoTIFF as samples with its own georeferencing.
+struct Raw {
+    cols: usize,
+    rows: usize,
+    /// Longitude and latitude of the north-west pixel corner, degrees.
+    west: f64,
+    north: f64,
+    step: [f64; 2],
+    z: Vec<f64>,
+}
+
+impl Raw {
+    fn read(path: &Path) -> Raw {
+        use tiff::decoder::{Decoder, DecodingResult};
+        use tiff::tags::Tag;
+        let f = std::fs::File::open(path).unwrap();
+        let mut d = Decoder::new(std::io::BufReader::new(f)).unwrap();
+        let (w, h) = d.dimensions().unwrap();
+        let tie = d.get_tag_f64_vec(Tag::ModelTiepointTag).unwrap();
+        let scale = d.get_tag_f64_vec(Tag::ModelPixelScaleTag).unwrap();
+        // The file says PixelIsArea (GTRasterTypeGeoKey 1025 = 1).
+        let keys = d.get_tag_u16_vec(Tag::GeoKeyDirectoryTag).unwrap();
+        let raster = keys[4..]
+            .chunks(4)
+            .find(|k| k[0] == 1025)
+            .map(|k| k[3])
+            .unwrap();
+        assert_eq!(raster, 1);
+        let DecodingResult::I16(v) = d.read_image().unwrap() else {
+            panic!("int16 expected")
+        };
+        Raw {
+            cols: w as usize,
+            rows: h as usize,
+            west: tie[3],
+            north: tie[4],
+            step: [scale[0], scale[1]],
+            z: v.into_iter().map(f64::from).collect(),
+        }
+    }
+
+    /// Bilinear height between the four pixel centres around (lat, lon).
+    fn height(&self, lat: f64, lon: f64) -> f64 {
+        let fx = (lon - self.west) / self.step[0] - 0.5;
+        let fy = (self.north - lat) / self.step[1] - 0.5;
+        assert!(
+            fx >= 0.0 && fy >= 0.0 && fx <= (self.cols - 1) as f64 && fy <= (self.rows - 1) as f64
+        );
+        let i = (fx.floor() as usize).min(self.cols - 2);
+        let j = (fy.floor() as usize).min(self.rows - 2);
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let z = |c: usize, r: usize| self.z[r * self.cols + c];
+        (1.0 - tx) * (1.0 - ty) * z(i, j)
+            + tx * (1.0 - ty) * z(i + 1, j)
+            + (1.0 - tx) * ty * z(i, j + 1)
+            + tx * ty * z(i + 1, j + 1)
+    }
+}
+
+/// Metres per degree of latitude and longitude at `lat` (WGS84 radii of
+/// curvature).
+fn metres_per_degree(lat: f64) -> [f64; 2] {
+    let (a, e2) = (6_378_137.0f64, 0.006_694_379_990_14);
+    let s = lat.to_radians().sin();
+    let w = (1.0 - e2 * s * s).sqrt();
+    let m = a * (1.0 - e2) / (w * w * w);
+    let n = a / w;
+    [m.to_radians(), (n * lat.to_radians().cos()).to_radians()]
+}
+
+/// A flight point: lat, lon, AMSL altitude.
+type Point = [f64; 3];
+
+/// The legs the vehicle flies, from a QGroundControl .plan: takeoff
+/// straight up at home, then each positioned item; a LAND is flown at the
+/// current altitude to above its point.
+fn flight_points(plan: &serde_json::Value) -> (Point, Vec<Point>) {
+    let m = &plan["mission"];
+    let home = m["plannedHomePosition"].as_array().unwrap();
+    let home = [
+        home[0].as_f64().unwrap(),
+        home[1].as_f64().unwrap(),
+        home[2].as_f64().unwrap(),
+    ];
+    let mut pts: Vec<Point> = Vec::new();
+    for it in m["items"].as_array().unwrap() {
+        let cmd = it["command"].as_u64().unwrap();
+        let frame = it["frame"].as_u64().unwrap();
+        let p = it["params"].as_array().unwrap();
+        let (lat, lon, alt) = (
+            p[4].as_f64().unwrap_or(0.0),
+            p[5].as_f64().unwrap_or(0.0),
+            p[6].as_f64().unwrap_or(0.0),
+        );
+        let amsl = match frame {
+            3 => home[2] + alt,
+            0 => alt,
+            other => panic!("frame {other} not expected from dhole plan's default"),
+        };
+        match cmd {
+            22 => pts.push([home[0], home[1], amsl]),
+            16 => pts.push([lat, lon, amsl]),
+            21 => {
+                let z = pts.last().unwrap()[2];
+                pts.push([lat, lon, z]);
+            }
+            _ => {}
+        }
+    }
+    (home, pts)
+}
+
+/// The least clearance above the ground and the mast along every leg
+/// sampled at most `step` metres apart (and at both ends), and whether a
+/// sample fell inside the village's no-fly polygon.
+fn recompute(dem: &Raw, obstacles: &serde_json::Value, pts: &[Point], step: f64) -> (f64, bool) {
+    let features = obstacles["features"].as_array().unwrap();
+    let mast = features
+        .iter()
+        .find(|f| f["properties"]["name"] == "ridge mast")
+        .unwrap();
+    let c = &mast["geometry"]["coordinates"];
+    let (mlon, mlat) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());
+    let r = mast["properties"]["radius_m"].as_f64().unwrap();
+    let h = mast["properties"]["height_m"].as_f64().unwrap();
+    let [my, mx] = metres_per_degree(mlat);
+    // The mast's top: its height over the highest ground under its disc.
+    let mut ground_max = f64::NEG_INFINITY;
+    let n = (2.0 * r) as i32;
+    for i in -n..=n {
+        for j in -n..=n {
+            let (dx, dy) = (f64::from(i) * 0.5, f64::from(j) * 0.5);
+            if dx.hypot(dy) <= r {
+                ground_max = ground_max.max(dem.height(mlat + dy / my, mlon + dx / mx));
+            }
+        }
+    }
+    let mast_top = ground_max + h;
+    let village = features
+        .iter()
+        .find(|f| f["properties"]["name"] == "village")
+        .unwrap();
+    let ring: Vec<[f64; 2]> = village["geometry"]["coordinates"][0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect();
+    let in_village = |lon: f64, lat: f64| {
+        let mut inside = false;
+        for w in ring.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if (a[1] > lat) != (b[1] > lat)
+                && lon < a[0] + (lat - a[1]) / (b[1] - a[1]) * (b[0] - a[0])
+            {
+                inside = !inside;
+            }
+        }
+        inside
+    };
+    let mut least = f64::INFINITY;
+    let mut entered = false;
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let [ky, kx] = metres_per_degree(a[0]);
+        let len = ((b[0] - a[0]) * ky)
+            .hypot((b[1] - a[1]) * kx)
+            .hypot(b[2] - a[2]);
+        let k = (len / step).ceil().max(1.0) as usize;
+        for s in 0..=k {
+            let t = s as f64 / k as f64;
+            let (lat, lon, z) = (
+                a[0] + t * (b[0] - a[0]),
+                a[1] + t * (b[1] - a[1]),
+                a[2] + t * (b[2] - a[2]),
+            );
+            let mut clear = z - dem.height(lat, lon);
+            if ((lat - mlat) * my).hypot((lon - mlon) * mx) < r {
+                clear = clear.min(z - mast_top);
+            }
+            least = least.min(clear);
+            entered |= in_village(lon, lat);
+        }
+    }
+    (least, entered)
+}
+
+#[test]
+fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
+    let out = tempfile::tempdir().unwrap();
+    let mission = root().join("missions/jacksboro.toml");
+    let started = std::time::Instant::now();
+    let o = dhole(
+        &[
+            "plan",
+            mission.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+        ],
+        out.path(),
+    );
+    let elapsed = started.elapsed();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("PASS"), "{stdout}");
+    for f in [
+        "plan.json",
+        "mission.plan",
+        "mission.waypoints",
+        "overview.png",
+    ] {
+        assert!(out.path().join(f).is_file(), "{f} missing");
+    }
+    eprintln!("dhole plan missions/jacksboro.toml took {elapsed:?}");
+
+    let c = dhole(&["check", "mission.plan"], out.path());
+    let text = String::from_utf8_lossy(&c.stdout);
+    assert!(c.status.success(), "{text}");
+    let reported: f64 = text
+        .split("minimum clearance ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no minimum clearance in {text}"));
+
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("mission.plan")).unwrap())
+            .unwrap();
+    let obstacles: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("missions/jacksboro-obstacles.geojson")).unwrap(),
+    )
+    .unwrap();
+    let dem = Raw::read(&root().join("missions/dem/jacksboro.tif"));
+    let (home, pts) = flight_points(&plan);
+    // Home is the ground under the start.
+    assert!(
+        (home[2] - dem.height(home[0], home[1])).abs() < 0.01,
+        "{home:?}"
+    );
+    // Every 5 m along every leg: h_safe (30 m) kept, the village avoided.
+    let (at_5m, entered) = recompute(&dem, &obstacles, &pts, 5.0);
+    assert!(!entered, "a leg enters the village's no-fly zone");
+    assert!(
+        at_5m >= 30.0 - 0.5,
+        "least clearance {at_5m} m sampled every 5 m"
+    );
+    // Sampled as densely as the check samples, the least clearance is the
+    // check's own to within half a metre.
+    let (dense, _) = recompute(&dem, &obstacles, &pts, 0.5);
+    eprintln!(
+        "least clearance: every 5 m {at_5m:.3} m, every 0.5 m {dense:.3} m, dhole check {reported:.3} m"
+    );
+    assert!(
+        (dense - reported).abs() <= 0.5,
+        "independent {dense} m vs dhole check {reported} m"
+    );
+}
