@@ -42,13 +42,37 @@ pub const SAMPLE_SPACING_M: f64 = 10.0;
 pub const HEADROOM_M: f64 = 300.0;
 
 /// A start or goal: local map coordinates, or a geodetic position.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum PointSpec {
     /// [x, y, z] in metres in the map frame (x east, y north, z up).
     Local([f64; 3]),
     /// Latitude, longitude and a height (needs `terrain.dem`).
     Geo(GeoPoint),
+}
+
+impl<'de> Deserialize<'de> for PointSpec {
+    /// An array of three numbers, or a table with `lat`, `lon` and `agl` or
+    /// `amsl`; anything else is refused with what was found and what is
+    /// expected.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = PointSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("[x, y, z] in metres or { lat, lon, agl } / { lat, lon, amsl }")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PointSpec, A::Error> {
+                let p = <[f64; 3]>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))?;
+                Ok(PointSpec::Local(p))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<PointSpec, A::Error> {
+                let g = GeoPoint::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(PointSpec::Geo(g))
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 impl Default for PointSpec {
