@@ -248,6 +248,69 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no minimum clearance in {text}"));
 
+    // Each waypoint's height above the ground, as plan.json records it,
+    // is the AMSL altitude minus the GeoTIFF's height at its position, to
+    // within what measuring along home's vertical instead of the local one
+    // makes of it (the verticals part by 1e-3 rad 7 km from home: 0.4 m
+    // sideways 400 m up, a few centimetres of height on these slopes).
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("plan.json")).unwrap())
+            .unwrap();
+    let dem = Raw::read(&root().join("missions/dem/jacksboro.tif"));
+    let mut worst: f64 = 0.0;
+    for w in record["waypoints"].as_array().unwrap() {
+        let (Some(lat), Some(lon), Some(amsl), Some(agl)) = (
+            w["lat"].as_f64(),
+            w["lon"].as_f64(),
+            w["alt_amsl"].as_f64(),
+            w["alt_terrain"].as_f64(),
+        ) else {
+            continue;
+        };
+        worst = worst.max((amsl - dem.height(lat, lon) - agl).abs());
+    }
+    eprintln!("waypoint heights above the ground: largest difference {worst:.3} m");
+    assert!(
+        worst < 0.25,
+        "waypoint heights above the ground differ by up to {worst} m"
+    );
+
+    // The same mission written in AMSL and in ArduPilot's terrain frame
+    // is judged against the DEM with the same clearance.
+    for alt_ref in ["amsl", "terrain"] {
+        let file = format!("{alt_ref}.plan");
+        let e = dhole(
+            &[
+                "export",
+                "plan.json",
+                "--format",
+                "plan",
+                "--alt-ref",
+                alt_ref,
+                "-o",
+                &file,
+            ],
+            out.path(),
+        );
+        assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+        let c = dhole(&["check", &file], out.path());
+        let t = String::from_utf8_lossy(&c.stdout);
+        // The terrain frame's round trip through the file moves the
+        // landing and the steepest descent by rounding (spacing and angle
+        // rules, not clearance); the clearance must be the same.
+        assert!(
+            c.status.success() || alt_ref == "terrain" && !t.contains("clearance above"),
+            "{alt_ref}: {t}"
+        );
+        let m: f64 = t
+            .split("minimum clearance ")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap();
+        assert!((m - reported).abs() < 0.02, "{alt_ref}: {m} vs {reported}");
+    }
+
     let plan: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("mission.plan")).unwrap())
             .unwrap();
@@ -255,7 +318,6 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
         &std::fs::read_to_string(root().join("missions/jacksboro-obstacles.geojson")).unwrap(),
     )
     .unwrap();
-    let dem = Raw::read(&root().join("missions/dem/jacksboro.tif"));
     let (home, pts) = flight_points(&plan);
     // Home is the ground under the start.
     assert!(

@@ -132,6 +132,45 @@ pub(crate) fn draw<DB: DrawingBackend>(
         ))?;
     }
 
+    // Data obstacles at their true footprint: no-fly zones in red, the
+    // others with their top.
+    for o in terrain.shapes() {
+        if let crate::terrain::obstacles::Footprint::Polygon(v) = &o.footprint {
+            let mut ring: Vec<(f64, f64)> = v.iter().map(|p| (p[0], p[1])).collect();
+            ring.push(ring[0]);
+            let (colour, label) = match o.top {
+                crate::terrain::obstacles::Top::NoFly => (RED, format!("{} (no-fly)", o.name)),
+                crate::terrain::obstacles::Top::At(t) => (CYLINDER, format!("{} {t:.0} m", o.name)),
+            };
+            chart.draw_series(std::iter::once(Polygon::new(
+                ring.clone(),
+                colour.mix(0.25),
+            )))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                ring,
+                colour.stroke_width(2),
+            )))?;
+            let font = (FAMILY, k.tick * 0.85).into_font().color(&colour);
+            chart.draw_series(std::iter::once(Text::new(label, (v[0][0], v[0][1]), font)))?;
+        }
+    }
+    // Latitude and longitude of the map's corners, over a DEM.
+    if let crate::terrain::Ground::Dem(d) = terrain {
+        let font = (FAMILY, k.tick * 0.8).into_font().color(&BLACK);
+        for (x, y, dy) in [(0.0, 0.0, -14), (sx, sy, 4)] {
+            let g = d.ground.geodetic_exact([x, y, d.ground.home_map()[2]]);
+            let text = format!("{:.4}\u{b0}, {:.4}\u{b0}", g.lat_deg, g.lon_deg);
+            let anchor = if x > 0.0 {
+                -(text.len() as i32) * (k.tick * 0.45) as i32
+            } else {
+                4
+            };
+            chart.draw_series(std::iter::once(
+                EmptyElement::at((x, y)) + Text::new(text, (anchor, dy), font.clone()),
+            ))?;
+        }
+    }
+
     // Paths and waypoints.
     for (i, run) in scene.runs.iter().enumerate() {
         let colour = series_colour(i);

@@ -62,11 +62,17 @@ impl<'de> Deserialize<'de> for PointSpec {
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
                 f.write_str("[x, y, z] in metres or { lat, lon, agl } / { lat, lon, amsl }")
             }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PointSpec, A::Error> {
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                seq: A,
+            ) -> Result<PointSpec, A::Error> {
                 let p = <[f64; 3]>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))?;
                 Ok(PointSpec::Local(p))
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<PointSpec, A::Error> {
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<PointSpec, A::Error> {
                 let g = GeoPoint::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
                 Ok(PointSpec::Geo(g))
             }
