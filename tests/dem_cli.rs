@@ -90,6 +90,36 @@ fn a_good_synthetic_mission_plans() {
 }
 
 #[test]
+fn a_home_altitude_off_the_dem_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    // The DEM has 559.5 m under the start (36.55 N, 84.30 W).
+    let mission = MISSION.replace(
+        "[terrain]",
+        "[home]\nlat = 36.55\nlon = -84.30\nalt_amsl = 575.0\n\n[terrain]",
+    );
+    std::fs::write(dir.path().join("m.toml"), mission).unwrap();
+    std::fs::write(dir.path().join("dem.tif"), plane(&[]).bytes()).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+        .args(["plan", "m.toml", "--out", "out", "--quiet", "--no-render"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning: m.toml: home.alt_amsl 575.0 m differs from the DEM under the start (559.5 m) by 15.5 m"),
+        "{err}"
+    );
+    // Home elsewhere than below the start is refused.
+    let moved = MISSION.replace(
+        "[terrain]",
+        "[home]\nlat = 36.56\nlon = -84.30\nalt_amsl = 560.0\n\n[terrain]",
+    );
+    let err = refused(&moved, &[("dem.tif", plane(&[]).bytes())]);
+    has(&err, &["key `home`", "ground point below the start"]);
+}
+
+#[test]
 fn broken_dem_files_are_refused() {
     let good = plane(&[]).bytes();
     let err = refused(MISSION, &[("dem.tif", good[..good.len() / 2].to_vec())]);

@@ -310,6 +310,82 @@ fn jacksboro_as_an_srtm_tile_gives_the_same_heights_to_the_cm() {
     assert!(hgt.height(lat_max + 0.5 * STEP, lon_min + 0.1).is_err());
 }
 
+#[test]
+fn jacksboro_reencoded_reads_the_same() {
+    // The committed file's samples rewritten in the other encodings. The
+    // float32 LZW 32 x 32 tiles are a file the `tiff` crate alone stops
+    // reading early (its LZW reader wants an end code after the output
+    // is full); the reader decodes those chunks itself.
+    let raw = raw_jacksboro();
+    let tif = Dem::load(&jacksboro()).unwrap();
+    let z: Vec<f64> = raw.iter().map(|&v| f64::from(v)).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+    let [lat_min, lat_max, lon_min, lon_max] = tif.extent();
+    let pts: Vec<(f64, f64)> = (0..2000)
+        .map(|_| {
+            (
+                rng.random_range(lat_min..lat_max),
+                rng.random_range(lon_min..lon_max),
+            )
+        })
+        .collect();
+    for (name, sample, layout, compression) in [
+        ("lzw", SampleType::I16, Layout::Strips(16), 5),
+        ("deflate-tiles", SampleType::I16, Layout::Tiles(64, 32), 8),
+        (
+            "float32-lzw-tiles",
+            SampleType::F32,
+            Layout::Tiles(32, 32),
+            5,
+        ),
+        ("float32-plain", SampleType::F32, Layout::Strips(1), 1),
+    ] {
+        let mut s = Spec::new(
+            403,
+            344,
+            z.clone(),
+            -84.41375,
+            36.7329166666667,
+            [STEP, STEP],
+        );
+        s.sample = sample;
+        s.layout = layout;
+        s.compression = compression;
+        let dem = Dem::load(&write(dir.path(), &format!("{name}.tif"), &s.bytes())).unwrap();
+        for &(lat, lon) in &pts {
+            let (a, b) = (tif.height(lat, lon).unwrap(), dem.height(lat, lon).unwrap());
+            assert!((a - b).abs() < 1e-6, "{name} at ({lat}, {lon}): {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn lzw_tiles_from_another_writer_read_the_same() {
+    // tifffile + imagecodecs wrote these (tests/fixtures/dem/make_lzw_tiles.py):
+    // a 96 x 80 crop of Jacksboro in 16 x 16 LZW tiles, with the
+    // horizontal and floating-point predictors and without one.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dem");
+    let tif = Dem::load(&jacksboro()).unwrap();
+    for name in [
+        "crop-i16-lzw-pred2-tiles.tif",
+        "crop-f32-lzw-pred3-tiles.tif",
+        "crop-f32-lzw-tiles.tif",
+    ] {
+        let path = dir.join(name);
+        let dem = Dem::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(dem.dims(), [96, 80], "{name}");
+        let [lat_min, lat_max, lon_min, lon_max] = dem.extent();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+        for _ in 0..2000 {
+            let lat = rng.random_range(lat_min..lat_max);
+            let lon = rng.random_range(lon_min..lon_max);
+            let (a, b) = (tif.height(lat, lon).unwrap(), dem.height(lat, lon).unwrap());
+            assert!((a - b).abs() < 1e-6, "{name} at ({lat}, {lon}): {a} vs {b}");
+        }
+    }
+}
+
 /// The error for `bytes` written as `name`, as text.
 fn refused(dir: &Path, name: &str, bytes: &[u8]) -> (DemError, String) {
     let path = write(dir, name, bytes);

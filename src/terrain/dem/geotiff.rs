@@ -86,7 +86,7 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
     let (w, h) = dec.dimensions().map_err(|e| err(e, "image size"))?;
     let (cols, rows) = (w as usize, h as usize);
     check_size(path, cols, rows)?;
-    check_chunks(path, &mut dec, len)?;
+    let (offsets, counts) = check_chunks(path, &mut dec, len)?;
 
     let keys = match dec.find_tag(Tag::GeoKeyDirectoryTag) {
         Ok(Some(v)) => GeoKeys::parse(&v.into_u16_vec().map_err(|e| err(e, "GeoKeyDirectoryTag"))?),
@@ -119,7 +119,17 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
     })?;
     let nodata = nodata(path, &mut dec)?;
 
-    let samples = dec.read_image().map_err(|e| err(e, "image data"))?;
+    let samples = match dec.read_image() {
+        Ok(s) => s,
+        Err(TiffError::IoError(e))
+            if compression == 5 && e.kind() == std::io::ErrorKind::UnexpectedEof =>
+        {
+            // Every chunk is inside the file (checked above): the crate's
+            // LZW reader gave up early; decode the chunks here instead.
+            lzw_fallback(path, &mut dec, [cols, rows], &offsets, &counts)?
+        }
+        Err(e) => return Err(err(e, "image data")),
+    };
     let z = to_heights(path, samples, nodata)?;
     if z.len() != cols * rows {
         return Err(DemError::Malformed {
@@ -155,12 +165,13 @@ fn compression_name(code: u16) -> &'static str {
     }
 }
 
-/// Every strip or tile the header lists must lie inside the file.
+/// Every strip or tile the header lists must lie inside the file; their
+/// offsets and byte counts.
 fn check_chunks<R: Read + Seek>(
     path: &Path,
     dec: &mut Decoder<R>,
     len: u64,
-) -> Result<(), DemError> {
+) -> Result<(Vec<u64>, Vec<u64>), DemError> {
     let (kind, offsets, counts) = match dec.get_chunk_type() {
         ChunkType::Strip => ("strip", Tag::StripOffsets, Tag::StripByteCounts),
         ChunkType::Tile => ("tile", Tag::TileOffsets, Tag::TileByteCounts),
@@ -195,7 +206,75 @@ fn check_chunks<R: Read + Seek>(
             });
         }
     }
-    Ok(())
+    Ok((offsets, counts))
+}
+
+/// The image decoded by [`super::lzw_chunks`], as the decoder would give it.
+fn lzw_fallback<R: Read + Seek>(
+    path: &Path,
+    dec: &mut Decoder<R>,
+    size: [usize; 2],
+    offsets: &[u64],
+    counts: &[u64],
+) -> Result<DecodingResult, DemError> {
+    let tag = |dec: &mut Decoder<R>, t: Tag, name: &str, default: u16| {
+        dec.find_tag_unsigned::<u16>(t)
+            .map(|v| v.unwrap_or(default))
+            .map_err(|e| tiff_error(path, e, name))
+    };
+    let bits = tag(dec, Tag::BitsPerSample, "BitsPerSample tag", 1)?;
+    let format = tag(dec, Tag::SampleFormat, "SampleFormat tag", 1)?;
+    let predictor = tag(dec, Tag::Predictor, "Predictor tag", 1)?;
+    let (cw, ch) = dec.chunk_dimensions();
+    let layout = super::lzw_chunks::Layout {
+        size,
+        chunk: [cw as usize, ch as usize],
+        tiled: dec.get_chunk_type() == ChunkType::Tile,
+        bytes: usize::from(bits / 8),
+        predictor,
+        little_endian: dec.byte_order() == tiff::tags::ByteOrder::LittleEndian,
+    };
+    let unsupported = |reason: String| DemError::Unsupported {
+        file: path.to_path_buf(),
+        what: "sample format",
+        reason,
+    };
+    if !matches!((bits, format), (16, 1 | 2) | (32, 2 | 3) | (64, 3)) {
+        return Err(unsupported(format!(
+            "{bits}-bit samples of SampleFormat {format} in LZW chunks"
+        )));
+    }
+    let bytes =
+        super::lzw_chunks::decode(dec.inner(), &layout, offsets, counts).map_err(|detail| {
+            DemError::Truncated {
+                file: path.to_path_buf(),
+                detail,
+            }
+        })?;
+    let words = |n: usize| bytes.chunks_exact(n);
+    Ok(match (bits, format) {
+        (16, 1) => {
+            DecodingResult::U16(words(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect())
+        }
+        (16, _) => {
+            DecodingResult::I16(words(2).map(|b| i16::from_le_bytes([b[0], b[1]])).collect())
+        }
+        (32, 2) => DecodingResult::I32(
+            words(4)
+                .map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect(),
+        ),
+        (32, _) => DecodingResult::F32(
+            words(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect(),
+        ),
+        _ => DecodingResult::F64(
+            words(8)
+                .map(|b| f64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+                .collect(),
+        ),
+    })
 }
 
 /// GDAL_NODATA (tag 42113): the void value as ASCII text, if any.

@@ -16,6 +16,7 @@
 pub mod georef;
 pub mod geotiff;
 pub mod hgt;
+mod lzw_chunks;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
