@@ -95,14 +95,20 @@ pub(crate) fn draw<DB: DrawingBackend>(
         60
     };
     let (cw, ch) = (sx / n as f64, sy / n as f64);
+    // Real ground is hillshaded; the paper's smooth peaks read well as
+    // they are (and its pictures stay as they were).
+    let shaded = matches!(terrain, Ground::Dem(_));
     chart.draw_series((0..n).flat_map(|i| {
         (0..n).map(move |j| {
             let (x0, y0) = (i as f64 * cw, j as f64 * ch);
-            let z = terrain.height(x0 + cw / 2.0, y0 + ch / 2.0);
-            Rectangle::new(
-                [(x0, y0), (x0 + cw, y0 + ch)],
-                terrain_colour(z / hmax).filled(),
-            )
+            let (x, y) = (x0 + cw / 2.0, y0 + ch / 2.0);
+            let base = terrain_colour(terrain.height(x, y) / hmax);
+            let colour = if shaded {
+                hillshade(base, terrain, [x, y], [cw, ch], [sx, sy])
+            } else {
+                base
+            };
+            Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], colour.filled())
         })
     }))?;
     // About eight contour levels at a round interval (10 m on the paper's map).
@@ -369,6 +375,24 @@ fn nice_ceil(v: f64) -> f64 {
         .map(|m| m * base)
         .find(|c| *c >= v * (1.0 - 1e-9))
         .unwrap_or(10.0 * base)
+}
+
+/// `c` lit by a sun in the north-west, 45 degrees up, on the slope at
+/// `p` (central differences over one cell, kept inside the map).
+fn hillshade(c: RGBColor, t: &Ground, p: [f64; 2], cell: [f64; 2], size: [f64; 2]) -> RGBColor {
+    let h = |x: f64, y: f64| t.height(x.clamp(0.0, size[0]), y.clamp(0.0, size[1]));
+    let gx = (h(p[0] + cell[0] / 2.0, p[1]) - h(p[0] - cell[0] / 2.0, p[1])) / cell[0];
+    let gy = (h(p[0], p[1] + cell[1] / 2.0) - h(p[0], p[1] - cell[1] / 2.0)) / cell[1];
+    let n = (gx * gx + gy * gy + 1.0).sqrt();
+    // Light from (-1, 1, sqrt 2) / 2: west, north, up.
+    let lambert = ((gx - gy) / 2.0 + std::f64::consts::FRAC_1_SQRT_2) / n;
+    let f = if lambert.is_finite() {
+        (0.45 + 0.55 * lambert / std::f64::consts::FRAC_1_SQRT_2).clamp(0.3, 1.2)
+    } else {
+        1.0
+    };
+    let s = |v: u8| (f64::from(v) * f).round().clamp(0.0, 255.0) as u8;
+    RGBColor(s(c.0), s(c.1), s(c.2))
 }
 
 /// Contour segments of the terrain at every multiple of `interval` up to
