@@ -318,6 +318,31 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
         &std::fs::read_to_string(root().join("missions/jacksboro-obstacles.geojson")).unwrap(),
     )
     .unwrap();
+    // A waypoint moved into the village: both legs to and from it enter
+    // the no-fly zone, and the check says so.
+    let mut moved = plan.clone();
+    let items = moved["mission"]["items"].as_array_mut().unwrap();
+    let wp = items
+        .iter_mut()
+        .filter(|i| i["command"] == 16)
+        .nth(2)
+        .unwrap();
+    wp["params"][4] = serde_json::json!(36.5290);
+    wp["params"][5] = serde_json::json!(-84.1890);
+    std::fs::write(
+        out.path().join("moved.plan"),
+        serde_json::to_string_pretty(&moved).unwrap(),
+    )
+    .unwrap();
+    let c = dhole(&["check", "moved.plan"], out.path());
+    let t = String::from_utf8_lossy(&c.stdout);
+    assert_eq!(c.status.code(), Some(1), "{t}");
+    assert_eq!(
+        t.matches("enters no-fly zone \"village\"").count(),
+        2,
+        "{t}"
+    );
+
     let (home, pts) = flight_points(&plan);
     // Home is the ground under the start.
     assert!(

@@ -175,6 +175,39 @@ pub(crate) fn draw<DB: DrawingBackend>(
         }))?;
     }
 
+    // Data obstacles at their footprint: a prism from the ground at each
+    // corner to the top (a no-fly zone to the top of the picture, in red).
+    for o in terrain.shapes() {
+        if let crate::terrain::obstacles::Footprint::Polygon(v) = &o.footprint {
+            let (colour, z_top) = match o.top {
+                crate::terrain::obstacles::Top::NoFly => (RED, top),
+                crate::terrain::obstacles::Top::At(t) => (CYLINDER, t),
+            };
+            let style = colour.mix(0.8).stroke_width(1);
+            let mut ring: Vec<[f64; 2]> = v.clone();
+            ring.push(v[0]);
+            let at = |z: &dyn Fn(f64, f64) -> f64| -> Vec<(f64, f64, f64)> {
+                ring.iter()
+                    .map(|p| p3([p[0], p[1], z(p[0], p[1])]))
+                    .collect()
+            };
+            chart.draw_series(std::iter::once(PathElement::new(at(&|_, _| z_top), style)))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                at(&|x, y| terrain.height(x, y)),
+                style,
+            )))?;
+            chart.draw_series(v.iter().map(|p| {
+                PathElement::new(
+                    vec![
+                        p3([p[0], p[1], terrain.height(p[0], p[1])]),
+                        p3([p[0], p[1], z_top]),
+                    ],
+                    style,
+                )
+            }))?;
+        }
+    }
+
     // Paths, each with a faint shadow on the ground so its map position
     // reads off the surface.
     let several = scene.runs.len() > 1;
