@@ -170,6 +170,10 @@ fn missions_leaving_the_dem_or_over_voids_are_refused() {
     let err = refused(MISSION, &[holed]);
     has(&err, &["leaves the DEM", "void"]);
 
+    let mapped = MISSION.replace("[terrain]", "[map]\nsize_x = 5000.0\n\n[terrain]");
+    let err = refused(&mapped, std::slice::from_ref(&dem));
+    has(&err, &["key `map`", "leave [map] out"]);
+
     let local = MISSION.replace(
         "start = { lat = 36.55, lon = -84.30, agl = 30.0 }",
         "start = [10.0, 10.0, 10.0]",

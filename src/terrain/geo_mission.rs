@@ -182,6 +182,16 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             _ => Err(bad(key, "the height must be a finite number".into())),
         }
     };
+    let d = crate::config::MapConfig::default();
+    let m = &cfg.map;
+    if [m.size_x, m.size_y, m.z_min, m.z_max, m.grid_step]
+        != [d.size_x, d.size_y, d.z_min, d.z_max, d.grid_step]
+    {
+        return Err(bad(
+            "map",
+            "over a DEM the map is the start-goal box plus terrain.margin, and its bounds and grid follow from the DEM: leave [map] out".into(),
+        ));
+    }
     let start = geo("start", cfg.start_at)?;
     let goal = geo("goal", cfg.goal_at)?;
     let t = &cfg.terrain;
