@@ -6,7 +6,7 @@ use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
 use crate::flight::{self, curve, lift::Lift, FlightParams, FlightProblem, FlightTerms};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::path::BSpline;
-use crate::terrain::{self, Cylinder, Grid, Peak, Surface, Terrain, TerrainError};
+use crate::terrain::{self, Cylinder, Grid, Ground, Peak, Surface, Terrain, TerrainError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +68,10 @@ pub struct TerrainRecord {
     pub grid_step: f64,
     /// Every Gaussian term of Eq. 1.
     pub peaks: Vec<Peak>,
+    /// The DEM the ground came from, when it came from one (then `peaks`
+    /// is empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dem: Option<crate::terrain::dem_record::DemRecord>,
 }
 
 /// Everything needed to recompute the fitness from the file alone.
@@ -170,9 +174,21 @@ pub struct PlanFile {
 }
 
 impl PlanFile {
-    /// The analytic terrain the plan was made over.
+    /// The analytic terrain the plan was made over (no peaks when the
+    /// ground is a DEM: see [`PlanFile::ground`]).
     pub fn terrain(&self) -> Terrain {
         Terrain::from_peaks(self.terrain.size, self.terrain.peaks.clone())
+    }
+
+    /// The exact ground the plan was made over: its Eq. 1 terrain, or its
+    /// DEM read again from the file it names, with the obstacles.
+    pub fn ground(&self) -> Result<Ground, crate::terrain::dem::DemError> {
+        match &self.terrain.dem {
+            None => Ok(Ground::Peaks(self.terrain())),
+            Some(d) => d
+                .ground(self.terrain.size)
+                .map(|w| Ground::Dem(Box::new(w))),
+        }
     }
 
     /// The spline through [start, control points, goal].
@@ -210,15 +226,19 @@ pub enum PlanError {
 
 /// The terrain of a mission and the surfaces the objectives read.
 pub struct World {
-    /// Analytic terrain.
+    /// Analytic terrain (no peaks when the ground is a DEM).
     pub terrain: Terrain,
-    /// Its grid, for the grid model.
+    /// The grid of the ground, for the grid model.
     pub grid: Grid,
     /// The grid raised to its highest height within the vehicle's chord
     /// tolerance horizontally ([`Grid::dilated`]): what the flight
     /// objective keeps its clearance above, so the mission's straight legs,
     /// which stay within that tolerance of the curve, keep it too.
     pub dilated: Grid,
+    /// The exact ground and its obstacles, whatever the source.
+    pub ground: Ground,
+    /// The obstacle cylinders the fitness penalises.
+    pub cylinders: Vec<Cylinder>,
 }
 
 /// Which surface a problem reads from.
@@ -250,9 +270,23 @@ impl Surface for AnySurface<'_> {
 impl World {
     /// Generate the terrain and check start and goal against it.
     pub fn new(cfg: &MissionConfig) -> Result<World, PlanError> {
-        let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+        let (terrain, grid, ground, cylinders) = match &cfg.geo {
+            Some(geo) => (
+                Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
+                Some(geo.grid.clone()),
+                Ground::Dem(Box::new(geo.world.clone())),
+                // A no-fly zone reaches above every altitude a path may take.
+                geo.world
+                    .fitness_cylinders(cfg.map.z_max + cfg.planner.h_safe + 100.0),
+            ),
+            None => {
+                let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+                let cylinders = terrain.obstacles().to_vec();
+                (terrain.clone(), grid, Ground::Peaks(terrain), cylinders)
+            }
+        };
         for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
-            let ground = terrain.height(p[0], p[1]);
+            let ground = ground.height(p[0], p[1]);
             if p[2] <= ground {
                 return Err(PlanError::BelowTerrain {
                     key,
@@ -264,15 +298,13 @@ impl World {
             }
         }
         let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
-        let dilated = grid.dilated(
-            [cfg.map.size_x, cfg.map.size_y],
-            cfg.map.grid_step,
-            cfg.vehicle.chord_tolerance,
-        );
+        let dilated = grid.dilated(cfg.vehicle.chord_tolerance);
         Ok(World {
             terrain,
             grid,
             dilated,
+            ground,
+            cylinders,
         })
     }
 
@@ -282,7 +314,7 @@ impl World {
             TerrainModel::Grid => AnySurface::Grid(&self.grid),
             TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
         };
-        PathProblem::from_config(cfg, surface, self.terrain.obstacles())
+        PathProblem::from_config(cfg, surface, &self.cylinders)
     }
 }
 
@@ -358,7 +390,7 @@ impl World {
             [cfg.map.size_x, cfg.map.size_y],
             [cfg.map.z_min, cfg.map.z_max],
         );
-        FlightProblem::new(surface, self.terrain.obstacles(), enc, flight_params(cfg))
+        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
     }
 }
 
@@ -454,8 +486,8 @@ pub fn plan_run(
             let p = problem.params();
             let lift = flight::lift::lift(
                 &mut poly,
-                &world.terrain,
-                world.terrain.obstacles(),
+                &world.ground,
+                world.ground.cylinders(),
                 p.h_safe,
                 p.buffer,
                 cfg.map.z_max,
@@ -511,24 +543,45 @@ fn polygon(cfg: &MissionConfig, control: &[[f64; 3]]) -> Vec<[f64; 3]> {
 }
 
 /// Measures and verdicts of the curve through `control` (absolute free
-/// control points), judged against the analytic terrain.
+/// control points), judged against the exact ground (Eq. 1 summed, or the
+/// DEM), its cylinders, and its polygon and no-fly obstacles (each chord
+/// between the verdict's samples judged exactly against each).
 pub fn metrics(world: &World, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metrics {
     let poly = polygon(cfg, control);
-    let v = curve::judge(
+    let h_safe = cfg.planner.h_safe;
+    let mut v = curve::judge(
         &poly,
-        &world.terrain,
-        world.terrain.obstacles(),
-        cfg.planner.h_safe,
+        &world.ground,
+        world.ground.cylinders(),
+        h_safe,
         VERDICT_SPACING_M,
     );
+    let shapes = world.ground.shapes();
+    if !shapes.is_empty() {
+        let pts = curve::sample(&poly, VERDICT_SPACING_M);
+        for w in pts.windows(2) {
+            for o in shapes {
+                match terrain::obstacles::leg_clearance(o, w[0], w[1]) {
+                    terrain::obstacles::LegVerdict::Clear => {}
+                    terrain::obstacles::LegVerdict::EntersNoFly { .. } => {
+                        v.collision_free = false;
+                        v.margin_ok = false;
+                        v.min_clearance_m = f64::NEG_INFINITY;
+                    }
+                    terrain::obstacles::LegVerdict::Over { clearance, .. } => {
+                        v.collision_free &= clearance >= 0.0;
+                        v.margin_ok &= clearance >= h_safe;
+                        v.min_clearance_m = v.min_clearance_m.min(clearance);
+                    }
+                }
+            }
+        }
+    }
     let spline = BSpline::new(&poly.iter().map(|p| Vector3::from(*p)).collect::<Vec<_>>());
     let curv = spline.curvatures(100);
     // The paper's verdicts at its fitness's samples.
-    let exact = PathProblem::from_config(
-        cfg,
-        AnySurface::Analytic(&world.terrain),
-        world.terrain.obstacles(),
-    );
+    let exact =
+        PathProblem::from_config(cfg, AnySurface::Analytic(&world.terrain), &world.cylinders);
     let x: Vec<f64> = control.iter().flatten().copied().collect();
     let samples = exact.samples(&x);
     let interior = &samples[1..samples.len() - 1];
@@ -539,11 +592,11 @@ pub fn metrics(world: &World, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metr
         min_clearance_m: v.min_clearance_m,
         collision_free: v.collision_free,
         margin_ok: v.margin_ok,
-        at_samples: Some(judge_samples(interior, &world.terrain, cfg.planner.h_safe)),
+        at_samples: Some(judge_samples(interior, &world.ground, h_safe)),
     }
 }
 
-fn judge_samples(points: &[[f64; 3]], terrain: &Terrain, h_safe: f64) -> SampledVerdicts {
+fn judge_samples(points: &[[f64; 3]], terrain: &Ground, h_safe: f64) -> SampledVerdicts {
     let mut min_clearance = f64::INFINITY;
     let mut collision_free = true;
     let mut margin_ok = true;
@@ -552,12 +605,15 @@ fn judge_samples(points: &[[f64; 3]], terrain: &Terrain, h_safe: f64) -> Sampled
         min_clearance = min_clearance.min(clearance);
         collision_free &= clearance >= 0.0;
         margin_ok &= clearance >= h_safe;
-        for o in terrain.obstacles() {
+        for o in terrain.cylinders() {
             if inside(o, x, y) {
                 collision_free &= z >= o.height;
                 margin_ok &= z >= o.height + h_safe;
             }
         }
+        let shapes = terrain.shapes();
+        collision_free &= terrain::obstacles::shortfall(shapes, [x, y, z], 0.0, z) == 0.0;
+        margin_ok &= terrain::obstacles::shortfall(shapes, [x, y, z], h_safe, z) == 0.0;
     }
     SampledVerdicts {
         min_clearance_m: min_clearance,
@@ -632,6 +688,10 @@ pub fn record(
             model: cfg.terrain.model,
             grid_step: cfg.map.grid_step,
             peaks: world.terrain.peaks().to_vec(),
+            dem: cfg
+                .geo
+                .as_ref()
+                .map(|g| crate::terrain::dem_record::DemRecord::of(g)),
         },
         home: None,
         firmware: None,

@@ -46,14 +46,16 @@ pub const W_OUT: f64 = 1000.0;
 /// before its chords are.
 const RUN: usize = 16;
 
-/// The sample spacing of the flight objective for a map: twice the terrain
-/// grid step, but no coarser than h_safe / 10 and no finer than 0.25 m,
-/// metres (1 m on the paper's map: grid step 0.5 m, h_safe 10 m).
-/// Between two samples the terrain can rise above the chord by at most
-/// its curvature times spacing^2 / 8; at h_safe / 10 that is a small
-/// fraction of the margin on any terrain the grid resolves.
+/// The sample spacing of the flight objective for a map, metres: twice the
+/// terrain grid step, but no coarser than h_safe / 3 and no finer than
+/// 0.25 m (1 m on the paper's map: grid step 0.5 m, h_safe 10 m; 10 m over
+/// a DEM gridded at 23 m with h_safe 30 m). Between two samples the ground
+/// can rise above the chord by about its change of slope times a quarter
+/// of the spacing; at h_safe / 3 that is well inside the margin on any
+/// ground the grid resolves, and the final lift and the verdicts look at
+/// the curve far more finely.
 pub fn spacing_for(grid_step: f64, h_safe: f64) -> f64 {
-    let s = (2.0 * grid_step).min(h_safe / 10.0);
+    let s = (2.0 * grid_step).min(h_safe / 3.0);
     if s.is_finite() {
         s.max(0.25)
     } else {

@@ -90,6 +90,8 @@ pub enum Rule {
     /// A flight point or leg below the terrain or an obstacle top: never
     /// flyable, whatever h_safe or the start/goal allowance say.
     BelowSurface,
+    /// A leg enters a no-fly zone.
+    NoFlyZone,
 }
 
 impl Rule {
@@ -108,6 +110,7 @@ impl Rule {
             Rule::TakeoffFirst => "first command",
             Rule::Firmware => "firmware rule",
             Rule::BelowSurface => "clearance below the surface",
+            Rule::NoFlyZone => "no-fly zone",
         }
     }
 
@@ -146,7 +149,7 @@ pub struct Violation {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.rule == Rule::Firmware {
+        if matches!(self.rule, Rule::Firmware | Rule::NoFlyZone) {
             return write!(f, "item {}: {}", self.item, self.detail);
         }
         if self.rule == Rule::TakeoffFirst {

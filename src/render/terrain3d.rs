@@ -39,7 +39,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
             top = top.max(w.local[2]);
         }
     }
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         top = top.max(c.height);
     }
     let top = (top * 1.08).ceil();
@@ -152,7 +152,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
     // Obstacle cylinders: top and bottom rings and four posts.
     let cyl = CYLINDER.mix(0.7).stroke_width(1);
     let mut first = true;
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         let ring = |z: f64| -> Vec<(f64, f64, f64)> {
             (0..=48)
                 .map(|s| {
@@ -173,6 +173,39 @@ pub(crate) fn draw<DB: DrawingBackend>(
             let (x, y) = (c.x + c.radius * a.cos(), c.y + c.radius * a.sin());
             PathElement::new(vec![p3([x, y, 0.0]), p3([x, y, c.height])], cyl)
         }))?;
+    }
+
+    // Data obstacles at their footprint: a prism from the ground at each
+    // corner to the top (a no-fly zone to the top of the picture, in red).
+    for o in terrain.shapes() {
+        if let crate::terrain::obstacles::Footprint::Polygon(v) = &o.footprint {
+            let (colour, z_top) = match o.top {
+                crate::terrain::obstacles::Top::NoFly => (RED, top),
+                crate::terrain::obstacles::Top::At(t) => (CYLINDER, t),
+            };
+            let style = colour.mix(0.8).stroke_width(1);
+            let mut ring: Vec<[f64; 2]> = v.clone();
+            ring.push(v[0]);
+            let at = |z: &dyn Fn(f64, f64) -> f64| -> Vec<(f64, f64, f64)> {
+                ring.iter()
+                    .map(|p| p3([p[0], p[1], z(p[0], p[1])]))
+                    .collect()
+            };
+            chart.draw_series(std::iter::once(PathElement::new(at(&|_, _| z_top), style)))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                at(&|x, y| terrain.height(x, y)),
+                style,
+            )))?;
+            chart.draw_series(v.iter().map(|p| {
+                PathElement::new(
+                    vec![
+                        p3([p[0], p[1], terrain.height(p[0], p[1])]),
+                        p3([p[0], p[1], z_top]),
+                    ],
+                    style,
+                )
+            }))?;
+        }
     }
 
     // Paths, each with a faint shadow on the ground so its map position

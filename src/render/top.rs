@@ -9,7 +9,7 @@ use super::{
     draw_legend, legend_size, series_colour, terrain_colour, terrain_max, Drawn, Ink, Key, Scene,
     CYLINDER, FAMILY, GOAL, START,
 };
-use crate::terrain::{Surface, Terrain};
+use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -95,14 +95,20 @@ pub(crate) fn draw<DB: DrawingBackend>(
         60
     };
     let (cw, ch) = (sx / n as f64, sy / n as f64);
+    // Real ground is hillshaded; the paper's smooth peaks read well as
+    // they are (and its pictures stay as they were).
+    let shaded = matches!(terrain, Ground::Dem(_));
     chart.draw_series((0..n).flat_map(|i| {
         (0..n).map(move |j| {
             let (x0, y0) = (i as f64 * cw, j as f64 * ch);
-            let z = terrain.height(x0 + cw / 2.0, y0 + ch / 2.0);
-            Rectangle::new(
-                [(x0, y0), (x0 + cw, y0 + ch)],
-                terrain_colour(z / hmax).filled(),
-            )
+            let (x, y) = (x0 + cw / 2.0, y0 + ch / 2.0);
+            let base = terrain_colour(terrain.height(x, y) / hmax);
+            let colour = if shaded {
+                hillshade(base, terrain, [x, y], [cw, ch], [sx, sy])
+            } else {
+                base
+            };
+            Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], colour.filled())
         })
     }))?;
     // About eight contour levels at a round interval (10 m on the paper's map).
@@ -117,7 +123,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
     // Cylinders, each with its top height.
     let cyl = CYLINDER.stroke_width(2);
     let note = (FAMILY, k.tick * 0.85).into_font().color(&CYLINDER);
-    for c in terrain.obstacles() {
+    for c in terrain.cylinders() {
         let ring: Vec<(f64, f64)> = (0..=64)
             .map(|s| {
                 let a = s as f64 / 64.0 * std::f64::consts::TAU;
@@ -130,6 +136,45 @@ pub(crate) fn draw<DB: DrawingBackend>(
                 + Cross::new((0, 0), 4, CYLINDER.stroke_width(1))
                 + Text::new(format!("{:.0} m", c.height), (5, 3), note.clone()),
         ))?;
+    }
+
+    // Data obstacles at their true footprint: no-fly zones in red, the
+    // others with their top.
+    for o in terrain.shapes() {
+        if let crate::terrain::obstacles::Footprint::Polygon(v) = &o.footprint {
+            let mut ring: Vec<(f64, f64)> = v.iter().map(|p| (p[0], p[1])).collect();
+            ring.push(ring[0]);
+            let (colour, label) = match o.top {
+                crate::terrain::obstacles::Top::NoFly => (RED, format!("{} (no-fly)", o.name)),
+                crate::terrain::obstacles::Top::At(t) => (CYLINDER, format!("{} {t:.0} m", o.name)),
+            };
+            chart.draw_series(std::iter::once(Polygon::new(
+                ring.clone(),
+                colour.mix(0.25),
+            )))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                ring,
+                colour.stroke_width(2),
+            )))?;
+            let font = (FAMILY, k.tick * 0.85).into_font().color(&colour);
+            chart.draw_series(std::iter::once(Text::new(label, (v[0][0], v[0][1]), font)))?;
+        }
+    }
+    // Latitude and longitude of the map's corners, over a DEM.
+    if let crate::terrain::Ground::Dem(d) = terrain {
+        let font = (FAMILY, k.tick * 0.8).into_font().color(&BLACK);
+        for (x, y, dy) in [(0.0, 0.0, -14), (sx, sy, 4)] {
+            let g = d.ground.geodetic_exact([x, y, d.ground.home_map()[2]]);
+            let text = format!("{:.4}\u{b0}, {:.4}\u{b0}", g.lat_deg, g.lon_deg);
+            let anchor = if x > 0.0 {
+                -(text.len() as i32) * (k.tick * 0.45) as i32
+            } else {
+                4
+            };
+            chart.draw_series(std::iter::once(
+                EmptyElement::at((x, y)) + Text::new(text, (anchor, dy), font.clone()),
+            ))?;
+        }
     }
 
     // Paths and waypoints.
@@ -258,7 +303,7 @@ fn quiet_corner(scene: &Scene) -> (bool, bool) {
     }
     weighted.push(((scene.start[0], scene.start[1]), 30.0));
     weighted.push(((scene.goal[0], scene.goal[1]), 30.0));
-    weighted.extend(scene.terrain.obstacles().iter().map(|c| ((c.x, c.y), 5.0)));
+    weighted.extend(scene.terrain.cylinders().iter().map(|c| ((c.x, c.y), 5.0)));
     let corners = [(false, true), (true, true), (false, false), (true, false)];
     let (bw, bh) = (0.45 * sx, 0.3 * sy);
     let cost = |right: bool, upper: bool| -> f64 {
@@ -332,14 +377,27 @@ fn nice_ceil(v: f64) -> f64 {
         .unwrap_or(10.0 * base)
 }
 
+/// `c` lit by a sun in the north-west, 45 degrees up, on the slope at
+/// `p` (central differences over one cell, kept inside the map).
+fn hillshade(c: RGBColor, t: &Ground, p: [f64; 2], cell: [f64; 2], size: [f64; 2]) -> RGBColor {
+    let h = |x: f64, y: f64| t.height(x.clamp(0.0, size[0]), y.clamp(0.0, size[1]));
+    let gx = (h(p[0] + cell[0] / 2.0, p[1]) - h(p[0] - cell[0] / 2.0, p[1])) / cell[0];
+    let gy = (h(p[0], p[1] + cell[1] / 2.0) - h(p[0], p[1] - cell[1] / 2.0)) / cell[1];
+    let n = (gx * gx + gy * gy + 1.0).sqrt();
+    // Light from (-1, 1, sqrt 2) / 2: west, north, up.
+    let lambert = ((gx - gy) / 2.0 + std::f64::consts::FRAC_1_SQRT_2) / n;
+    let f = if lambert.is_finite() {
+        (0.45 + 0.55 * lambert / std::f64::consts::FRAC_1_SQRT_2).clamp(0.3, 1.2)
+    } else {
+        1.0
+    };
+    let s = |v: u8| (f64::from(v) * f).round().clamp(0.0, 255.0) as u8;
+    RGBColor(s(c.0), s(c.1), s(c.2))
+}
+
 /// Contour segments of the terrain at every multiple of `interval` up to
 /// `hmax`, by marching squares over an n x n grid.
-fn contours(
-    terrain: &Terrain,
-    n: usize,
-    interval: f64,
-    hmax: f64,
-) -> Vec<((f64, f64), (f64, f64))> {
+fn contours(terrain: &Ground, n: usize, interval: f64, hmax: f64) -> Vec<((f64, f64), (f64, f64))> {
     let [sx, sy] = terrain.size();
     let (dx, dy) = (sx / n as f64, sy / n as f64);
     let h: Vec<Vec<f64>> = (0..=n)
@@ -395,7 +453,7 @@ mod tests {
 
     #[test]
     fn contour_of_one_peak_circles_its_centre() {
-        let t = Terrain::from_peaks(
+        let t = Ground::Peaks(crate::terrain::Terrain::from_peaks(
             [100.0, 100.0],
             vec![Peak {
                 kind: PeakKind::Peak,
@@ -405,7 +463,7 @@ mod tests {
                 sigma_x: 10.0,
                 sigma_y: 10.0,
             }],
-        );
+        ));
         // h = 40 exp(-r^2/100) = 20  =>  r = 10 sqrt(ln 2).
         let segs = contours(&t, 100, 20.0, 40.0);
         assert!(segs.len() > 20);

@@ -121,22 +121,22 @@ impl Grid {
         }
     }
 
-    /// This grid (over a map of `size` at `step`, as it was built) with
-    /// every node raised to the highest node within `radius` metres plus
-    /// one node along each axis: at any point, at least as high as this
-    /// grid anywhere within `radius` horizontally of it (a point's cell
-    /// corners and those of any point within `radius` are all within that
-    /// many nodes of each other). A path that keeps a clearance over it
-    /// keeps that clearance over this grid along any track within `radius`
-    /// of its own.
-    pub fn dilated(&self, size: [f64; 2], step: f64, radius: f64) -> Grid {
-        let [nx, ny] = dims(size, step);
+    /// This grid with every node raised to the highest node within
+    /// `radius` metres plus one node along each axis: at any point, at
+    /// least as high as this grid anywhere within `radius` horizontally of
+    /// it (a point's cell corners and those of any point within `radius`
+    /// are all within that many nodes of each other). A path that keeps a
+    /// clearance over it keeps that clearance over this grid along any
+    /// track within `radius` of its own.
+    pub fn dilated(&self, radius: f64) -> Grid {
+        let nx = self.row - 1;
+        let ny = self.pairs.len() / self.row;
         let k = if radius > 0.0 && radius.is_finite() {
-            (radius / step).ceil() as usize + 1
+            (radius * self.inv_step).ceil() as usize + 1
         } else {
             0
         };
-        // Separable: the maximum over rows, then over columns.
+        // Separable: the maximum along rows, then along columns.
         let mut along = vec![0.0; (nx + 1) * (ny + 1)];
         for j in 0..=ny {
             for i in 0..=nx {
@@ -154,7 +154,17 @@ impl Grid {
                     .fold(f64::MIN, f64::max);
             }
         }
-        Grid::from_nodes(size, step, &z)
+        let pairs = (0..ny)
+            .flat_map(|j| (0..=nx).map(move |i| (i, j)))
+            .map(|(i, j)| [z[j * (nx + 1) + i], z[(j + 1) * (nx + 1) + i]])
+            .collect();
+        Grid {
+            row: self.row,
+            inv_step: self.inv_step,
+            gmax: self.gmax,
+            max: z.iter().copied().fold(f64::MIN, f64::max),
+            pairs,
+        }
     }
 }
 
@@ -253,7 +263,7 @@ mod dilation_tests {
         }
         let g = Grid::sample(&F(hill), size, 0.5);
         let r = 0.6;
-        let d = g.dilated(size, 0.5, r);
+        let d = g.dilated(r);
         for i in 0..80 {
             for j in 0..40 {
                 let (x, y) = (i as f64 * 0.25 + 0.07, j as f64 * 0.25 + 0.11);
@@ -267,7 +277,7 @@ mod dilation_tests {
                 }
             }
         }
-        assert_eq!(g.dilated(size, 0.5, 0.0), g);
+        assert_eq!(g.dilated(0.0), g);
         assert!(d.max() == g.max());
     }
 }
