@@ -44,7 +44,7 @@ fn dem(c: &mut Criterion) {
          start = { lat = 36.5, lon = -84.56, agl = 40.0 }\n\
          goal = { lat = 36.5, lon = -84.448, agl = 40.0 }\n\
          [terrain]\ndem = \"N36W085.hgt\"\n\
-         [planner]\nh_safe = 30.0\nd_min = 50.0\nweights = [0.98, 0.001, 0.019]\n\
+         [planner]\nh_safe = 30.0\nd_min = 50.0\n\
          [vehicle]\nmax_alt_above_home = 1000.0\n",
     )
     .expect("mission");
@@ -52,12 +52,14 @@ fn dem(c: &mut Criterion) {
         b.iter(|| {
             let cfg = config::load(&mission).expect("mission");
             let world = World::new(&cfg).expect("world");
-            let mut opt = plan::optimizer(cfg.planner.algorithm, &cfg);
-            plan::optimize(
+            let profile = config::Profile::Flight;
+            plan::plan_run(
                 &world,
                 &cfg,
-                opt.as_mut(),
+                profile,
+                cfg.planner.algorithm_for(profile),
                 1,
+                false,
                 &mut |_: usize, _: u64, _: f64| {},
             )
         })
