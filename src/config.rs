@@ -68,6 +68,12 @@ pub struct MissionConfig {
     /// Vehicle limits and mission export settings (`[vehicle]`).
     #[serde(default)]
     pub vehicle: crate::mission::limits::VehicleConfig,
+    /// Geofence (`[fence]`); none means no fence is planned or written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<crate::mission::fence::FenceConfig>,
+    /// Rally points (`[[rally]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rally: Vec<crate::mission::fence::RallyConfig>,
 }
 
 fn default_name() -> String {
@@ -422,6 +428,7 @@ impl MissionConfig {
         self.vehicle
             .validate()
             .map_err(|e| bad(&format!("vehicle.{}", e.key), e.reason))?;
+        self.validate_fence(file)?;
         if let Some(h) = &self.home {
             if !(-90.0..=90.0).contains(&h.lat) {
                 return Err(bad(
@@ -437,6 +444,29 @@ impl MissionConfig {
             }
         }
         Ok(())
+    }
+
+    /// The fence of the mission, checked, with start, goal and the rally
+    /// points held to it; `None` without a `[fence]` table.
+    pub fn fence(&self) -> Result<Option<crate::mission::fence::Fence>, crate::mission::fence::FenceError> {
+        use crate::mission::fence;
+        let Some(f) = &self.fence else {
+            fence::rally_points(&self.rally, None)?;
+            return Ok(None);
+        };
+        let fence = f.fence([self.map.size_x, self.map.size_y], self.vehicle.max_alt_above_home)?;
+        fence::check_point(&fence, "start", self.start)?;
+        fence::check_point(&fence, "goal", self.goal)?;
+        fence::rally_points(&self.rally, Some(&fence))?;
+        Ok(Some(fence))
+    }
+
+    fn validate_fence(&self, file: &Path) -> Result<(), ConfigError> {
+        self.fence().map(|_| ()).map_err(|e| ConfigError::Invalid {
+            file: file.to_path_buf(),
+            key: e.key,
+            reason: e.reason,
+        })
     }
 
     fn validate_terrain(&self, file: &Path) -> Result<(), ConfigError> {

@@ -125,6 +125,8 @@ pub struct PathProblem<S> {
     avx2: bool,
     lower: Vec<f64>,
     upper: Vec<f64>,
+    /// The mission's geofence, when it has one.
+    fence: Option<crate::mission::fence_penalty::FencePenalty>,
 }
 
 impl<S: Surface> PathProblem<S> {
@@ -162,7 +164,14 @@ impl<S: Surface> PathProblem<S> {
             lower,
             upper,
             params,
+            fence: None,
         }
+    }
+
+    /// The problem with a geofence the whole curve must keep to.
+    pub fn with_fence(mut self, fence: Option<crate::mission::fence_penalty::FencePenalty>) -> Self {
+        self.fence = fence;
+        self
     }
 
     /// From a mission file and a surface (grid or analytic).
@@ -178,6 +187,7 @@ impl<S: Surface> PathProblem<S> {
             p.samples,
             [cfg.map.z_min, cfg.map.z_max],
         )
+        .with_fence(crate::mission::fence_penalty::for_config(cfg))
     }
 
     /// The surface heights are read from.
@@ -463,6 +473,9 @@ impl<S: Surface> PathProblem<S> {
             }
         }
         self.add_obstacle_runs([&*xs, &*ys, &*zs], a);
+        if let Some(fence) = &self.fence {
+            fence.add_to([&*xs, &*ys], a);
+        }
         sums.safety = PairSum::of(a);
         stop(sums)?;
         // a[i]: cosine of the turn at sample i - 1 (Eq. 12), from the

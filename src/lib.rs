@@ -4,6 +4,7 @@
 //! The planner core (terrain, path, fitness, optimizers, frames, mission
 //! model and file formats) is pure and synchronous; only `link` does I/O.
 
+pub mod apterrain;
 pub mod atomic;
 pub mod config;
 pub mod cpu;

@@ -115,6 +115,12 @@ pub struct PlanFile {
     /// Result of `dhole check` on the mission as written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mission_check: Option<crate::mission::plan_json::CheckSummary>,
+    /// The geofence the path was planned inside, map metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<crate::mission::fence::Fence>,
+    /// Rally points, map metres.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rally: Vec<crate::mission::fence::RallyPoint>,
 }
 
 impl PlanFile {
@@ -407,5 +413,7 @@ pub fn record(
         vehicle: None,
         waypoints: None,
         mission_check: None,
+        fence: cfg.fence().ok().flatten(),
+        rally: crate::mission::fence::rally_points(&cfg.rally, None).unwrap_or_default(),
     }
 }

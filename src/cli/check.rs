@@ -14,7 +14,10 @@ use dhole::config;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
-use dhole::mission::model::Mission;
+use dhole::mission::fence::{Fence, RallyPoint, DEFAULT_MARGIN_M};
+use dhole::mission::fence_check::{check_fence, check_rally};
+use dhole::mission::model::{Anchor, Mission};
+use dhole::mission::plan_fence::read_plan_fence;
 use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
@@ -42,6 +45,10 @@ struct Context {
     home: Option<RawHome>,
     rules: Rules,
     source: String,
+    /// The fence the mission is held to, map metres.
+    fence: Option<Fence>,
+    /// Rally points, map metres.
+    rally: Vec<RallyPoint>,
 }
 
 /// Read a plan.json as the planner's record.
@@ -65,6 +72,8 @@ fn from_plan(plan: &PlanFile, source: String) -> Context {
         home: plan.home,
         rules: rules_for(plan, &vehicle),
         source,
+        fence: plan.fence.clone(),
+        rally: plan.rally.clone(),
     }
 }
 
@@ -74,7 +83,12 @@ fn context(args: &Args) -> Result<Context, CliError> {
         let world = World::new(&cfg)
             .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
         let vehicle: VehicleConfig = cfg.vehicle.clone();
+        let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", path.display()));
+        let fence = cfg.fence().map_err(|e| named(&e))?;
+        let rally = dhole::mission::fence::rally_points(&cfg.rally, None).map_err(|e| named(&e))?;
         return Ok(Context {
+            fence,
+            rally,
             terrain: world.terrain,
             start: cfg.start,
             home: cfg.home.map(|h| RawHome {
@@ -107,6 +121,33 @@ fn context(args: &Args) -> Result<Context, CliError> {
         "{}: no terrain to check against: pass --mission MISSION.toml (or keep the plan.json that `dhole plan` wrote beside it)",
         args.file.display()
     )))
+}
+
+/// The fence and rally points a mission file is held to: a .plan's own
+/// `geoFence` and `rallyPoints` (what would be uploaded with it), with the
+/// margin of the plan or mission file; for other files, the plan's or
+/// mission file's.
+fn fence_of(
+    file: &Path,
+    ctx: &Context,
+    anchor: &Anchor,
+) -> Result<(Option<Fence>, Vec<RallyPoint>), CliError> {
+    if MissionFormat::from_path(file) != Some(MissionFormat::Plan) {
+        return Ok((ctx.fence.clone(), ctx.rally.clone()));
+    }
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let text = read_bounded_text(file).map_err(CliError::bad_input)?;
+    let (raw_fence, raw_rally) = read_plan_fence(&text).map_err(|e| named(&e))?;
+    raw_fence.validate().map_err(|e| named(&e))?;
+    let margin = ctx.fence.as_ref().map_or(DEFAULT_MARGIN_M, |f| f.margin_m);
+    let alt_max = ctx.fence.as_ref().and_then(|f| f.alt_max_m);
+    let fence = (!raw_fence.is_empty()).then(|| raw_fence.to_fence(anchor, margin, alt_max));
+    let rally = raw_rally
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.to_point(anchor, format!("rally {}", i + 1)))
+        .collect();
+    Ok((fence, rally))
 }
 
 /// The track line: horizontal length on the ellipsoid and the time it
@@ -157,6 +198,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut report = check(&mission, &world_of(&ctx.terrain), &ctx.rules);
     report.violations.extend(check_firmware(&raw));
     report.violations.sort_by_key(|v| v.item);
+    let (fence, rally) = fence_of(&args.file, &ctx, &anchor)?;
+    let mut fenced = fence
+        .as_ref()
+        .map(|f| check_fence(&mission, f))
+        .unwrap_or_default();
+    fenced.extend(check_rally(
+        &rally,
+        fence.as_ref(),
+        &ground,
+        ctx.rules.h_safe,
+    ));
     let v = &ctx.rules.vehicle;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
@@ -172,8 +224,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         v.max_descent_rate
     );
     let _ = print_track(&mut out, &raw, v.cruise_speed);
+    if let Some(f) = &fence {
+        let _ = writeln!(
+            out,
+            "fence            {} inclusion and {} no-fly zone(s), margin {} m; {} rally point(s)",
+            f.inclusion.len(),
+            f.exclusion.len(),
+            f.margin_m,
+            rally.len()
+        );
+    }
+    for v in &fenced {
+        let _ = writeln!(out, "{v}");
+    }
     let _ = print_report(&mut out, &report);
-    Ok(if report.passed() {
+    if !fenced.is_empty() {
+        let _ = writeln!(out, "FAIL: {} fence or rally violation(s)", fenced.len());
+    }
+    Ok(if report.passed() && fenced.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

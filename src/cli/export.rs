@@ -10,11 +10,12 @@ use dhole::config::MissionConfig;
 use dhole::frames::Geodetic;
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
-use dhole::mission::model::{MapPoint, Mission};
+use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::model::{Anchor, MapPoint, Mission};
 use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
 use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
-use dhole::mission::{geojson, kml, plan_file, read_bounded_text, wpl, write_file};
+use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
 use dhole::plan::PlanFile;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -129,24 +130,35 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     };
     let raw = lower(&mission, firmware, alt_ref).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
+    let (fence, rally) = geo_of(&plan, &mission.anchor);
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
-        Format::Plan => {
-            plan_file::write_plan(&mut bytes, &raw, &plan_options(vehicle.cruise_speed))
-                .map_err(|e| CliError::failed(anyhow!("{}: {e}", args.output.display())))?
-        }
+        Format::Plan => plan_file::write_plan_with(
+            &mut bytes,
+            &raw,
+            &plan_options(vehicle.cruise_speed),
+            &fence,
+            &rally,
+        )
+        .map_err(|e| CliError::failed(anyhow!("{}: {e}", args.output.display())))?,
         Format::Waypoints => wpl::write_wpl(&mut bytes, &raw).map_err(io)?,
         Format::Geojson => {
-            geojson::write_geojson(&mut bytes, home, &recs, &path_geodetic(&plan, &mission))
-                .map_err(io)?
+            let mut fc = geojson::feature_collection(home, &recs, &path_geodetic(&plan, &mission));
+            fc.features
+                .extend(fence_export::features(&fence, &rally, home));
+            serde_json::to_writer_pretty(&mut bytes, &fc)
+                .map_err(|e| io(std::io::Error::other(e)))?;
+            bytes.push(b'\n');
         }
-        Format::Kml => kml::write_kml(
+        Format::Kml => kml::write_kml_with(
             &mut bytes,
             &plan.mission,
             home,
             &recs,
             &path_geodetic(&plan, &mission),
+            &fence,
+            &rally,
         )
         .map_err(io)?,
     }
@@ -159,6 +171,36 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         alt_ref.name()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The plan's fence and rally points in WGS84 through `anchor` (an empty
+/// fence and no rally points when the plan has none).
+pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
+    let fence = plan
+        .fence
+        .as_ref()
+        .map(|f| RawFence::from_fence(f, anchor))
+        .unwrap_or_default();
+    let rally = plan
+        .rally
+        .iter()
+        .map(|r| RawRally::from_point(r, anchor))
+        .collect();
+    (fence, rally)
+}
+
+/// Refuse a mission file whose rally points sit less than h_safe above
+/// the terrain (the terrain exists only once the world is made).
+pub(super) fn check_rally(
+    cfg: &MissionConfig,
+    terrain: &dyn dhole::terrain::Surface,
+    file: &Path,
+) -> Result<(), CliError> {
+    let rally = dhole::mission::fence::rally_points(&cfg.rally, None)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
+    let ground = |x: f64, y: f64| terrain.height(x, y);
+    dhole::mission::fence::check_rally_clearance(&rally, &ground, cfg.planner.h_safe)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))
 }
 
 /// .plan settings for a vehicle cruising at `speed` m/s: QGroundControl
@@ -199,8 +241,15 @@ pub(super) fn mission_for_plan(
     planned.record_in(record, v);
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();
-    plan_file::write_plan(&mut plan_bytes, &planned.raw, &plan_options(v.cruise_speed))
-        .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
+    let (fence, rally) = geo_of(record, &planned.mission.anchor);
+    plan_file::write_plan_with(
+        &mut plan_bytes,
+        &planned.raw,
+        &plan_options(v.cruise_speed),
+        &fence,
+        &rally,
+    )
+    .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
     let wpl_path = out.join("mission.waypoints");
     let mut wpl_bytes = Vec::new();
     wpl::write_wpl(&mut wpl_bytes, &planned.raw)

@@ -51,6 +51,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let seed = args.seed.unwrap_or(cfg.planner.seed);
     let world = World::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
+    super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
 
     let bar = progress_bar(args.quiet, cfg.planner.iterations as u64);
     let mut observe = |t: usize, _evals: u64, best: f64| {

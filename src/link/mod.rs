@@ -19,6 +19,7 @@ pub mod mock;
 pub mod mock_runner;
 pub mod signing;
 pub mod sim;
+pub mod terrain;
 pub mod upload;
 pub mod verify;
 pub mod wire;

@@ -3,6 +3,7 @@
 //! altitudes so that the track floats where the vehicle will fly, not
 //! clamped to Google's own terrain.
 
+use super::geofence::{RawFence, RawRally};
 use super::geojson::command_name;
 use super::plan_json::WaypointRecord;
 use super::raw::RawHome;
@@ -49,6 +50,19 @@ pub fn write_kml(
     records: &[WaypointRecord],
     path: &[Geodetic],
 ) -> io::Result<()> {
+    write_kml_with(w, name, home, records, path, &RawFence::default(), &[])
+}
+
+/// Write the KML document with the fence and rally points.
+pub fn write_kml_with(
+    w: &mut dyn Write,
+    name: &str,
+    home: RawHome,
+    records: &[WaypointRecord],
+    path: &[Geodetic],
+    fence: &RawFence,
+    rally: &[RawRally],
+) -> io::Result<()> {
     writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#)?;
     writeln!(w, r#"<kml xmlns="http://www.opengis.net/kml/2.2">"#)?;
     writeln!(w, "  <Document>")?;
@@ -89,6 +103,7 @@ pub fn write_kml(
             coord(lon, lat, amsl),
         )?;
     }
+    super::fence_export::write_kml_placemarks(w, fence, rally, home)?;
     writeln!(w, "  </Document>")?;
     writeln!(w, "</kml>")
 }

@@ -16,13 +16,20 @@
 //! failed export never leaves half a mission behind.
 
 pub mod check;
+pub mod fence;
+pub mod fence_check;
+pub mod fence_export;
+pub mod fence_geometry;
+pub mod fence_penalty;
 pub mod geodesy;
+pub mod geofence;
 pub mod geojson;
 pub mod kml;
 pub mod limits;
 pub mod lower;
 pub mod model;
 pub mod pipeline;
+pub mod plan_fence;
 pub mod plan_file;
 pub mod plan_json;
 pub mod raw;

@@ -14,10 +14,11 @@
 //!
 //! The reader accepts what QGroundControl writes, including the older item
 //! form with a separate `coordinate` array. Fence and rally points are not
-//! part of a [`RawMission`] and are not read. Complex items (survey,
+//! part of a [`RawMission`]: `plan_fence` writes and reads them. Complex items (survey,
 //! corridor scan, structure scan) are refused with the item's key: their
 //! waypoints exist only inside QGroundControl.
 
+use super::geofence::{RawFence, RawRally};
 use super::raw::{Firmware, RawHome, RawItem, RawMission};
 use super::{check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
 use serde_json::{json, Map, Value};
@@ -129,11 +130,23 @@ fn json_f64(v: f64) -> Value {
         .unwrap_or(Value::Null)
 }
 
-/// Write a mission as a QGroundControl .plan.
+/// Write a mission as a QGroundControl .plan, with an empty fence and no
+/// rally points.
 pub fn write_plan(
     w: &mut dyn Write,
     m: &RawMission,
     options: &PlanOptions,
+) -> Result<(), PlanFileError> {
+    write_plan_with(w, m, options, &RawFence::default(), &[])
+}
+
+/// Write a mission, its fence and its rally points as a QGroundControl .plan.
+pub fn write_plan_with(
+    w: &mut dyn Write,
+    m: &RawMission,
+    options: &PlanOptions,
+    fence: &RawFence,
+    rally: &[RawRally],
 ) -> Result<(), PlanFileError> {
     let home = m.home.unwrap_or(RawHome {
         lat: 0.0,
@@ -193,8 +206,8 @@ pub fn write_plan(
             "plannedHomePosition": [json_f64(round_deg(home.lat)), json_f64(round_deg(home.lon)), json_f64(home.alt_amsl)],
             "items": items,
         },
-        "geoFence": { "version": 2, "circles": [], "polygons": [] },
-        "rallyPoints": { "version": 2, "points": [] },
+        "geoFence": super::plan_fence::fence_json(fence),
+        "rallyPoints": super::plan_fence::rally_json(rally),
     });
     // QGroundControl writes 4-space indented JSON; so do we, so that files
     // diff cleanly against ones saved from QGroundControl.
