@@ -13,9 +13,9 @@ use super::fence::Fence;
 
 /// Step added for a segment closer to a fence line than the margin: the
 /// same as a sample outside the map (Eq. 10's boundary penalty).
-const P_FENCE: f64 = 10_000.0;
+const P_FENCE: f64 = 100_000.0;
 /// Weight of the squared shortfall below the margin, per metre squared.
-const W_FENCE: f64 = 500.0;
+const W_FENCE: f64 = 10_000.0;
 
 /// The fence as the fitness sees it.
 #[derive(Debug, Clone, PartialEq)]
