@@ -14,7 +14,7 @@ use dhole::config;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
-use dhole::mission::fence::{Fence, RallyPoint, DEFAULT_MARGIN_M};
+use dhole::mission::fence::{Fence, RallyPoint, Shape, DEFAULT_MARGIN_M};
 use dhole::mission::fence_check::{check_fence, check_rally};
 use dhole::mission::model::{Anchor, Mission};
 use dhole::mission::plan_fence::read_plan_fence;
@@ -141,13 +141,37 @@ fn fence_of(
     raw_fence.validate().map_err(|e| named(&e))?;
     let margin = ctx.fence.as_ref().map_or(DEFAULT_MARGIN_M, |f| f.margin_m);
     let alt_max = ctx.fence.as_ref().and_then(|f| f.alt_max_m);
-    let fence = (!raw_fence.is_empty()).then(|| raw_fence.to_fence(anchor, margin, alt_max));
+    let mut fence = (!raw_fence.is_empty()).then(|| raw_fence.to_fence(anchor, margin, alt_max));
+    // A file carries no zone names: take the plan's for the zones it has.
+    if let (Some(f), Some(named)) = (fence.as_mut(), ctx.fence.as_ref()) {
+        for z in f.inclusion.iter_mut().chain(f.exclusion.iter_mut()) {
+            if let Some(n) = named.zones().map(|(n, _)| n).find(|n| same_shape(&n.shape, &z.shape)) {
+                z.name = n.name.clone();
+            }
+        }
+    }
     let rally = raw_rally
         .iter()
         .enumerate()
         .map(|(i, r)| r.to_point(anchor, format!("rally {}", i + 1)))
         .collect();
     Ok((fence, rally))
+}
+
+/// Whether two zone shapes are the same to 5 cm (a file's degrees give
+/// back the plan's metres to well under that).
+fn same_shape(a: &Shape, b: &Shape) -> bool {
+    let near = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.05;
+    match (a, b) {
+        (Shape::Polygon(p), Shape::Polygon(q)) => {
+            p.len() == q.len() && p.iter().zip(q).all(|(p, q)| near(*p, *q))
+        }
+        (
+            Shape::Circle { center: c, radius: r },
+            Shape::Circle { center: d, radius: s },
+        ) => near(*c, *d) && (r - s).abs() < 0.05,
+        _ => false,
+    }
 }
 
 /// The track line: horizontal length on the ellipsoid and the time it

@@ -17,6 +17,7 @@ use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
 use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
 use dhole::plan::PlanFile;
+use dhole::terrain::Surface;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -32,6 +33,9 @@ pub enum Format {
     Geojson,
     /// KML with absolute altitudes.
     Kml,
+    /// ArduPilot terrain files (per-degree .DAT of AP_Terrain) into the
+    /// directory given by -o, for a vehicle's SD card `terrain/` folder.
+    ArdupilotTerrain,
 }
 
 /// Autopilot the items are written for.
@@ -57,9 +61,13 @@ pub struct Args {
     /// Altitude reference of the position items (default: the plan's).
     #[arg(long, value_enum)]
     pub alt_ref: Option<AltitudeReference>,
-    /// Output file.
+    /// Output file (a directory for ardupilot-terrain).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Grid spacing of ardupilot-terrain files, metres (the vehicle's
+    /// TERRAIN_SPACING; ArduPilot's default is 100).
+    #[arg(long, default_value_t = dhole::apterrain::DEFAULT_SPACING_M, value_parser = clap::value_parser!(u16).range(1..))]
+    pub grid_spacing: u16,
 }
 
 fn format_of(path: &Path) -> Option<Format> {
@@ -131,6 +139,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let raw = lower(&mission, firmware, alt_ref).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
     let (fence, rally) = geo_of(&plan, &mission.anchor);
+    if format == Format::ArdupilotTerrain {
+        return write_terrain_files(&args, &plan, &mission, &rally, &fence);
+    }
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
@@ -161,6 +172,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             &rally,
         )
         .map_err(io)?,
+        Format::ArdupilotTerrain => unreachable!("written above"),
     }
     write_file(&args.output, &bytes).map_err(CliError::bad_input)?;
     println!(
@@ -169,6 +181,58 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         raw.items.len(),
         firmware,
         alt_ref.name()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--format ardupilot-terrain`: the AP_Terrain blocks a vehicle asks for
+/// around every positioned item, rally point, fence vertex and home, with
+/// the plan's terrain heights AMSL, as per-degree .DAT files in the
+/// output directory.
+fn write_terrain_files(
+    args: &Args,
+    plan: &PlanFile,
+    mission: &Mission,
+    rally: &[RawRally],
+    fence: &RawFence,
+) -> Result<ExitCode, CliError> {
+    use dhole::apterrain::{dat, MapHeights};
+    let mut positions: Vec<(f64, f64)> = mission
+        .items
+        .iter()
+        .filter_map(|i| i.position())
+        .map(|p| {
+            let g = mission.anchor.to_geodetic(p.map);
+            (g.lat_deg, g.lon_deg)
+        })
+        .collect();
+    let home = mission.anchor.home();
+    positions.push((home.lat, home.lon));
+    positions.extend(rally.iter().map(|r| (r.lat, r.lon)));
+    positions.extend(fence.polygons.iter().flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))));
+    positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
+    let source = MapHeights {
+        surface: plan.terrain(),
+        anchor: mission.anchor,
+    };
+    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, args.grid_spacing)
+        .into_iter()
+        .map(|id| dat::GridBlock::fill(id, &source))
+        .collect();
+    std::fs::create_dir_all(&args.output).map_err(|e| {
+        CliError::bad_input(anyhow!("{}: cannot create directory: {e}", args.output.display()))
+    })?;
+    for (name, bytes) in dat::files(&blocks) {
+        let path = args.output.join(&name);
+        write_file(&path, &bytes).map_err(CliError::bad_input)?;
+        println!("wrote {} ({} bytes)", path.display(), bytes.len());
+    }
+    let full = blocks.iter().filter(|b| b.complete()).count();
+    println!(
+        "terrain          {} blocks of 28 x 32 points at {} m spacing ({} complete), heights AMSL from the plan's terrain",
+        blocks.len(),
+        args.grid_spacing,
+        full
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -193,7 +257,7 @@ pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRall
 /// the terrain (the terrain exists only once the world is made).
 pub(super) fn check_rally(
     cfg: &MissionConfig,
-    terrain: &dyn dhole::terrain::Surface,
+    terrain: &dyn Surface,
     file: &Path,
 ) -> Result<(), CliError> {
     let rally = dhole::mission::fence::rally_points(&cfg.rally, None)
@@ -216,6 +280,8 @@ fn plan_options(speed: f64) -> plan_file::PlanOptions {
 /// What the mission step of `dhole plan` produced.
 pub(super) struct PlanMission {
     planned: Planned,
+    /// Fence and rally rules the mission breaks.
+    fenced: Vec<dhole::mission::fence_check::FenceViolation>,
     /// mission.plan and mission.waypoints, for the caller to write.
     pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
@@ -254,7 +320,21 @@ pub(super) fn mission_for_plan(
     let mut wpl_bytes = Vec::new();
     wpl::write_wpl(&mut wpl_bytes, &planned.raw)
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
+    let terrain = record.terrain();
+    let ground = |x: f64, y: f64| terrain.height(x, y);
+    let mut fenced = record
+        .fence
+        .as_ref()
+        .map(|f| dhole::mission::fence_check::check_fence(&planned.mission, f))
+        .unwrap_or_default();
+    fenced.extend(dhole::mission::fence_check::check_rally(
+        &record.rally,
+        record.fence.as_ref(),
+        &ground,
+        record.settings.h_safe,
+    ));
     Ok(Some(PlanMission {
+        fenced,
         planned,
         files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
@@ -264,7 +344,7 @@ pub(super) fn mission_for_plan(
 impl PlanMission {
     /// Whether the mission as written passes the check.
     pub(super) fn passed(&self) -> bool {
-        self.planned.check.passed()
+        self.planned.check.passed() && self.fenced.is_empty()
     }
 
     /// The mission lines of `dhole plan`'s summary.
@@ -299,6 +379,9 @@ impl PlanMission {
             writeln!(out, "repair failed    {u}")?;
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
+        for v in &self.fenced {
+            writeln!(out, "{v}")?;
+        }
         super::check::print_report(out, &p.check)?;
         let names: Vec<String> = self
             .files

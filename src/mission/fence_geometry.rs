@@ -121,7 +121,10 @@ pub fn segment_dist_to_boundary(a: P2, b: P2, poly: &[P2]) -> f64 {
 
 /// Twice the signed area of a polygon, square metres (> 0 counter-clockwise).
 pub fn twice_area(poly: &[P2]) -> f64 {
-    edges(poly).map(|(a, b)| cross(a, b)).sum()
+    // Taken about the first vertex: far from the origin (degrees of a
+    // WGS84 position) the products would otherwise cancel.
+    let o = poly.first().copied().unwrap_or([0.0, 0.0]);
+    edges(poly).map(|(a, b)| cross(sub(a, o), sub(b, o))).sum()
 }
 
 /// How a polygon fails to be simple.
@@ -194,7 +197,12 @@ pub fn check_simple(poly: &[P2]) -> Result<(), NotSimple> {
             }
         }
     }
-    if twice_area(poly).abs() <= 1e-12 * poly.iter().map(|p| dot(*p, *p)).sum::<f64>().max(1.0) {
+    let (lo, hi) = poly.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+    );
+    let extent2 = (hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2);
+    if twice_area(poly).abs() <= 1e-12 * extent2 {
         return Err(NotSimple::ZeroArea);
     }
     Ok(())

@@ -4,17 +4,21 @@
 //! The penalty is taken over the straight segments between consecutive
 //! samples, judged exactly against every zone (not at the samples only),
 //! so a curve that threads between two samples through a zone still pays.
-//! Like the map boundary of Eq. 10 it is a step (a sample's share of the
-//! safety term that no path shortening is worth) plus a square of the
+//! Like the map boundary of Eq. 10 it is a step plus a square of the
 //! depth, so that the optimizer is drawn out of a zone, not only told it
-//! is in one.
+//! is in one. Both are ten or more times the terrain terms' weights: a
+//! path can climb out of a terrain penalty but never over a fence, so a
+//! fence must outweigh every other term (with the terrain terms' weights,
+//! some paper plans with a no-fly circle still cut into it; the plans of
+//! tests/fence_plan.rs, with these weights, do not).
 
 use super::fence::Fence;
 
-/// Step added for a segment closer to a fence line than the margin: the
-/// same as a sample outside the map (Eq. 10's boundary penalty).
+/// Step added for a segment closer to a fence line than the margin: ten
+/// times a sample outside the map (Eq. 10's boundary penalty).
 const P_FENCE: f64 = 100_000.0;
-/// Weight of the squared shortfall below the margin, per metre squared.
+/// Weight of the squared shortfall below the margin, per metre squared
+/// (twenty times Eq. 4's).
 const W_FENCE: f64 = 10_000.0;
 
 /// The fence as the fitness sees it.
