@@ -448,13 +448,18 @@ impl MissionConfig {
 
     /// The fence of the mission, checked, with start, goal and the rally
     /// points held to it; `None` without a `[fence]` table.
-    pub fn fence(&self) -> Result<Option<crate::mission::fence::Fence>, crate::mission::fence::FenceError> {
+    pub fn fence(
+        &self,
+    ) -> Result<Option<crate::mission::fence::Fence>, crate::mission::fence::FenceError> {
         use crate::mission::fence;
         let Some(f) = &self.fence else {
             fence::rally_points(&self.rally, None)?;
             return Ok(None);
         };
-        let fence = f.fence([self.map.size_x, self.map.size_y], self.vehicle.max_alt_above_home)?;
+        let fence = f.fence(
+            [self.map.size_x, self.map.size_y],
+            self.vehicle.max_alt_above_home,
+        )?;
         fence::check_point(&fence, "start", self.start)?;
         fence::check_point(&fence, "goal", self.goal)?;
         fence::rally_points(&self.rally, Some(&fence))?;

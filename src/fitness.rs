@@ -169,7 +169,10 @@ impl<S: Surface> PathProblem<S> {
     }
 
     /// The problem with a geofence the whole curve must keep to.
-    pub fn with_fence(mut self, fence: Option<crate::mission::fence_penalty::FencePenalty>) -> Self {
+    pub fn with_fence(
+        mut self,
+        fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    ) -> Self {
         self.fence = fence;
         self
     }

@@ -34,7 +34,14 @@ fn text(o: &Output) -> String {
 
 fn plan(dir: &Path) {
     let out = dhole(
-        &["plan", nofly().to_str().unwrap(), "--quiet", "--no-render", "--out", "out"],
+        &[
+            "plan",
+            nofly().to_str().unwrap(),
+            "--quiet",
+            "--no-render",
+            "--out",
+            "out",
+        ],
         dir,
     );
     assert!(out.status.success(), "{}", text(&out));
@@ -65,7 +72,9 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
     // Move a waypoint in the middle of the mission into the circle.
     let center = doc["geoFence"]["circles"][0]["circle"]["center"].clone();
     let items = doc["mission"]["items"].as_array_mut().unwrap();
-    let waypoints: Vec<usize> = (0..items.len()).filter(|&i| items[i]["command"] == 16).collect();
+    let waypoints: Vec<usize> = (0..items.len())
+        .filter(|&i| items[i]["command"] == 16)
+        .collect();
     let k = waypoints[waypoints.len() / 2];
     items[k]["params"][4] = center[0].clone();
     items[k]["params"][5] = center[1].clone();
@@ -85,10 +94,19 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
 fn bad_plan(dir: &Path, edit: &dyn Fn(String) -> String) -> String {
     let toml = edit(std::fs::read_to_string(nofly()).unwrap());
     std::fs::write(dir.join("m.toml"), toml).unwrap();
-    let out = dhole(&["plan", "m.toml", "--quiet", "--no-render", "--out", "out"], dir);
+    let out = dhole(
+        &["plan", "m.toml", "--quiet", "--no-render", "--out", "out"],
+        dir,
+    );
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
-    assert!(!dir.join("out/plan.json").exists(), "nothing may be written");
-    assert!(!dir.join("out/mission.plan").exists(), "nothing may be written");
+    assert!(
+        !dir.join("out/plan.json").exists(),
+        "nothing may be written"
+    );
+    assert!(
+        !dir.join("out/mission.plan").exists(),
+        "nothing may be written"
+    );
     text(&out)
 }
 
@@ -102,20 +120,41 @@ fn bad_fences_and_rally_points_are_refused_naming_what_and_where() {
             "polygon = [[40.0, 40.0], [60.0, 60.0], [60.0, 40.0], [40.0, 60.0]]",
         )
     });
-    assert!(t.contains("fence.no_fly[0].polygon") && t.contains("self-intersecting"), "{t}");
-    let t = bad_plan(d, &|s| s.replace("center = [50.0, 50.0]", "center = [12.0, 12.0]"));
-    assert!(t.contains("key `start`") && t.contains("inside no-fly zone `school`"), "{t}");
+    assert!(
+        t.contains("fence.no_fly[0].polygon") && t.contains("self-intersecting"),
+        "{t}"
+    );
+    let t = bad_plan(d, &|s| {
+        s.replace("center = [50.0, 50.0]", "center = [12.0, 12.0]")
+    });
+    assert!(
+        t.contains("key `start`") && t.contains("inside no-fly zone `school`"),
+        "{t}"
+    );
     let t = bad_plan(d, &|s| {
         s.replace(
             "# inclusion_polygon = [[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]]",
             "inclusion_polygon = [[20.0, 0.0], [100.0, 0.0], [100.0, 100.0], [20.0, 100.0]]",
         )
     });
-    assert!(t.contains("key `start`") && t.contains("outside the inclusion fence"), "{t}");
-    let t = bad_plan(d, &|s| s.replace("at = [15.0, 30.0, 70.0]", "at = [15.0, 30.0, 0.5]"));
-    assert!(t.contains("rally[0].at") && t.contains("above the terrain"), "{t}");
-    let t = bad_plan(d, &|s| s.replace("at = [80.0, 70.0, 75.0]", "at = [130.0, 70.0, 75.0]"));
-    assert!(t.contains("rally[1].at") && t.contains("outside the inclusion fence"), "{t}");
+    assert!(
+        t.contains("key `start`") && t.contains("outside the inclusion fence"),
+        "{t}"
+    );
+    let t = bad_plan(d, &|s| {
+        s.replace("at = [15.0, 30.0, 70.0]", "at = [15.0, 30.0, 0.5]")
+    });
+    assert!(
+        t.contains("rally[0].at") && t.contains("above the terrain"),
+        "{t}"
+    );
+    let t = bad_plan(d, &|s| {
+        s.replace("at = [80.0, 70.0, 75.0]", "at = [130.0, 70.0, 75.0]")
+    });
+    assert!(
+        t.contains("rally[1].at") && t.contains("outside the inclusion fence"),
+        "{t}"
+    );
 }
 
 #[test]
@@ -137,8 +176,20 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
             )
         })
         .collect();
-    assert_eq!(kinds.iter().filter(|k| k.0 == "fence" && k.1 == "Polygon").count(), 2);
-    assert_eq!(kinds.iter().filter(|k| k.0 == "rally" && k.1 == "Point").count(), 2);
+    assert_eq!(
+        kinds
+            .iter()
+            .filter(|k| k.0 == "fence" && k.1 == "Polygon")
+            .count(),
+        2
+    );
+    assert_eq!(
+        kinds
+            .iter()
+            .filter(|k| k.0 == "rally" && k.1 == "Point")
+            .count(),
+        2
+    );
     let out = dhole(&["export", "out/plan.json", "-o", "m.kml"], d);
     assert!(out.status.success(), "{}", text(&out));
     let kml = std::fs::read_to_string(d.join("m.kml")).unwrap();
@@ -151,12 +202,20 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
 
     // ArduPilot terrain files, read back with an independent reader.
     let out = dhole(
-        &["export", "out/plan.json", "--format", "ardupilot-terrain", "-o", "terrain"],
+        &[
+            "export",
+            "out/plan.json",
+            "--format",
+            "ardupilot-terrain",
+            "-o",
+            "terrain",
+        ],
         d,
     );
     assert!(out.status.success(), "{}", text(&out));
     let file = d.join("terrain/S36E149.DAT");
-    let bytes = std::fs::read(&file).unwrap_or_else(|e| panic!("{}: {e}\n{}", file.display(), text(&out)));
+    let bytes =
+        std::fs::read(&file).unwrap_or_else(|e| panic!("{}: {e}\n{}", file.display(), text(&out)));
     assert_eq!(bytes.len() % 2048, 0);
     let record: PlanFile =
         serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();

@@ -54,16 +54,30 @@ fn a_qgc_plan_with_fence_and_rally_round_trips() {
     assert_eq!(fence.circles[0].radius_m, 15.0);
     assert_eq!(fence.breach_return, Some([-35.3632, 149.1651, 30.0]));
     assert_eq!(rally.len(), 2);
-    assert_eq!((rally[1].lat, rally[1].lon, rally[1].alt_rel), (-35.3626, 149.1652, 40.5));
+    assert_eq!(
+        (rally[1].lat, rally[1].lon, rally[1].alt_rel),
+        (-35.3626, 149.1652, 40.5)
+    );
     fence.validate().unwrap();
 
     let mission = read_plan(&text).unwrap();
     let mut out = Vec::new();
-    write_plan_with(&mut out, &mission, &PlanOptions::for_mission(&mission), &fence, &rally).unwrap();
+    write_plan_with(
+        &mut out,
+        &mission,
+        &PlanOptions::for_mission(&mission),
+        &fence,
+        &rally,
+    )
+    .unwrap();
     let written: Value = serde_json::from_slice(&out).unwrap();
     let original: Value = serde_json::from_str(&text).unwrap();
     same(&written["geoFence"], &original["geoFence"], "geoFence");
-    same(&written["rallyPoints"], &original["rallyPoints"], "rallyPoints");
+    same(
+        &written["rallyPoints"],
+        &original["rallyPoints"],
+        "rallyPoints",
+    );
     // And it reads back to the same model.
     let again = read_plan_fence(std::str::from_utf8(&out).unwrap()).unwrap();
     assert_eq!(again, (fence, rally));
@@ -82,7 +96,10 @@ fn fence_errors_name_the_key() {
     let e = read_plan_fence(&bad).unwrap_err().to_string();
     assert!(e.contains("rallyPoints.points[1]"), "{e}");
     // QGroundControl ignores a version-1 fence; so do we.
-    let old = text.replace("\"version\": 2\n    },\n    \"groundStation\"", "\"version\": 1\n    },\n    \"groundStation\"");
+    let old = text.replace(
+        "\"version\": 2\n    },\n    \"groundStation\"",
+        "\"version\": 1\n    },\n    \"groundStation\"",
+    );
     assert_ne!(old, text);
     assert!(read_plan_fence(&old).unwrap().0.is_empty());
     // A bow-tie polygon is refused by validation, naming it.
@@ -93,5 +110,8 @@ fn fence_errors_name_the_key() {
     assert_ne!(bow, text);
     let (fence, _) = read_plan_fence(&bow).unwrap();
     let e = fence.validate().unwrap_err().to_string();
-    assert!(e.contains("geoFence.polygons[0]") && e.contains("self-intersecting"), "{e}");
+    assert!(
+        e.contains("geoFence.polygons[0]") && e.contains("self-intersecting"),
+        "{e}"
+    );
 }

@@ -26,10 +26,8 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
     let base = mission();
     let fence = base.fence().unwrap().expect("the mission has a fence");
     // The circle does sit across the straight line from start to goal.
-    let straight = fence.segment_clearance(
-        [base.start[0], base.start[1]],
-        [base.goal[0], base.goal[1]],
-    );
+    let straight =
+        fence.segment_clearance([base.start[0], base.start[1]], [base.goal[0], base.goal[1]]);
     assert!(straight.unwrap().clearance < 0.0);
     let mut worst = f64::INFINITY;
     let mut lengths = Vec::new();
@@ -38,7 +36,13 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
         cfg.terrain.seed = terrain_seed;
         let world = World::new(&cfg).unwrap();
         let mut opt = plan::optimizer(Algorithm::Idoa, &cfg);
-        let run = plan::optimize(&world, &cfg, opt.as_mut(), 1, &mut |_: usize, _: u64, _: f64| {});
+        let run = plan::optimize(
+            &world,
+            &cfg,
+            opt.as_mut(),
+            1,
+            &mut |_: usize, _: u64, _: f64| {},
+        );
         let record = plan::record(&world, &cfg, "idoa", 1, &run, 0.0);
         let spline = record.spline();
         let n = 20_000;
@@ -71,8 +75,14 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
             lon: h.lon,
             alt_amsl: h.alt_amsl,
         };
-        let planned = plan_mission(&record, home, &cfg.vehicle, cfg.vehicle.firmware, cfg.vehicle.alt_ref)
-            .unwrap();
+        let planned = plan_mission(
+            &record,
+            home,
+            &cfg.vehicle,
+            cfg.vehicle.firmware,
+            cfg.vehicle.alt_ref,
+        )
+        .unwrap();
         let broken = check_fence(&planned.mission, &fence);
         assert!(broken.is_empty(), "terrain seed {terrain_seed}: {broken:?}");
     }
@@ -96,12 +106,21 @@ fn without_the_fence_the_paper_plans_cut_through_the_circle() {
         cfg.terrain.seed = terrain_seed;
         let world = World::new(&cfg).unwrap();
         let mut opt = plan::optimizer(Algorithm::Idoa, &cfg);
-        let run = plan::optimize(&world, &cfg, opt.as_mut(), 1, &mut |_: usize, _: u64, _: f64| {});
+        let run = plan::optimize(
+            &world,
+            &cfg,
+            opt.as_mut(),
+            1,
+            &mut |_: usize, _: u64, _: f64| {},
+        );
         let record = plan::record(&world, &cfg, "idoa", 1, &run, 0.0);
-        let cut = record
-            .path
-            .windows(2)
-            .any(|w| fence.segment_clearance([w[0][0], w[0][1]], [w[1][0], w[1][1]]).unwrap().clearance < 0.0);
+        let cut = record.path.windows(2).any(|w| {
+            fence
+                .segment_clearance([w[0][0], w[0][1]], [w[1][0], w[1][1]])
+                .unwrap()
+                .clearance
+                < 0.0
+        });
         crossing += usize::from(cut);
     }
     assert!(crossing > 0, "no unfenced plan crossed the circle");

@@ -40,6 +40,7 @@ async fn mock(listen: &str, p: Personality, signing: Option<SigningKey>) -> Mock
             require_signing: signing.is_some(),
             signing,
             on_store: None,
+            terrain: None,
         },
     )
     .await

@@ -81,7 +81,10 @@ impl GridBlock {
         let mut bitmap = 0u64;
         for bit in 0..SUBGRIDS {
             if let Some(h) = subgrid_heights(source, &id, bit) {
-                let (x0, y0) = ((bit as usize / MUL_Y) * SUBGRID, (bit as usize % MUL_Y) * SUBGRID);
+                let (x0, y0) = (
+                    (bit as usize / MUL_Y) * SUBGRID,
+                    (bit as usize % MUL_Y) * SUBGRID,
+                );
                 for x in 0..SUBGRID {
                     for y in 0..SUBGRID {
                         height[x0 + x][y0 + y] = h[x * SUBGRID + y];
@@ -149,7 +152,10 @@ impl GridBlock {
         copy[17] = 0;
         let crc = crc16_xmodem(&copy);
         if crc != stored {
-            return Err(DatError::Crc { stored, computed: crc });
+            return Err(DatError::Crc {
+                stored,
+                computed: crc,
+            });
         }
         let i32_at = |i: usize| i32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
         let mut height = Box::new([[0i16; SIZE_Y]; SIZE_X]);
@@ -227,7 +233,12 @@ pub fn files(blocks: &[GridBlock]) -> Vec<(String, Vec<u8>)> {
     by_file
         .into_iter()
         .map(|((lat, lon), blocks)| {
-            let len = blocks.iter().map(|b| b.blocknum() as usize + 1).max().unwrap_or(0) * IO_BLOCK;
+            let len = blocks
+                .iter()
+                .map(|b| b.blocknum() as usize + 1)
+                .max()
+                .unwrap_or(0)
+                * IO_BLOCK;
             let mut bytes = vec![0u8; len];
             for b in blocks {
                 let at = b.blocknum() as usize * IO_BLOCK;
@@ -276,7 +287,8 @@ mod tests {
 
     #[test]
     fn blocks_read_back_with_their_crc() {
-        let source = |lat: f64, lon: f64| Some(500.0 + (lat + 35.0) * 1000.0 + (lon - 149.0) * 100.0);
+        let source =
+            |lat: f64, lon: f64| Some(500.0 + (lat + 35.0) * 1000.0 + (lon - 149.0) * 100.0);
         let id = BlockId::containing(-35.363262, 149.165237, 100);
         let block = GridBlock::fill(id, &source);
         assert!(block.complete());
@@ -287,7 +299,10 @@ mod tests {
         assert_eq!(back, block);
         let mut bad = bytes;
         bad[100] ^= 1;
-        assert!(matches!(GridBlock::from_bytes(&bad), Err(DatError::Crc { .. })));
+        assert!(matches!(
+            GridBlock::from_bytes(&bad),
+            Err(DatError::Crc { .. })
+        ));
         assert_eq!(file_name(-36, 149), "S36E149.DAT");
         assert_eq!(file_name(47, -8), "N47W008.DAT");
     }

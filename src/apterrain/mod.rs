@@ -246,7 +246,12 @@ mod tests {
         assert_eq!((b.lat_degrees, b.lon_degrees), (-36, 149));
         // The corner is south-west of the point, within one block step.
         assert!(b.lat as f64 * 1e-7 <= -35.363262 && b.lon as f64 * 1e-7 <= 149.165237);
-        let (n, e) = distance_ne(i64::from(b.lat), i64::from(b.lon), e7(-35.363262), e7(149.165237));
+        let (n, e) = distance_ne(
+            i64::from(b.lat),
+            i64::from(b.lon),
+            e7(-35.363262),
+            e7(149.165237),
+        );
         assert!((0.0..(SPACING_X as f64 * 100.0 + 1.0)).contains(&n), "{n}");
         assert!((0.0..(SPACING_Y as f64 * 100.0 + 1.0)).contains(&e), "{e}");
         // A point of the block lies in the block again.
@@ -261,7 +266,10 @@ mod tests {
     fn subgrids_cover_the_block_once() {
         let mut seen = [[0u8; SIZE_Y]; SIZE_X];
         for bit in 0..SUBGRIDS {
-            let (x0, y0) = ((bit as usize / MUL_Y) * SUBGRID, (bit as usize % MUL_Y) * SUBGRID);
+            let (x0, y0) = (
+                (bit as usize / MUL_Y) * SUBGRID,
+                (bit as usize % MUL_Y) * SUBGRID,
+            );
             for x in 0..SUBGRID {
                 for y in 0..SUBGRID {
                     seen[x0 + x][y0 + y] += 1;

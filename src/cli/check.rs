@@ -12,13 +12,13 @@ use anyhow::anyhow;
 use clap::Args as ClapArgs;
 use dhole::config;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
-use dhole::mission::geodesy::{geodesic_legs, track_length};
-use dhole::mission::limits::VehicleConfig;
 use dhole::mission::fence::{Fence, RallyPoint, Shape, DEFAULT_MARGIN_M};
 use dhole::mission::fence_check::{check_fence, check_rally};
+use dhole::mission::geodesy::{geodesic_legs, track_length};
+use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, Mission};
-use dhole::mission::plan_fence::read_plan_fence;
 use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
+use dhole::mission::plan_fence::read_plan_fence;
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
 use dhole::plan::{PlanFile, World};
@@ -83,7 +83,8 @@ fn context(args: &Args) -> Result<Context, CliError> {
         let world = World::new(&cfg)
             .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
         let vehicle: VehicleConfig = cfg.vehicle.clone();
-        let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", path.display()));
+        let named =
+            |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", path.display()));
         let fence = cfg.fence().map_err(|e| named(&e))?;
         let rally = dhole::mission::fence::rally_points(&cfg.rally, None).map_err(|e| named(&e))?;
         return Ok(Context {
@@ -145,7 +146,11 @@ fn fence_of(
     // A file carries no zone names: take the plan's for the zones it has.
     if let (Some(f), Some(named)) = (fence.as_mut(), ctx.fence.as_ref()) {
         for z in f.inclusion.iter_mut().chain(f.exclusion.iter_mut()) {
-            if let Some(n) = named.zones().map(|(n, _)| n).find(|n| same_shape(&n.shape, &z.shape)) {
+            if let Some(n) = named
+                .zones()
+                .map(|(n, _)| n)
+                .find(|n| same_shape(&n.shape, &z.shape))
+            {
                 z.name = n.name.clone();
             }
         }
@@ -167,8 +172,14 @@ fn same_shape(a: &Shape, b: &Shape) -> bool {
             p.len() == q.len() && p.iter().zip(q).all(|(p, q)| near(*p, *q))
         }
         (
-            Shape::Circle { center: c, radius: r },
-            Shape::Circle { center: d, radius: s },
+            Shape::Circle {
+                center: c,
+                radius: r,
+            },
+            Shape::Circle {
+                center: d,
+                radius: s,
+            },
         ) => near(*c, *d) && (r - s).abs() < 0.05,
         _ => false,
     }

@@ -8,9 +8,9 @@ use anyhow::anyhow;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::config::MissionConfig;
 use dhole::frames::Geodetic;
+use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
-use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::model::{Anchor, MapPoint, Mission};
 use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
 use dhole::mission::plan_json::read_plan_json_mission;
@@ -209,7 +209,12 @@ fn write_terrain_files(
     let home = mission.anchor.home();
     positions.push((home.lat, home.lon));
     positions.extend(rally.iter().map(|r| (r.lat, r.lon)));
-    positions.extend(fence.polygons.iter().flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))));
+    positions.extend(
+        fence
+            .polygons
+            .iter()
+            .flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))),
+    );
     positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
     let source = MapHeights {
         surface: plan.terrain(),
@@ -220,7 +225,10 @@ fn write_terrain_files(
         .map(|id| dat::GridBlock::fill(id, &source))
         .collect();
     std::fs::create_dir_all(&args.output).map_err(|e| {
-        CliError::bad_input(anyhow!("{}: cannot create directory: {e}", args.output.display()))
+        CliError::bad_input(anyhow!(
+            "{}: cannot create directory: {e}",
+            args.output.display()
+        ))
     })?;
     for (name, bytes) in dat::files(&blocks) {
         let path = args.output.join(&name);

@@ -68,6 +68,11 @@ pub struct Args {
     /// replayed messages are ignored whenever a key is given.
     #[arg(long, requires = "signing_key")]
     pub require_signing: bool,
+    /// Terrain mode: once a terrain-frame mission is stored, ask for its
+    /// terrain with TERRAIN_REQUEST at this grid spacing (metres), as
+    /// ArduPilot does, and print `terrain complete: ...` when it has it all.
+    #[arg(long, value_name = "SPACING_M", value_parser = clap::value_parser!(u16).range(1..))]
+    pub request_terrain: Option<u16>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -139,6 +144,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 signing,
                 require_signing: args.require_signing,
                 on_store,
+                terrain: args.request_terrain,
             },
         )
         .await
@@ -148,7 +154,33 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         if let Some((seq, r)) = reject {
             eprintln!("will reject item {seq} with {}", result_name(r));
         }
-        server.wait().await;
-        Ok(ExitCode::SUCCESS)
+        if args.request_terrain.is_none() {
+            server.wait().await;
+            return Ok(ExitCode::SUCCESS);
+        }
+        // Terrain mode: say on stdout when the stored mission's terrain is
+        // all here, once per mission.
+        let mut reported = false;
+        let mut tick = tokio::time::interval(Duration::from_millis(100));
+        loop {
+            tick.tick().await;
+            match server.terrain_progress() {
+                Some(p) if p.complete == p.blocks => {
+                    if !reported {
+                        println!(
+                            "terrain complete: {} blocks, {} sub-grids, {} requests, in {:.2} s",
+                            p.blocks,
+                            p.subgrids,
+                            p.requests,
+                            p.done_ms.unwrap_or(0.0) / 1000.0
+                        );
+                        let _ = std::io::stdout().flush();
+                        reported = true;
+                    }
+                }
+                // A new mission, not yet complete: report it again when it is.
+                Some(_) | None => reported = false,
+            }
+        }
     })
 }

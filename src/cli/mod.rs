@@ -12,6 +12,7 @@ mod export;
 mod clear;
 mod download;
 mod mock_autopilot;
+mod terrain_server;
 mod upload;
 // Experiments (issue 3).
 mod benchfn;
@@ -43,6 +44,8 @@ enum Command {
     Clear(clear::Args),
     /// Run a mock ArduPilot / PX4 autopilot for testing uploads.
     MockAutopilot(mock_autopilot::Args),
+    /// Answer a vehicle's TERRAIN_REQUEST with the heights of a plan's terrain.
+    TerrainServer(terrain_server::Args),
     /// Compare optimizers on a mission over many seeds; write result tables.
     Compare(compare::Args),
     /// Run the benchmark-function study (paper Table 2); write its tables.
@@ -105,6 +108,7 @@ pub fn main() -> ExitCode {
         Command::Download(a) => download::run(a),
         Command::Clear(a) => clear::run(a),
         Command::MockAutopilot(a) => mock_autopilot::run(a),
+        Command::TerrainServer(a) => terrain_server::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Benchfn(a) => benchfn::run(a),
         Command::Render(a) => render::run(a),

@@ -114,6 +114,20 @@ pub struct Args {
     /// Download the mission back and compare it with the file.
     #[arg(long)]
     pub verify: bool,
+    /// After the upload, stay connected and answer the vehicle's
+    /// TERRAIN_REQUEST with the plan's terrain until it has stopped asking
+    /// for --terrain-idle seconds.
+    #[arg(long)]
+    pub serve_terrain: bool,
+    /// plan.json with the terrain to serve (default: the file itself if it
+    /// is one, or the plan.json beside it).
+    #[arg(long, requires = "serve_terrain")]
+    pub plan: Option<PathBuf>,
+    /// Seconds without a terrain request after which serving ends.
+    #[arg(long, default_value_t = 5.0, requires = "serve_terrain")]
+    pub terrain_idle: f64,
+    #[command(flatten)]
+    pub terrain: super::terrain_server::TerrainArgs,
 }
 
 /// A tokio runtime for one command.
@@ -201,12 +215,58 @@ pub fn describe(v: &VehicleInfo) {
 const PARTIAL: &str = "warning: the vehicle may now hold a partial or broken mission \
 (ArduPilot replaces its mission as soon as MISSION_COUNT arrives): upload again, or run `dhole clear`, before flying";
 
+/// The plan.json whose terrain `--serve-terrain` serves.
+fn terrain_plan(args: &Args) -> PathBuf {
+    if let Some(p) = &args.plan {
+        return p.clone();
+    }
+    if dhole::mission::MissionFormat::from_path(&args.file)
+        == Some(dhole::mission::MissionFormat::PlanJson)
+    {
+        return args.file.clone();
+    }
+    args.file
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join("plan.json")
+}
+
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let cfg = args.link.config()?;
     let mission = dhole::mission::read_raw_mission(&args.file).map_err(CliError::bad_input)?;
+    // Everything the terrain step needs is checked before anything is sent.
+    let heights = if args.serve_terrain {
+        if !(args.terrain_idle.is_finite() && args.terrain_idle > 0.0) {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--terrain-idle {}: expected a positive number of seconds",
+                args.terrain_idle
+            )));
+        }
+        Some(super::terrain_server::heights_of(&terrain_plan(&args))?)
+    } else {
+        None
+    };
     let rt = runtime()?;
     rt.block_on(async {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
+        let code = upload_and_verify(&args, &mission, &mut session).await?;
+        if let Some(heights) = heights {
+            let until = dhole::link::terrain_driver::ServeUntil {
+                idle: Some(Duration::from_secs_f64(args.terrain_idle)),
+            };
+            super::terrain_server::serve(&mut session, heights, &args.terrain, until).await?;
+        }
+        Ok(code)
+    })
+}
+
+async fn upload_and_verify(
+    args: &Args,
+    mission: &dhole::mission::raw::RawMission,
+    session: &mut Session,
+) -> Result<ExitCode, CliError> {
+    let mission = mission.clone();
+    {
         let vehicle = session.vehicle();
         describe(&vehicle);
         if mission.firmware != vehicle.firmware && mission.firmware != Firmware::Generic {
@@ -294,5 +354,5 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.file.display()
             )))
         }
-    })
+    }
 }

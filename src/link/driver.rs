@@ -362,6 +362,26 @@ impl Session {
             })
     }
 
+    /// The next message from any system on the link, with its system id;
+    /// `Closed` when the link ends. For services that run beside the
+    /// mission protocol (the terrain server).
+    pub async fn recv(&mut self) -> Result<(u8, MavMessage), DriverError> {
+        loop {
+            match self.rx.recv().await {
+                Some((_, h, msg)) => {
+                    if let Ok(sys) = u8::try_from(h.system_id) {
+                        return Ok((sys, msg));
+                    }
+                }
+                None => {
+                    return Err(DriverError::Closed {
+                        address: self.cfg.address.to_string(),
+                    })
+                }
+            }
+        }
+    }
+
     /// Run a transaction to its end.
     pub async fn run<T: Transaction>(
         &mut self,

@@ -9,6 +9,7 @@
 use super::address::Address;
 use super::mock::{Dest, MockStats, MockVehicle, Outgoing, PeerId};
 use super::signing::SigningKey;
+use super::terrain_vehicle::{TerrainProgress, TerrainRequester};
 use super::wire::{decode_datagram, encode};
 use super::MavMessage;
 use crate::mission::raw::RawMission;
@@ -51,6 +52,10 @@ pub struct ServeOptions {
     pub require_signing: bool,
     /// Store hook (`--store FILE`).
     pub on_store: Option<OnStore>,
+    /// Terrain mode: once a terrain-frame mission is stored, ask for its
+    /// terrain with TERRAIN_REQUEST at this grid spacing, metres, as
+    /// ArduPilot does (see [`super::terrain_vehicle`]).
+    pub terrain: Option<u16>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -76,6 +81,7 @@ enum Sink {
 pub struct MockServer {
     address: Address,
     vehicle: Arc<Mutex<MockVehicle>>,
+    terrain: Arc<Mutex<Option<TerrainRequester>>>,
     task: JoinHandle<()>,
 }
 
@@ -106,6 +112,20 @@ impl MockServer {
             .lock()
             .map(|v| v.stats())
             .unwrap_or_else(|p| p.into_inner().stats())
+    }
+
+    /// In terrain mode, how far the terrain of the stored mission has got
+    /// (`None` before a terrain-frame mission is stored).
+    pub fn terrain_progress(&self) -> Option<TerrainProgress> {
+        let t = self.terrain.lock().unwrap_or_else(|p| p.into_inner());
+        t.as_ref().map(|r| r.progress())
+    }
+
+    /// In terrain mode, every height received so far: (block, grid point
+    /// north/east, metres AMSL).
+    pub fn terrain_received(&self) -> Vec<(crate::apterrain::BlockId, (usize, usize), i16)> {
+        let t = self.terrain.lock().unwrap_or_else(|p| p.into_inner());
+        t.as_ref().map(|r| r.received()).unwrap_or_default()
     }
 
     /// Serve until the task ends (it does not, unless aborted).
@@ -302,6 +322,7 @@ pub async fn serve(
         }
     };
     let vehicle = Arc::new(Mutex::new(vehicle));
+    let terrain = Arc::new(Mutex::new(None));
     let task = tokio::spawn(run_loop(
         vehicle.clone(),
         in_rx,
@@ -310,11 +331,16 @@ pub async fn serve(
         serial,
         signing,
         opts.on_store,
+        TerrainMode {
+            spacing: opts.terrain,
+            requester: terrain.clone(),
+        },
     ));
     drop(in_tx);
     Ok(MockServer {
         address: bound,
         vehicle,
+        terrain,
         task,
     })
 }
@@ -363,6 +389,50 @@ impl Peers {
     }
 }
 
+/// The terrain-requesting side of the mock, beside the mission protocol.
+struct TerrainMode {
+    spacing: Option<u16>,
+    requester: Arc<Mutex<Option<TerrainRequester>>>,
+}
+
+impl TerrainMode {
+    fn with<T>(&self, f: impl FnOnce(&mut Option<TerrainRequester>) -> T) -> T {
+        f(&mut self.requester.lock().unwrap_or_else(|p| p.into_inner()))
+    }
+
+    /// A mission was stored: want its terrain (if it is in the terrain frame).
+    fn stored(&mut self, mission: &RawMission) {
+        let Some(spacing) = self.spacing else { return };
+        let r = TerrainRequester::for_mission(mission, None, spacing);
+        self.with(|slot| *slot = r.wants_terrain().then_some(r));
+    }
+
+    fn on_message(&mut self, msg: &MavMessage, now_ms: f64) {
+        self.with(|slot| {
+            if let Some(r) = slot.as_mut() {
+                r.handle(msg, now_ms);
+            }
+        });
+    }
+
+    fn poll(&mut self, now_ms: f64) -> Vec<Outgoing> {
+        self.with(|slot| {
+            let Some(r) = slot.as_mut() else {
+                return Vec::new();
+            };
+            r.poll(now_ms)
+                .into_iter()
+                .map(|msg| Outgoing {
+                    to: Dest::All,
+                    msg,
+                    delay: Duration::ZERO,
+                })
+                .collect()
+        })
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 async fn run_loop(
     vehicle: Arc<Mutex<MockVehicle>>,
     mut inbound: mpsc::UnboundedReceiver<Inbound>,
@@ -371,6 +441,7 @@ async fn run_loop(
     serial: Option<Arc<Conn>>,
     signing: Option<Arc<SigningData>>,
     mut on_store: Option<OnStore>,
+    mut terrain: TerrainMode,
 ) {
     let start = Instant::now();
     let (system, component) = {
@@ -406,6 +477,7 @@ async fn run_loop(
                         }
                         let from = (u8::try_from(h.system_id).unwrap_or(0), h.component_id);
                         outs.extend(v.on_message(start.elapsed(), id, from, &msg));
+                        terrain.on_message(&msg, start.elapsed().as_secs_f64() * 1000.0);
                     }
                     Inbound::TcpOpen(conn, tx) => {
                         let (id, _) = peers.id(PeerKey::Tcp(conn), &udp);
@@ -419,18 +491,23 @@ async fn run_loop(
                     }
                 }
                 if v.take_changed() && !v.is_receiving() {
+                    let mission = v.mission();
                     if let Some(hook) = on_store.as_mut() {
-                        hook(&v.mission());
+                        hook(&mission);
                     }
+                    terrain.stored(&mission);
                 }
             }
             _ = tick.tick() => {
                 let mut v = vehicle.lock().unwrap_or_else(|p| p.into_inner());
                 outs.extend(v.on_tick(start.elapsed()));
+                outs.extend(terrain.poll(start.elapsed().as_secs_f64() * 1000.0));
                 if v.take_changed() && !v.is_receiving() {
+                    let mission = v.mission();
                     if let Some(hook) = on_store.as_mut() {
-                        hook(&v.mission());
+                        hook(&mission);
                     }
+                    terrain.stored(&mission);
                 }
             }
             _ = tokio::time::sleep_until(next_due.unwrap_or_else(Instant::now)), if next_due.is_some() => {

@@ -20,6 +20,8 @@ pub mod mock_runner;
 pub mod signing;
 pub mod sim;
 pub mod terrain;
+pub mod terrain_driver;
+pub mod terrain_vehicle;
 pub mod upload;
 pub mod verify;
 pub mod wire;

@@ -21,9 +21,10 @@ use crate::apterrain::{subgrid_heights, BlockId, HeightSource, FULL_MASK};
 use mavlink::dialects::ardupilotmega::TERRAIN_DATA_DATA;
 use std::collections::VecDeque;
 
-/// Default most TERRAIN_DATA messages per second: about half of a 57600
-/// baud telemetry radio, leaving room for the rest of the link.
-pub const DEFAULT_RATE_HZ: f64 = 50.0;
+/// Default most TERRAIN_DATA messages per second. A TERRAIN_DATA frame is
+/// 55 bytes in MAVLink 2, so this is about all a 57600 baud telemetry
+/// radio carries: lower it where the radio is shared with other traffic.
+pub const DEFAULT_RATE_HZ: f64 = 100.0;
 
 /// Counters of a server.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -148,7 +149,11 @@ fn block_at(lat: i32, lon: i32, spacing: u16) -> BlockId {
         lat,
         lon,
         spacing,
-        ..BlockId::containing(f64::from(lat) * 1e-7 + 1e-7, f64::from(lon) * 1e-7 + 1e-7, spacing)
+        ..BlockId::containing(
+            f64::from(lat) * 1e-7 + 1e-7,
+            f64::from(lon) * 1e-7 + 1e-7,
+            spacing,
+        )
     }
 }
 
@@ -187,7 +192,10 @@ mod tests {
         // Heights are the source's at the block's grid points.
         let d = &sent[1].1;
         let (lat, lon) = b.point(0, 5 * 4 + 1);
-        assert_eq!(d.data[1], crate::apterrain::stored_height(source(lat, lon).unwrap()));
+        assert_eq!(
+            d.data[1],
+            crate::apterrain::stored_height(source(lat, lon).unwrap())
+        );
         assert_eq!(s.stats().sent, 3);
     }
 

@@ -330,7 +330,10 @@ impl FenceConfig {
     pub fn fence(&self, map_size: [f64; 2], max_alt_above_home: f64) -> Result<Fence, FenceError> {
         finite("fence.margin", [self.margin])?;
         if self.margin < 0.0 {
-            return Err(bad("fence.margin", format!("must be >= 0, got {}", self.margin)));
+            return Err(bad(
+                "fence.margin",
+                format!("must be >= 0, got {}", self.margin),
+            ));
         }
         let inclusion = match (&self.inclusion_polygon, &self.inclusion_circle) {
             (Some(_), Some(_)) => {
@@ -356,7 +359,10 @@ impl FenceConfig {
             };
             let name = z.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
             if exclusion.iter().any(|e: &Zone| e.name == name) {
-                return Err(bad(format!("{key}.name"), format!("`{name}` names two zones")));
+                return Err(bad(
+                    format!("{key}.name"),
+                    format!("`{name}` names two zones"),
+                ));
             }
             exclusion.push(Zone { name, shape });
         }
@@ -383,14 +389,23 @@ pub fn check_point(fence: &Fence, key: &str, p: [f64; 3]) -> Result<(), FenceErr
                 (_, true) => format!(
                     "{:.2} m from the line of {} `{}`, less than fence.margin {} m",
                     n.clearance,
-                    if n.side == Side::Inside { "the inclusion fence" } else { "no-fly zone" },
+                    if n.side == Side::Inside {
+                        "the inclusion fence"
+                    } else {
+                        "no-fly zone"
+                    },
                     n.zone.name,
                     fence.margin_m
                 ),
             };
             return Err(bad(
                 key,
-                format!("({}, {}) is {place} ({})", p[0], p[1], n.zone.shape.describe()),
+                format!(
+                    "({}, {}) is {place} ({})",
+                    p[0],
+                    p[1],
+                    n.zone.shape.describe()
+                ),
             ));
         }
     }
@@ -399,7 +414,10 @@ pub fn check_point(fence: &Fence, key: &str, p: [f64; 3]) -> Result<(), FenceErr
 
 /// The rally points of the mission file, named, each checked against the
 /// fence (before any terrain exists; see [`check_rally_clearance`]).
-pub fn rally_points(cfg: &[RallyConfig], fence: Option<&Fence>) -> Result<Vec<RallyPoint>, FenceError> {
+pub fn rally_points(
+    cfg: &[RallyConfig],
+    fence: Option<&Fence>,
+) -> Result<Vec<RallyPoint>, FenceError> {
     cfg.iter()
         .enumerate()
         .map(|(i, r)| {
@@ -462,24 +480,28 @@ mod tests {
 
     #[test]
     fn legs_are_judged_over_their_whole_length() {
-        let f = cfg("[[no_fly]]\nname = \"school\"\ncircle = { center = [50.0, 50.0], radius = 10.0 }")
-            .fence([100.0, 100.0], 100.0)
-            .unwrap();
+        let f =
+            cfg("[[no_fly]]\nname = \"school\"\ncircle = { center = [50.0, 50.0], radius = 10.0 }")
+                .fence([100.0, 100.0], 100.0)
+                .unwrap();
         // Both ends far outside the circle, the leg through its centre.
         let n = f.segment_clearance([10.0, 10.0], [90.0, 90.0]).unwrap();
         assert_eq!(n.zone.name, "school");
         assert!((n.clearance + 10.0).abs() < 1e-9, "{}", n.clearance);
         // A leg passing 15 m from the centre clears it by 5 m.
-        let n = f.segment_clearance([0.0 + 5.0, 65.0], [95.0, 65.0]).unwrap();
+        let n = f
+            .segment_clearance([0.0 + 5.0, 65.0], [95.0, 65.0])
+            .unwrap();
         assert!((n.clearance - 5.0).abs() < 1e-9);
         // Near the map edge the inclusion fence sets the clearance.
         let n = f.segment_clearance([1.0, 20.0], [30.0, 20.0]).unwrap();
         assert_eq!((n.zone.name.as_str(), n.side), ("inclusion", Side::Inside));
         assert!((n.clearance - 1.0).abs() < 1e-9);
         // A polygon zone crossed with both ends outside it.
-        let f = cfg("[[no_fly]]\npolygon = [[40.0, 40.0], [60.0, 40.0], [60.0, 60.0], [40.0, 60.0]]")
-            .fence([100.0, 100.0], 100.0)
-            .unwrap();
+        let f =
+            cfg("[[no_fly]]\npolygon = [[40.0, 40.0], [60.0, 40.0], [60.0, 60.0], [40.0, 60.0]]")
+                .fence([100.0, 100.0], 100.0)
+                .unwrap();
         let n = f.segment_clearance([30.0, 50.0], [70.0, 50.0]).unwrap();
         assert_eq!(n.zone.name, "no_fly[0]");
         assert!(n.clearance <= 0.0);
@@ -496,15 +518,18 @@ mod tests {
             .fence([100.0, 100.0], 100.0)
             .unwrap_err();
         assert_eq!(e.key, "fence.no_fly[0].circle.radius");
-        let e = cfg("[[no_fly]]\nname = \"x\"").fence([100.0, 100.0], 100.0).unwrap_err();
+        let e = cfg("[[no_fly]]\nname = \"x\"")
+            .fence([100.0, 100.0], 100.0)
+            .unwrap_err();
         assert_eq!(e.key, "fence.no_fly[0]");
     }
 
     #[test]
     fn points_outside_the_fence_are_named() {
-        let f = cfg("[[no_fly]]\nname = \"pond\"\ncircle = { center = [50.0, 50.0], radius = 10.0 }")
-            .fence([100.0, 100.0], 100.0)
-            .unwrap();
+        let f =
+            cfg("[[no_fly]]\nname = \"pond\"\ncircle = { center = [50.0, 50.0], radius = 10.0 }")
+                .fence([100.0, 100.0], 100.0)
+                .unwrap();
         let e = check_point(&f, "start", [50.0, 55.0, 10.0]).unwrap_err();
         assert_eq!(e.key, "start");
         assert!(e.reason.contains("inside no-fly zone `pond`"), "{e}");
@@ -528,7 +553,10 @@ mod tests {
         let ground = |_: f64, _: f64| 8.0;
         let e = check_rally_clearance(&r, &ground, 10.0).unwrap_err();
         assert_eq!(e.key, "rally[0].at");
-        assert!(e.reason.contains("`field`") && e.reason.contains("7.00 m"), "{e}");
+        assert!(
+            e.reason.contains("`field`") && e.reason.contains("7.00 m"),
+            "{e}"
+        );
         assert_eq!(check_rally_clearance(&r, &ground, 5.0), Ok(()));
     }
 }

@@ -57,7 +57,9 @@ pub fn check_fence(mission: &Mission, fence: &Fence) -> Vec<FenceViolation> {
                         "take-off at ({:.2}, {:.2}) {} ({}): clearance {:.2} m < margin {:.2} m",
                         first.at.x,
                         first.at.y,
-                        what(n.side, &n.zone.name, n.clearance).replace("leaves", "is outside").replace("cuts through", "is inside"),
+                        what(n.side, &n.zone.name, n.clearance)
+                            .replace("leaves", "is outside")
+                            .replace("cuts through", "is inside"),
                         n.zone.shape.describe(),
                         n.clearance,
                         fence.margin_m

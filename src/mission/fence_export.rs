@@ -106,7 +106,11 @@ pub fn features(fence: &RawFence, rally: &[RawRally], home: RawHome) -> Vec<Feat
     for (i, r) in rally.iter().enumerate() {
         let amsl = home.alt_amsl + r.alt_rel;
         out.push(Feature {
-            geometry: Some(Geometry::new(Value::Point(vec![r9(r.lon), r9(r.lat), r3(amsl)]))),
+            geometry: Some(Geometry::new(Value::Point(vec![
+                r9(r.lon),
+                r9(r.lat),
+                r3(amsl),
+            ]))),
             properties: props(json!({
                 "name": format!("rally {i}"),
                 "kind": "rally",
@@ -120,7 +124,9 @@ pub fn features(fence: &RawFence, rally: &[RawRally], home: RawHome) -> Vec<Feat
 }
 
 fn xml(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// KML Placemarks of the fence (Polygons at home's altitude, absolute) and
@@ -160,7 +166,11 @@ pub fn write_kml_placemarks(
         )?;
         writeln!(w, "      <Point>")?;
         writeln!(w, "        <altitudeMode>absolute</altitudeMode>")?;
-        writeln!(w, "        <coordinates>{:.8},{:.8},{:.3}</coordinates>", r.lon, r.lat, amsl)?;
+        writeln!(
+            w,
+            "        <coordinates>{:.8},{:.8},{:.3}</coordinates>",
+            r.lon, r.lat, amsl
+        )?;
         writeln!(w, "      </Point>")?;
         writeln!(w, "    </Placemark>")?;
     }

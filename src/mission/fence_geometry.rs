@@ -187,8 +187,8 @@ pub fn check_simple(poly: &[P2]) -> Result<(), NotSimple> {
             if neighbours {
                 // They share one vertex; they must not fold back on each other.
                 let (shared, p, q) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
-                let folds = orient(p, shared, q) == 0.0
-                    && dot(sub(p, shared), sub(q, shared)) > 0.0;
+                let folds =
+                    orient(p, shared, q) == 0.0 && dot(sub(p, shared), sub(q, shared)) > 0.0;
                 if folds {
                     return Err(NotSimple::EdgesCross(i, j));
                 }
@@ -199,7 +199,12 @@ pub fn check_simple(poly: &[P2]) -> Result<(), NotSimple> {
     }
     let (lo, hi) = poly.iter().fold(
         ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
     );
     let extent2 = (hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2);
     if twice_area(poly).abs() <= 1e-12 * extent2 {
@@ -217,10 +222,28 @@ mod tests {
     #[test]
     fn segment_distances() {
         assert_eq!(dist_point_segment([5.0, 3.0], [0.0, 0.0], [10.0, 0.0]), 3.0);
-        assert_eq!(dist_point_segment([13.0, 4.0], [0.0, 0.0], [10.0, 0.0]), 5.0);
-        assert!(segments_intersect([0.0, 0.0], [2.0, 2.0], [0.0, 2.0], [2.0, 0.0]));
-        assert!(segments_intersect([0.0, 0.0], [2.0, 0.0], [2.0, 0.0], [3.0, 5.0]));
-        assert!(!segments_intersect([0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]));
+        assert_eq!(
+            dist_point_segment([13.0, 4.0], [0.0, 0.0], [10.0, 0.0]),
+            5.0
+        );
+        assert!(segments_intersect(
+            [0.0, 0.0],
+            [2.0, 2.0],
+            [0.0, 2.0],
+            [2.0, 0.0]
+        ));
+        assert!(segments_intersect(
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 0.0],
+            [3.0, 5.0]
+        ));
+        assert!(!segments_intersect(
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [2.0, 0.0],
+            [3.0, 0.0]
+        ));
         assert_eq!(
             dist_segment_segment([0.0, 1.0], [10.0, 1.0], [0.0, 4.0], [10.0, 4.0]),
             3.0
@@ -234,8 +257,15 @@ mod tests {
         assert_eq!(dist_to_boundary([5.0, 3.0], &SQUARE), 3.0);
         // A segment through the square with both ends outside.
         assert!(segment_crosses_boundary([-5.0, 5.0], [15.0, 5.0], &SQUARE));
-        assert!(!segment_crosses_boundary([-5.0, 15.0], [15.0, 15.0], &SQUARE));
-        assert_eq!(segment_dist_to_boundary([-5.0, 15.0], [15.0, 15.0], &SQUARE), 5.0);
+        assert!(!segment_crosses_boundary(
+            [-5.0, 15.0],
+            [15.0, 15.0],
+            &SQUARE
+        ));
+        assert_eq!(
+            segment_dist_to_boundary([-5.0, 15.0], [15.0, 15.0], &SQUARE),
+            5.0
+        );
         assert_eq!(twice_area(&SQUARE), 200.0);
     }
 
@@ -254,7 +284,13 @@ mod tests {
         );
         let spike = [[0.0, 0.0], [10.0, 0.0], [5.0, 0.0], [5.0, 5.0]];
         assert!(check_simple(&spike).is_err());
-        let concave = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [5.0, 3.0], [0.0, 10.0]];
+        let concave = [
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [10.0, 10.0],
+            [5.0, 3.0],
+            [0.0, 10.0],
+        ];
         assert_eq!(check_simple(&concave), Ok(()));
         // A segment between the arms of the concave polygon crosses its notch.
         assert!(segment_crosses_boundary([1.0, 8.0], [9.0, 8.0], &concave));

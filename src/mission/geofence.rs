@@ -73,7 +73,11 @@ impl RawFence {
             super::fence_geometry::check_simple(&p.vertices).map_err(|e| RawFenceError {
                 what: format!(
                     "geoFence.polygons[{i}] ({} polygon)",
-                    if p.inclusion { "inclusion" } else { "exclusion" }
+                    if p.inclusion {
+                        "inclusion"
+                    } else {
+                        "exclusion"
+                    }
                 ),
                 reason: e.to_string(),
             })?;
@@ -219,7 +223,8 @@ mod tests {
         )
         .unwrap();
         let cfg: FenceConfig =
-            toml::from_str("[[no_fly]]\ncircle = { center = [50.0, 40.0], radius = 12.0 }").unwrap();
+            toml::from_str("[[no_fly]]\ncircle = { center = [50.0, 40.0], radius = 12.0 }")
+                .unwrap();
         let fence = cfg.fence([100.0, 100.0], 100.0).unwrap();
         let raw = RawFence::from_fence(&fence, &anchor);
         assert_eq!(raw.polygons.len(), 1);

@@ -20,9 +20,9 @@
 //! `version` and `inclusion` on every polygon. Older QGroundControl wrote
 //! circles without a `version`; those are read too.
 
+use super::check_lat_lon;
 use super::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
 use super::plan_file::{round_deg, PlanFileError};
-use super::check_lat_lon;
 use serde_json::{json, Map, Value};
 
 /// Version of the `geoFence` object QGroundControl writes and reads.
@@ -88,7 +88,13 @@ pub fn fence_json(fence: &RawFence) -> Value {
 pub fn rally_json(points: &[RawRally]) -> Value {
     let pts: Vec<Value> = points
         .iter()
-        .map(|r| json!([num(round_deg(r.lat)), num(round_deg(r.lon)), num(mm(r.alt_rel))]))
+        .map(|r| {
+            json!([
+                num(round_deg(r.lat)),
+                num(round_deg(r.lon)),
+                num(mm(r.alt_rel))
+            ])
+        })
         .collect();
     json!({ "points": pts, "version": RALLY_VERSION })
 }
@@ -100,7 +106,11 @@ fn key_err(key: impl Into<String>, reason: impl Into<String>) -> PlanFileError {
     }
 }
 
-fn field<'a>(obj: &'a Map<String, Value>, key: &str, path: &str) -> Result<&'a Value, PlanFileError> {
+fn field<'a>(
+    obj: &'a Map<String, Value>,
+    key: &str,
+    path: &str,
+) -> Result<&'a Value, PlanFileError> {
     obj.get(key)
         .ok_or_else(|| key_err(format!("{path}.{key}"), "missing"))
 }
@@ -111,7 +121,8 @@ fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, PlanFil
 }
 
 fn array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, PlanFileError> {
-    v.as_array().ok_or_else(|| key_err(key, "expected an array"))
+    v.as_array()
+        .ok_or_else(|| key_err(key, "expected an array"))
 }
 
 fn number(v: &Value, key: &str) -> Result<f64, PlanFileError> {
@@ -124,16 +135,27 @@ fn version(obj: &Map<String, Value>, path: &str, want: u64) -> Result<(), PlanFi
     let key = format!("{path}.version");
     let v = number(field(obj, "version", path)?, &key)?;
     if v != want as f64 {
-        return Err(key_err(key, format!("version {v} is not supported (QGroundControl writes {want})")));
+        return Err(key_err(
+            key,
+            format!("version {v} is not supported (QGroundControl writes {want})"),
+        ));
     }
     Ok(())
 }
 
 /// `[lat, lon]` or `[lat, lon, alt]` (QGroundControl's loadGeoCoordinate):
 /// returns lat, lon and the altitude if present.
-fn coordinate(v: &Value, key: &str, need_alt: bool) -> Result<(f64, f64, Option<f64>), PlanFileError> {
+fn coordinate(
+    v: &Value,
+    key: &str,
+    need_alt: bool,
+) -> Result<(f64, f64, Option<f64>), PlanFileError> {
     let a = array(v, key)?;
-    let ok_len = if need_alt { a.len() == 3 } else { a.len() == 2 || a.len() == 3 };
+    let ok_len = if need_alt {
+        a.len() == 3
+    } else {
+        a.len() == 2 || a.len() == 3
+    };
     if !ok_len {
         return Err(key_err(
             key,
@@ -159,7 +181,9 @@ fn inclusion(obj: &Map<String, Value>, path: &str) -> Result<bool, PlanFileError
 
 /// Read the `geoFence` object of a .plan document (`None` when absent).
 pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
-    let Some(v) = v else { return Ok(RawFence::default()) };
+    let Some(v) = v else {
+        return Ok(RawFence::default());
+    };
     let obj = object(v, "geoFence")?;
     // QGroundControl ignores the fence of its version-1 files.
     match obj.get("version").and_then(Value::as_f64) {
@@ -182,7 +206,10 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
             .enumerate()
             .map(|(j, c)| coordinate(c, &format!("{vk}[{j}]"), false).map(|(a, b, _)| [a, b]))
             .collect::<Result<Vec<_>, _>>()?;
-        fence.polygons.push(RawPolygon { inclusion, vertices });
+        fence.polygons.push(RawPolygon {
+            inclusion,
+            vertices,
+        });
     }
     for (i, c) in array(field(obj, "circles", "geoFence")?, "geoFence.circles")?
         .iter()
@@ -196,10 +223,17 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
         let inclusion = inclusion(co, &path)?;
         let ck = format!("{path}.circle");
         let circle = object(field(co, "circle", &path)?, &ck)?;
-        let (lat, lon, _) = coordinate(field(circle, "center", &ck)?, &format!("{ck}.center"), false)?;
+        let (lat, lon, _) = coordinate(
+            field(circle, "center", &ck)?,
+            &format!("{ck}.center"),
+            false,
+        )?;
         let radius_m = number(field(circle, "radius", &ck)?, &format!("{ck}.radius"))?;
         if radius_m <= 0.0 {
-            return Err(key_err(format!("{ck}.radius"), format!("must be > 0, got {radius_m}")));
+            return Err(key_err(
+                format!("{ck}.radius"),
+                format!("must be > 0, got {radius_m}"),
+            ));
         }
         fence.circles.push(RawCircle {
             inclusion,
@@ -241,5 +275,8 @@ pub fn read_plan_fence(text: &str) -> Result<(RawFence, Vec<RawRally>), PlanFile
         reason: e.to_string(),
     })?;
     let top = object(&doc, "(top level)")?;
-    Ok((read_fence(top.get("geoFence"))?, read_rally(top.get("rallyPoints"))?))
+    Ok((
+        read_fence(top.get("geoFence"))?,
+        read_rally(top.get("rallyPoints"))?,
+    ))
 }

@@ -1,0 +1,128 @@
+//! `dhole terrain-server --plan PLAN.json --connect ADDR`: answer a
+//! vehicle's TERRAIN_REQUEST with TERRAIN_DATA from the terrain a plan was
+//! made over, as MAVProxy's terrain module does, until the link closes
+//! (or, with `--idle-exit`, until the vehicle has stopped asking).
+//! Also the terrain step of `dhole upload --serve-terrain`.
+
+use super::upload::{describe, driver_error, runtime, LinkArgs};
+use super::CliError;
+use anyhow::anyhow;
+use clap::Args as ClapArgs;
+use dhole::apterrain::MapHeights;
+use dhole::link::driver::Session;
+use dhole::link::terrain::{TerrainServer, DEFAULT_RATE_HZ};
+use dhole::link::terrain_driver::{serve_terrain, ServeUntil, TerrainEvent};
+use dhole::mission::pipeline::anchor_for;
+use dhole::terrain::Terrain;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Serve terrain heights to a vehicle that asks for them.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// plan.json whose terrain (and home) give the heights.
+    #[arg(long)]
+    pub plan: PathBuf,
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// Options of the terrain server.
+    #[command(flatten)]
+    pub terrain: TerrainArgs,
+    /// Stop after this many seconds without a request (default: serve
+    /// until the link closes).
+    #[arg(long)]
+    pub idle_exit: Option<f64>,
+}
+
+/// Terrain-server options shared with `dhole upload --serve-terrain`.
+#[derive(ClapArgs, Debug, Clone)]
+pub struct TerrainArgs {
+    /// Most TERRAIN_DATA messages per second.
+    #[arg(long, default_value_t = DEFAULT_RATE_HZ)]
+    pub terrain_rate: f64,
+}
+
+/// The heights of the terrain `plan` (a plan.json) was made over, AMSL.
+pub(super) fn heights_of(plan: &Path) -> Result<MapHeights<Terrain>, CliError> {
+    let record = super::check::read_plan_file(plan)?;
+    let home = record.home.ok_or_else(|| {
+        CliError::bad_input(anyhow!(
+            "{}: key `home`: missing; the terrain cannot be placed on the earth without it",
+            plan.display()
+        ))
+    })?;
+    let terrain = record.terrain();
+    let anchor = anchor_for(record.start, &terrain, home)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))?;
+    Ok(MapHeights {
+        surface: terrain,
+        anchor,
+    })
+}
+
+fn check_rate(rate: f64) -> Result<(), CliError> {
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(CliError::bad_input(anyhow!(
+            "--terrain-rate {rate}: expected a positive number of messages per second"
+        )));
+    }
+    Ok(())
+}
+
+/// Serve terrain on an open session until `until`; print each request
+/// and a summary.
+pub(super) async fn serve(
+    session: &mut Session,
+    heights: MapHeights<Terrain>,
+    args: &TerrainArgs,
+    until: ServeUntil,
+) -> Result<(), CliError> {
+    check_rate(args.terrain_rate)?;
+    let mut server = TerrainServer::new(heights, args.terrain_rate);
+    let started = std::time::Instant::now();
+    let stats = serve_terrain(session, &mut server, until, &mut |e| match e {
+        TerrainEvent::Request {
+            lat,
+            lon,
+            spacing,
+            subgrids,
+        } => println!(
+            "terrain request: block at ({:.7}, {:.7}), {spacing} m spacing, {subgrids} sub-grid(s)",
+            f64::from(*lat) * 1e-7,
+            f64::from(*lon) * 1e-7
+        ),
+    })
+    .await
+    .map_err(driver_error)?;
+    println!(
+        "terrain served: {} TERRAIN_DATA for {} request(s) in {:.1} s ({} sub-grid(s) outside the terrain)",
+        stats.sent,
+        stats.requests,
+        started.elapsed().as_secs_f64(),
+        stats.unavailable
+    );
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<ExitCode, CliError> {
+    let cfg = args.link.config()?;
+    check_rate(args.terrain.terrain_rate)?;
+    let idle = match args.idle_exit {
+        Some(s) if !(s.is_finite() && s > 0.0) => {
+            return Err(CliError::bad_input(anyhow!(
+                "--idle-exit {s}: expected a positive number of seconds"
+            )))
+        }
+        Some(s) => Some(Duration::from_secs_f64(s)),
+        None => None,
+    };
+    let heights = heights_of(&args.plan)?;
+    let rt = runtime()?;
+    rt.block_on(async {
+        let mut session = Session::open(&cfg).await.map_err(driver_error)?;
+        describe(&session.vehicle());
+        serve(&mut session, heights, &args.terrain, ServeUntil { idle }).await?;
+        Ok(ExitCode::SUCCESS)
+    })
+}

@@ -1,0 +1,244 @@
+//! Terrain for the vehicle, end to end: a 5 km terrain-frame mission is
+//! planned, uploaded to `dhole mock-autopilot --request-terrain 100` with
+//! `dhole upload --serve-terrain`, and the mock, asking for the blocks
+//! around every waypoint as ArduPilot does, has every one within 10 s.
+//! In-process, the heights it received match the plan's terrain at the
+//! grid points to a metre.
+
+use dhole::apterrain::{HeightSource, MapHeights};
+use dhole::link::address::Address;
+use dhole::link::driver::{GcsConfig, Session};
+use dhole::link::mock::{MockConfig, MockVehicle, Personality};
+use dhole::link::mock_runner::{serve, ServeOptions};
+use dhole::link::terrain::TerrainServer;
+use dhole::link::terrain_driver::{serve_terrain, ServeUntil};
+use dhole::mission::pipeline::anchor_for;
+use dhole::mission::read_raw_mission;
+use dhole::plan::PlanFile;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_dhole");
+
+/// A 5 km terrain-frame mission over scaled-up paper terrain, with a small
+/// planning budget (the terrain, not the path, is under test).
+const MISSION: &str = r#"
+name = "valley-5km"
+start = [200.0, 200.0, 40.0]
+goal = [3700.0, 3800.0, 80.0]
+[map]
+size_x = 4000.0
+size_y = 4000.0
+z_max = 800.0
+grid_step = 20.0
+[terrain]
+peak_height = [150.0, 300.0]
+peak_radius = [300.0, 500.0]
+hill_height = [50.0, 125.0]
+hill_sigma = [200.0, 400.0]
+peak_spacing = 900.0
+clear_radius = 700.0
+max_height = 300.0
+clear_height = 10.0
+[home]
+lat = -35.363262
+lon = 149.165237
+alt_amsl = 584.0
+[planner]
+population = 10
+iterations = 10
+h_safe = 30.0
+d_min = 200.0
+obstacle_band = 30.0
+[vehicle]
+cruise_speed = 10.0
+max_alt_above_home = 700.0
+alt_ref = "terrain"
+"#;
+
+fn plan(dir: &Path) {
+    std::fs::write(dir.join("m.toml"), MISSION).unwrap();
+    let out = Command::new(BIN)
+        .args(["plan", "m.toml", "--quiet", "--no-render", "--out", "out"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn run_limited(args: &[&str], dir: &Path, limit: Duration) -> Output {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("dhole {args:?} exceeded {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let mut mock = Command::new(BIN)
+        .args([
+            "mock-autopilot",
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--request-terrain",
+            "100",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let stdout = mock.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let first = rx
+        .recv_timeout(Duration::from_secs(10))
+        .expect("mock address");
+    let connect = first
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .replacen("udpin:", "udpout:", 1);
+    let out = run_limited(
+        &[
+            "upload",
+            "out/mission.plan",
+            "--connect",
+            &connect,
+            "--wait-ms",
+            "3000",
+            "--serve-terrain",
+            "--terrain-idle",
+            "3",
+        ],
+        d,
+        Duration::from_secs(60),
+    );
+    let shown = String::from_utf8_lossy(&out.stdout).to_string();
+    let complete = rx.recv_timeout(Duration::from_secs(5));
+    let _ = mock.kill();
+    let _ = mock.wait();
+    assert!(
+        out.status.success(),
+        "{shown}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(shown.contains("terrain request: block at ("), "{shown}");
+    assert!(shown.contains("terrain served: "), "{shown}");
+    let complete = complete.expect("the mock reported its terrain complete");
+    // "terrain complete: B blocks, S sub-grids, R requests, in T s"
+    let secs: f64 = complete
+        .rsplit("in ")
+        .next()
+        .and_then(|t| t.trim_end_matches(" s").parse().ok())
+        .unwrap_or_else(|| panic!("unexpected line {complete:?}"));
+    println!("{complete}");
+    assert!(secs < 10.0, "{complete}");
+    let blocks: usize = complete
+        .strip_prefix("terrain complete: ")
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!(blocks >= 9, "{complete}");
+}
+
+#[test]
+fn heights_received_match_the_plan_terrain_to_a_metre() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let record: PlanFile =
+        serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
+    let mission = read_raw_mission(&d.join("out/mission.plan")).unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        tokio::time::timeout(Duration::from_secs(60), async {
+            let server = serve(
+                &"udpin:127.0.0.1:0".parse::<Address>().unwrap(),
+                MockVehicle::new(MockConfig::new(Personality::ArduPilot)),
+                ServeOptions {
+                    terrain: Some(100),
+                    ..Default::default()
+                },
+            )
+            .await
+            .unwrap();
+            let addr = server
+                .address()
+                .to_string()
+                .replacen("udpin:", "udpout:", 1);
+            let mut session = Session::open(&GcsConfig::new(addr.parse().unwrap()))
+                .await
+                .unwrap();
+            session.upload(&mission, &mut |_| {}).await.unwrap();
+            let terrain = record.terrain();
+            let anchor = anchor_for(record.start, &terrain, record.home.unwrap()).unwrap();
+            let heights = MapHeights {
+                surface: terrain,
+                anchor,
+            };
+            let mut ts = TerrainServer::new(heights, 500.0);
+            let stats = serve_terrain(
+                &mut session,
+                &mut ts,
+                ServeUntil {
+                    idle: Some(Duration::from_secs(3)),
+                },
+                &mut |_| {},
+            )
+            .await
+            .unwrap();
+            let p = server.terrain_progress().expect("terrain mode");
+            assert_eq!(p.complete, p.blocks, "{p:?} {stats:?}");
+            let terrain = record.terrain();
+            let check = MapHeights {
+                surface: terrain,
+                anchor,
+            };
+            let got = server.terrain_received();
+            assert_eq!(got.len(), p.blocks * 28 * 32);
+            let worst = got
+                .iter()
+                .map(|(b, (x, y), h)| {
+                    let (lat, lon) = b.point(*x, *y);
+                    (f64::from(*h) - check.height_amsl(lat, lon).unwrap()).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!(worst <= 1.0, "heights off by {worst} m");
+        })
+        .await
+        .expect("time limit");
+    });
+}
