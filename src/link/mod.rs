@@ -14,6 +14,7 @@
 
 pub mod address;
 pub mod driver;
+pub mod fence_items;
 pub mod items;
 pub mod mock;
 pub mod mock_runner;
