@@ -243,7 +243,7 @@ mod tests {
             while let Some(d) = s.poll(t) {
                 // Lose every seventh sub-grid: the retry asks again.
                 lost += 1;
-                if lost % 7 != 0 {
+                if !lost.is_multiple_of(7) {
                     v.handle(&d, t);
                 }
             }

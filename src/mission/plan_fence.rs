@@ -187,8 +187,7 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
     let obj = object(v, "geoFence")?;
     // QGroundControl ignores the fence of its version-1 files.
     match obj.get("version").and_then(Value::as_f64) {
-        None => return Ok(RawFence::default()),
-        Some(n) if n == 1.0 => return Ok(RawFence::default()),
+        None | Some(1.0) => return Ok(RawFence::default()),
         _ => version(obj, "geoFence", FENCE_VERSION)?,
     }
     let mut fence = RawFence::default();
