@@ -1,5 +1,5 @@
 //! The fence and rally points in QGroundControl's .plan: a file written
-//! the way QGroundControl writes one (tests/good_inputs/qgc-fence-rally.plan:
+//! the way QGroundControl writes one (tests/qgc_files/fence-rally.plan:
 //! an inclusion polygon, an exclusion polygon, an exclusion circle, a
 //! breach return point and two rally points) is read, written again, and
 //! the `geoFence` and `rallyPoints` objects come back the same, key for
@@ -12,7 +12,7 @@ use std::path::Path;
 
 fn fixture() -> String {
     std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/good_inputs/qgc-fence-rally.plan"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/qgc_files/fence-rally.plan"),
     )
     .unwrap()
 }
