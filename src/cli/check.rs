@@ -163,6 +163,21 @@ fn fence_of(
     Ok((fence, rally))
 }
 
+/// The fence line of a report: zones, margin, rally points and the
+/// altitude ceiling (a parameter, FENCE_ALT_MAX on ArduPilot, that no
+/// mission file carries).
+pub(super) fn fence_line(f: &Fence, rally: usize) -> String {
+    let ceiling = f.alt_max_m.map_or(String::new(), |a| {
+        format!("; altitude ceiling {a} m above home (set FENCE_ALT_MAX = {a} on ArduPilot)")
+    });
+    format!(
+        "fence            {} inclusion and {} no-fly zone(s), margin {} m; {rally} rally point(s){ceiling}",
+        f.inclusion.len(),
+        f.exclusion.len(),
+        f.margin_m,
+    )
+}
+
 /// Whether two zone shapes are the same to 5 cm (a file's degrees give
 /// back the plan's metres to well under that).
 fn same_shape(a: &Shape, b: &Shape) -> bool {
@@ -260,14 +275,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     );
     let _ = print_track(&mut out, &raw, v.cruise_speed);
     if let Some(f) = &fence {
-        let _ = writeln!(
-            out,
-            "fence            {} inclusion and {} no-fly zone(s), margin {} m; {} rally point(s)",
-            f.inclusion.len(),
-            f.exclusion.len(),
-            f.margin_m,
-            rally.len()
-        );
+        let _ = writeln!(out, "{}", fence_line(f, rally.len()));
     }
     for v in &fenced {
         let _ = writeln!(out, "{v}");

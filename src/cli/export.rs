@@ -290,6 +290,10 @@ pub(super) struct PlanMission {
     planned: Planned,
     /// Fence and rally rules the mission breaks.
     fenced: Vec<dhole::mission::fence_check::FenceViolation>,
+    /// The fence it was held to.
+    fence: Option<dhole::mission::fence::Fence>,
+    /// Rally points.
+    rally: usize,
     /// mission.plan and mission.waypoints, for the caller to write.
     pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
@@ -343,6 +347,8 @@ pub(super) fn mission_for_plan(
     ));
     Ok(Some(PlanMission {
         fenced,
+        fence: record.fence.clone(),
+        rally: record.rally.len(),
         planned,
         files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
@@ -387,6 +393,9 @@ impl PlanMission {
             writeln!(out, "repair failed    {u}")?;
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
+        if let Some(f) = &self.fence {
+            writeln!(out, "{}", super::check::fence_line(f, self.rally))?;
+        }
         for v in &self.fenced {
             writeln!(out, "{v}")?;
         }
