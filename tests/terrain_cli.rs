@@ -93,11 +93,12 @@ fn run_limited(args: &[&str], dir: &Path, limit: Duration) -> Output {
     }
 }
 
-#[test]
-fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    plan(d);
+/// A mock in terrain mode: (child, its stdout lines, the GCS address).
+fn terrain_mock() -> (
+    std::process::Child,
+    std::sync::mpsc::Receiver<String>,
+    String,
+) {
     let mut mock = Command::new(BIN)
         .args([
             "mock-autopilot",
@@ -128,6 +129,15 @@ fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
         .strip_prefix("listening on ")
         .unwrap()
         .replacen("udpin:", "udpout:", 1);
+    (mock, rx, connect)
+}
+
+#[test]
+fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let (mut mock, rx, connect) = terrain_mock();
     let out = run_limited(
         &[
             "upload",
@@ -169,6 +179,71 @@ fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
         .and_then(|n| n.parse().ok())
         .unwrap();
     assert!(blocks >= 9, "{complete}");
+}
+
+#[test]
+fn terrain_server_serves_a_vehicle_that_holds_the_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let (mut mock, rx, connect) = terrain_mock();
+    let up = run_limited(
+        &[
+            "upload",
+            "out/mission.plan",
+            "--connect",
+            &connect,
+            "--wait-ms",
+            "3000",
+        ],
+        d,
+        Duration::from_secs(30),
+    );
+    assert!(
+        up.status.success(),
+        "{}",
+        String::from_utf8_lossy(&up.stderr)
+    );
+    let out = run_limited(
+        &[
+            "terrain-server",
+            "--plan",
+            "out/plan.json",
+            "--connect",
+            &connect,
+            "--wait-ms",
+            "3000",
+            "--idle-exit",
+            "3",
+        ],
+        d,
+        Duration::from_secs(60),
+    );
+    let complete = rx.recv_timeout(Duration::from_secs(5));
+    let _ = mock.kill();
+    let _ = mock.wait();
+    let shown = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{shown}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(shown.contains("terrain served: "), "{shown}");
+    let complete = complete.expect("the mock reported its terrain complete");
+    assert!(complete.starts_with("terrain complete: "), "{complete}");
+    // Bad input: no terrain to serve.
+    let bad = run_limited(
+        &[
+            "terrain-server",
+            "--plan",
+            "missing.json",
+            "--connect",
+            &connect,
+        ],
+        d,
+        Duration::from_secs(10),
+    );
+    assert_eq!(bad.status.code(), Some(2));
 }
 
 #[test]
