@@ -21,6 +21,7 @@ pub mod fence_check;
 pub mod fence_export;
 pub mod fence_geometry;
 pub mod fence_penalty;
+pub mod fence_upload;
 pub mod geodesy;
 pub mod geofence;
 pub mod geojson;
