@@ -8,6 +8,7 @@ mod plan;
 // Mission check and export (issue 4).
 mod check;
 mod export;
+mod lists;
 // MAVLink link commands
 mod clear;
 mod download;
