@@ -12,10 +12,15 @@
 //! MAV_FRAME_GLOBAL_RELATIVE_ALT. Neither list has a home slot, on any
 //! firmware.
 //!
-//! Firmware limits, refused here before anything is sent:
+//! Firmware limits, refused here before anything is sent, and storage
+//! quirks, met here so that what is sent is what the vehicle keeps:
 //! - ArduPilot (MissionItemProtocol_Fence): a polygon's vertex count must
 //!   fit param1 <= 255; rally altitudes are stored as int16 metres
-//!   (AP_Rally's RallyLocation), so they must lie in -32768..=32767 m;
+//!   (AP_Rally's RallyLocation), so they must lie in -32768..=32767 m and
+//!   are sent rounded to the metre; circle radii are stored as whole
+//!   metres (AC_PolyFence_loader), so an exclusion radius is sent rounded
+//!   up and an inclusion radius rounded down (the fence only grows
+//!   stricter);
 //! - PX4 (dataman): at most 64 fence items (DM_KEY_FENCE_POINTS_MAX) and
 //!   32 rally points (DM_KEY_SAFE_POINTS_MAX).
 
@@ -123,15 +128,20 @@ pub fn fence_items(fence: &RawFence, firmware: Firmware) -> Result<Vec<RawItem>,
         }
     }
     for c in &fence.circles {
-        let cmd = if c.inclusion {
-            CMD_CIRCLE_INCLUSION
+        let (cmd, whole) = if c.inclusion {
+            (CMD_CIRCLE_INCLUSION, c.radius_m.floor().max(1.0))
         } else {
-            CMD_CIRCLE_EXCLUSION
+            (CMD_CIRCLE_EXCLUSION, c.radius_m.ceil())
+        };
+        let radius = if firmware == Firmware::ArduPilot {
+            whole
+        } else {
+            c.radius_m
         };
         out.push(item(
             cmd,
             FRAME_GLOBAL,
-            c.radius_m as f32,
+            radius as f32,
             c.center[0],
             c.center[1],
             0.0,
@@ -167,13 +177,18 @@ pub fn rally_items(rally: &[RawRally], firmware: Firmware) -> Result<Vec<RawItem
                     alt: r.alt_rel,
                 });
             }
+            let alt = if firmware == Firmware::ArduPilot {
+                r.alt_rel.round()
+            } else {
+                r.alt_rel
+            };
             Ok(item(
                 CMD_RALLY_POINT,
                 FRAME_RELATIVE,
                 0.0,
                 r.lat,
                 r.lon,
-                r.alt_rel as f32,
+                alt as f32,
             ))
         })
         .collect()
@@ -296,6 +311,33 @@ mod tests {
         let r = rally_items(&rally, Firmware::Px4).unwrap();
         assert_eq!((r[0].command, r[0].frame, r[0].alt), (5100, 3, 40.0));
         assert_eq!(rally_from_items(&r), rally);
+        // ArduPilot keeps whole metres: altitudes rounded, radii made stricter.
+        let odd = RawFence {
+            circles: vec![
+                RawCircle {
+                    inclusion: false,
+                    center: [0.0, 0.0],
+                    radius_m: 12.2,
+                },
+                RawCircle {
+                    inclusion: true,
+                    center: [0.0, 0.0],
+                    radius_m: 99.7,
+                },
+            ],
+            ..Default::default()
+        };
+        let items = fence_items(&odd, Firmware::ArduPilot).unwrap();
+        assert_eq!((items[0].params[0], items[1].params[0]), (13.0, 99.0));
+        let r = rally_items(
+            &[RawRally {
+                alt_rel: 69.6,
+                ..rally[0]
+            }],
+            Firmware::ArduPilot,
+        )
+        .unwrap();
+        assert_eq!(r[0].alt, 70.0);
     }
 
     #[test]
