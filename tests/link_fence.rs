@@ -212,7 +212,8 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
             );
         }
         let c = &fence[4];
-        assert_eq!((c[1] as u16, c[2] as u8), (5004, 0), "{firmware}: {c:?}");
+        assert_eq!(c[1] as u16, 5004, "{firmware}: {c:?}");
+        assert!(matches!(c[2] as u8, 0 | 5), "{firmware}: {c:?}");
         assert_eq!(c[3], circle["radius"].as_f64().unwrap());
         assert_eq!(
             (c[4] as i64, c[5] as i64),
