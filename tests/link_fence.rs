@@ -28,7 +28,7 @@ impl Drop for Mock {
 
 fn mock(args: &[&str]) -> Mock {
     let mut child = Command::new(BIN)
-        .arg("mock-autopilot")
+        .args(["mock-autopilot", "--listen", "udpin:127.0.0.1:0"])
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -107,6 +107,13 @@ fn pymavlink() -> bool {
 
 fn e7(v: &Value) -> i64 {
     (v.as_f64().unwrap() * 1e7).round() as i64
+}
+
+/// A MISSION_ITEM_INT x or y against the file's degrees: equal, or one
+/// 1e-7 degree less (PX4 keeps doubles and truncates on the way back).
+fn near(wire: f64, deg: &Value) -> bool {
+    let d = e7(deg) - wire as i64;
+    d == 0 || d.abs() == 1
 }
 
 /// The lists pymavlink reads from the vehicle, by mission_type.
@@ -200,25 +207,19 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
         assert_eq!(fence.len(), 5, "{firmware}: {fence:?}");
         for (k, v) in polygon.as_array().unwrap().iter().enumerate() {
             let it = &fence[k];
-            assert_eq!(
-                (it[1] as u16, it[2] as u8, it[3]),
-                (5001, 0, 4.0),
-                "{firmware}: {it:?}"
-            );
-            assert_eq!(
-                (it[4] as i64, it[5] as i64),
-                (e7(&v[0]), e7(&v[1])),
-                "{firmware}: vertex {k}"
+            assert_eq!((it[1] as u16, it[3]), (5001, 4.0), "{firmware}: {it:?}");
+            // MAV_FRAME_GLOBAL, or PX4's _INT synonym on the way back.
+            assert!(matches!(it[2] as u8, 0 | 5), "{firmware}: {it:?}");
+            assert!(
+                near(it[4], &v[0]) && near(it[5], &v[1]),
+                "{firmware}: vertex {k} {it:?} {v}"
             );
         }
         let c = &fence[4];
         assert_eq!(c[1] as u16, 5004, "{firmware}: {c:?}");
         assert!(matches!(c[2] as u8, 0 | 5), "{firmware}: {c:?}");
         assert_eq!(c[3], circle["radius"].as_f64().unwrap());
-        assert_eq!(
-            (c[4] as i64, c[5] as i64),
-            (e7(&circle["center"][0]), e7(&circle["center"][1]))
-        );
+        assert!(near(c[4], &circle["center"][0]) && near(c[5], &circle["center"][1]));
         let r = &lists[2];
         assert_eq!(r.len(), rally.len(), "{firmware}: {r:?}");
         for (k, p) in rally.iter().enumerate() {
@@ -229,14 +230,17 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
                 "{firmware}: rally frame {}",
                 it[2]
             );
-            assert_eq!(
-                (it[4] as i64, it[5] as i64),
-                (e7(&p[0]), e7(&p[1])),
+            assert!(
+                near(it[4], &p[0]) && near(it[5], &p[1]),
                 "{firmware}: rally {k}"
             );
+            // ArduPilot keeps whole metres (dhole sends them rounded).
+            let tolerance = if firmware == "ardupilot" { 0.5 } else { 0.01 };
             assert!(
-                (it[6] - p[2].as_f64().unwrap()).abs() < 0.01,
-                "{firmware}: rally {k} altitude"
+                (it[6] - p[2].as_f64().unwrap()).abs() <= tolerance,
+                "{firmware}: rally {k} altitude {} for {}",
+                it[6],
+                p[2]
             );
         }
         assert!(!lists[0].is_empty(), "{firmware}: the mission is there too");

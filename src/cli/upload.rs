@@ -3,15 +3,18 @@
 //! it back and compare. Also holds the link options that `download` and
 //! `clear` share.
 
+use super::lists::{check_lists, read_lists, ListKind};
 use super::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session, VehicleInfo};
+use dhole::link::fence_items::{fence_items, rally_items};
 use dhole::link::signing::SigningKey;
 use dhole::link::upload::{Event, ProtocolError, Timing};
 use dhole::link::verify::compare;
 use dhole::mission::raw::Firmware;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mavlink::dialects::ardupilotmega::MavMissionType;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -151,6 +154,12 @@ pub struct Args {
     pub terrain_idle: f64,
     #[command(flatten)]
     pub terrain: super::terrain_server::TerrainArgs,
+    /// Which lists to send, comma-separated (default: every list the file
+    /// carries: mission, fence and rally for .plan and plan.json, the
+    /// mission for .waypoints). An empty fence or rally list is sent too,
+    /// and clears the vehicle's.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Option<Vec<ListKind>>,
 }
 
 /// A tokio runtime for one command.
@@ -265,7 +274,16 @@ fn terrain_plan(args: &Args) -> PathBuf {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let cfg = args.link.config()?;
-    let mission = dhole::mission::read_raw_mission(&args.file).map_err(CliError::bad_input)?;
+    let lists = read_lists(&args.file)?;
+    let send = lists.selected(&args.only);
+    if !lists.has_geo && send.iter().any(|k| *k != ListKind::Mission) {
+        return Err(CliError::bad_input(anyhow::anyhow!(
+            "{}: a .waypoints file carries no fence or rally points (use a .plan or plan.json)",
+            args.file.display()
+        )));
+    }
+    check_lists(&args.file, &lists, &send)?;
+    let mission = lists.mission.clone();
     // Everything the terrain step needs is checked before anything is sent.
     let heights = if args.serve_terrain {
         if !(args.terrain_idle.is_finite() && args.terrain_idle > 0.0) {
@@ -281,7 +299,41 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let rt = runtime()?;
     rt.block_on(async {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
-        let code = upload_and_verify(&args, &mission, &mut session).await?;
+        // The fence and rally lists for this vehicle's firmware, refused
+        // before anything is sent if the firmware cannot take them.
+        let firmware = session.vehicle().firmware;
+        let bad = |e: &dyn std::fmt::Display| {
+            CliError::bad_input(anyhow::anyhow!(
+                "{}: {e}; nothing was uploaded",
+                args.file.display()
+            ))
+        };
+        let mut others = Vec::new();
+        if send.contains(&ListKind::Fence) {
+            let items = fence_items(&lists.fence, firmware).map_err(|e| bad(&e))?;
+            others.push((
+                ListKind::Fence,
+                MavMissionType::MAV_MISSION_TYPE_FENCE,
+                items,
+            ));
+        }
+        if send.contains(&ListKind::Rally) {
+            let items = rally_items(&lists.rally, firmware).map_err(|e| bad(&e))?;
+            others.push((
+                ListKind::Rally,
+                MavMissionType::MAV_MISSION_TYPE_RALLY,
+                items,
+            ));
+        }
+        let mut code = ExitCode::SUCCESS;
+        if send.contains(&ListKind::Mission) {
+            code = upload_and_verify(&args, &mission, &mut session).await?;
+        } else {
+            describe(&session.vehicle());
+        }
+        for (kind, t, items) in others {
+            upload_list(&args, kind, t, &items, &mut session).await?;
+        }
         if let Some(heights) = heights {
             let until = dhole::link::terrain_driver::ServeUntil {
                 idle: Some(Duration::from_secs_f64(args.terrain_idle)),
@@ -290,6 +342,71 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
         Ok(code)
     })
+}
+
+/// Upload one fence or rally list and, with `--verify`, read it back and
+/// compare (exit 1 on a difference).
+async fn upload_list(
+    args: &Args,
+    kind: ListKind,
+    mission_type: MavMissionType,
+    items: &[dhole::mission::raw::RawItem],
+    session: &mut Session,
+) -> Result<(), CliError> {
+    let name = kind.name();
+    let system = session.vehicle().system;
+    let progress = Progress::new(name);
+    let result = session
+        .upload_list(items, mission_type, &mut |e| progress.event(e))
+        .await;
+    progress.finish();
+    let confirmed = match result {
+        Ok(_) => {
+            println!("{name}: uploaded {} items to system {system}", items.len());
+            true
+        }
+        Err(DriverError::Protocol(e @ ProtocolError::Unconfirmed { .. })) => {
+            eprintln!("warning: {name}: {e}; downloading the list to check");
+            false
+        }
+        Err(e) => return Err(driver_error(e)),
+    };
+    if !args.verify && confirmed {
+        return Ok(());
+    }
+    let progress = Progress::new(&format!("verify {name}"));
+    let back = session
+        .download_list(mission_type, &mut |e| progress.event(e))
+        .await;
+    progress.finish();
+    let back = back.map_err(driver_error)?;
+    let as_list = |items: Vec<dhole::mission::raw::RawItem>| dhole::mission::raw::RawMission {
+        firmware: Firmware::Generic,
+        home: None,
+        items,
+    };
+    let diffs = compare(&as_list(items.to_vec()), &as_list(back));
+    if !diffs.is_empty() {
+        for d in &diffs {
+            eprintln!("mismatch: {name}: {d}");
+        }
+        return Err(CliError::failed(anyhow::anyhow!(
+            "verify failed: {} difference(s) between the {name} of {} and the vehicle's",
+            diffs.len(),
+            args.file.display()
+        )));
+    }
+    if !confirmed {
+        println!(
+            "{name}: uploaded {} items to system {system} (confirmed by download)",
+            items.len()
+        );
+    }
+    println!(
+        "verified {name}: the vehicle holds the {} items sent",
+        items.len()
+    );
+    Ok(())
 }
 
 async fn upload_and_verify(

@@ -13,9 +13,10 @@ use super::upload::{
     Uploaded,
 };
 use super::MavMessage;
-use crate::mission::raw::{Firmware, RawMission};
+use crate::mission::raw::{Firmware, RawItem, RawMission};
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavMissionResult, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+    MavAutopilot, MavMissionResult, MavMissionType, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+    MISSION_ITEM_INT_DATA,
 };
 use mavlink::{AsyncMavConnection, MavHeader};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
@@ -509,10 +510,70 @@ impl Session {
             self.vehicle.firmware,
             (ep.target_system, ep.target_component),
         )?;
+        self.upload_wire(items, MavMissionType::MAV_MISSION_TYPE_MISSION, on_event)
+            .await
+    }
+
+    /// Upload a fence or rally list (raw items as
+    /// [`super::fence_items`] makes them) to the list of `mission_type`.
+    /// These lists have no home slot on any firmware.
+    pub async fn upload_list(
+        &mut self,
+        items: &[RawItem],
+        mission_type: MavMissionType,
+        on_event: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<Uploaded, DriverError> {
+        let ep = self.endpoints();
+        let list = RawMission {
+            firmware: Firmware::Generic,
+            home: None,
+            items: items.to_vec(),
+        };
+        let mut wire = to_wire(
+            &list,
+            Firmware::Generic,
+            (ep.target_system, ep.target_component),
+        )?;
+        for w in &mut wire {
+            w.mission_type = mission_type;
+        }
+        self.upload_wire(wire, mission_type, on_event).await
+    }
+
+    /// Download the fence or rally list of `mission_type` as raw items.
+    pub async fn download_list(
+        &mut self,
+        mission_type: MavMissionType,
+        on_event: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<Vec<RawItem>, DriverError> {
+        let mut d = Download::new(self.endpoints(), self.cfg.timing).of_type(mission_type);
+        let Downloaded { items, .. } = self.run(&mut d, on_event).await?;
+        Ok(from_wire(&items, Firmware::Generic).items)
+    }
+
+    /// Clear the list of `mission_type` (mission, fence or rally points).
+    pub async fn clear_list(
+        &mut self,
+        mission_type: MavMissionType,
+        on_event: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<(), DriverError> {
+        let mut c = Clear::new(self.endpoints(), self.cfg.timing).of_type(mission_type);
+        self.run(&mut c, on_event).await
+    }
+
+    /// Upload numbered wire items to the list of `mission_type`, starting
+    /// again (with a back-off) while the vehicle answers DENIED.
+    async fn upload_wire(
+        &mut self,
+        items: Vec<MISSION_ITEM_INT_DATA>,
+        mission_type: MavMissionType,
+        on_event: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<Uploaded, DriverError> {
+        let ep = self.endpoints();
         let retries = self.cfg.busy_retries;
         let mut wait = DENIED_BACKOFF;
         for attempt in 1..=retries.saturating_add(1) {
-            let mut up = Upload::new(ep, items.clone(), self.cfg.timing);
+            let mut up = Upload::new(ep, items.clone(), self.cfg.timing).of_type(mission_type);
             match self.run(&mut up, on_event).await {
                 Err(DriverError::Protocol(ProtocolError::Rejected {
                     result: MavMissionResult::MAV_MISSION_DENIED,

@@ -156,6 +156,8 @@ pub struct Outgoing {
 
 #[derive(Debug, Clone)]
 struct Receiving {
+    /// The list being uploaded (mission, fence or rally points).
+    mission_type: MavMissionType,
     peer: PeerId,
     gcs: (u8, u8),
     count: u16,
@@ -193,6 +195,12 @@ pub struct MockVehicle {
     cfg: MockConfig,
     rng: Pcg64,
     store: Vec<MISSION_ITEM_INT_DATA>,
+    /// The fence list (mission_type 1): no home slot.
+    fence: Vec<MISSION_ITEM_INT_DATA>,
+    /// The rally list (mission_type 2): no home slot.
+    rally: Vec<MISSION_ITEM_INT_DATA>,
+    /// The list the message being answered is about: every ACK names it.
+    answering: MavMissionType,
     opaque_id: u32,
     receiving: Option<Receiving>,
     finished: Option<Finished>,
@@ -202,6 +210,13 @@ pub struct MockVehicle {
 }
 
 const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
+const FENCE: MavMissionType = MavMissionType::MAV_MISSION_TYPE_FENCE;
+const RALLY: MavMissionType = MavMissionType::MAV_MISSION_TYPE_RALLY;
+
+/// The lists a vehicle keeps: mission, fence and rally points.
+fn listed(t: MavMissionType) -> bool {
+    matches!(t, MISSION | FENCE | RALLY)
+}
 
 fn opaque_id_of(items: &[MISSION_ITEM_INT_DATA]) -> u32 {
     if items.is_empty() {
@@ -247,6 +262,9 @@ impl MockVehicle {
             cfg,
             rng,
             store,
+            fence: Vec::new(),
+            rally: Vec::new(),
+            answering: MISSION,
             opaque_id: 0,
             receiving: None,
             finished: None,
@@ -269,6 +287,24 @@ impl MockVehicle {
     /// The mission as stored now (home split off on ArduPilot).
     pub fn mission(&self) -> RawMission {
         from_wire(&self.store, self.cfg.personality.firmware())
+    }
+
+    /// The stored fence items (mission_type 1), as raw items.
+    pub fn fence_list(&self) -> Vec<crate::mission::raw::RawItem> {
+        from_wire(&self.fence, crate::mission::raw::Firmware::Generic).items
+    }
+
+    /// The stored rally items (mission_type 2), as raw items.
+    pub fn rally_list(&self) -> Vec<crate::mission::raw::RawItem> {
+        from_wire(&self.rally, crate::mission::raw::Firmware::Generic).items
+    }
+
+    fn list(&self, t: MavMissionType) -> &Vec<MISSION_ITEM_INT_DATA> {
+        match t {
+            FENCE => &self.fence,
+            RALLY => &self.rally,
+            _ => &self.store,
+        }
     }
 
     /// The stored wire items, home included on ArduPilot.
@@ -330,7 +366,7 @@ impl MockVehicle {
             target_system: gcs.0,
             target_component: gcs.1,
             mavtype: result,
-            mission_type: MISSION,
+            mission_type: self.answering,
             opaque_id,
         });
         self.send(out, Dest::Peer(peer), msg);
@@ -342,19 +378,19 @@ impl MockVehicle {
             return;
         };
         r.last_request = now;
-        let (peer, gcs, seq) = (r.peer, r.gcs, r.items.len() as u16);
+        let (peer, gcs, seq, t) = (r.peer, r.gcs, r.items.len() as u16, r.mission_type);
         let msg = match self.cfg.personality {
             Personality::ArduPilot => MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
                 seq,
                 target_system: gcs.0,
                 target_component: gcs.1,
-                mission_type: MISSION,
+                mission_type: t,
             }),
             Personality::Px4 => MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
                 seq,
                 target_system: gcs.0,
                 target_component: gcs.1,
-                mission_type: MISSION,
+                mission_type: t,
             }),
         };
         self.send(out, Dest::Peer(peer), msg);
@@ -418,6 +454,7 @@ impl MockVehicle {
         if let Some(r) = &self.receiving {
             if now.saturating_sub(r.last_heard) >= p.cancel_after() {
                 let (peer, gcs) = (r.peer, r.gcs);
+                self.answering = r.mission_type;
                 self.receiving = None;
                 self.stats.uploads_failed += 1;
                 self.ack(
@@ -457,6 +494,15 @@ impl MockVehicle {
             self.stats.dropped += 1;
             return out;
         }
+        self.answering = match msg {
+            MavMessage::MISSION_COUNT(m) => m.mission_type,
+            MavMessage::MISSION_ITEM_INT(m) => m.mission_type,
+            MavMessage::MISSION_REQUEST_LIST(m) => m.mission_type,
+            MavMessage::MISSION_REQUEST_INT(m) => m.mission_type,
+            MavMessage::MISSION_REQUEST(m) => m.mission_type,
+            MavMessage::MISSION_CLEAR_ALL(m) => m.mission_type,
+            _ => MISSION,
+        };
         match msg {
             MavMessage::MISSION_COUNT(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
@@ -471,13 +517,17 @@ impl MockVehicle {
             MavMessage::MISSION_REQUEST_LIST(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
             {
-                if m.mission_type == MISSION {
+                if listed(m.mission_type) {
                     let msg = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                        count: self.store.len() as u16,
+                        count: self.list(m.mission_type).len() as u16,
                         target_system: from.0,
                         target_component: from.1,
-                        mission_type: MISSION,
-                        opaque_id: self.opaque_id,
+                        mission_type: m.mission_type,
+                        opaque_id: if m.mission_type == MISSION {
+                            self.opaque_id
+                        } else {
+                            0
+                        },
                     });
                     self.send(&mut out, Dest::Peer(peer), msg);
                 } else {
@@ -492,18 +542,17 @@ impl MockVehicle {
             MavMessage::MISSION_REQUEST_INT(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
             {
-                self.on_download_request(&mut out, peer, from, m.seq)
+                self.on_download_request(&mut out, peer, from, m.seq, m.mission_type)
             }
             MavMessage::MISSION_REQUEST(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
             {
-                self.on_download_request(&mut out, peer, from, m.seq)
+                self.on_download_request(&mut out, peer, from, m.seq, m.mission_type)
             }
             MavMessage::MISSION_CLEAR_ALL(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
             {
-                if m.mission_type == MISSION
-                    || m.mission_type == MavMissionType::MAV_MISSION_TYPE_ALL
+                if listed(m.mission_type) || m.mission_type == MavMissionType::MAV_MISSION_TYPE_ALL
                 {
                     if self
                         .receiving
@@ -513,7 +562,17 @@ impl MockVehicle {
                         self.ack(&mut out, peer, from, MavMissionResult::MAV_MISSION_DENIED);
                     } else {
                         self.receiving = None;
-                        self.clear_store();
+                        match m.mission_type {
+                            FENCE => self.fence.clear(),
+                            RALLY => self.rally.clear(),
+                            MISSION => self.clear_store(),
+                            _ => {
+                                self.fence.clear();
+                                self.rally.clear();
+                                self.clear_store();
+                            }
+                        }
+                        self.changed = true;
                         self.ack(&mut out, peer, from, MavMissionResult::MAV_MISSION_ACCEPTED);
                     }
                 } else {
@@ -547,8 +606,18 @@ impl MockVehicle {
         from: (u8, u8),
         m: &MISSION_COUNT_DATA,
     ) {
-        if m.mission_type != MISSION {
+        if !listed(m.mission_type) {
             self.ack(out, peer, from, MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            return;
+        }
+        // PX4's dataman holds at most 64 fence items and 32 rally points.
+        let room = match (self.cfg.personality, m.mission_type) {
+            (Personality::Px4, FENCE) => 64,
+            (Personality::Px4, RALLY) => 32,
+            _ => u16::MAX,
+        };
+        if m.count > room {
+            self.ack(out, peer, from, MavMissionResult::MAV_MISSION_NO_SPACE);
             return;
         }
         if let Some(r) = &self.receiving {
@@ -566,16 +635,23 @@ impl MockVehicle {
         self.finished = None;
         if m.count == 0 {
             self.receiving = None;
-            self.clear_store();
+            match m.mission_type {
+                FENCE => self.fence.clear(),
+                RALLY => self.rally.clear(),
+                _ => self.clear_store(),
+            }
+            self.changed = true;
             self.ack(out, peer, from, MavMissionResult::MAV_MISSION_ACCEPTED);
             return;
         }
-        if self.cfg.personality == Personality::ArduPilot {
-            // ArduPilot truncates at once: the upload is not atomic.
+        if self.cfg.personality == Personality::ArduPilot && m.mission_type == MISSION {
+            // ArduPilot truncates at once: the upload is not atomic. (Its
+            // fence and rally lists are replaced when complete.)
             self.store.truncate(usize::from(m.count));
             self.changed = true;
         }
         self.receiving = Some(Receiving {
+            mission_type: m.mission_type,
             peer,
             gcs: from,
             count: m.count,
@@ -584,6 +660,48 @@ impl MockVehicle {
             last_request: now,
         });
         self.request(out, now);
+    }
+
+    /// Fence and rally items, as ArduPilot's MissionItemProtocol_Fence /
+    /// _Rally and PX4's mission manager take them: fence commands
+    /// 5000-5004 and rally 5100 only, in a global frame; ArduPilot
+    /// refuses a polygon of more than 255 vertices and a rally altitude
+    /// beyond int16 metres.
+    fn check_list_item(&self, t: MavMissionType, it: &MISSION_ITEM_INT_DATA) -> MavMissionResult {
+        use MavMissionResult::*;
+        let cmd = it.command as u16;
+        let wanted = if t == FENCE {
+            (5000..=5004).contains(&cmd)
+        } else {
+            cmd == 5100
+        };
+        if !wanted {
+            return MAV_MISSION_UNSUPPORTED;
+        }
+        if !matches!(it.frame as u8, 0 | 3 | 5 | 6 | 10 | 11) {
+            return MAV_MISSION_UNSUPPORTED_FRAME;
+        }
+        if it.x.unsigned_abs() > 900_000_000 {
+            return MAV_MISSION_INVALID_PARAM5_X;
+        }
+        if it.y.unsigned_abs() > 1_800_000_000 {
+            return MAV_MISSION_INVALID_PARAM6_Y;
+        }
+        if !it.z.is_finite() {
+            return MAV_MISSION_INVALID_PARAM7;
+        }
+        if self.cfg.personality == Personality::ArduPilot {
+            if matches!(cmd, 5001 | 5002) && !(3.0..=255.0).contains(&it.param1) {
+                return MAV_MISSION_INVALID_PARAM1;
+            }
+            if cmd == 5100 && it.z.abs() > f32::from(i16::MAX) {
+                return MAV_MISSION_INVALID_PARAM7;
+            }
+        }
+        if matches!(cmd, 5003 | 5004) && !(it.param1 > 0.0) {
+            return MAV_MISSION_INVALID_PARAM1;
+        }
+        MAV_MISSION_ACCEPTED
     }
 
     fn check_item(&self, it: &MISSION_ITEM_INT_DATA) -> MavMissionResult {
@@ -646,7 +764,15 @@ impl MockVehicle {
         from: (u8, u8),
         m: &MISSION_ITEM_INT_DATA,
     ) {
-        if m.mission_type != MISSION {
+        if !listed(m.mission_type) {
+            return;
+        }
+        if self
+            .receiving
+            .as_ref()
+            .is_some_and(|r| r.mission_type != m.mission_type)
+        {
+            // An item of another list mid-transfer: not this upload's.
             return;
         }
         let ours = self
@@ -696,7 +822,8 @@ impl MockVehicle {
         }
         let verdict = match self.cfg.reject {
             Some((seq, result)) if seq == m.seq => result,
-            _ => self.check_item(m),
+            _ if m.mission_type == MISSION => self.check_item(m),
+            _ => self.check_list_item(m.mission_type, m),
         };
         if verdict != MavMissionResult::MAV_MISSION_ACCEPTED {
             self.receiving = None;
@@ -706,9 +833,23 @@ impl MockVehicle {
         }
         let mut item = m.clone();
         item.current = 0;
-        if self.cfg.personality == Personality::ArduPilot && has_position(item.command as u16) {
+        let t = m.mission_type;
+        if self.cfg.personality == Personality::ArduPilot
+            && t == MISSION
+            && has_position(item.command as u16)
+        {
             // ArduPilot keeps altitudes as whole centimetres.
             item.z = (f64::from(item.z) * 100.0).round() as f32 / 100.0;
+        }
+        if self.cfg.personality == Personality::ArduPilot && t != MISSION {
+            // ArduPilot keeps rally altitudes as int16 metres and circle
+            // radii as whole metres.
+            if t == RALLY {
+                item.z = item.z.trunc();
+            }
+            if matches!(item.command as u16, 5003 | 5004) {
+                item.param1 = item.param1.trunc();
+            }
         }
         if let Some((k, v)) = self.cfg.alter_param {
             if item.command == MavCmd::MAV_CMD_NAV_WAYPOINT {
@@ -724,7 +865,7 @@ impl MockVehicle {
             return;
         };
         r.items.push(item.clone());
-        if self.cfg.personality == Personality::ArduPilot {
+        if self.cfg.personality == Personality::ArduPilot && t == MISSION {
             // Each item overwrites the store in place as it arrives.
             let i = usize::from(item.seq);
             if i < self.store.len() {
@@ -741,10 +882,16 @@ impl MockVehicle {
         if !complete {
             self.request(out, now);
         } else if let Some(r) = self.receiving.take() {
-            if self.cfg.personality == Personality::Px4 {
-                self.store = r.items;
+            match t {
+                FENCE => self.fence = r.items.clone(),
+                RALLY => self.rally = r.items.clone(),
+                _ => {
+                    if self.cfg.personality == Personality::Px4 {
+                        self.store = r.items.clone();
+                    }
+                    self.opaque_id = opaque_id_of(&self.store);
+                }
             }
-            self.opaque_id = opaque_id_of(&self.store);
             self.changed = true;
             self.stats.uploads_accepted += 1;
             self.finished = Some(Finished {
@@ -767,8 +914,13 @@ impl MockVehicle {
         peer: PeerId,
         from: (u8, u8),
         seq: u16,
+        t: MavMissionType,
     ) {
-        let Some(stored) = self.store.get(usize::from(seq)) else {
+        if !listed(t) {
+            self.ack(out, peer, from, MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            return;
+        }
+        let Some(stored) = self.list(t).get(usize::from(seq)) else {
             self.ack(
                 out,
                 peer,
@@ -781,9 +933,10 @@ impl MockVehicle {
         it.target_system = from.0;
         it.target_component = from.1;
         it.seq = seq;
-        it.mission_type = MISSION;
+        it.mission_type = t;
         let plain = normalise_frame(it.frame as u8);
-        let positional = has_position(it.command as u16);
+        // Fence and rally items all have a position.
+        let positional = t != MISSION || has_position(it.command as u16);
         let frame = match self.cfg.personality {
             Personality::ArduPilot => plain,
             Personality::Px4 if !positional => 2,
@@ -1138,5 +1291,139 @@ mod tests {
             assert!(compare(&m, &sim.vehicle.mission()).is_empty());
             assert!(sim.vehicle.stats().dropped > 0 && sim.vehicle.stats().duplicated > 0);
         }
+    }
+
+    /// Wire items of a fence or rally list (no home slot), typed.
+    fn list_wire(
+        items: &[crate::mission::raw::RawItem],
+        t: MavMissionType,
+    ) -> Vec<MISSION_ITEM_INT_DATA> {
+        let list = RawMission {
+            firmware: crate::mission::raw::Firmware::Generic,
+            home: None,
+            items: items.to_vec(),
+        };
+        let mut w = to_wire(&list, crate::mission::raw::Firmware::Generic, (1, 1)).unwrap();
+        for i in &mut w {
+            i.mission_type = t;
+        }
+        w
+    }
+
+    #[test]
+    fn three_lists_are_kept_apart_through_a_lossy_link() {
+        use crate::link::fence_items::{fence_items, rally_items};
+        use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
+        let fence = RawFence {
+            polygons: vec![RawPolygon {
+                inclusion: true,
+                vertices: vec![
+                    [-35.0, 149.0],
+                    [-35.0, 149.01],
+                    [-34.99, 149.01],
+                    [-34.99, 149.0],
+                ],
+            }],
+            circles: vec![RawCircle {
+                inclusion: false,
+                center: [-34.995, 149.005],
+                radius_m: 30.0,
+            }],
+            breach_return: None,
+        };
+        let rally = [RawRally {
+            lat: -34.996,
+            lon: 149.002,
+            alt_rel: 40.0,
+        }];
+        for p in [Personality::ArduPilot, Personality::Px4] {
+            let fw = p.firmware();
+            let f_items = fence_items(&fence, fw).unwrap();
+            let r_items = rally_items(&rally, fw).unwrap();
+            let (m, w) = wire(p, 6);
+            let mut cfg = MockConfig::new(p);
+            cfg.faults = Faults {
+                loss: 0.2,
+                duplicate: 0.2,
+                delay: Duration::ZERO,
+            };
+            cfg.seed = 9;
+            let mut sim = Sim::new(MockVehicle::new(cfg));
+            for (t, wire) in [
+                (MISSION, w),
+                (FENCE, list_wire(&f_items, FENCE)),
+                (RALLY, list_wire(&r_items, RALLY)),
+            ] {
+                let mut up = Upload::new(EP, wire, T).of_type(t);
+                match sim.run(0, EP, &mut up, BUDGET).result {
+                    Ok(_) | Err(SimError::Protocol(ProtocolError::Unconfirmed { .. })) => {}
+                    Err(e) => panic!("{p:?} {t:?}: {e:?}"),
+                }
+            }
+            assert!(compare(&m, &sim.vehicle.mission()).is_empty(), "{p:?}");
+            assert_eq!(sim.vehicle.fence_list(), f_items, "{p:?}");
+            assert_eq!(sim.vehicle.rally_list(), r_items, "{p:?}");
+            for (t, want) in [(FENCE, &f_items), (RALLY, &r_items)] {
+                let mut d = Download::new(EP, T).of_type(t);
+                let got = sim.run(0, EP, &mut d, BUDGET).result.expect("download");
+                assert!(got.items.iter().all(|i| i.mission_type == t));
+                let as_list = |items: Vec<crate::mission::raw::RawItem>| RawMission {
+                    firmware: crate::mission::raw::Firmware::Generic,
+                    home: None,
+                    items,
+                };
+                let back = from_wire(&got.items, crate::mission::raw::Firmware::Generic).items;
+                // Through verify's tolerances (PX4 may give back 1e-7 degree less).
+                let diffs = compare(&as_list(want.clone()), &as_list(back));
+                assert!(diffs.is_empty(), "{p:?} {t:?}: {diffs:?}");
+            }
+            // Clearing the fence leaves the other two.
+            let mut c = crate::link::upload::Clear::new(EP, T).of_type(FENCE);
+            sim.run(0, EP, &mut c, BUDGET).result.expect("clear");
+            assert!(sim.vehicle.fence_list().is_empty());
+            assert_eq!(sim.vehicle.rally_list(), r_items);
+            assert!(compare(&m, &sim.vehicle.mission()).is_empty());
+        }
+    }
+
+    #[test]
+    fn fence_limits_of_each_personality() {
+        let vertex = |n: f32| crate::mission::raw::RawItem {
+            command: 5001,
+            frame: 0,
+            params: [n, 0.0, 0.0, 0.0],
+            lat: -35.0,
+            lon: 149.0,
+            alt: 0.0,
+            autocontinue: true,
+        };
+        // ArduPilot: a vertex count above 255 is INVALID_PARAM1.
+        let mut sim = Sim::new(MockVehicle::new(MockConfig::new(Personality::ArduPilot)));
+        let mut up = Upload::new(EP, list_wire(&vec![vertex(256.0); 3], FENCE), T).of_type(FENCE);
+        let r = sim.run(0, EP, &mut up, BUDGET).result;
+        assert!(
+            matches!(
+                r,
+                Err(SimError::Protocol(ProtocolError::Rejected {
+                    result: MavMissionResult::MAV_MISSION_INVALID_PARAM1,
+                    ..
+                }))
+            ),
+            "{r:?}"
+        );
+        // PX4: more than 64 fence items is NO_SPACE.
+        let mut sim = Sim::new(MockVehicle::new(MockConfig::new(Personality::Px4)));
+        let mut up = Upload::new(EP, list_wire(&vec![vertex(65.0); 65], FENCE), T).of_type(FENCE);
+        let r = sim.run(0, EP, &mut up, BUDGET).result;
+        assert!(
+            matches!(
+                r,
+                Err(SimError::Protocol(ProtocolError::Rejected {
+                    result: MavMissionResult::MAV_MISSION_NO_SPACE,
+                    ..
+                }))
+            ),
+            "{r:?}"
+        );
     }
 }

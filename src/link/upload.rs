@@ -214,12 +214,12 @@ fn for_us(ep: &Endpoints, from_system: u8, target_system: u8, target_component: 
 
 const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
 
-fn ack(ep: &Endpoints, result: MavMissionResult) -> MavMessage {
+fn ack(ep: &Endpoints, result: MavMissionResult, mission_type: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: ep.target_system,
         target_component: ep.target_component,
         mavtype: result,
-        mission_type: MISSION,
+        mission_type,
         opaque_id: 0,
     })
 }
@@ -321,6 +321,8 @@ enum UpPhase {
 #[derive(Debug, Clone)]
 pub struct Upload {
     ep: Endpoints,
+    /// Which list: mission, fence or rally points.
+    mission_type: MavMissionType,
     items: Vec<MISSION_ITEM_INT_DATA>,
     retries: Retries,
     phase: UpPhase,
@@ -333,10 +335,18 @@ pub struct Upload {
 }
 
 impl Upload {
+    /// The same transaction on the list of `mission_type` (fence or
+    /// rally points; the mission by default).
+    pub fn of_type(mut self, mission_type: MavMissionType) -> Self {
+        self.mission_type = mission_type;
+        self
+    }
+
     /// An upload of `items` (seq must be 0..n; use [`super::items::to_wire`]).
     pub fn new(ep: Endpoints, items: Vec<MISSION_ITEM_INT_DATA>, timing: Timing) -> Self {
         Upload {
             ep,
+            mission_type: MISSION,
             sent: vec![false; items.len()],
             items,
             retries: Retries::new(timing),
@@ -357,7 +367,7 @@ impl Upload {
             count: self.count(),
             target_system: self.ep.target_system,
             target_component: self.ep.target_component,
-            mission_type: MISSION,
+            mission_type: self.mission_type,
             opaque_id: 0,
         })
     }
@@ -368,7 +378,7 @@ impl Upload {
                 seq,
                 target_system: self.ep.target_system,
                 target_component: self.ep.target_component,
-                mission_type: MISSION,
+                mission_type: self.mission_type,
                 // As QGroundControl does: seq 0 is flagged current.
                 current: u8::from(seq == 0),
                 ..it.clone()
@@ -437,19 +447,19 @@ impl Transaction for Upload {
         match msg {
             MavMessage::MISSION_REQUEST_INT(m)
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 self.on_request(m.seq)
             }
             MavMessage::MISSION_REQUEST(m)
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 self.on_request(m.seq)
             }
             MavMessage::MISSION_ACK(m)
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 use MavMissionResult::*;
                 match m.mavtype {
@@ -576,6 +586,8 @@ enum DownPhase {
 #[derive(Debug, Clone)]
 pub struct Download {
     ep: Endpoints,
+    /// Which list: mission, fence or rally points.
+    mission_type: MavMissionType,
     retries: Retries,
     phase: DownPhase,
     items: Vec<MISSION_ITEM_INT_DATA>,
@@ -583,6 +595,13 @@ pub struct Download {
 }
 
 impl Download {
+    /// The same transaction on the list of `mission_type` (fence or
+    /// rally points; the mission by default).
+    pub fn of_type(mut self, mission_type: MavMissionType) -> Self {
+        self.mission_type = mission_type;
+        self
+    }
+
     /// Items received so far (the next one asked for has this seq).
     pub fn received(&self) -> usize {
         self.items.len()
@@ -592,6 +611,7 @@ impl Download {
     pub fn new(ep: Endpoints, timing: Timing) -> Self {
         Download {
             ep,
+            mission_type: MISSION,
             retries: Retries::new(timing),
             phase: DownPhase::Listing,
             items: Vec::new(),
@@ -603,7 +623,7 @@ impl Download {
         MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
             target_system: self.ep.target_system,
             target_component: self.ep.target_component,
-            mission_type: MISSION,
+            mission_type: self.mission_type,
         })
     }
 
@@ -612,7 +632,7 @@ impl Download {
             seq,
             target_system: self.ep.target_system,
             target_component: self.ep.target_component,
-            mission_type: MISSION,
+            mission_type: self.mission_type,
         })
     }
 
@@ -642,7 +662,11 @@ impl Download {
     fn finish(&mut self) -> Vec<Action<Downloaded>> {
         self.phase = DownPhase::Finished;
         vec![
-            Action::Send(ack(&self.ep, MavMissionResult::MAV_MISSION_ACCEPTED)),
+            Action::Send(ack(
+                &self.ep,
+                MavMissionResult::MAV_MISSION_ACCEPTED,
+                self.mission_type,
+            )),
             Action::Done(Ok(Downloaded {
                 items: std::mem::take(&mut self.items),
                 opaque_id: self.opaque_id,
@@ -667,7 +691,7 @@ impl Transaction for Download {
         match (self.phase, msg) {
             (DownPhase::Listing, MavMessage::MISSION_COUNT(m))
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 self.opaque_id = m.opaque_id;
                 self.retries.progress();
@@ -686,7 +710,7 @@ impl Transaction for Download {
             }
             (DownPhase::Receiving { count }, MavMessage::MISSION_ITEM_INT(m))
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 self.on_item(count, m.clone())
             }
@@ -694,7 +718,7 @@ impl Transaction for Download {
             // MISSION_ITEM; take it, in MISSION_ITEM_INT form.
             (DownPhase::Receiving { count }, MavMessage::MISSION_ITEM(m))
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 let global = matches!(m.frame as u8, 0 | 3 | 5 | 6 | 10 | 11);
                 let scale = |v: f32| {
@@ -725,7 +749,7 @@ impl Transaction for Download {
             }
             (DownPhase::Listing | DownPhase::Receiving { .. }, MavMessage::MISSION_ACK(m))
                 if for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION
+                    && m.mission_type == self.mission_type
                     && m.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
                     && m.mavtype != MavMissionResult::MAV_MISSION_INVALID_SEQUENCE =>
             {
@@ -789,15 +813,25 @@ impl Transaction for Download {
 #[derive(Debug, Clone)]
 pub struct Clear {
     ep: Endpoints,
+    /// Which list: mission, fence or rally points.
+    mission_type: MavMissionType,
     retries: Retries,
     finished: bool,
 }
 
 impl Clear {
+    /// The same transaction on the list of `mission_type` (fence or
+    /// rally points; the mission by default).
+    pub fn of_type(mut self, mission_type: MavMissionType) -> Self {
+        self.mission_type = mission_type;
+        self
+    }
+
     /// A clear of the vehicle's mission.
     pub fn new(ep: Endpoints, timing: Timing) -> Self {
         Clear {
             ep,
+            mission_type: MISSION,
             retries: Retries::new(timing),
             finished: false,
         }
@@ -807,7 +841,7 @@ impl Clear {
         MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
             target_system: self.ep.target_system,
             target_component: self.ep.target_component,
-            mission_type: MISSION,
+            mission_type: self.mission_type,
         })
     }
 }
@@ -828,7 +862,7 @@ impl Transaction for Clear {
             MavMessage::MISSION_ACK(m)
                 if !self.finished
                     && for_us(&self.ep, from, m.target_system, m.target_component)
-                    && m.mission_type == MISSION =>
+                    && m.mission_type == self.mission_type =>
             {
                 match m.mavtype {
                     MavMissionResult::MAV_MISSION_ACCEPTED => {

@@ -81,27 +81,36 @@ pub fn check_for_upload(
     ground_amsl: Option<&dyn Fn(f64, f64) -> Option<f64>>,
 ) -> Result<(), FenceUploadError> {
     fence.validate()?;
-    let zones = !fence.polygons.is_empty() || !fence.circles.is_empty();
-    if let Some(ground) = ground_amsl {
-        for (index, r) in rally.iter().enumerate() {
-            let Some(home) = mission.home else { break };
-            let alt_amsl = home.alt_amsl + r.alt_rel;
-            if let Some(g) = ground(r.lat, r.lon) {
-                if alt_amsl <= g {
-                    return Err(FenceUploadError::RallyUnderTerrain {
-                        index,
-                        lat: r.lat,
-                        lon: r.lon,
-                        alt_amsl,
-                        ground_amsl: g,
-                    });
-                }
+    if !fence.polygons.is_empty() || !fence.circles.is_empty() {
+        check_inside(mission, fence, rally)?;
+    }
+    let (Some(ground), Some(home)) = (ground_amsl, mission.home) else {
+        return Ok(());
+    };
+    for (index, r) in rally.iter().enumerate() {
+        let alt_amsl = home.alt_amsl + r.alt_rel;
+        if let Some(g) = ground(r.lat, r.lon) {
+            if alt_amsl <= g {
+                return Err(FenceUploadError::RallyUnderTerrain {
+                    index,
+                    lat: r.lat,
+                    lon: r.lon,
+                    alt_amsl,
+                    ground_amsl: g,
+                });
             }
         }
     }
-    if !zones {
-        return Ok(());
-    }
+    Ok(())
+}
+
+/// Home, the first positioned item and every rally point inside the
+/// fence's zones, placed on the tangent plane at home.
+fn check_inside(
+    mission: &RawMission,
+    fence: &RawFence,
+    rally: &[RawRally],
+) -> Result<(), FenceUploadError> {
     let home = mission.home.ok_or(FenceUploadError::NoHome)?;
     let anchor = Anchor::new(
         home,
