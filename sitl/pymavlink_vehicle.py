@@ -73,6 +73,12 @@ while True:
         continue
     kind = msg.get_type()
     gcs = (msg.get_srcSystem(), msg.get_srcComponent())
+    # This vehicle keeps a mission only: fence and rally lists
+    # (mission_type 1, 2) are answered as a vehicle without them answers.
+    listed = kind in ("MISSION_COUNT", "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL")
+    if listed and getattr(msg, "mission_type", 0) not in (0, 255):
+        mav.mav.mission_ack_send(gcs[0], gcs[1], m.MAV_MISSION_UNSUPPORTED, msg.mission_type)
+        continue
     if kind == "HEARTBEAT" and gcs not in peers:
         peers.add(gcs)
         last_beat = 0.0  # greet a new peer at once

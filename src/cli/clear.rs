@@ -4,6 +4,7 @@
 use super::upload::{describe, driver_error, runtime, LinkArgs};
 use super::CliError;
 use clap::Args as ClapArgs;
+use super::lists::ListKind;
 use dhole::link::driver::Session;
 use std::process::ExitCode;
 
@@ -12,6 +13,10 @@ use std::process::ExitCode;
 pub struct Args {
     #[command(flatten)]
     pub link: LinkArgs,
+    /// Which lists to clear, comma-separated (default: mission, fence and
+    /// rally points).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Option<Vec<ListKind>>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -21,8 +26,32 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
         let vehicle = session.vehicle();
         describe(&vehicle);
-        session.clear(&mut |_| {}).await.map_err(driver_error)?;
-        println!("cleared the mission on system {}", vehicle.system);
+        let only = args
+            .only
+            .clone()
+            .unwrap_or_else(|| vec![ListKind::Mission, ListKind::Fence, ListKind::Rally]);
+        for kind in [ListKind::Mission, ListKind::Fence, ListKind::Rally] {
+            if !only.contains(&kind) {
+                continue;
+            }
+            if kind == ListKind::Mission {
+                session.clear(&mut |_| {}).await.map_err(driver_error)?;
+            } else {
+                let t = super::lists::mission_type(kind);
+                if session.mavlink1() {
+                    eprintln!("note: the vehicle speaks MAVLink 1: its {} list cannot be addressed", kind.name());
+                    continue;
+                }
+                match session.clear_list(t, &mut |_| {}).await {
+                    Err(e) if super::lists::unsupported(&e) && args.only.is_none() => {
+                        eprintln!("note: the vehicle keeps no {} list (MAV_MISSION_UNSUPPORTED)", kind.name());
+                        continue;
+                    }
+                    other => other.map_err(driver_error)?,
+                }
+            }
+            println!("cleared the {} on system {}", kind.name(), vehicle.system);
+        }
         Ok(ExitCode::SUCCESS)
     })
 }

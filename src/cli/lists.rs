@@ -40,6 +40,31 @@ impl ListKind {
     }
 }
 
+/// Whether the vehicle answered that it keeps no such list
+/// (MAV_MISSION_UNSUPPORTED), as a vehicle without fence or rally support does.
+pub fn unsupported(e: &dhole::link::driver::DriverError) -> bool {
+    use dhole::link::driver::DriverError;
+    use dhole::link::upload::ProtocolError;
+    use mavlink::dialects::ardupilotmega::MavMissionResult;
+    matches!(
+        e,
+        DriverError::Protocol(ProtocolError::Rejected {
+            result: MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ..
+        })
+    )
+}
+
+/// The MAVLink mission_type of a fence or rally list.
+pub fn mission_type(kind: ListKind) -> mavlink::dialects::ardupilotmega::MavMissionType {
+    use mavlink::dialects::ardupilotmega::MavMissionType;
+    match kind {
+        ListKind::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
+        ListKind::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
+        ListKind::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
+    }
+}
+
 /// What a file holds for the vehicle.
 pub struct Lists {
     /// The mission.

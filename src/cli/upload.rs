@@ -309,6 +309,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             ))
         };
         let mut others = Vec::new();
+        let explicit = args.only.is_some();
+        let mut send = send.clone();
+        if session.mavlink1() && send.iter().any(|k| *k != ListKind::Mission) {
+            if explicit {
+                return Err(CliError::bad_input(anyhow::anyhow!(
+                    "the vehicle speaks MAVLink 1, whose frames carry no mission_type: its fence and rally lists cannot be addressed; nothing was uploaded"
+                )));
+            }
+            eprintln!("note: the vehicle speaks MAVLink 1, whose frames carry no mission_type: sending the mission only");
+            send.retain(|k| *k == ListKind::Mission);
+        }
         if send.contains(&ListKind::Fence) {
             let items = fence_items(&lists.fence, firmware).map_err(|e| bad(&e))?;
             others.push((
@@ -332,7 +343,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             describe(&session.vehicle());
         }
         for (kind, t, items) in others {
-            upload_list(&args, kind, t, &items, &mut session).await?;
+            upload_list(&args, kind, t, &items, explicit, &mut session).await?;
         }
         if let Some(heights) = heights {
             let until = dhole::link::terrain_driver::ServeUntil {
@@ -351,6 +362,7 @@ async fn upload_list(
     kind: ListKind,
     mission_type: MavMissionType,
     items: &[dhole::mission::raw::RawItem],
+    explicit: bool,
     session: &mut Session,
 ) -> Result<(), CliError> {
     let name = kind.name();
@@ -368,6 +380,11 @@ async fn upload_list(
         Err(DriverError::Protocol(e @ ProtocolError::Unconfirmed { .. })) => {
             eprintln!("warning: {name}: {e}; downloading the list to check");
             false
+        }
+        // An empty list for a vehicle that keeps none: nothing to do.
+        Err(e) if super::lists::unsupported(&e) && items.is_empty() && !explicit => {
+            eprintln!("note: the vehicle keeps no {name} list (MAV_MISSION_UNSUPPORTED); the file has none");
+            return Ok(());
         }
         Err(e) => return Err(driver_error(e)),
     };

@@ -404,6 +404,13 @@ impl Session {
         })
     }
 
+    /// Whether the vehicle speaks MAVLink 1 only. MAVLink 1 frames carry
+    /// no mission_type (a MAVLink 2 extension field), so the fence and
+    /// rally lists cannot be addressed on such a link.
+    pub fn mavlink1(&self) -> bool {
+        self.out.v1.load(Ordering::Relaxed)
+    }
+
     /// The vehicle found.
     pub fn vehicle(&self) -> VehicleInfo {
         self.vehicle
