@@ -340,3 +340,86 @@ fn bad_fences_and_rally_points_are_refused_before_anything_is_sent() {
         "{t}"
     );
 }
+
+#[test]
+fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let doc: Value =
+        serde_json::from_slice(&std::fs::read(d.join("out/mission.plan")).unwrap()).unwrap();
+    let m = mock(&["--firmware", "px4"]);
+    let link = ["--connect", m.connect.as_str(), "--wait-ms", "3000"];
+    let up = run(
+        &[&[BIN, "upload", "out/mission.plan"][..], &link[..]].concat(),
+        d,
+        Duration::from_secs(60),
+    );
+    assert!(up.status.success(), "{}", text(&up));
+    let down = run(
+        &[&[BIN, "download", "-o", "back.plan"][..], &link[..]].concat(),
+        d,
+        Duration::from_secs(60),
+    );
+    assert!(down.status.success(), "{}", text(&down));
+    assert!(
+        text(&down).contains("1 fence polygon(s), 1 fence circle(s), 2 rally point(s)"),
+        "{}",
+        text(&down)
+    );
+    let back: Value = serde_json::from_slice(&std::fs::read(d.join("back.plan")).unwrap()).unwrap();
+    for (a, b) in [
+        (
+            &doc["geoFence"]["polygons"][0]["polygon"],
+            &back["geoFence"]["polygons"][0]["polygon"],
+        ),
+        (
+            &doc["rallyPoints"]["points"],
+            &back["rallyPoints"]["points"],
+        ),
+    ] {
+        let (a, b) = (a.as_array().unwrap(), b.as_array().unwrap());
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(b) {
+            for k in 0..2 {
+                assert!(
+                    (p[k].as_f64().unwrap() - q[k].as_f64().unwrap()).abs() < 2e-7,
+                    "{p} {q}"
+                );
+            }
+        }
+    }
+    assert_eq!(back["geoFence"]["circles"][0]["inclusion"], false);
+    // Clear the fence only: the rally points and the mission stay.
+    let clear = run(
+        &[&[BIN, "clear", "--only", "fence"][..], &link[..]].concat(),
+        d,
+        Duration::from_secs(60),
+    );
+    assert!(clear.status.success(), "{}", text(&clear));
+    assert!(
+        text(&clear).contains("cleared the fence") && !text(&clear).contains("cleared the mission")
+    );
+    let down = run(
+        &[&[BIN, "download", "-o", "after.plan"][..], &link[..]].concat(),
+        d,
+        Duration::from_secs(60),
+    );
+    assert!(down.status.success(), "{}", text(&down));
+    assert!(
+        text(&down).contains("0 fence polygon(s), 0 fence circle(s), 2 rally point(s)"),
+        "{}",
+        text(&down)
+    );
+    // A .waypoints file cannot take a fence.
+    let bad = run(
+        &[
+            &[BIN, "download", "-o", "x.waypoints", "--only", "fence"][..],
+            &link[..],
+        ]
+        .concat(),
+        d,
+        Duration::from_secs(30),
+    );
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+}

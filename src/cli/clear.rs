@@ -1,10 +1,10 @@
 //! `dhole clear --connect ADDR`: MISSION_CLEAR_ALL, for a vehicle left with
 //! a partial mission or one that must not fly the old one.
 
+use super::lists::ListKind;
 use super::upload::{describe, driver_error, runtime, LinkArgs};
 use super::CliError;
 use clap::Args as ClapArgs;
-use super::lists::ListKind;
 use dhole::link::driver::Session;
 use std::process::ExitCode;
 
@@ -39,12 +39,18 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             } else {
                 let t = super::lists::mission_type(kind);
                 if session.mavlink1() {
-                    eprintln!("note: the vehicle speaks MAVLink 1: its {} list cannot be addressed", kind.name());
+                    eprintln!(
+                        "note: the vehicle speaks MAVLink 1: its {} list cannot be addressed",
+                        kind.name()
+                    );
                     continue;
                 }
                 match session.clear_list(t, &mut |_| {}).await {
                     Err(e) if super::lists::unsupported(&e) && args.only.is_none() => {
-                        eprintln!("note: the vehicle keeps no {} list (MAV_MISSION_UNSUPPORTED)", kind.name());
+                        eprintln!(
+                            "note: the vehicle keeps no {} list (MAV_MISSION_UNSUPPORTED)",
+                            kind.name()
+                        );
                         continue;
                     }
                     other => other.map_err(driver_error)?,

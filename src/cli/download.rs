@@ -3,10 +3,10 @@
 //! vehicle's fence and rally points too (QGroundControl's `geoFence` and
 //! `rallyPoints`); `--only` chooses which lists are read.
 
+use super::lists::ListKind;
 use super::upload::{describe, driver_error, runtime, LinkArgs, Progress};
 use super::CliError;
 use clap::Args as ClapArgs;
-use super::lists::ListKind;
 use dhole::link::driver::Session;
 use dhole::link::fence_items::{fence_from_items, rally_from_items};
 use dhole::mission::geofence::RawFence;
