@@ -698,7 +698,7 @@ impl MockVehicle {
                 return MAV_MISSION_INVALID_PARAM7;
             }
         }
-        if matches!(cmd, 5003 | 5004) && !(it.param1 > 0.0) {
+        if matches!(cmd, 5003 | 5004) && (it.param1.is_nan() || it.param1 <= 0.0) {
             return MAV_MISSION_INVALID_PARAM1;
         }
         MAV_MISSION_ACCEPTED
@@ -1399,7 +1399,7 @@ mod tests {
         };
         // ArduPilot: a vertex count above 255 is INVALID_PARAM1.
         let mut sim = Sim::new(MockVehicle::new(MockConfig::new(Personality::ArduPilot)));
-        let mut up = Upload::new(EP, list_wire(&vec![vertex(256.0); 3], FENCE), T).of_type(FENCE);
+        let mut up = Upload::new(EP, list_wire(&[vertex(256.0); 3], FENCE), T).of_type(FENCE);
         let r = sim.run(0, EP, &mut up, BUDGET).result;
         assert!(
             matches!(
@@ -1413,7 +1413,7 @@ mod tests {
         );
         // PX4: more than 64 fence items is NO_SPACE.
         let mut sim = Sim::new(MockVehicle::new(MockConfig::new(Personality::Px4)));
-        let mut up = Upload::new(EP, list_wire(&vec![vertex(65.0); 65], FENCE), T).of_type(FENCE);
+        let mut up = Upload::new(EP, list_wire(&[vertex(65.0); 65], FENCE), T).of_type(FENCE);
         let r = sim.run(0, EP, &mut up, BUDGET).result;
         assert!(
             matches!(
