@@ -349,6 +349,7 @@ pub async fn serve(
             terrain: TerrainMode {
                 spacing: opts.terrain,
                 requester: terrain.clone(),
+                mission: None,
             },
         },
     ));
@@ -409,6 +410,8 @@ impl Peers {
 struct TerrainMode {
     spacing: Option<u16>,
     requester: Arc<Mutex<Option<TerrainRequester>>>,
+    /// The mission whose terrain is wanted.
+    mission: Option<RawMission>,
 }
 
 impl TerrainMode {
@@ -416,9 +419,15 @@ impl TerrainMode {
         f(&mut self.requester.lock().unwrap_or_else(|p| p.into_inner()))
     }
 
-    /// A mission was stored: want its terrain (if it is in the terrain frame).
+    /// A list was stored: want the terrain of the mission (if it is in the
+    /// terrain frame and not the one already asked for: a fence or rally
+    /// upload leaves the mission as it was).
     fn stored(&mut self, mission: &RawMission) {
         let Some(spacing) = self.spacing else { return };
+        if self.mission.as_ref() == Some(mission) {
+            return;
+        }
+        self.mission = Some(mission.clone());
         let r = TerrainRequester::for_mission(mission, None, spacing);
         self.with(|slot| *slot = r.wants_terrain().then_some(r));
     }
