@@ -171,6 +171,12 @@ pub struct PlanFile {
     /// Result of `dhole check` on the mission as written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mission_check: Option<crate::mission::plan_json::CheckSummary>,
+    /// The geofence the path was planned inside, map metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<crate::mission::fence::Fence>,
+    /// Rally points, map metres.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rally: Vec<crate::mission::fence::RallyPoint>,
 }
 
 impl PlanFile {
@@ -391,6 +397,7 @@ impl World {
             [cfg.map.z_min, cfg.map.z_max],
         );
         FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
+            .with_fence(crate::mission::fence_penalty::for_config(cfg))
     }
 }
 
@@ -698,5 +705,7 @@ pub fn record(
         vehicle: None,
         waypoints: None,
         mission_check: None,
+        fence: cfg.fence().ok().flatten(),
+        rally: crate::mission::fence::rally_points(&cfg.rally, None).unwrap_or_default(),
     }
 }

@@ -14,11 +14,13 @@ use dhole::config;
 use dhole::frames::Geodetic;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
 use dhole::mission::check_shapes::check_shapes;
+use dhole::mission::fence::{Fence, RallyPoint, Shape, DEFAULT_MARGIN_M};
+use dhole::mission::fence_check::{check_fence, check_rally};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
-use dhole::mission::model::MapPoint;
-use dhole::mission::model::Mission;
+use dhole::mission::model::{Anchor, MapPoint, Mission};
 use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
+use dhole::mission::plan_fence::read_plan_fence;
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::validate::{validate_home, validate_home_on_terrain, validate_plan_record};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
@@ -46,6 +48,10 @@ struct Context {
     home: Option<RawHome>,
     rules: Rules,
     source: String,
+    /// The fence the mission is held to, map metres.
+    fence: Option<Fence>,
+    /// Rally points, map metres.
+    rally: Vec<RallyPoint>,
 }
 
 /// Read a plan.json as the planner's record.
@@ -77,6 +83,8 @@ fn from_plan(plan: &PlanFile, source: String) -> Result<Context, CliError> {
         home: plan.home,
         rules: rules_for(plan, &vehicle),
         source,
+        fence: plan.fence.clone(),
+        rally: plan.rally.clone(),
     })
 }
 
@@ -86,7 +94,13 @@ fn context(args: &Args) -> Result<Context, CliError> {
         let world = World::new(&cfg)
             .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
         let vehicle: VehicleConfig = cfg.vehicle.clone();
+        let named =
+            |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", path.display()));
+        let fence = cfg.fence().map_err(|e| named(&e))?;
+        let rally = dhole::mission::fence::rally_points(&cfg.rally, None).map_err(|e| named(&e))?;
         return Ok(Context {
+            fence,
+            rally,
             terrain: world.ground,
             start: cfg.start,
             home: cfg.home.map(|h| RawHome {
@@ -119,6 +133,82 @@ fn context(args: &Args) -> Result<Context, CliError> {
         "{}: no terrain to check against: pass --mission MISSION.toml (or keep the plan.json that `dhole plan` wrote beside it)",
         args.file.display()
     )))
+}
+
+/// The fence and rally points a mission file is held to: a .plan's own
+/// `geoFence` and `rallyPoints` (what would be uploaded with it), with the
+/// margin of the plan or mission file; for other files, the plan's or
+/// mission file's.
+fn fence_of(
+    file: &Path,
+    ctx: &Context,
+    anchor: &Anchor,
+) -> Result<(Option<Fence>, Vec<RallyPoint>), CliError> {
+    if MissionFormat::from_path(file) != Some(MissionFormat::Plan) {
+        return Ok((ctx.fence.clone(), ctx.rally.clone()));
+    }
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let text = read_bounded_text(file).map_err(CliError::bad_input)?;
+    let (raw_fence, raw_rally) = read_plan_fence(&text).map_err(|e| named(&e))?;
+    raw_fence.validate().map_err(|e| named(&e))?;
+    let margin = ctx.fence.as_ref().map_or(DEFAULT_MARGIN_M, |f| f.margin_m);
+    let alt_max = ctx.fence.as_ref().and_then(|f| f.alt_max_m);
+    let mut fence = (!raw_fence.is_empty()).then(|| raw_fence.to_fence(anchor, margin, alt_max));
+    // A file carries no zone names: take the plan's for the zones it has.
+    if let (Some(f), Some(named)) = (fence.as_mut(), ctx.fence.as_ref()) {
+        for z in f.inclusion.iter_mut().chain(f.exclusion.iter_mut()) {
+            if let Some(n) = named
+                .zones()
+                .map(|(n, _)| n)
+                .find(|n| same_shape(&n.shape, &z.shape))
+            {
+                z.name = n.name.clone();
+            }
+        }
+    }
+    let rally = raw_rally
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.to_point(anchor, format!("rally {}", i + 1)))
+        .collect();
+    Ok((fence, rally))
+}
+
+/// The fence line of a report: zones, margin, rally points and the
+/// altitude ceiling (a parameter, FENCE_ALT_MAX on ArduPilot, that no
+/// mission file carries).
+pub(super) fn fence_line(f: &Fence, rally: usize) -> String {
+    let ceiling = f.alt_max_m.map_or(String::new(), |a| {
+        format!("; altitude ceiling {a} m above home (set FENCE_ALT_MAX = {a} on ArduPilot)")
+    });
+    format!(
+        "fence            {} inclusion and {} no-fly zone(s), margin {} m; {rally} rally point(s){ceiling}",
+        f.inclusion.len(),
+        f.exclusion.len(),
+        f.margin_m,
+    )
+}
+
+/// Whether two zone shapes are the same to 5 cm (a file's degrees give
+/// back the plan's metres to well under that).
+fn same_shape(a: &Shape, b: &Shape) -> bool {
+    let near = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.05;
+    match (a, b) {
+        (Shape::Polygon(p), Shape::Polygon(q)) => {
+            p.len() == q.len() && p.iter().zip(q).all(|(p, q)| near(*p, *q))
+        }
+        (
+            Shape::Circle {
+                center: c,
+                radius: r,
+            },
+            Shape::Circle {
+                center: d,
+                radius: s,
+            },
+        ) => near(*c, *d) && (r - s).abs() < 0.05,
+        _ => false,
+    }
 }
 
 /// The track line: horizontal length on the ellipsoid and the time it
@@ -200,6 +290,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     ));
     report.violations.extend(check_firmware(&raw));
     report.violations.sort_by_key(|v| v.item);
+    let (fence, rally) = fence_of(&args.file, &ctx, &anchor)?;
+    let mut fenced = fence
+        .as_ref()
+        .map(|f| check_fence(&mission, f))
+        .unwrap_or_default();
+    fenced.extend(check_rally(
+        &rally,
+        fence.as_ref(),
+        &ground,
+        ctx.rules.h_safe,
+    ));
     let v = &ctx.rules.vehicle;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
@@ -215,8 +316,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         v.max_descent_rate
     );
     let _ = print_track(&mut out, &raw, v.cruise_speed);
+    if let Some(f) = &fence {
+        let _ = writeln!(out, "{}", fence_line(f, rally.len()));
+    }
+    for v in &fenced {
+        let _ = writeln!(out, "{v}");
+    }
     let _ = print_report(&mut out, &report);
-    Ok(if report.passed() {
+    if !fenced.is_empty() {
+        let _ = writeln!(out, "FAIL: {} fence or rally violation(s)", fenced.len());
+    }
+    Ok(if report.passed() && fenced.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -8,15 +8,17 @@ use anyhow::anyhow;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::config::MissionConfig;
 use dhole::frames::Geodetic;
+use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
-use dhole::mission::model::{MapPoint, Mission};
+use dhole::mission::model::{Anchor, MapPoint, Mission};
 use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
 use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
 use dhole::mission::validate::{validate_mission, validate_plan_record};
-use dhole::mission::{geojson, kml, plan_file, read_bounded_text, wpl, write_file};
+use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
 use dhole::plan::PlanFile;
+use dhole::terrain::Surface;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -32,6 +34,9 @@ pub enum Format {
     Geojson,
     /// KML with absolute altitudes.
     Kml,
+    /// ArduPilot terrain files (per-degree .DAT of AP_Terrain) into the
+    /// directory given by -o, for a vehicle's SD card `terrain/` folder.
+    ArdupilotTerrain,
 }
 
 /// Autopilot the items are written for.
@@ -57,9 +62,13 @@ pub struct Args {
     /// Altitude reference of the position items (default: the plan's).
     #[arg(long, value_enum)]
     pub alt_ref: Option<AltitudeReference>,
-    /// Output file.
+    /// Output file (a directory for ardupilot-terrain).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Grid spacing of ardupilot-terrain files, metres (the vehicle's
+    /// TERRAIN_SPACING; ArduPilot's default is 100).
+    #[arg(long, default_value_t = dhole::apterrain::DEFAULT_SPACING_M, value_parser = clap::value_parser!(u16).range(1..))]
+    pub grid_spacing: u16,
 }
 
 fn format_of(path: &Path) -> Option<Format> {
@@ -133,26 +142,41 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let raw = lower(&mission, firmware, alt_ref).map_err(|e| named(&e))?;
     validate_mission(&raw).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
+    let (fence, rally) = geo_of(&plan, &mission.anchor);
+    if format == Format::ArdupilotTerrain {
+        return write_terrain_files(&args, &plan, &mission, &rally, &fence);
+    }
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
-        Format::Plan => {
-            plan_file::write_plan(&mut bytes, &raw, &plan_options(vehicle.cruise_speed))
-                .map_err(|e| CliError::failed(anyhow!("{}: {e}", args.output.display())))?
-        }
+        Format::Plan => plan_file::write_plan_with(
+            &mut bytes,
+            &raw,
+            &plan_options(vehicle.cruise_speed),
+            &fence,
+            &rally,
+        )
+        .map_err(|e| CliError::failed(anyhow!("{}: {e}", args.output.display())))?,
         Format::Waypoints => wpl::write_wpl(&mut bytes, &raw).map_err(io)?,
         Format::Geojson => {
-            geojson::write_geojson(&mut bytes, home, &recs, &path_geodetic(&plan, &mission))
-                .map_err(io)?
+            let mut fc = geojson::feature_collection(home, &recs, &path_geodetic(&plan, &mission));
+            fc.features
+                .extend(fence_export::features(&fence, &rally, home));
+            serde_json::to_writer_pretty(&mut bytes, &fc)
+                .map_err(|e| io(std::io::Error::other(e)))?;
+            bytes.push(b'\n');
         }
-        Format::Kml => kml::write_kml(
+        Format::Kml => kml::write_kml_with(
             &mut bytes,
             &plan.mission,
             home,
             &recs,
             &path_geodetic(&plan, &mission),
+            &fence,
+            &rally,
         )
         .map_err(io)?,
+        Format::ArdupilotTerrain => unreachable!("written above"),
     }
     write_file(&args.output, &bytes).map_err(CliError::bad_input)?;
     println!(
@@ -163,6 +187,96 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         alt_ref.name()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--format ardupilot-terrain`: the AP_Terrain blocks a vehicle asks for
+/// around every positioned item, rally point, fence vertex and home, with
+/// the plan's terrain heights AMSL, as per-degree .DAT files in the
+/// output directory.
+fn write_terrain_files(
+    args: &Args,
+    plan: &PlanFile,
+    mission: &Mission,
+    rally: &[RawRally],
+    fence: &RawFence,
+) -> Result<ExitCode, CliError> {
+    use dhole::apterrain::{dat, MapHeights};
+    let mut positions: Vec<(f64, f64)> = mission
+        .items
+        .iter()
+        .filter_map(|i| i.position())
+        .map(|p| {
+            let g = mission.anchor.to_geodetic(p.map);
+            (g.lat_deg, g.lon_deg)
+        })
+        .collect();
+    let home = mission.anchor.home();
+    positions.push((home.lat, home.lon));
+    positions.extend(rally.iter().map(|r| (r.lat, r.lon)));
+    positions.extend(
+        fence
+            .polygons
+            .iter()
+            .flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))),
+    );
+    positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
+    let source = MapHeights {
+        surface: plan.terrain(),
+        anchor: mission.anchor,
+    };
+    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, args.grid_spacing)
+        .into_iter()
+        .map(|id| dat::GridBlock::fill(id, &source))
+        .collect();
+    std::fs::create_dir_all(&args.output).map_err(|e| {
+        CliError::bad_input(anyhow!(
+            "{}: cannot create directory: {e}",
+            args.output.display()
+        ))
+    })?;
+    for (name, bytes) in dat::files(&blocks) {
+        let path = args.output.join(&name);
+        write_file(&path, &bytes).map_err(CliError::bad_input)?;
+        println!("wrote {} ({} bytes)", path.display(), bytes.len());
+    }
+    let full = blocks.iter().filter(|b| b.complete()).count();
+    println!(
+        "terrain          {} blocks of 28 x 32 points at {} m spacing ({} complete), heights AMSL from the plan's terrain",
+        blocks.len(),
+        args.grid_spacing,
+        full
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The plan's fence and rally points in WGS84 through `anchor` (an empty
+/// fence and no rally points when the plan has none).
+pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
+    let fence = plan
+        .fence
+        .as_ref()
+        .map(|f| RawFence::from_fence(f, anchor))
+        .unwrap_or_default();
+    let rally = plan
+        .rally
+        .iter()
+        .map(|r| RawRally::from_point(r, anchor))
+        .collect();
+    (fence, rally)
+}
+
+/// Refuse a mission file whose rally points sit less than h_safe above
+/// the terrain (the terrain exists only once the world is made).
+pub(super) fn check_rally(
+    cfg: &MissionConfig,
+    terrain: &dyn Surface,
+    file: &Path,
+) -> Result<(), CliError> {
+    let rally = dhole::mission::fence::rally_points(&cfg.rally, None)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
+    let ground = |x: f64, y: f64| terrain.height(x, y);
+    dhole::mission::fence::check_rally_clearance(&rally, &ground, cfg.planner.h_safe)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))
 }
 
 /// .plan settings for a vehicle cruising at `speed` m/s: QGroundControl
@@ -178,6 +292,12 @@ fn plan_options(speed: f64) -> plan_file::PlanOptions {
 /// What the mission step of `dhole plan` produced.
 pub(super) struct PlanMission {
     planned: Planned,
+    /// Fence and rally rules the mission breaks.
+    fenced: Vec<dhole::mission::fence_check::FenceViolation>,
+    /// The fence it was held to.
+    fence: Option<dhole::mission::fence::Fence>,
+    /// Rally points.
+    rally: usize,
     /// mission.plan and mission.waypoints, for the caller to write.
     pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
@@ -207,13 +327,36 @@ pub(super) fn mission_for_plan(
     planned.record_in(record, v);
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();
-    plan_file::write_plan(&mut plan_bytes, &planned.raw, &plan_options(v.cruise_speed))
-        .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
+    let (fence, rally) = geo_of(record, &planned.mission.anchor);
+    plan_file::write_plan_with(
+        &mut plan_bytes,
+        &planned.raw,
+        &plan_options(v.cruise_speed),
+        &fence,
+        &rally,
+    )
+    .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
     let wpl_path = out.join("mission.waypoints");
     let mut wpl_bytes = Vec::new();
     wpl::write_wpl(&mut wpl_bytes, &planned.raw)
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
+    let terrain = record.terrain();
+    let ground = |x: f64, y: f64| terrain.height(x, y);
+    let mut fenced = record
+        .fence
+        .as_ref()
+        .map(|f| dhole::mission::fence_check::check_fence(&planned.mission, f))
+        .unwrap_or_default();
+    fenced.extend(dhole::mission::fence_check::check_rally(
+        &record.rally,
+        record.fence.as_ref(),
+        &ground,
+        record.settings.h_safe,
+    ));
     Ok(Some(PlanMission {
+        fenced,
+        fence: record.fence.clone(),
+        rally: record.rally.len(),
         planned,
         files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
@@ -223,7 +366,7 @@ pub(super) fn mission_for_plan(
 impl PlanMission {
     /// Whether the mission as written passes the check.
     pub(super) fn passed(&self) -> bool {
-        self.planned.check.passed()
+        self.planned.check.passed() && self.fenced.is_empty()
     }
 
     /// The mission lines of `dhole plan`'s summary.
@@ -258,6 +401,12 @@ impl PlanMission {
             writeln!(out, "repair failed    {u}")?;
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
+        if let Some(f) = &self.fence {
+            writeln!(out, "{}", super::check::fence_line(f, self.rally))?;
+        }
+        for v in &self.fenced {
+            writeln!(out, "{v}")?;
+        }
         super::check::print_report(out, &p.check)?;
         let names: Vec<String> = self
             .files

@@ -3,15 +3,18 @@
 //! it back and compare. Also holds the link options that `download` and
 //! `clear` share.
 
+use super::lists::{check_lists, read_lists, ListKind};
 use super::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session, VehicleInfo};
+use dhole::link::fence_items::{fence_items, rally_items};
 use dhole::link::signing::SigningKey;
 use dhole::link::upload::{Event, ProtocolError, Timing};
 use dhole::link::verify::compare;
 use dhole::mission::raw::Firmware;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mavlink::dialects::ardupilotmega::MavMissionType;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -137,6 +140,26 @@ pub struct Args {
     /// Download the mission back and compare it with the file.
     #[arg(long)]
     pub verify: bool,
+    /// After the upload, stay connected and answer the vehicle's
+    /// TERRAIN_REQUEST with the plan's terrain until it has stopped asking
+    /// for --terrain-idle seconds.
+    #[arg(long)]
+    pub serve_terrain: bool,
+    /// plan.json with the terrain to serve (default: the file itself if it
+    /// is one, or the plan.json beside it).
+    #[arg(long, requires = "serve_terrain")]
+    pub plan: Option<PathBuf>,
+    /// Seconds without a terrain request after which serving ends.
+    #[arg(long, default_value_t = 5.0, requires = "serve_terrain")]
+    pub terrain_idle: f64,
+    #[command(flatten)]
+    pub terrain: super::terrain_server::TerrainArgs,
+    /// Which lists to send, comma-separated (default: every list the file
+    /// carries: mission, fence and rally for .plan and plan.json, the
+    /// mission for .waypoints). An empty fence or rally list is sent too,
+    /// and clears the vehicle's.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Option<Vec<ListKind>>,
 }
 
 /// A tokio runtime for one command.
@@ -233,12 +256,183 @@ pub fn describe(v: &VehicleInfo) {
 const PARTIAL: &str = "warning: the vehicle may now hold a partial or broken mission \
 (ArduPilot replaces its mission as soon as MISSION_COUNT arrives): upload again, or run `dhole clear`, before flying";
 
+/// The plan.json whose terrain `--serve-terrain` serves.
+fn terrain_plan(args: &Args) -> PathBuf {
+    if let Some(p) = &args.plan {
+        return p.clone();
+    }
+    if dhole::mission::MissionFormat::from_path(&args.file)
+        == Some(dhole::mission::MissionFormat::PlanJson)
+    {
+        return args.file.clone();
+    }
+    args.file
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join("plan.json")
+}
+
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let cfg = args.link.config()?;
-    let mission = dhole::mission::read_raw_mission(&args.file).map_err(CliError::bad_input)?;
+    let lists = read_lists(&args.file)?;
+    let send = lists.selected(&args.only);
+    if !lists.has_geo && send.iter().any(|k| *k != ListKind::Mission) {
+        return Err(CliError::bad_input(anyhow::anyhow!(
+            "{}: a .waypoints file carries no fence or rally points (use a .plan or plan.json)",
+            args.file.display()
+        )));
+    }
+    check_lists(&args.file, &lists, &send)?;
+    let mission = lists.mission.clone();
+    // Everything the terrain step needs is checked before anything is sent.
+    let heights = if args.serve_terrain {
+        if !(args.terrain_idle.is_finite() && args.terrain_idle > 0.0) {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--terrain-idle {}: expected a positive number of seconds",
+                args.terrain_idle
+            )));
+        }
+        Some(super::terrain_server::heights_of(&terrain_plan(&args))?)
+    } else {
+        None
+    };
     let rt = runtime()?;
     rt.block_on(async {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
+        // The fence and rally lists for this vehicle's firmware, refused
+        // before anything is sent if the firmware cannot take them.
+        let firmware = session.vehicle().firmware;
+        let bad = |e: &dyn std::fmt::Display| {
+            CliError::bad_input(anyhow::anyhow!(
+                "{}: {e}; nothing was uploaded",
+                args.file.display()
+            ))
+        };
+        let mut others = Vec::new();
+        let explicit = args.only.is_some();
+        let mut send = send.clone();
+        if session.mavlink1() && send.iter().any(|k| *k != ListKind::Mission) {
+            if explicit {
+                return Err(CliError::bad_input(anyhow::anyhow!(
+                    "the vehicle speaks MAVLink 1, whose frames carry no mission_type: its fence and rally lists cannot be addressed; nothing was uploaded"
+                )));
+            }
+            eprintln!("note: the vehicle speaks MAVLink 1, whose frames carry no mission_type: sending the mission only");
+            send.retain(|k| *k == ListKind::Mission);
+        }
+        if send.contains(&ListKind::Fence) {
+            let items = fence_items(&lists.fence, firmware).map_err(|e| bad(&e))?;
+            others.push((
+                ListKind::Fence,
+                MavMissionType::MAV_MISSION_TYPE_FENCE,
+                items,
+            ));
+        }
+        if send.contains(&ListKind::Rally) {
+            let items = rally_items(&lists.rally, firmware).map_err(|e| bad(&e))?;
+            others.push((
+                ListKind::Rally,
+                MavMissionType::MAV_MISSION_TYPE_RALLY,
+                items,
+            ));
+        }
+        let mut code = ExitCode::SUCCESS;
+        if send.contains(&ListKind::Mission) {
+            code = upload_and_verify(&args, &mission, &mut session).await?;
+        } else {
+            describe(&session.vehicle());
+        }
+        for (kind, t, items) in others {
+            upload_list(&args, kind, t, &items, explicit, &mut session).await?;
+        }
+        if let Some(heights) = heights {
+            let until = dhole::link::terrain_driver::ServeUntil {
+                idle: Some(Duration::from_secs_f64(args.terrain_idle)),
+            };
+            super::terrain_server::serve(&mut session, heights, &args.terrain, until).await?;
+        }
+        Ok(code)
+    })
+}
+
+/// Upload one fence or rally list and, with `--verify`, read it back and
+/// compare (exit 1 on a difference).
+async fn upload_list(
+    args: &Args,
+    kind: ListKind,
+    mission_type: MavMissionType,
+    items: &[dhole::mission::raw::RawItem],
+    explicit: bool,
+    session: &mut Session,
+) -> Result<(), CliError> {
+    let name = kind.name();
+    let system = session.vehicle().system;
+    let progress = Progress::new(name);
+    let result = session
+        .upload_list(items, mission_type, &mut |e| progress.event(e))
+        .await;
+    progress.finish();
+    let confirmed = match result {
+        Ok(_) => {
+            println!("{name}: uploaded {} items to system {system}", items.len());
+            true
+        }
+        Err(DriverError::Protocol(e @ ProtocolError::Unconfirmed { .. })) => {
+            eprintln!("warning: {name}: {e}; downloading the list to check");
+            false
+        }
+        // An empty list for a vehicle that keeps none: nothing to do.
+        Err(e) if super::lists::unsupported(&e) && items.is_empty() && !explicit => {
+            eprintln!("note: the vehicle keeps no {name} list (MAV_MISSION_UNSUPPORTED); the file has none");
+            return Ok(());
+        }
+        Err(e) => return Err(driver_error(e)),
+    };
+    if !args.verify && confirmed {
+        return Ok(());
+    }
+    let progress = Progress::new(&format!("verify {name}"));
+    let back = session
+        .download_list(mission_type, &mut |e| progress.event(e))
+        .await;
+    progress.finish();
+    let back = back.map_err(driver_error)?;
+    let as_list = |items: Vec<dhole::mission::raw::RawItem>| dhole::mission::raw::RawMission {
+        firmware: Firmware::Generic,
+        home: None,
+        items,
+    };
+    let diffs = compare(&as_list(items.to_vec()), &as_list(back));
+    if !diffs.is_empty() {
+        for d in &diffs {
+            eprintln!("mismatch: {name}: {d}");
+        }
+        return Err(CliError::failed(anyhow::anyhow!(
+            "verify failed: {} difference(s) between the {name} of {} and the vehicle's",
+            diffs.len(),
+            args.file.display()
+        )));
+    }
+    if !confirmed {
+        println!(
+            "{name}: uploaded {} items to system {system} (confirmed by download)",
+            items.len()
+        );
+    }
+    println!(
+        "verified {name}: the vehicle holds the {} items sent",
+        items.len()
+    );
+    Ok(())
+}
+
+async fn upload_and_verify(
+    args: &Args,
+    mission: &dhole::mission::raw::RawMission,
+    session: &mut Session,
+) -> Result<ExitCode, CliError> {
+    let mission = mission.clone();
+    {
         let vehicle = session.vehicle();
         describe(&vehicle);
         if mission.firmware != vehicle.firmware && mission.firmware != Firmware::Generic {
@@ -326,5 +520,5 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.file.display()
             )))
         }
-    })
+    }
 }

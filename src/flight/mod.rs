@@ -18,7 +18,9 @@
 //!   judged exactly), m^3;
 //! - K: integral of squared curvature, approximated by the squared change
 //!   of unit direction between chords over the arc they span, 1/m;
-//! - O: integral of (1 + squared distance outside the map), m^3.
+//! - O: integral of (1 + squared distance outside the map), m^3;
+//! - plus, with a geofence, its penalty on every chord closer to a fence
+//!   line than the margin (see [`crate::mission::fence_penalty`]).
 //!
 //! S also holds, for every chord steeper than the vehicle climbs or
 //! descends, the square of the height it rises or falls beyond that slope
@@ -95,6 +97,10 @@ pub struct FlightTerms {
     pub smoothness: f64,
     /// O, m^3.
     pub outside: f64,
+    /// The geofence's penalty, summed over the chords that come closer to
+    /// a fence line than its margin (0 without a fence).
+    #[serde(default)]
+    pub fence: f64,
     /// Samples the curve was cut into.
     pub samples: usize,
 }
@@ -110,6 +116,7 @@ pub struct FlightProblem<S> {
     params: FlightParams,
     start_clear: f64,
     goal_clear: f64,
+    fence: Option<crate::mission::fence_penalty::FencePenalty>,
 }
 
 impl<S: Surface> FlightProblem<S> {
@@ -133,7 +140,18 @@ impl<S: Surface> FlightProblem<S> {
             params,
             start_clear,
             goal_clear,
+            fence: None,
         }
+    }
+
+    /// The problem with a geofence the whole curve must keep to: every
+    /// chord between samples is judged against every fence line exactly.
+    pub fn with_fence(
+        mut self,
+        fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    ) -> Self {
+        self.fence = fence;
+        self
     }
 
     /// The encoding of the decision variables.
@@ -295,9 +313,16 @@ impl<S: Surface> FlightProblem<S> {
             }
             run_start = run_end;
         }
+        let mut fenced = 0.0;
+        if let Some(f) = &self.fence {
+            for k in 0..m - 1 {
+                fenced += f.segment([xs[k], ys[k]], [xs[k + 1], ys[k + 1]]);
+            }
+        }
         t.safety = safety;
         t.outside = outside;
-        t.total = length + W_SAFE * safety + W_OUT * outside;
+        t.fence = fenced;
+        t.total = length + W_SAFE * safety + W_OUT * outside + fenced;
         if t.total.is_nan() || t.total >= bound {
             return t;
         }

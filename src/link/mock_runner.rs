@@ -9,6 +9,7 @@
 use super::address::Address;
 use super::mock::{Dest, MockStats, MockVehicle, Outgoing, PeerId};
 use super::signing::{Signer, SignerState, SigningKey};
+use super::terrain_vehicle::{TerrainProgress, TerrainRequester};
 use super::wire::{accept, decode_datagram, encode};
 use super::MavMessage;
 use crate::mission::raw::RawMission;
@@ -56,12 +57,17 @@ pub struct ServeOptions {
     /// With `signing`: called with the signing state whenever it changed
     /// (at most every 50 ms), to persist it.
     pub on_signing_state: Option<OnSigningState>,
+    /// Terrain mode: once a terrain-frame mission is stored, ask for its
+    /// terrain with TERRAIN_REQUEST at this grid spacing, metres, as
+    /// ArduPilot does (see [`super::terrain_vehicle`]).
+    pub terrain: Option<u16>,
 }
 
 /// What the serving loop reports to its owner.
 struct Hooks {
     on_store: Option<OnStore>,
     on_signing_state: Option<OnSigningState>,
+    terrain: TerrainMode,
 }
 
 /// Called with the signing state to persist.
@@ -90,6 +96,7 @@ enum Sink {
 pub struct MockServer {
     address: Address,
     vehicle: Arc<Mutex<MockVehicle>>,
+    terrain: Arc<Mutex<Option<TerrainRequester>>>,
     task: JoinHandle<()>,
 }
 
@@ -120,6 +127,20 @@ impl MockServer {
             .lock()
             .map(|v| v.stats())
             .unwrap_or_else(|p| p.into_inner().stats())
+    }
+
+    /// In terrain mode, how far the terrain of the stored mission has got
+    /// (`None` before a terrain-frame mission is stored).
+    pub fn terrain_progress(&self) -> Option<TerrainProgress> {
+        let t = self.terrain.lock().unwrap_or_else(|p| p.into_inner());
+        t.as_ref().map(|r| r.progress())
+    }
+
+    /// In terrain mode, every height received so far: (block, grid point
+    /// north/east, metres AMSL).
+    pub fn terrain_received(&self) -> Vec<(crate::apterrain::BlockId, (usize, usize), i16)> {
+        let t = self.terrain.lock().unwrap_or_else(|p| p.into_inner());
+        t.as_ref().map(|r| r.received()).unwrap_or_default()
     }
 
     /// Serve until the task ends (it does not, unless aborted).
@@ -314,6 +335,7 @@ pub async fn serve(
         }
     };
     let vehicle = Arc::new(Mutex::new(vehicle));
+    let terrain = Arc::new(Mutex::new(None));
     let task = tokio::spawn(run_loop(
         vehicle.clone(),
         in_rx,
@@ -324,12 +346,18 @@ pub async fn serve(
         Hooks {
             on_store: opts.on_store,
             on_signing_state: opts.on_signing_state,
+            terrain: TerrainMode {
+                spacing: opts.terrain,
+                requester: terrain.clone(),
+                mission: None,
+            },
         },
     ));
     drop(in_tx);
     Ok(MockServer {
         address: bound,
         vehicle,
+        terrain,
         task,
     })
 }
@@ -378,6 +406,57 @@ impl Peers {
     }
 }
 
+/// The terrain-requesting side of the mock, beside the mission protocol.
+struct TerrainMode {
+    spacing: Option<u16>,
+    requester: Arc<Mutex<Option<TerrainRequester>>>,
+    /// The mission whose terrain is wanted.
+    mission: Option<RawMission>,
+}
+
+impl TerrainMode {
+    fn with<T>(&self, f: impl FnOnce(&mut Option<TerrainRequester>) -> T) -> T {
+        f(&mut self.requester.lock().unwrap_or_else(|p| p.into_inner()))
+    }
+
+    /// A list was stored: want the terrain of the mission (if it is in the
+    /// terrain frame and not the one already asked for: a fence or rally
+    /// upload leaves the mission as it was).
+    fn stored(&mut self, mission: &RawMission) {
+        let Some(spacing) = self.spacing else { return };
+        if self.mission.as_ref() == Some(mission) {
+            return;
+        }
+        self.mission = Some(mission.clone());
+        let r = TerrainRequester::for_mission(mission, None, spacing);
+        self.with(|slot| *slot = r.wants_terrain().then_some(r));
+    }
+
+    fn on_message(&mut self, msg: &MavMessage, now_ms: f64) {
+        self.with(|slot| {
+            if let Some(r) = slot.as_mut() {
+                r.handle(msg, now_ms);
+            }
+        });
+    }
+
+    fn poll(&mut self, now_ms: f64) -> Vec<Outgoing> {
+        self.with(|slot| {
+            let Some(r) = slot.as_mut() else {
+                return Vec::new();
+            };
+            r.poll(now_ms)
+                .into_iter()
+                .map(|msg| Outgoing {
+                    to: Dest::All,
+                    msg,
+                    delay: Duration::ZERO,
+                })
+                .collect()
+        })
+    }
+}
+
 async fn run_loop(
     vehicle: Arc<Mutex<MockVehicle>>,
     mut inbound: mpsc::UnboundedReceiver<Inbound>,
@@ -390,6 +469,7 @@ async fn run_loop(
     let Hooks {
         mut on_store,
         mut on_signing_state,
+        mut terrain,
     } = hooks;
     let start = Instant::now();
     let (system, component) = {
@@ -425,6 +505,7 @@ async fn run_loop(
                         }
                         let from = (u8::try_from(h.system_id).unwrap_or(0), h.component_id);
                         outs.extend(v.on_message(start.elapsed(), id, from, &msg));
+                        terrain.on_message(&msg, start.elapsed().as_secs_f64() * 1000.0);
                     }
                     Inbound::TcpOpen(conn, tx) => {
                         let (id, _) = peers.id(PeerKey::Tcp(conn), &udp);
@@ -438,9 +519,11 @@ async fn run_loop(
                     }
                 }
                 if v.take_changed() && !v.is_receiving() {
+                    let mission = v.mission();
                     if let Some(hook) = on_store.as_mut() {
-                        hook(&v.mission());
+                        hook(&mission);
                     }
+                    terrain.stored(&mission);
                 }
             }
             _ = tick.tick() => {
@@ -453,10 +536,13 @@ async fn run_loop(
                 }
                 let mut v = vehicle.lock().unwrap_or_else(|p| p.into_inner());
                 outs.extend(v.on_tick(start.elapsed()));
+                outs.extend(terrain.poll(start.elapsed().as_secs_f64() * 1000.0));
                 if v.take_changed() && !v.is_receiving() {
+                    let mission = v.mission();
                     if let Some(hook) = on_store.as_mut() {
-                        hook(&v.mission());
+                        hook(&mission);
                     }
+                    terrain.stored(&mission);
                 }
             }
             _ = tokio::time::sleep_until(next_due.unwrap_or_else(Instant::now)), if next_due.is_some() => {

@@ -14,11 +14,15 @@
 
 pub mod address;
 pub mod driver;
+pub mod fence_items;
 pub mod items;
 pub mod mock;
 pub mod mock_runner;
 pub mod signing;
 pub mod sim;
+pub mod terrain;
+pub mod terrain_driver;
+pub mod terrain_vehicle;
 pub mod upload;
 pub mod verify;
 pub mod wire;

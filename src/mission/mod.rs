@@ -17,13 +17,21 @@
 
 pub mod check;
 pub mod check_shapes;
+pub mod fence;
+pub mod fence_check;
+pub mod fence_export;
+pub mod fence_geometry;
+pub mod fence_penalty;
+pub mod fence_upload;
 pub mod geodesy;
+pub mod geofence;
 pub mod geojson;
 pub mod kml;
 pub mod limits;
 pub mod lower;
 pub mod model;
 pub mod pipeline;
+pub mod plan_fence;
 pub mod plan_file;
 pub mod plan_json;
 pub mod raw;
