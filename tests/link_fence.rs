@@ -197,7 +197,9 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
             "{firmware}: {t}"
         );
         if !pymavlink() {
-            eprintln!("SKIPPED the pymavlink reading: python3 with pymavlink not found (pip install pymavlink)");
+            tool_missing(
+                "the pymavlink reading: python3 with pymavlink not found (pip install pymavlink)",
+            );
             continue;
         }
         let lists = read_with_pymavlink(&m.connect, d);
@@ -422,4 +424,14 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
         Duration::from_secs(30),
     );
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+}
+
+/// A tool this test needs is missing: under CI (`DHOLE_REQUIRE_TOOLS` set,
+/// as `.ci/run` sets it after installing the tools) that is a failure;
+/// elsewhere the test says it was skipped and why.
+fn tool_missing(what: &str) {
+    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some() {
+        panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
+    }
+    eprintln!("SKIPPED: {what}");
 }
