@@ -170,7 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 
 /// DIR/convergence.png (mean and spread per algorithm) and DIR/paths.png
 /// (every algorithm's best path on the map), drawn from the files just
-/// written, exactly as `dhole render DIR` would (issue 6).
+/// written, exactly as `dhole render DIR` would.
 fn render_pictures(dir: &Path) -> Result<(), CliError> {
     use dhole::render::{self, View};
     let scene = render::load(dir).map_err(CliError::failed)?;

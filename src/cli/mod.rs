@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod plan;
-// Mission check and export (issue 4).
+// Mission check and export.
 mod check;
 mod export;
 mod lists;
@@ -15,7 +15,7 @@ mod download;
 mod mock_autopilot;
 mod terrain_server;
 mod upload;
-// Experiments (issue 3).
+// Experiments.
 mod benchfn;
 mod compare;
 mod dem;
