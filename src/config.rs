@@ -662,10 +662,31 @@ impl MissionConfig {
             fence::rally_points(&self.rally, None)?;
             return Ok(None);
         };
-        let fence = f.fence(
+        let mut fence = f.fence(
             [self.map.size_x, self.map.size_y],
             self.vehicle.max_alt_above_home,
         )?;
+        // The obstacle file's no-fly zones are exclusion zones too: the
+        // autopilot's fence is a full vertical column, as they are.
+        if let Some(geo) = &self.geo {
+            use crate::terrain::obstacles::{Footprint, Top};
+            for o in &geo.world.obstacles {
+                if o.top != Top::NoFly {
+                    continue;
+                }
+                let shape = match &o.footprint {
+                    Footprint::Polygon(v) => fence::Shape::Polygon(v.clone()),
+                    Footprint::Circle { centre, radius } => fence::Shape::Circle {
+                        center: *centre,
+                        radius: *radius,
+                    },
+                };
+                fence.exclusion.push(fence::Zone {
+                    name: o.name.clone(),
+                    shape,
+                });
+            }
+        }
         fence::check_point(&fence, "start", self.start)?;
         fence::check_point(&fence, "goal", self.goal)?;
         fence::rally_points(&self.rally, Some(&fence))?;
