@@ -205,10 +205,26 @@ fn write_summary(
         r.seed,
         r.terrain_seed
     )?;
+    if let Some(o) = &r.objective {
+        writeln!(
+            out,
+            "objective        {:.4}  (length {:.3} m, shortfall {:.4}, bending {:.4}, {} samples)",
+            o.total, o.length, o.safety, o.smoothness, o.samples
+        )?;
+    }
     writeln!(
         out,
-        "fitness          {:.4}  (length {:.3}, safety {:.3}, smoothness {:.3}, loop {:.1})",
-        f.total, f.length, f.safety, f.smoothness, f.loop_penalty
+        "{}{:.4}  (length {:.3}, safety {:.3}, smoothness {:.3}, loop {:.1})",
+        if r.objective.is_some() {
+            "paper's fitness  "
+        } else {
+            "fitness          "
+        },
+        f.total,
+        f.length,
+        f.safety,
+        f.smoothness,
+        f.loop_penalty
     )?;
     writeln!(
         out,
