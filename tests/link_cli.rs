@@ -369,7 +369,7 @@ fn serial_over_a_socat_pty_pair() {
         .status()
         .is_err()
     {
-        tool_missing(
+        link_common::tool_missing(
             "serial_over_a_socat_pty_pair: socat is not installed (apt-get install socat)",
         );
         return;
@@ -736,14 +736,4 @@ fn a_signing_mock_keeps_its_timestamps_beside_its_store() {
         );
         assert!(state.own > 0);
     }
-}
-
-/// A tool this test needs is missing: under CI (`DHOLE_REQUIRE_TOOLS` set,
-/// as `.ci/run` sets it after installing the tools) that is a failure;
-/// elsewhere the test says it was skipped and why.
-fn tool_missing(what: &str) {
-    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some() {
-        panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
-    }
-    eprintln!("SKIPPED: {what}");
 }

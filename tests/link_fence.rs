@@ -6,6 +6,8 @@
 //! Bad fences and rally points are refused with exit 2 before anything
 //! is sent.
 
+mod link_common;
+
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -197,7 +199,7 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
             "{firmware}: {t}"
         );
         if !pymavlink() {
-            tool_missing(
+            link_common::tool_missing(
                 "the pymavlink reading: python3 with pymavlink not found (pip install pymavlink)",
             );
             continue;
@@ -424,14 +426,4 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
         Duration::from_secs(30),
     );
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
-}
-
-/// A tool this test needs is missing: under CI (`DHOLE_REQUIRE_TOOLS` set,
-/// as `.ci/run` sets it after installing the tools) that is a failure;
-/// elsewhere the test says it was skipped and why.
-fn tool_missing(what: &str) {
-    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some() {
-        panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
-    }
-    eprintln!("SKIPPED: {what}");
 }

@@ -5,6 +5,8 @@
 //! store file, not from dhole's download. Skips, loudly, where python3 or
 //! pymavlink is missing (`pip install pymavlink`).
 
+mod link_common;
+
 use dhole::link::items::deg_to_e7;
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use dhole::mission::{read_raw_mission, write_raw_mission};
@@ -70,7 +72,7 @@ fn held(path: &std::path::Path) -> Vec<(u16, u8, i32, i32, f32)> {
 #[test]
 fn upload_verify_download_clear_against_pymavlink_in_mavlink_2_and_1() {
     if !pymavlink_available() {
-        tool_missing("upload_verify_download_clear_against_pymavlink_in_mavlink_2_and_1: python3 with pymavlink not found (pip install pymavlink)");
+        link_common::tool_missing("upload_verify_download_clear_against_pymavlink_in_mavlink_2_and_1: python3 with pymavlink not found (pip install pymavlink)");
         return;
     }
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/sitl/pymavlink_vehicle.py");
@@ -201,14 +203,4 @@ fn upload_verify_download_clear_against_pymavlink_in_mavlink_2_and_1() {
         assert!(held(&store).is_empty());
         drop(vehicle);
     }
-}
-
-/// A tool this test needs is missing: under CI (`DHOLE_REQUIRE_TOOLS` set,
-/// as `.ci/run` sets it after installing the tools) that is a failure;
-/// elsewhere the test says it was skipped and why.
-fn tool_missing(what: &str) {
-    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some() {
-        panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
-    }
-    eprintln!("SKIPPED: {what}");
 }

@@ -1,8 +1,8 @@
 //! The vehicle side of the mission protocol, as a state machine: the mock
 //! autopilot that `dhole mock-autopilot`, the integration tests and the soak
-//! simulator run. It answers like the real thing does (facts from ArduPilot's
-//! GCS_MAVLink/MissionItemProtocol and PX4's mavlink_mission.cpp, see
-//! shared/spec/mavlink-notes.md), with two personalities:
+//! simulator run. It answers like the real thing does (as ArduPilot's
+//! GCS_MAVLink/MissionItemProtocol and PX4's mavlink_mission.cpp behave),
+//! with two personalities:
 //!
 //! - ArduPilot: requests items with the legacy MISSION_REQUEST, keeps home at
 //!   seq 0, truncates the stored mission as soon as MISSION_COUNT arrives

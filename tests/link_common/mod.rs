@@ -1,5 +1,7 @@
 //! The mission the link tests upload: shared by the integration tests
-//! that talk to the mock autopilot.
+//! that talk to the mock autopilot, and how they handle a missing tool.
+// Each test binary uses only some of these.
+#![allow(dead_code)]
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 
@@ -42,4 +44,14 @@ pub fn mission(firmware: Firmware, n: usize) -> RawMission {
         }),
         items,
     }
+}
+
+/// A tool a test needs is missing: under CI (`DHOLE_REQUIRE_TOOLS` set,
+/// as `.ci/run` sets it after installing the tools) that is a failure;
+/// elsewhere the test says it was skipped and why.
+pub fn tool_missing(what: &str) {
+    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some() {
+        panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
+    }
+    eprintln!("SKIPPED: {what}");
 }

@@ -2,7 +2,7 @@
 //! crate (0.11) refuses: with some tile sizes its LZW reader stops with
 //! "no lzw end code found" once the output is full but before it has
 //! read the chunk's end-of-information code, although every sample was
-//! decoded (image-rs/image-tiff issue 395). libtiff stops as soon as the
+//! decoded. libtiff stops as soon as the
 //! chunk's samples are out; so does this decoder, and a chunk that yields
 //! fewer bytes than it must is still refused as truncated.
 //!
