@@ -432,14 +432,14 @@ pub fn plan_run(
 ) -> Planned {
     let mut opt = optimizer(algo, cfg);
     let mut rng = optim::rng(seed);
-    let run_fn: optim::RunFn = if helper {
-        optim::run_with_helper
-    } else {
-        optim::run
-    };
     let budget = cfg.planner.budget_for(profile);
     match profile {
         Profile::Paper => {
+            let run_fn: optim::RunFn = if helper {
+                optim::run_with_helper
+            } else {
+                optim::run
+            };
             let problem = world.problem(cfg);
             let run = run_fn(opt.as_mut(), &problem, budget, &mut rng, observer);
             Planned {
@@ -454,10 +454,9 @@ pub fn plan_run(
         Profile::Flight => {
             // One thread: the helper thread's lookahead does not pay under
             // this objective (docs/planner.md, Speed).
-            let run_fn: optim::RunFn = optim::run;
             let problem = world.flight_problem(cfg);
             let restarts = cfg.planner.restarts() as u64;
-            let mut run = run_fn(
+            let mut run = optim::run(
                 opt.as_mut(),
                 &problem,
                 budget / restarts,
@@ -478,7 +477,7 @@ pub fn plan_run(
                 let mut report = |t: usize, evals: u64, best: f64| {
                     observer.observe(t, done + evals, best.min(run.best))
                 };
-                let more = run_fn(opt.as_mut(), &problem, share, &mut rng, &mut report);
+                let more = optim::run(opt.as_mut(), &problem, share, &mut rng, &mut report);
                 run = merge_runs(run, more);
             }
             let polished = optim::polish::nelder_mead(
