@@ -7,7 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dhole::config;
-use dhole::plan::{self, World};
+use dhole::plan::{self, Site};
 use dhole::terrain::dem::Dem;
 use std::path::{Path, PathBuf};
 
@@ -51,7 +51,7 @@ fn dem(c: &mut Criterion) {
     g.bench_function("plan 10 km over the 1\" tile", |b| {
         b.iter(|| {
             let cfg = config::load(&mission).expect("mission");
-            let world = World::new(&cfg).expect("world");
+            let world = Site::new(&cfg).expect("world");
             let profile = config::Profile::Flight;
             plan::plan_run(
                 &world,

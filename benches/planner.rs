@@ -11,7 +11,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dhole::config::{self, Algorithm, MissionConfig};
 use dhole::optim::{self, Problem, Workspace};
 use dhole::path::SampleTable;
-use dhole::plan::{self, World};
+use dhole::plan::{self, Site};
 use dhole::terrain::Surface;
 use std::path::Path;
 
@@ -21,7 +21,7 @@ fn mission() -> MissionConfig {
 }
 
 /// A realistic decision vector: the best of a short DOA run.
-fn good_point(world: &World, cfg: &MissionConfig) -> Vec<f64> {
+fn good_point(world: &Site, cfg: &MissionConfig) -> Vec<f64> {
     let mut small = cfg.clone();
     small.planner.budget = 2000;
     let mut opt = plan::optimizer(Algorithm::Doa, &small);
@@ -37,7 +37,7 @@ fn good_point(world: &World, cfg: &MissionConfig) -> Vec<f64> {
 
 fn fitness(c: &mut Criterion) {
     let cfg = mission();
-    let world = World::new(&cfg).expect("terrain");
+    let world = Site::new(&cfg).expect("terrain");
     let problem = world.problem(&cfg);
     let x = good_point(&world, &cfg);
     // As the optimizers evaluate: with the thread's kept workspace.
@@ -89,14 +89,14 @@ fn fitness(c: &mut Criterion) {
     c.bench_function("terrain lookup (analytic, Eq. 1)", |b| {
         b.iter(|| world.terrain.height(black_box(37.3), black_box(61.9)))
     });
-    c.bench_function("terrain generation and grid (World::new)", |b| {
-        b.iter(|| World::new(black_box(&cfg)).expect("terrain"))
+    c.bench_function("terrain generation and grid (Site::new)", |b| {
+        b.iter(|| Site::new(black_box(&cfg)).expect("terrain"))
     });
 }
 
 fn full_runs(c: &mut Criterion) {
     let cfg = mission();
-    let world = World::new(&cfg).expect("terrain");
+    let world = Site::new(&cfg).expect("terrain");
     let mut group = c.benchmark_group("full run (12 500 evaluations)");
     group.sample_size(20);
     let one: optim::RunFn = optim::run;

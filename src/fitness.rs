@@ -14,10 +14,10 @@
 //! for bit (a test checks this).
 
 use crate::config::MissionConfig;
-use crate::fastmath::{at_least, at_most};
 use crate::optim::{Problem, Workspace};
 use crate::path::SampleTable;
 use crate::terrain::{Cylinder, Surface};
+use crate::util::fastmath::{at_least, at_most};
 use std::hint::select_unpredictable;
 
 /// Eq. 4: weight of the squared shortfall below h_safe.
@@ -160,7 +160,7 @@ impl<S: Surface> PathProblem<S> {
             table: SampleTable::new(n_free + 2, samples),
             straight,
             can_stop_early: params.weights.iter().all(|w| *w >= 0.0),
-            avx2: crate::cpu::use_avx2(),
+            avx2: crate::util::cpu::avx2(),
             lower,
             upper,
             params,
@@ -356,7 +356,7 @@ impl<S: Surface> PathProblem<S> {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is true only when the CPU reported AVX2
-            // (`cpu::use_avx2`), the one feature the call needs.
+            // (`cpu::avx2`), the one feature the call needs.
             return unsafe { self.terms_below_avx2(x, bound, work) };
         }
         self.terms_below_baseline(x, bound, work)
@@ -385,7 +385,7 @@ impl<S: Surface> PathProblem<S> {
     fn terms_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FitnessTerms {
         let m = self.table.len();
         let corners = 3 * (self.n_free + 2);
-        let (poly, rest) = work.take(corners + 5 * m).split_at_mut(corners);
+        let (poly, rest) = work.scratch(corners + 5 * m).split_at_mut(corners);
         let poly = self.fill_polygon(x, poly.as_chunks_mut().0);
         let bound = if self.can_stop_early {
             bound
@@ -504,7 +504,7 @@ impl<S: Surface> PathProblem<S> {
         let mut wide = false;
         for i in 2..m {
             let cos = a[i];
-            let theta = crate::fastmath::acos_upper(cos);
+            let theta = crate::util::fastmath::acos_upper(cos);
             let upper = (0.5..1.0).contains(&cos);
             b[i] = select_unpredictable(upper, W_TURN * theta * theta, 0.0);
             sums.sharp += usize::from(cos < COS_SHARP_TURN);
@@ -515,7 +515,7 @@ impl<S: Surface> PathProblem<S> {
         if wide {
             for i in 2..m {
                 if a[i] < 0.5 {
-                    let theta = crate::fastmath::acos(a[i]);
+                    let theta = crate::util::fastmath::acos(a[i]);
                     b[i] = W_TURN * theta * theta;
                 }
             }
@@ -1058,7 +1058,7 @@ mod tests {
                 if ulen > 0.0 && len > 0.0 {
                     let cos =
                         ((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (ulen * len)).clamp(-1.0, 1.0);
-                    let theta = crate::fastmath::acos(cos);
+                    let theta = crate::util::fastmath::acos(cos);
                     turn = W_TURN * theta * theta;
                     sharp += usize::from(cos < COS_SHARP_TURN);
                 }
@@ -1077,10 +1077,10 @@ mod tests {
     }
 
     /// missions/paper.toml and its terrain.
-    fn paper_world() -> (MissionConfig, crate::plan::World) {
+    fn paper_world() -> (MissionConfig, crate::plan::Site) {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
         let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
-        let world = crate::plan::World::new(&cfg).unwrap();
+        let world = crate::plan::Site::new(&cfg).unwrap();
         (cfg, world)
     }
 
@@ -1172,7 +1172,7 @@ mod tests {
     #[test]
     fn avx2_build_equals_the_baseline_bit_for_bit() {
         use rand::SeedableRng;
-        if !crate::cpu::use_avx2() {
+        if !crate::util::cpu::avx2() {
             eprintln!("AVX2 is off here: only the baseline build runs");
         }
         let (cfg, world) = paper_world();

@@ -5,19 +5,20 @@
 //! model and file formats) is pure and synchronous; only `link` does I/O.
 
 pub mod apterrain;
-pub mod atomic;
 pub mod config;
-pub mod cpu;
 pub mod experiment;
-pub mod fastmath;
 pub mod fitness;
 pub mod flight;
 pub mod frames;
 pub mod link;
 pub mod mission;
 pub mod optim;
-pub mod par;
 pub mod path;
 pub mod plan;
 pub mod render;
 pub mod terrain;
+mod util;
+
+/// All-or-nothing output files: what every command that writes results
+/// uses, so a failed or interrupted command leaves no half-written set.
+pub use util::atomic_write as output;

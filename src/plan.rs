@@ -230,8 +230,9 @@ pub enum PlanError {
     },
 }
 
-/// The terrain of a mission and the surfaces the objectives read.
-pub struct World {
+/// A mission's site: its terrain, the grids the objectives read and the
+/// obstacles, built once per terrain and shared by every run over it.
+pub struct Site {
     /// Analytic terrain (no peaks when the ground is a DEM).
     pub terrain: Terrain,
     /// The grid of the ground, for the grid model.
@@ -273,9 +274,9 @@ impl Surface for AnySurface<'_> {
     }
 }
 
-impl World {
+impl Site {
     /// Generate the terrain and check start and goal against it.
-    pub fn new(cfg: &MissionConfig) -> Result<World, PlanError> {
+    pub fn new(cfg: &MissionConfig) -> Result<Site, PlanError> {
         let (terrain, grid, ground, cylinders) = match &cfg.geo {
             Some(geo) => (
                 Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
@@ -305,7 +306,7 @@ impl World {
         }
         let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
         let dilated = grid.dilated(cfg.vehicle.chord_tolerance);
-        Ok(World {
+        Ok(Site {
             terrain,
             grid,
             dilated,
@@ -355,7 +356,7 @@ pub fn optimizer(algo: Algorithm, cfg: &MissionConfig) -> Box<dyn Optimizer> {
 /// Run one optimizer on a world under the paper profile; `seed` seeds the
 /// optimizer.
 pub fn optimize(
-    world: &World,
+    world: &Site,
     cfg: &MissionConfig,
     opt: &mut dyn Optimizer,
     seed: u64,
@@ -384,7 +385,7 @@ pub struct Planned {
     pub lift: Option<Lift>,
 }
 
-impl World {
+impl Site {
     /// The flight-profile problem over this world with the mission's
     /// surface model.
     pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<&Grid> {
@@ -422,7 +423,7 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
 /// optimizer with a helper thread (the same result, sooner, on a machine
 /// with a core to spare); the flight profile always runs on one thread.
 pub fn plan_run(
-    world: &World,
+    world: &Site,
     cfg: &MissionConfig,
     profile: Profile,
     algo: Algorithm,
@@ -552,7 +553,7 @@ fn polygon(cfg: &MissionConfig, control: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// control points), judged against the exact ground (Eq. 1 summed, or the
 /// DEM), its cylinders, and its polygon and no-fly obstacles (each chord
 /// between the verdict's samples judged exactly against each).
-pub fn metrics(world: &World, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metrics {
+pub fn metrics(world: &Site, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metrics {
     let poly = polygon(cfg, control);
     let h_safe = cfg.planner.h_safe;
     let mut v = curve::judge(
@@ -634,7 +635,7 @@ fn inside(o: &Cylinder, x: f64, y: f64) -> bool {
 
 /// Assemble plan.json for a finished run.
 pub fn record(
-    world: &World,
+    world: &Site,
     cfg: &MissionConfig,
     algorithm: &str,
     seed: u64,

@@ -13,7 +13,7 @@ use dhole::config;
 use dhole::mission::fence_check::check_fence;
 use dhole::mission::pipeline::plan_mission;
 use dhole::mission::raw::RawHome;
-use dhole::plan::{self, World};
+use dhole::plan::{self, Site};
 use std::path::Path;
 
 fn mission() -> config::MissionConfig {
@@ -34,7 +34,7 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
     for terrain_seed in 1..=20u64 {
         let mut cfg = base.clone();
         cfg.terrain.seed = terrain_seed;
-        let world = World::new(&cfg).unwrap();
+        let world = Site::new(&cfg).unwrap();
         // What `dhole plan` does by default: the flight profile.
         let profile = config::Profile::Flight;
         let algo = cfg.planner.algorithm_for(profile);
@@ -108,7 +108,7 @@ fn without_the_fence_the_paper_plans_cut_through_the_circle() {
         let mut cfg = base.clone();
         cfg.fence = None;
         cfg.terrain.seed = terrain_seed;
-        let world = World::new(&cfg).unwrap();
+        let world = Site::new(&cfg).unwrap();
         // What `dhole plan` does by default: the flight profile.
         let profile = config::Profile::Flight;
         let algo = cfg.planner.algorithm_for(profile);

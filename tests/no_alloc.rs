@@ -3,7 +3,7 @@
 
 use dhole::config::{self, Algorithm};
 use dhole::optim::{self, Problem};
-use dhole::plan::{self, World};
+use dhole::plan::{self, Site};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -40,7 +40,7 @@ fn allocations(f: impl FnOnce()) -> usize {
 fn evaluations_do_not_allocate() {
     let cfg =
         config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
-    let world = World::new(&cfg).unwrap();
+    let world = Site::new(&cfg).unwrap();
     let problem = world.problem(&cfg);
     let x: Vec<f64> = (0..30).map(|i| 10.0 + 2.5 * i as f64).collect();
     // Evaluations as the optimizers make them, with the thread's kept

@@ -2,14 +2,14 @@
 
 use dhole::config;
 use dhole::optim::random::RandomSearch;
-use dhole::plan::{self, World};
+use dhole::plan::{self, Site};
 use std::path::Path;
 
 #[test]
 fn idoa_beats_uniform_random_search_at_equal_budget() {
     let cfg =
         config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
-    let world = World::new(&cfg).unwrap();
+    let world = Site::new(&cfg).unwrap();
     for seed in 1..=3 {
         let mut idoa = plan::optimizer(config::Algorithm::Idoa, &cfg);
         let a = plan::optimize(
@@ -41,7 +41,7 @@ fn idoa_beats_uniform_random_search_at_equal_budget() {
 fn recorded_fitness_recomputes_from_the_record() {
     let cfg =
         config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
-    let world = World::new(&cfg).unwrap();
+    let world = Site::new(&cfg).unwrap();
     let planned = plan::plan_run(
         &world,
         &cfg,
@@ -74,7 +74,7 @@ fn recorded_fitness_recomputes_from_the_record() {
 fn flight_plans_keep_the_margin_on_the_whole_curve() {
     let cfg =
         config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")).unwrap();
-    let world = World::new(&cfg).unwrap();
+    let world = Site::new(&cfg).unwrap();
     let planned = plan::plan_run(
         &world,
         &cfg,

@@ -19,12 +19,12 @@ use dhole::mission::fence_check::{check_fence, check_rally};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
-use dhole::mission::pipeline::{anchor_for, rules_for, world_of};
+use dhole::mission::pipeline::{anchor_for, rules_for, surroundings_of};
 use dhole::mission::plan_fence::read_plan_fence;
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::validate::{validate_home, validate_home_on_terrain, validate_plan_record};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
-use dhole::plan::{PlanFile, World};
+use dhole::plan::{PlanFile, Site};
 use dhole::terrain::{Ground, Surface};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -91,8 +91,8 @@ fn from_plan(plan: &PlanFile, source: String) -> Result<Context, CliError> {
 fn context(args: &Args) -> Result<Context, CliError> {
     if let Some(path) = &args.mission {
         let cfg = config::load(path).map_err(CliError::bad_input)?;
-        let world = World::new(&cfg)
-            .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
+        let world =
+            Site::new(&cfg).map_err(|e| CliError::bad_input(anyhow!("{}: {e}", path.display())))?;
         let vehicle: VehicleConfig = cfg.vehicle.clone();
         let named =
             |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", path.display()));
@@ -282,7 +282,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
     let mission = Mission::from_raw(&raw, anchor, &ground)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.file.display())))?;
-    let mut report = check(&mission, &world_of(&ctx.terrain), &ctx.rules);
+    let mut report = check(&mission, &surroundings_of(&ctx.terrain), &ctx.rules);
     report.violations.extend(check_shapes(
         &mission,
         ctx.terrain.shapes(),

@@ -4,10 +4,10 @@
 
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::atomic::{write_atomic, OutputSet};
 use dhole::config::{self, Algorithm, Profile};
 use dhole::experiment::compare::{self, CompareSpec};
 use dhole::experiment::tables;
+use dhole::output::{write_atomic, OutputSet};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -2,9 +2,9 @@
 
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::atomic::write_output_set;
 use dhole::config::{self, Algorithm, Profile};
-use dhole::plan::{self, PlanFile, World};
+use dhole::output::write_output_set;
+use dhole::plan::{self, PlanFile, Site};
 use dhole::render::{self, View};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
@@ -76,7 +76,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .unwrap_or(Profile::Flight);
     let algo = args.algo.unwrap_or(cfg.planner.algorithm_for(profile));
     let seed = args.seed.unwrap_or(cfg.planner.seed);
-    let world = World::new(&cfg)
+    let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
     super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
 

@@ -9,7 +9,7 @@ use super::{
     ExperimentError,
 };
 use crate::config::{Algorithm, MissionConfig, Profile};
-use crate::plan::{self, PlanFile, World};
+use crate::plan::{self, PlanFile, Site};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -205,15 +205,15 @@ pub fn compare(
     let budget = cfg.planner.budget_for(spec.profile);
     let at = checkpoints(budget);
 
-    let worlds: Vec<(MissionConfig, World)> = spec
+    let worlds: Vec<(MissionConfig, Site)> = spec
         .terrain_seeds
         .iter()
         .map(|&ts| {
             let mut c = cfg.clone();
             c.terrain.seed = ts;
-            World::new(&c)
+            Site::new(&c)
                 .map(|w| (c, w))
-                .map_err(|source| ExperimentError::World {
+                .map_err(|source| ExperimentError::Site {
                     terrain_seed: ts,
                     source,
                 })

@@ -20,7 +20,7 @@ use serde::Serialize;
 pub enum ExperimentError {
     /// The terrain of one terrain seed could not be made.
     #[error("terrain seed {terrain_seed}: {source}")]
-    World {
+    Site {
         /// The failing terrain seed.
         terrain_seed: u64,
         /// Why.

@@ -207,7 +207,7 @@ impl<S: Surface> FlightProblem<S> {
                 ..Default::default()
             };
         }
-        let buf = work.take(5 * m);
+        let buf = work.scratch(5 * m);
         let (xs, rest) = buf.split_at_mut(m);
         let (ys, rest) = rest.split_at_mut(m);
         let (zs, rest) = rest.split_at_mut(m);

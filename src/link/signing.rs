@@ -259,7 +259,7 @@ impl SignerState {
 
     /// Write the state file atomically.
     pub fn save(&self, path: &Path) -> Result<(), SigningError> {
-        crate::atomic::write_atomic(path, self.to_text().as_bytes()).map_err(|e| {
+        crate::util::atomic_write::write_atomic(path, self.to_text().as_bytes()).map_err(|e| {
             SigningError::State {
                 path: path.to_path_buf(),
                 reason: e.to_string(),

@@ -39,7 +39,7 @@ pub const SAMPLE_STEP_M: f64 = 0.25;
 const EPS: f64 = 1e-3;
 
 /// The terrain and obstacles a mission is judged against.
-pub struct World<'a> {
+pub struct Surroundings<'a> {
     /// Terrain height, metres above the map datum.
     pub surface: &'a dyn Surface,
     /// Obstacle cylinders standing on the datum.
@@ -273,7 +273,7 @@ pub fn check_firmware(raw: &RawMission) -> Vec<Violation> {
 /// violation even where a lower start/goal clearance let the leg pass the
 /// h_safe rule. Nothing below ground is ever a PASS.
 fn below_surface(
-    world: &World<'_>,
+    world: &Surroundings<'_>,
     pts: &[FlightPoint],
     lowest: (f64, usize),
     out: &mut Vec<Violation>,
@@ -356,7 +356,7 @@ pub(crate) fn flight_points(mission: &Mission) -> Vec<FlightPoint> {
 /// cylinder containing the point if higher. Also says whether a cylinder
 /// sets it. Inside means strictly within the radius, as the planner's
 /// metrics define it.
-pub(crate) fn ceiling(world: &World<'_>, x: f64, y: f64) -> (f64, bool) {
+pub(crate) fn ceiling(world: &Surroundings<'_>, x: f64, y: f64) -> (f64, bool) {
     let ground = world.surface.height(x, y);
     let top = world
         .obstacles
@@ -376,7 +376,7 @@ pub(crate) fn ceiling(world: &World<'_>, x: f64, y: f64) -> (f64, bool) {
 /// so it is where the leg enters or leaves it) and its height above the
 /// cylinder's top, metres. Exact: no cylinder edge can fall between samples.
 pub(crate) fn leg_over_cylinders(
-    world: &World<'_>,
+    world: &Surroundings<'_>,
     a: MapPoint,
     b: MapPoint,
 ) -> Vec<(f64, MapPoint)> {
@@ -401,7 +401,7 @@ pub(crate) fn leg_over_cylinders(
 /// The parameters t in [0, 1] at which the leg a-b enters and leaves each
 /// cylinder's disc, with the cylinder's top, metres.
 pub(crate) fn leg_cylinder_crossings(
-    world: &World<'_>,
+    world: &Surroundings<'_>,
     a: MapPoint,
     b: MapPoint,
 ) -> Vec<(f64, f64)> {
@@ -417,13 +417,18 @@ pub(crate) fn leg_cylinder_crossings(
 }
 
 /// Clearance of a point: height above the obstacle surface, metres.
-pub(crate) fn clearance(world: &World<'_>, p: MapPoint) -> f64 {
+pub(crate) fn clearance(world: &Surroundings<'_>, p: MapPoint) -> f64 {
     p.z - ceiling(world, p.x, p.y).0
 }
 
 /// Clearance a leg must keep: h_safe, or less where the leg touches the
 /// start or the goal and that point itself sits lower.
-pub(crate) fn leg_margin(world: &World<'_>, h_safe: f64, pts: &[FlightPoint], leg: usize) -> f64 {
+pub(crate) fn leg_margin(
+    world: &Surroundings<'_>,
+    h_safe: f64,
+    pts: &[FlightPoint],
+    leg: usize,
+) -> f64 {
     let mut m = h_safe;
     if leg == 0 {
         m = m.min(clearance(world, pts[0].at));
@@ -475,7 +480,7 @@ pub(crate) fn leg_speeds(mission: &Mission, pts: &[FlightPoint], cruise: f64) ->
 }
 
 /// Judge a mission.
-pub fn check(mission: &Mission, world: &World<'_>, rules: &Rules) -> CheckReport {
+pub fn check(mission: &Mission, world: &Surroundings<'_>, rules: &Rules) -> CheckReport {
     let v = &rules.vehicle;
     let pts = flight_points(mission);
     let speeds = leg_speeds(mission, &pts, v.cruise_speed);
@@ -682,8 +687,8 @@ mod tests {
         }
     }
 
-    fn world() -> World<'static> {
-        World {
+    fn world() -> Surroundings<'static> {
+        Surroundings {
             surface: &Hill,
             obstacles: &[],
             map_size: [100.0, 100.0],
@@ -851,7 +856,7 @@ mod tests {
             radius: 3.0,
             height: 30.0,
         }];
-        let w = World {
+        let w = Surroundings {
             surface: &Hill,
             obstacles: &obstacles,
             map_size: [100.0, 100.0],
@@ -873,7 +878,7 @@ mod tests {
             y: 13.02,
             ..obstacles[0]
         }];
-        let w = World {
+        let w = Surroundings {
             obstacles: &obstacles,
             ..w
         };
@@ -895,7 +900,7 @@ mod tests {
             radius: 3.0,
             height: 20.0,
         }];
-        let w = World {
+        let w = Surroundings {
             surface: &Hill,
             obstacles: &obstacles,
             map_size: [100.0, 100.0],

@@ -245,7 +245,7 @@ pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, Missio
 
 /// Write finished bytes to `path` atomically (temporary file + rename).
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MissionFileError> {
-    crate::atomic::write_atomic(path, bytes).map_err(|e| write_err(path, e))
+    crate::util::atomic_write::write_atomic(path, bytes).map_err(|e| write_err(path, e))
 }
 
 fn write_err(path: &Path, source: io::Error) -> MissionFileError {

@@ -4,7 +4,7 @@
 //! result, and lower it for a firmware. `dhole plan` and `dhole export`
 //! both go through here, so what is written is always what was checked.
 
-use super::check::{check, check_firmware, CheckReport, Rules, World};
+use super::check::{check, check_firmware, CheckReport, Rules, Surroundings};
 use super::limits::{AltitudeReference, LimitsError, VehicleConfig};
 use super::lower::{lower, records, LowerError};
 use super::model::{Anchor, ImportError, MapPoint, Mission};
@@ -89,8 +89,8 @@ pub fn rules_for(plan: &PlanFile, vehicle: &VehicleConfig) -> Rules {
 
 /// The world a plan is judged in: its exact ground and obstacle cylinders
 /// (the other obstacles are judged by [`super::check_shapes`]).
-pub fn world_of(ground: &Ground) -> World<'_> {
-    World {
+pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
+    Surroundings {
         surface: ground,
         obstacles: ground.cylinders(),
         map_size: ground.size(),
@@ -117,14 +117,14 @@ pub fn plan_mission(
     )?;
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut mission = build_mission(&sampled.points, vehicle, anchor, &ground);
-    let world = world_of(&terrain);
+    let world = surroundings_of(&terrain);
     // Repair lifts over the data obstacles too, each seen as the cylinder
     // around it (the check then judges their exact shapes).
     let mut lift_over = terrain.cylinders().to_vec();
     lift_over.extend(terrain.shape_cylinders());
-    let repair_world = World {
+    let repair_world = Surroundings {
         obstacles: &lift_over,
-        ..world_of(&terrain)
+        ..surroundings_of(&terrain)
     };
     let mut repair = repair(&mut mission, &repair_world, rules.h_safe, vehicle);
     let slowed = if vehicle.slow_steep_legs {

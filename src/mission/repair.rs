@@ -23,8 +23,8 @@
 //! exactly over those candidate lines.
 
 use super::check::{
-    ceiling, flight_points, leg_cylinder_crossings, leg_intervals, leg_margin, FlightPoint, World,
-    SAMPLE_STEP_M,
+    ceiling, flight_points, leg_cylinder_crossings, leg_intervals, leg_margin, FlightPoint,
+    Surroundings, SAMPLE_STEP_M,
 };
 use super::limits::VehicleConfig;
 use super::model::{Item, Mission};
@@ -152,7 +152,7 @@ fn least_lift(samples: &[(f64, f64)], fix_a: bool, fix_b: bool) -> Option<(f64, 
 /// item's `lift_m`. Returns what was raised and what could not be fixed.
 pub fn repair(
     mission: &mut Mission,
-    world: &World<'_>,
+    world: &Surroundings<'_>,
     h_safe: f64,
     vehicle: &VehicleConfig,
 ) -> RepairReport {
@@ -425,8 +425,8 @@ mod tests {
     }
 
     /// The hill on a 100 m map without obstacles.
-    fn hill_world() -> World<'static> {
-        World {
+    fn hill_world() -> Surroundings<'static> {
+        Surroundings {
             surface: &Hill,
             obstacles: &[],
             map_size: [100.0, 100.0],
@@ -504,7 +504,7 @@ mod tests {
             radius: 4.0,
             height: 25.0,
         }];
-        let world = World {
+        let world = Surroundings {
             surface: &Hill,
             obstacles: &obstacles,
             map_size: [100.0, 100.0],

@@ -19,8 +19,9 @@
 use super::check::heading_change_deg;
 use super::limits::{Ending, VehicleConfig};
 use super::model::{Anchor, Item, MapPoint, Mission, Position};
-use crate::fastmath::{at_least, at_most};
 use crate::path::BSpline;
+use crate::util::fastmath::{at_least, at_most};
+use rayon::prelude::*;
 
 /// Densest the curve is walked, metres between dense samples.
 const DENSE_STEP_M: f64 = 0.1;
@@ -414,20 +415,26 @@ fn densify(curve: &dyn Curve) -> Result<Vec<MapPoint>, SamplingError> {
 
 /// The curve at each of the parameters `u` (on all cores); an error names
 /// the first u where it is not finite.
+/// Fewest batches a thread takes: below 16 x 256 points, spreading the
+/// work costs more than it saves.
+const PAR_MIN_BATCHES: usize = 16;
+
 fn points_at(curve: &dyn Curve, u: &[f64]) -> Result<Vec<MapPoint>, SamplingError> {
     // Zeros as arrays come from the allocator as they are, untouched (a
     // vector of zero map points is written in full first: on a long path
     // that took as long as the curve itself), so the threads below are
     // the first to touch the memory.
     let mut points = vec![[0.0; 3]; u.len()];
-    crate::par::fill_chunks(&mut points, |first, chunk| {
-        // A batch at a time: the B-spline evaluates several points at once.
-        const BATCH: usize = 256;
-        for (b, out) in chunk.chunks_mut(BATCH).enumerate() {
-            let from = first + b * BATCH;
+    // A batch at a time: the B-spline evaluates several points at once.
+    const BATCH: usize = 256;
+    points
+        .par_chunks_mut(BATCH)
+        .with_min_len(PAR_MIN_BATCHES)
+        .enumerate()
+        .for_each(|(b, out)| {
+            let from = b * BATCH;
             curve.at_each(&u[from..from + out.len()], out);
-        }
-    });
+        });
     match points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
         Some(k) => Err(SamplingError::NonFinite(u[k])),
         // In place: the two have the same size and alignment.

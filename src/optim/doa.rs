@@ -16,7 +16,7 @@
 
 use super::pack::{self, Pack, Reads};
 use super::{argmin, uniform_point, Evaluator, Optimizer, Rng};
-use crate::fastmath::{cos_turn, sin_turn};
+use crate::util::fastmath::{cos_turn, sin_turn};
 use rand::Rng as _;
 use std::f64::consts::PI;
 
@@ -97,7 +97,7 @@ pub fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
 /// Eqs. 26-27: the large-prey attack, a rotation-like shake of size ps * W.
 pub fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
     #[cfg(target_arch = "x86_64")]
-    if crate::cpu::avx2() {
+    if crate::util::cpu::avx2() {
         // SAFETY: `cpu::avx2` is true only when the CPU reported AVX2, the
         // one feature the call needs.
         return unsafe { large_prey_attack_avx2(x, prey, q, ps, rng) };
@@ -340,7 +340,7 @@ mod tests {
 
     #[test]
     fn large_prey_attack_avx2_build_equals_the_baseline_bit_for_bit() {
-        if !crate::cpu::avx2() {
+        if !crate::util::cpu::avx2() {
             return;
         }
         let mut draws = rng(4);

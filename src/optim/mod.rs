@@ -56,7 +56,7 @@ pub struct Workspace(Vec<f64>);
 impl Workspace {
     /// The first `len` numbers, holding whatever the last evaluation left
     /// there (zeros on first use).
-    pub fn take(&mut self, len: usize) -> &mut [f64] {
+    pub fn scratch(&mut self, len: usize) -> &mut [f64] {
         if self.0.len() < len {
             self.0.resize(len, 0.0);
         }
@@ -192,7 +192,7 @@ impl<'a> Evaluator<'a> {
     /// `bound` raised to the best cost so far, so that a cost cut short
     /// can never pass for a new best.
     fn bound(&self, bound: f64) -> f64 {
-        crate::fastmath::at_least(bound, self.best)
+        crate::util::fastmath::at_least(bound, self.best)
     }
 
     /// True when [`Evaluator::cost_handed`] runs on two threads: building
@@ -410,7 +410,7 @@ pub fn run_with_helper(
     rng: &mut Rng,
     observer: &mut dyn Observer,
 ) -> RunResult {
-    if crate::par::cores() < 2 {
+    if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
         return run(opt, problem, budget, rng, observer);
     }
     run_helped(opt, problem, budget, rng, observer)

@@ -18,10 +18,10 @@ mod profile;
 mod terrain3d;
 mod top;
 
-use crate::atomic::write_atomic;
 use crate::config;
-use crate::plan::{PlanFile, World};
+use crate::plan::{PlanFile, Site};
 use crate::terrain::{Ground, Surface};
+use crate::util::atomic_write::write_atomic;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -261,7 +261,7 @@ fn load_mission(input: &Path) -> Result<Scene, RenderError> {
         file: input.to_path_buf(),
         reason: strip_prefix(&e.to_string(), input),
     })?;
-    let world = World::new(&cfg).map_err(|e| RenderError::Input {
+    let world = Site::new(&cfg).map_err(|e| RenderError::Input {
         file: input.to_path_buf(),
         reason: e.to_string(),
     })?;

@@ -77,7 +77,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
     });
 
     let fmt = |v: &f64| format!("{v:.0}");
-    // World y (plotters x) shares its 0 corner with world x's far end;
+    // Map y (plotters x) shares its 0 corner with map x's far end;
     // one number there is enough.
     let fmt_north = |v: &f64| {
         if v.abs() < 1e-9 {

@@ -99,7 +99,7 @@ impl DemGround {
         ];
         let row = n[0] + 1;
         let mut nodes = vec![[[0.0; 3]; 2]; row * (n[1] + 1)];
-        crate::par::fill(&mut nodes, |k| {
+        crate::terrain::fill_nodes(&mut nodes, |k| {
             let x = origin[0] + (k % row) as f64 * PROJECTION_STEP;
             let y = origin[1] + (k / row) as f64 * PROJECTION_STEP;
             z.map(|zz| {
@@ -242,7 +242,7 @@ impl DemGround {
         let [nx, ny] = super::grid::dims(self.size, step);
         let row = nx + 1;
         let mut z = vec![Ok(0.0); row * (ny + 1)];
-        crate::par::fill(&mut z, |k| {
+        crate::terrain::fill_nodes(&mut z, |k| {
             self.ground((k % row) as f64 * step, (k / row) as f64 * step)
         });
         let z = z.into_iter().collect::<Result<Vec<f64>, _>>()?;

@@ -8,7 +8,7 @@
 //! which the unit test checks against the analytic sum.
 
 use super::Surface;
-use crate::fastmath::{at_least, at_most};
+use crate::util::fastmath::{at_least, at_most};
 
 /// Heights on a regular grid covering [0, size_x] x [0, size_y].
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +48,7 @@ pub fn node_heights(
 ) -> Vec<f64> {
     let row = nx + 1;
     let mut z = vec![0.0; row * (ny + 1)];
-    crate::par::fill(&mut z, |k| {
+    crate::terrain::fill_nodes(&mut z, |k| {
         let (i, j) = (k % row, k / row);
         height((i as f64 * step).min(cap[0]), (j as f64 * step).min(cap[1]))
     });

@@ -42,3 +42,17 @@ impl<S: Surface + ?Sized> Surface for &S {
         (**self).heights(xs, ys, out)
     }
 }
+
+/// `out[k] = f(k)` for every grid node k, on all cores. Each node is
+/// computed exactly as one thread would compute it, so the grid does not
+/// depend on how the work was split.
+pub(crate) fn fill_nodes<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
+    use rayon::prelude::*;
+    /// Fewest nodes a thread takes: below this, spreading the work costs
+    /// more than it saves.
+    const MIN_PER_THREAD: usize = 4096;
+    out.par_iter_mut()
+        .with_min_len(MIN_PER_THREAD)
+        .enumerate()
+        .for_each(|(k, v)| *v = f(k));
+}

@@ -1,0 +1,6 @@
+//! Generic helpers the domain modules share: none of them knows about
+//! terrain, paths or missions.
+
+pub mod atomic_write;
+pub(crate) mod cpu;
+pub(crate) mod fastmath;
