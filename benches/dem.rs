@@ -59,7 +59,6 @@ fn dem(c: &mut Criterion) {
                 profile,
                 cfg.planner.algorithm_for(profile),
                 1,
-                false,
                 &mut |_: usize, _: u64, _: f64| {},
             )
         })

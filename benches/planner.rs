@@ -99,27 +99,20 @@ fn full_runs(c: &mut Criterion) {
     let world = Site::new(&cfg).expect("terrain");
     let mut group = c.benchmark_group("full run (12 500 evaluations)");
     group.sample_size(20);
-    let one: optim::RunFn = optim::run;
-    let helped: optim::RunFn = optim::run_with_helper;
-    let runs = [
-        (Algorithm::Idoa, one, ""),
-        (Algorithm::Doa, one, ""),
-        (Algorithm::Ga, one, ""),
-        (Algorithm::Aco, one, ""),
-        (Algorithm::Pso, one, ""),
-        (Algorithm::Idoa, helped, ", helper thread"),
-        (Algorithm::Doa, helped, ", helper thread"),
-        (Algorithm::Ga, helped, ", helper thread"),
-        (Algorithm::Aco, helped, ", helper thread"),
-        (Algorithm::Pso, helped, ", helper thread"),
+    let algorithms = [
+        Algorithm::Idoa,
+        Algorithm::Doa,
+        Algorithm::Ga,
+        Algorithm::Aco,
+        Algorithm::Pso,
     ];
-    for (algo, run, how) in runs {
-        group.bench_function(format!("{}{how}", algo.name()), |b| {
+    for algo in algorithms {
+        group.bench_function(algo.name(), |b| {
             b.iter(|| {
                 let mut opt = plan::optimizer(algo, &cfg);
                 let problem = world.problem(&cfg);
                 let mut rng = optim::rng(1);
-                run(
+                optim::run(
                     opt.as_mut(),
                     &problem,
                     cfg.planner.budget(),

@@ -419,16 +419,14 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
 
 /// Plan under `profile` with `algo`: the optimizer run with the profile's
 /// budget and, for the flight profile, the local polish and the lift of
-/// the curve to full clearance. `helper` runs the paper profile's
-/// optimizer with a helper thread (the same result, sooner, on a machine
-/// with a core to spare); the flight profile always runs on one thread.
+/// the curve to full clearance. It runs on the calling thread, and the
+/// same arguments give the same plan, bit for bit.
 pub fn plan_run(
     world: &Site,
     cfg: &MissionConfig,
     profile: Profile,
     algo: Algorithm,
     seed: u64,
-    helper: bool,
     observer: &mut dyn Observer,
 ) -> Planned {
     let mut opt = optimizer(algo, cfg);
@@ -436,13 +434,8 @@ pub fn plan_run(
     let budget = cfg.planner.budget_for(profile);
     match profile {
         Profile::Paper => {
-            let run_fn: optim::RunFn = if helper {
-                optim::run_with_helper
-            } else {
-                optim::run
-            };
             let problem = world.problem(cfg);
-            let run = run_fn(opt.as_mut(), &problem, budget, &mut rng, observer);
+            let run = optim::run(opt.as_mut(), &problem, budget, &mut rng, observer);
             Planned {
                 profile,
                 control_points: to_points(&run.best_x),
@@ -453,8 +446,6 @@ pub fn plan_run(
             }
         }
         Profile::Flight => {
-            // One thread: the helper thread's lookahead does not pay under
-            // this objective (docs/planner.md, Speed).
             let problem = world.flight_problem(cfg);
             let restarts = cfg.planner.restarts() as u64;
             let mut run = optim::run(

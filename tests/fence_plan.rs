@@ -44,7 +44,6 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
             profile,
             algo,
             1,
-            false,
             &mut |_: usize, _: u64, _: f64| {},
         );
         let record = plan::record(&world, &cfg, algo.name(), 1, &run, 0.0);
@@ -118,7 +117,6 @@ fn without_the_fence_the_paper_plans_cut_through_the_circle() {
             profile,
             algo,
             1,
-            false,
             &mut |_: usize, _: u64, _: f64| {},
         );
         let record = plan::record(&world, &cfg, algo.name(), 1, &run, 0.0);

@@ -57,22 +57,19 @@ fn evaluations_do_not_allocate() {
 
     // A run allocates its buffers up front; doubling the budget must not
     // add allocations in proportion to the extra evaluations.
-    // Also with the helper thread (what `dhole plan` uses).
-    let runs: [(Algorithm, optim::RunFn); 7] = [
-        (Algorithm::Idoa, optim::run),
-        (Algorithm::Doa, optim::run),
-        (Algorithm::Idoa, optim::run_with_helper),
-        (Algorithm::Doa, optim::run_with_helper),
-        (Algorithm::Ga, optim::run_with_helper),
-        (Algorithm::Aco, optim::run_with_helper),
-        (Algorithm::Pso, optim::run_with_helper),
+    let algorithms = [
+        Algorithm::Idoa,
+        Algorithm::Doa,
+        Algorithm::Ga,
+        Algorithm::Aco,
+        Algorithm::Pso,
     ];
-    for (algo, run_fn) in runs {
+    for algo in algorithms {
         let run = |budget: u64| {
             allocations(|| {
                 let mut opt = plan::optimizer(algo, &cfg);
                 let mut rng = optim::rng(1);
-                run_fn(
+                optim::run(
                     opt.as_mut(),
                     &problem,
                     budget,

@@ -117,7 +117,7 @@ fn same_seed_gives_the_same_plan() {
 }
 
 #[test]
-fn one_thread_gives_the_same_plan() {
+fn the_same_seed_gives_the_same_files_and_the_old_single_thread_flag_is_accepted() {
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
     let mut x = plan_json(a.path(), &["--seed", "3"]);

@@ -48,7 +48,6 @@ fn recorded_fitness_recomputes_from_the_record() {
         config::Profile::Paper,
         config::Algorithm::Doa,
         9,
-        false,
         &mut |_: usize, _: u64, _: f64| {},
     );
     let r = &planned.run;
@@ -81,7 +80,6 @@ fn flight_plans_keep_the_margin_on_the_whole_curve() {
         config::Profile::Flight,
         config::Algorithm::Idoa,
         1,
-        false,
         &mut |_: usize, _: u64, _: f64| {},
     );
     let rec = plan::record(&world, &cfg, "idoa", 1, &planned, 0.0);
@@ -118,7 +116,6 @@ fn flight_plans_keep_the_margin_on_the_whole_curve() {
         config::Profile::Flight,
         config::Algorithm::Idoa,
         1,
-        true,
         &mut |_: usize, _: u64, _: f64| {},
     );
     assert_eq!(again.control_points, planned.control_points);

@@ -45,11 +45,9 @@ pub struct Args {
     /// Do not render overview.png.
     #[arg(long)]
     pub no_render: bool,
-    /// Run the paper profile's optimizer on one thread. By default it
-    /// costs the next candidate on a second core while it costs the
-    /// current one (same result, sooner); use this when several runs share
-    /// the cores. The flight profile always runs on one thread.
-    #[arg(long)]
+    /// Accepted so that scripts written for earlier versions keep
+    /// working: planning always runs on one thread.
+    #[arg(long, hide = true)]
     pub single_thread: bool,
 }
 
@@ -86,15 +84,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         bar.set_message(format!("best {best:.3}"));
     };
     let started = Instant::now();
-    let planned = plan::plan_run(
-        &world,
-        &cfg,
-        profile,
-        algo,
-        seed,
-        !args.single_thread,
-        &mut observe,
-    );
+    let planned = plan::plan_run(&world, &cfg, profile, algo, seed, &mut observe);
     let runtime = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 

@@ -235,8 +235,7 @@ pub fn compare(
             .map(|&(algo, w, seed)| {
                 let (c, world) = &worlds[w];
                 let started = Instant::now();
-                let r =
-                    plan::plan_run(world, c, spec.profile, algo, seed, false, &mut |_, _, _| {});
+                let r = plan::plan_run(world, c, spec.profile, algo, seed, &mut |_, _, _| {});
                 let runtime = started.elapsed().as_secs_f64();
                 let mut plan = plan::record(world, c, algo.name(), seed, &r, runtime);
                 attach_mission(c, &mut plan);

@@ -29,7 +29,7 @@
 //! drawn; buffers are flat and reused, and the Gaussian draws use the
 //! Marsaglia polar method (two normals per accepted pair, one kept spare).
 
-use super::{Evaluator, Optimizer, Rng, WINDOW};
+use super::{Evaluator, Optimizer, Rng};
 use rand::Rng as _;
 
 /// ACO_R settings; `Default` is Socha & Dorigo's published setting with
@@ -262,29 +262,12 @@ impl Optimizer for Aco {
         let d = self.dim;
         self.new_f.clear();
         let bound = self.entry_bound();
-        // Samples are drawn a window at a time (one without a helper
-        // thread), costed together and counted in order.
-        let window = if ev.has_helper() { WINDOW } else { 1 };
-        let mut a = 0;
-        while a < self.opts.samples {
-            let k = window.min(self.opts.samples - a);
-            let mut after: [(Rng, Option<f64>); WINDOW] =
-                std::array::from_fn(|_| (rng.clone(), None));
-            for (j, state) in after.iter_mut().enumerate().take(k) {
-                self.sample_into(a + j, rng);
-                ev.hand_over(j, &self.new[(a + j) * d..(a + j + 1) * d], bound);
-                *state = (rng.clone(), self.spare_normal);
-            }
-            let mut costs = [0.0; WINDOW];
-            let rows = &mut self.new[a * d..(a + k) * d];
-            let counted = ev.eval_handed(rows, d, bound, &mut costs[..k]);
-            self.new_f.extend_from_slice(&costs[..counted]);
-            if counted < k {
-                // One at a time the run stops after this sample's draws.
-                (*rng, self.spare_normal) = after[counted].clone();
+        for a in 0..self.opts.samples {
+            self.sample_into(a, rng);
+            let Some(f) = ev.eval_below(&mut self.new[a * d..(a + 1) * d], bound) else {
                 break;
-            }
-            a += k;
+            };
+            self.new_f.push(f);
         }
         let m = self.new_f.len();
         self.merge(m);
@@ -311,9 +294,9 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_and_early_stops_change_nothing() {
+    fn early_stops_change_nothing() {
         for samples in [3, 30] {
-            crate::optim::testing::check_shortcuts_change_nothing(|| {
+            crate::optim::testing::check_early_stops_change_nothing(|| {
                 Box::new(Aco::new(AcoOptions {
                     samples,
                     ..Default::default()

@@ -14,7 +14,7 @@
 //! selection. t/T is measured in spent evaluations, because the hunt
 //! evaluates the prey and an iteration costs more than N evaluations.
 
-use super::pack::{self, Pack, Reads};
+use super::pack::{self, Pack};
 use super::{argmin, uniform_point, Evaluator, Optimizer, Rng};
 use crate::util::fastmath::{cos_turn, sin_turn};
 use rand::Rng as _;
@@ -246,14 +246,7 @@ impl Pack for Round<'_> {
         }
     }
 
-    fn build(
-        &self,
-        i: usize,
-        hunts: bool,
-        f_prey: Option<f64>,
-        trial: &mut [f64],
-        rng: &mut Rng,
-    ) -> Reads {
+    fn build(&self, i: usize, hunts: bool, f_prey: Option<f64>, trial: &mut [f64], rng: &mut Rng) {
         let d = &*self.doa;
         trial.copy_from_slice(&d.pop[i]);
         if hunts {
@@ -264,19 +257,18 @@ impl Pack for Round<'_> {
             } else {
                 small_prey_step(trial, &d.prey, self.ps, rng);
             }
-            return [None, None];
+            return;
         }
         if self.pmn < 10.0 {
             for (x, p) in trial.iter_mut().zip(&d.prey) {
                 *x += self.c * rng.random::<f64>() * (p - *x);
             }
-            return [None, None];
+            return;
         }
         let z = other_index(rng, d.pop.len(), i);
         for ((x, xz), p) in trial.iter_mut().zip(&d.pop[z]).zip(&d.prey) {
             *x = *x - xz + p;
         }
-        [Some(z), None]
     }
 
     /// A move changes the dhole or the iteration's best candidate.
@@ -285,7 +277,7 @@ impl Pack for Round<'_> {
     }
 
     /// Greedy selection, and the iteration's best candidate.
-    fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+    fn select(&mut self, i: usize, x: &[f64], f: f64) {
         let d = &mut *self.doa;
         if f < self.iter_best {
             self.iter_best = f;
@@ -387,10 +379,10 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_and_early_stops_change_nothing() {
+    fn early_stops_change_nothing() {
         for n in [2, 3, 30] {
             for prey_eval in [PreyEval::PerHunt, PreyEval::PerIteration] {
-                crate::optim::testing::check_shortcuts_change_nothing(|| {
+                crate::optim::testing::check_early_stops_change_nothing(|| {
                     Box::new(Doa::new(
                         n,
                         DoaOptions {

@@ -22,7 +22,7 @@
 //! Populations live in two flat buffers (N x d) swapped each generation, so
 //! the hot loop allocates nothing.
 
-use super::{argmin, Evaluator, Optimizer, Rng, WINDOW};
+use super::{argmin, Evaluator, Optimizer, Rng};
 use rand::Rng as _;
 
 /// GA settings; `Default` is the paper's Table 1 with N = 50.
@@ -146,53 +146,34 @@ impl Optimizer for Ga {
         let elite = argmin(&self.fit);
         self.next[..d].copy_from_slice(&self.pop[elite * d..(elite + 1) * d]);
         self.next_fit[0] = self.fit[elite];
-        // Children are built a window of whole pairs at a time (one pair
-        // without a helper thread), costed together and counted in order.
-        let window = if ev.has_helper() { WINDOW } else { 2 };
-        let mut filled = 1;
-        while filled < n {
-            let mut after: [Rng; WINDOW] = std::array::from_fn(|_| rng.clone());
-            let mut built = 0;
-            while built < window && filled + built < n {
-                let at = filled + built;
-                let (a, b) = (self.select(rng), self.select(rng));
-                // Children go straight into the next generation's rows; an
-                // odd last child's sibling goes to the spare buffer and is
-                // dropped.
-                let (head, tail) = self.next.split_at_mut((at + 1) * d);
-                let ca = &mut head[at * d..];
-                let pair = at + 1 < n;
-                let cb = if pair {
-                    &mut tail[..d]
-                } else {
-                    &mut self.spare[..]
-                };
-                ca.copy_from_slice(&self.pop[a * d..(a + 1) * d]);
-                cb.copy_from_slice(&self.pop[b * d..(b + 1) * d]);
-                if d > 1 && rng.random::<f64>() < self.opts.crossover {
-                    single_point(ca, cb, rng.random_range(1..d));
-                }
-                mutate(ca, self.opts.mutation, lo, hi, rng);
-                ev.hand_over(built, ca, f64::INFINITY);
-                after[built] = rng.clone();
-                built += 1;
-                if pair {
-                    mutate(cb, self.opts.mutation, lo, hi, rng);
-                    ev.hand_over(built, cb, f64::INFINITY);
-                    after[built] = rng.clone();
-                    built += 1;
-                }
+        // Children come in pairs from two parents; an odd last child's
+        // sibling goes to the spare buffer and is dropped.
+        let mut at = 1;
+        while at < n {
+            let (pa, pb) = (self.select(rng), self.select(rng));
+            let (head, tail) = self.next.split_at_mut((at + 1) * d);
+            let ca = &mut head[at * d..];
+            let pair = at + 1 < n;
+            let cb = if pair {
+                &mut tail[..d]
+            } else {
+                &mut self.spare[..]
+            };
+            ca.copy_from_slice(&self.pop[pa * d..(pa + 1) * d]);
+            cb.copy_from_slice(&self.pop[pb * d..(pb + 1) * d]);
+            if d > 1 && rng.random::<f64>() < self.opts.crossover {
+                single_point(ca, cb, rng.random_range(1..d));
             }
-            let rows = filled..filled + built;
-            let children = &mut self.next[rows.start * d..rows.end * d];
-            let costs = &mut self.next_fit[rows];
-            let counted = ev.eval_handed(children, d, f64::INFINITY, costs);
-            if counted < built {
-                // One at a time the run stops after this child's draws.
-                *rng = after[counted].clone();
-                return;
+            mutate(ca, self.opts.mutation, lo, hi, rng);
+            let Some(f) = ev.eval(ca) else { return };
+            self.next_fit[at] = f;
+            at += 1;
+            if pair {
+                mutate(cb, self.opts.mutation, lo, hi, rng);
+                let Some(f) = ev.eval(cb) else { return };
+                self.next_fit[at] = f;
+                at += 1;
             }
-            filled += built;
         }
         std::mem::swap(&mut self.pop, &mut self.next);
         std::mem::swap(&mut self.fit, &mut self.next_fit);
@@ -229,9 +210,9 @@ mod tests {
     }
 
     #[test]
-    fn helper_thread_and_early_stops_change_nothing() {
+    fn early_stops_change_nothing() {
         for population in [3, 30] {
-            crate::optim::testing::check_shortcuts_change_nothing(|| {
+            crate::optim::testing::check_early_stops_change_nothing(|| {
                 Box::new(Ga::new(GaOptions {
                     population,
                     ..Default::default()

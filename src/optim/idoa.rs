@@ -39,7 +39,7 @@
 //! f(prey) is evaluated once per iteration, on first use, and counted.
 
 use super::doa::{hunting_time, large_prey_attack, prey_size, small_prey_step, PsForm};
-use super::pack::{self, Pack, Reads};
+use super::pack::{self, Pack};
 use super::{argmin, Evaluator, Optimizer, Rng};
 use rand::Rng as _;
 
@@ -220,29 +220,19 @@ impl Pack for Round<'_> {
         Some(f)
     }
 
-    fn build(
-        &self,
-        i: usize,
-        hunts: bool,
-        f_prey: Option<f64>,
-        trial: &mut [f64],
-        rng: &mut Rng,
-    ) -> Reads {
+    fn build(&self, i: usize, hunts: bool, f_prey: Option<f64>, trial: &mut [f64], rng: &mut Rng) {
         let d = &*self.idoa;
         let n = d.pop.len();
         trial.copy_from_slice(&d.pop[i]);
-        let mut reads = [None, None];
         if !hunts {
             let target = if rng.random::<f64>() < d.opts.toward_prey {
                 &d.prey
             } else {
                 let k = rng.random_range(0..n);
-                reads[0] = Some(k);
                 &d.pop[k]
             };
             if d.opts.explore_move == ExploreMove::Vocalise && self.pmn >= 10.0 {
                 let z = super::doa::other_index(rng, n, i);
-                reads[1] = Some(z);
                 for ((x, xz), p) in trial.iter_mut().zip(&d.pop[z]).zip(target) {
                     *x = *x - xz + p;
                 }
@@ -251,7 +241,7 @@ impl Pack for Round<'_> {
                     *x += self.c * rng.random::<f64>() * (p - *x);
                 }
             }
-            return reads;
+            return;
         }
         let fp = f_prey.expect("the prey is costed before a hunt");
         let q = prey_size(d.fit[i], fp, rng);
@@ -267,7 +257,6 @@ impl Pack for Round<'_> {
                 SmallPrey::DoaReference => small_prey_step(trial, &d.prey, self.ps, rng),
             }
         }
-        reads
     }
 
     /// A move changes only the dhole it would replace.
@@ -276,7 +265,7 @@ impl Pack for Round<'_> {
     }
 
     /// Greedy replacement.
-    fn select(&mut self, i: usize, x: &[f64], f: f64) -> bool {
+    fn select(&mut self, i: usize, x: &[f64], f: f64) {
         let d = &mut *self.idoa;
         pack::replace_if_better(&mut d.pop, &mut d.fit, i, x, f)
     }
@@ -395,9 +384,9 @@ mod tests {
     /// Small populations make the look-ahead read the row just replaced
     /// often (the move is then built again).
     #[test]
-    fn helper_thread_and_early_stops_change_nothing() {
+    fn early_stops_change_nothing() {
         for population in [2, 3, 5, 50] {
-            crate::optim::testing::check_shortcuts_change_nothing(|| {
+            crate::optim::testing::check_early_stops_change_nothing(|| {
                 Box::new(Idoa::new(IdoaOptions {
                     population,
                     ..Default::default()

@@ -68,9 +68,6 @@ pub struct Pso {
     lower: Vec<f64>,
     upper: Vec<f64>,
     vmax: Vec<f64>,
-    /// The next particle's position and velocity before it flew ahead.
-    saved_x: Vec<f64>,
-    saved_v: Vec<f64>,
 }
 
 impl Pso {
@@ -91,8 +88,6 @@ impl Pso {
             lower: Vec::new(),
             upper: Vec::new(),
             vmax: Vec::new(),
-            saved_x: Vec::new(),
-            saved_v: Vec::new(),
         }
     }
 
@@ -112,8 +107,6 @@ impl Optimizer for Pso {
         self.upper = ev.problem().upper().to_vec();
         let d = self.lower.len();
         self.dim = d;
-        self.saved_x = vec![0.0; d];
-        self.saved_v = vec![0.0; d];
         self.vmax = self
             .lower
             .iter()
@@ -155,49 +148,14 @@ impl Optimizer for Pso {
         }
         let d = self.dim;
         let w = self.inertia(ev.progress());
-        let mut i = 0;
-        while i < n {
+        for i in 0..n {
             self.fly(i, w, rng);
             // A particle's cost matters only when it beats its own best.
-            if !(ev.has_helper() && i + 1 < n) {
-                let row = &mut self.x[i * d..(i + 1) * d];
-                let Some(f) = ev.eval_below(row, self.pbest_f[i]) else {
-                    return;
-                };
-                self.remember(i, f);
-                i += 1;
-                continue;
-            }
-            // Fly the next particle too and cost both at once (on two
-            // threads); it flies again if this one moved the global best.
-            let bounds = [self.pbest_f[i], self.pbest_f[i + 1]];
-            ev.hand_over(0, &self.x[i * d..(i + 1) * d], bounds[0]);
-            let next = (i + 1) * d..(i + 2) * d;
-            let before = rng.clone();
-            self.saved_x.copy_from_slice(&self.x[next.clone()]);
-            self.saved_v.copy_from_slice(&self.v[next.clone()]);
-            self.fly(i + 1, w, rng);
-            ev.hand_over(1, &self.x[next.clone()], bounds[1]);
-            let (xa, xb) = self.x[i * d..(i + 2) * d].split_at_mut(d);
-            let mut costs = [0.0; 2];
-            ev.cost_handed(&mut [xa, xb], &bounds, &mut costs);
-            let [fa, fb] = costs;
-            let counted = ev.record(xa, fa).is_some();
-            if !counted || self.remember(i, fa) {
-                *rng = before;
-                self.x[next.clone()].copy_from_slice(&self.saved_x);
-                self.v[next].copy_from_slice(&self.saved_v);
-                if !counted {
-                    return;
-                }
-                i += 1;
-                continue;
-            }
-            let Some(fb) = ev.record(&self.x[next], fb) else {
+            let row = &mut self.x[i * d..(i + 1) * d];
+            let Some(f) = ev.eval_below(row, self.pbest_f[i]) else {
                 return;
             };
-            self.remember(i + 1, fb);
-            i += 2;
+            self.remember(i, f);
         }
     }
 }
@@ -230,21 +188,18 @@ impl Pso {
         }
     }
 
-    /// Particle i's personal and the global best after its cost f; true
-    /// when the global best moved.
-    fn remember(&mut self, i: usize, f: f64) -> bool {
+    /// Particle i's personal and the global best after its cost f.
+    fn remember(&mut self, i: usize, f: f64) {
         if f >= self.pbest_f[i] {
-            return false;
+            return;
         }
         let row = i * self.dim..(i + 1) * self.dim;
         self.pbest_f[i] = f;
         self.pbest[row.clone()].copy_from_slice(&self.x[row.clone()]);
-        if f >= self.gbest_f {
-            return false;
+        if f < self.gbest_f {
+            self.gbest_f = f;
+            self.gbest.copy_from_slice(&self.x[row]);
         }
-        self.gbest_f = f;
-        self.gbest.copy_from_slice(&self.x[row]);
-        true
     }
 }
 
@@ -254,9 +209,9 @@ mod tests {
     use crate::optim::testing::check_on_spheres;
 
     #[test]
-    fn helper_thread_and_early_stops_change_nothing() {
+    fn early_stops_change_nothing() {
         for population in [3, 30] {
-            crate::optim::testing::check_shortcuts_change_nothing(|| {
+            crate::optim::testing::check_early_stops_change_nothing(|| {
                 Box::new(Pso::new(PsoOptions {
                     population,
                     ..Default::default()
