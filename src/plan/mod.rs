@@ -1,0 +1,362 @@
+//! Planning a mission end to end in memory: terrain, problem, optimizer run,
+//! metrics, and the `plan.json` record that lets anyone recompute the result.
+//!
+//! Planning a mission file as `dhole plan` does, without the files:
+//!
+//! ```
+//! use dhole::config::{self, Profile};
+//! use dhole::plan::{self, Site};
+//!
+//! let cfg = config::load(std::path::Path::new("missions/paper.toml"))?;
+//! // The terrain, its grids and the obstacles, built once per terrain.
+//! let site = Site::new(&cfg)?;
+//! let profile = Profile::Flight;
+//! let algo = cfg.planner.algorithm_for(profile);
+//! let seed = cfg.planner.seed;
+//! let planned = plan::plan_run(&site, &cfg, profile, algo, seed, &mut |_, _, _| {});
+//! // The verdicts and measures that go into plan.json.
+//! let record = plan::record(&site, &cfg, algo.name(), seed, &planned, 0.0);
+//! assert!(record.metrics.collision_free && record.metrics.margin_ok);
+//! assert!(record.metrics.path_length_m < 1.1 * record.metrics.straight_line_m);
+//! let plan_json = serde_json::to_string_pretty(&record)?;
+//! assert!(plan_json.contains("\"control_points\""));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::config::{Algorithm, MissionConfig, Profile, TerrainModel};
+use crate::fitness::PathProblem;
+use crate::flight::{self, lift::Lift, FlightParams, FlightProblem, FlightTerms};
+use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
+use crate::terrain::{self, Cylinder, Grid, Ground, Surface, Terrain, TerrainError};
+
+mod record;
+
+pub use record::{
+    metrics, record, FitnessSettings, Metrics, PlanFile, SampledVerdicts, TerrainRecord,
+    VERDICT_SPACING_M,
+};
+
+/// A planning failure.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The terrain generator gave up.
+    #[error(transparent)]
+    Terrain(#[from] TerrainError),
+    /// Start or goal is below (or at) the terrain.
+    #[error(
+        "key `{key}`: altitude {z:.2} m is not above the terrain ({ground:.2} m) at ({x}, {y})"
+    )]
+    BelowTerrain {
+        /// `start` or `goal`.
+        key: &'static str,
+        /// Point x, metres.
+        x: f64,
+        /// Point y, metres.
+        y: f64,
+        /// Point altitude, metres.
+        z: f64,
+        /// Terrain height there, metres.
+        ground: f64,
+    },
+}
+
+/// A mission's site: its terrain, the grids the objectives read and the
+/// obstacles, built once per terrain and shared by every run over it.
+pub struct Site {
+    /// Analytic terrain (no peaks when the ground is a DEM).
+    pub terrain: Terrain,
+    /// The grid of the ground, for the grid model.
+    pub grid: Grid,
+    /// The grid raised to its highest height within the vehicle's chord
+    /// tolerance horizontally ([`Grid::dilated`]): what the flight
+    /// objective keeps its clearance above, so the mission's straight legs,
+    /// which stay within that tolerance of the curve, keep it too.
+    pub dilated: Grid,
+    /// The exact ground and its obstacles, whatever the source.
+    pub ground: Ground,
+    /// The obstacle cylinders the fitness penalises.
+    pub cylinders: Vec<Cylinder>,
+}
+
+/// Which surface a problem reads from.
+pub enum AnySurface<'a> {
+    /// Bilinear grid.
+    Grid(&'a Grid),
+    /// Eq. 1 exactly.
+    Analytic(&'a Terrain),
+}
+
+impl Surface for AnySurface<'_> {
+    #[inline(always)]
+    fn height(&self, x: f64, y: f64) -> f64 {
+        match self {
+            AnySurface::Grid(g) => g.height(x, y),
+            AnySurface::Analytic(t) => t.height(x, y),
+        }
+    }
+
+    #[inline(always)]
+    fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
+        match self {
+            AnySurface::Grid(g) => g.heights(xs, ys, out),
+            AnySurface::Analytic(t) => t.heights(xs, ys, out),
+        }
+    }
+}
+
+impl Site {
+    /// Generate the terrain and check start and goal against it.
+    pub fn new(cfg: &MissionConfig) -> Result<Site, PlanError> {
+        let (terrain, grid, ground, cylinders) = match &cfg.geo {
+            Some(geo) => (
+                Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
+                Some(geo.grid.clone()),
+                Ground::Dem(Box::new(geo.world.clone())),
+                // A no-fly zone reaches above every altitude a path may take.
+                geo.world
+                    .fitness_cylinders(cfg.map.z_max + cfg.planner.h_safe + 100.0),
+            ),
+            None => {
+                let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+                let cylinders = terrain.obstacles().to_vec();
+                (terrain.clone(), grid, Ground::Peaks(terrain), cylinders)
+            }
+        };
+        for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
+            let ground = ground.height(p[0], p[1]);
+            if p[2] <= ground {
+                return Err(PlanError::BelowTerrain {
+                    key,
+                    x: p[0],
+                    y: p[1],
+                    z: p[2],
+                    ground,
+                });
+            }
+        }
+        let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
+        let dilated = grid.dilated(cfg.vehicle.chord_tolerance);
+        Ok(Site {
+            terrain,
+            grid,
+            dilated,
+            ground,
+            cylinders,
+        })
+    }
+
+    /// The path problem over this world with the mission's surface model.
+    pub fn problem(&self, cfg: &MissionConfig) -> PathProblem<AnySurface<'_>> {
+        let surface = match cfg.terrain.model {
+            TerrainModel::Grid => AnySurface::Grid(&self.grid),
+            TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
+        };
+        PathProblem::from_config(cfg, surface, &self.cylinders)
+    }
+}
+
+/// The optimizer for an algorithm with the mission's settings.
+pub fn optimizer(algo: Algorithm, cfg: &MissionConfig) -> Box<dyn Optimizer> {
+    let p = &cfg.planner;
+    match algo {
+        Algorithm::Idoa => Box::new(idoa::Idoa::new(idoa::IdoaOptions {
+            population: p.population,
+            alpha0: p.alpha0,
+            lambda: p.lambda,
+            ..Default::default()
+        })),
+        Algorithm::Doa => Box::new(doa::Doa::new(p.population, doa::DoaOptions::default())),
+        // Baselines: Table 1 parameters; ACO_R draws N samples per iteration
+        // so that it spends the same N * T budget in about T iterations.
+        Algorithm::Ga => Box::new(optim::ga::Ga::new(optim::ga::GaOptions {
+            population: p.population,
+            ..Default::default()
+        })),
+        Algorithm::Aco => Box::new(optim::aco::Aco::new(optim::aco::AcoOptions {
+            samples: p.population,
+            ..Default::default()
+        })),
+        Algorithm::Pso => Box::new(optim::pso::Pso::new(optim::pso::PsoOptions {
+            population: p.population,
+            ..Default::default()
+        })),
+    }
+}
+
+/// Run one optimizer on a world under the paper profile; `seed` seeds the
+/// optimizer.
+pub fn optimize(
+    world: &Site,
+    cfg: &MissionConfig,
+    opt: &mut dyn Optimizer,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let problem = world.problem(cfg);
+    let mut rng = optim::rng(seed);
+    optim::run(opt, &problem, cfg.planner.budget(), &mut rng, observer)
+}
+
+/// What one planning run produced, under either profile.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The profile it ran under.
+    pub profile: Profile,
+    /// The optimizer's run (points in the profile's decision variables).
+    pub run: RunResult,
+    /// Evaluations of the local polish (flight profile; 0 for paper).
+    pub polish_evals: u64,
+    /// The flight objective's terms of the polished point.
+    pub objective: Option<FlightTerms>,
+    /// The n_c free control points, metres (local map frame), after the
+    /// lift to full clearance under the flight profile.
+    pub control_points: Vec<[f64; 3]>,
+    /// What the final lift did (flight profile).
+    pub lift: Option<Lift>,
+}
+
+impl Site {
+    /// The flight-profile problem over this world with the mission's
+    /// surface model.
+    pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<&Grid> {
+        let surface = &self.dilated;
+        let enc = flight::Encoding::new(
+            cfg.start,
+            cfg.goal,
+            cfg.planner.control_points,
+            [cfg.map.size_x, cfg.map.size_y],
+            [cfg.map.z_min, cfg.map.z_max],
+        );
+        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
+            .with_fence(crate::mission::fence_penalty::for_config(cfg))
+    }
+}
+
+/// The flight objective's settings for a mission: spacing from the map
+/// (see [`flight::spacing_for`]); the buffer above h_safe covers the
+/// mission's straight legs between waypoints (at most the vehicle's chord
+/// tolerance from the curve) and the terrain grid's interpolation.
+pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
+    FlightParams {
+        h_safe: cfg.planner.h_safe,
+        buffer: cfg.vehicle.chord_tolerance + 0.1,
+        spacing: flight::spacing_for(cfg.map.grid_step, cfg.planner.h_safe),
+        size: [cfg.map.size_x, cfg.map.size_y],
+        max_climb_slope: cfg.vehicle.max_climb_angle_deg.to_radians().tan(),
+        max_descent_slope: cfg.vehicle.max_descent_angle_deg.to_radians().tan(),
+    }
+}
+
+/// Plan under `profile` with `algo`: the optimizer run with the profile's
+/// budget and, for the flight profile, the local polish and the lift of
+/// the curve to full clearance. It runs on the calling thread, and the
+/// same arguments give the same plan, bit for bit.
+pub fn plan_run(
+    world: &Site,
+    cfg: &MissionConfig,
+    profile: Profile,
+    algo: Algorithm,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Planned {
+    let mut opt = optimizer(algo, cfg);
+    let mut rng = optim::rng(seed);
+    let budget = cfg.planner.budget_for(profile);
+    match profile {
+        Profile::Paper => {
+            let problem = world.problem(cfg);
+            let run = optim::run(opt.as_mut(), &problem, budget, &mut rng, observer);
+            Planned {
+                profile,
+                control_points: to_points(&run.best_x),
+                run,
+                polish_evals: 0,
+                objective: None,
+                lift: None,
+            }
+        }
+        Profile::Flight => {
+            let problem = world.flight_problem(cfg);
+            let restarts = cfg.planner.restarts() as u64;
+            let mut run = optim::run(
+                opt.as_mut(),
+                &problem,
+                budget / restarts,
+                &mut rng,
+                observer,
+            );
+            for r in 1..restarts {
+                // Each further run starts from its own stream of the seed.
+                let mut rng = optim::rng(seed ^ r.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                let mut opt = optimizer(algo, cfg);
+                let share = budget / restarts
+                    + if r + 1 == restarts {
+                        budget % restarts
+                    } else {
+                        0
+                    };
+                let done = run.evals;
+                let mut report = |t: usize, evals: u64, best: f64| {
+                    observer.observe(t, done + evals, best.min(run.best))
+                };
+                let more = optim::run(opt.as_mut(), &problem, share, &mut rng, &mut report);
+                run = merge_runs(run, more);
+            }
+            let polished = optim::polish::nelder_mead(
+                &problem,
+                &run.best_x,
+                run.best,
+                crate::config::FLIGHT_POLISH,
+                0.02,
+            );
+            let objective = problem.terms(&polished.x);
+            let mut poly = problem.polygon(&polished.x);
+            let p = problem.params();
+            let lift = flight::lift::lift(
+                &mut poly,
+                &world.ground,
+                world.ground.cylinders(),
+                p.h_safe,
+                p.buffer,
+                cfg.map.z_max,
+            );
+            let n = poly.len();
+            Planned {
+                profile,
+                control_points: poly[1..n - 1].to_vec(),
+                run,
+                polish_evals: polished.evals,
+                objective: Some(objective),
+                lift: Some(lift),
+            }
+        }
+    }
+}
+
+/// Two runs as one: the better point, every evaluation, and the traces
+/// one after the other as best-so-far.
+fn merge_runs(a: RunResult, b: RunResult) -> RunResult {
+    let best_a = a.best;
+    let so_far = |v: &[f64]| -> Vec<f64> { v.iter().map(|f| f.min(best_a)).collect() };
+    let mut convergence = a.convergence;
+    convergence.extend(so_far(&b.convergence));
+    let mut trace = a.trace;
+    trace.extend(so_far(&b.trace));
+    let (best, best_x) = if b.best < a.best {
+        (b.best, b.best_x)
+    } else {
+        (a.best, a.best_x)
+    };
+    RunResult {
+        best_x,
+        best,
+        evals: a.evals + b.evals,
+        iterations: a.iterations + b.iterations,
+        convergence,
+        trace,
+    }
+}
+
+fn to_points(x: &[f64]) -> Vec<[f64; 3]> {
+    x.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
