@@ -6,7 +6,7 @@
 #
 # Usage: benches/plan-process.sh [N] [MISSION] [EXTRA...]
 #   e.g. benches/plan-process.sh 41
-#        benches/plan-process.sh 21 missions/paper.toml --single-thread
+#        benches/plan-process.sh 21 missions/paper.toml --profile paper
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-21}

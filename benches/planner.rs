@@ -2,8 +2,8 @@
 //! one fitness evaluation (of a good path and of random ones), the spline
 //! sampling inside it, a terrain lookup,
 //! the terrain's generation and grid,
-//! one full 12 500-evaluation run of each algorithm on one thread and
-//! with the helper thread (what `dhole plan` does).
+//! one full 12 500-evaluation run of each algorithm (what
+//! `dhole plan --profile paper` does).
 //!
 //! Run: `cargo bench --bench planner` (criterion prints medians).
 
