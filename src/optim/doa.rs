@@ -366,7 +366,7 @@ mod tests {
     #[test]
     fn solves_the_unshifted_sphere_by_its_pull_to_the_origin() {
         // The reference hunt contracts towards 0: on an origin-centred sphere
-        // that is a shortcut (the notes' centre bias), so DOA gets close.
+        // that is a shortcut (the centre bias of docs/paper-reading.md), so DOA gets close.
         let p = Sphere::new(10, 0.0, 100.0);
         let r = run(
             &mut Doa::new(30, DoaOptions::default()),

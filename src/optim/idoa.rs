@@ -1,5 +1,5 @@
 //! The Improved Dhole Optimization Algorithm of the planning paper
-//! (section 3.2, Algorithm 1), read as the notes fix it:
+//! (section 3.2, Algorithm 1), read as docs/paper-reading.md fixes it:
 //!
 //! 1. Logistic-map initialisation (Eqs. 29-30): z' = 4 z (1 - z), a distinct
 //!    seed per individual avoiding the map's fixed and pre-periodic points,
@@ -47,11 +47,12 @@ use rand::Rng as _;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SmallPrey {
     /// prey + C (2 r - 1) (X - prey): a box around the prey that shrinks with
-    /// the population's spread and with C (the notes' "local step towards
-    /// the prey"; default).
+    /// the population's spread and with C ("a local step towards the prey";
+    /// default).
     LocalStep,
     /// DOA's Eq. 28, (X - prey) ps + ps r X, which contracts towards the
-    /// origin (kept for comparison; see the notes on centre bias).
+    /// origin (kept for comparison; see the centre bias in
+    /// docs/paper-reading.md).
     DoaReference,
 }
 
@@ -358,7 +359,7 @@ mod tests {
     #[test]
     fn converges_on_spheres_within_budget_and_bounds() {
         // From ~3e4 at the start; the shifted 10D sphere is the harder case
-        // (the DOA family converges faster towards the origin, see the notes).
+        // (the DOA family converges faster towards the origin: its centre bias).
         check_on_spheres(
             || {
                 Box::new(Idoa::new(IdoaOptions {

@@ -2,7 +2,7 @@
 //! its textbook form and in a shifted form.
 //!
 //! The shifted forms exist because the DOA family pulls solutions towards
-//! the origin (the reading notes, after Kudela, "A critical problem in
+//! the origin (docs/paper-reading.md, after Kudela, "A critical problem in
 //! benchmarking and analysis of evolutionary computation methods", Nature
 //! Machine Intelligence 4, 2022): an optimizer with that bias "solves"
 //! unshifted Rastrigin exactly and tells us nothing. A shifted function is
