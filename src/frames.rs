@@ -16,6 +16,10 @@
 //! mean sea level through as if they were ellipsoidal: the geoid undulation
 //! is constant to centimetres over a mission-sized area, so relative
 //! heights are exact and the horizontal scale error is below 2 cm per km.
+//!
+//! It sits beside `terrain` and `mission` rather than inside either because
+//! both need it: DEM grounds project their geodetic posts into the map
+//! frame, and missions turn map points into WGS84 waypoints.
 
 use std::fmt;
 
