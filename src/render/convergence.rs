@@ -6,7 +6,9 @@
 //! Early bests can be orders of magnitude above the final one (the loop
 //! penalty), so a wide range switches the fitness axis to log10.
 
-use super::{draw_series_legend, padded, series_colour, Curve, Drawn, Ink, Scene};
+use super::scene::{Curve, Scene};
+use super::style::{draw_series_legend, padded, series_colour, Ink};
+use super::Drawn;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};

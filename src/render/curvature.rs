@@ -2,9 +2,9 @@
 //! of the B-spline at the plan's sample parameters, against distance flown,
 //! with the mean the metrics report.
 
-use super::{
-    distances, draw_along_path_mesh, draw_series_legend, padded, series_colour, Drawn, Ink, Scene,
-};
+use super::scene::{distances, Scene};
+use super::style::{draw_along_path_mesh, draw_series_legend, padded, series_colour, Ink};
+use super::Drawn;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

@@ -2,7 +2,9 @@
 //! the convergence, under a title that says which plan this is and how
 //! good it is (algorithm, seeds, fitness, length, clearance, verdicts).
 
-use super::{convergence, profile, terrain3d, top, Drawn, Ink, Scene, Source};
+use super::scene::{Scene, Source};
+use super::style::Ink;
+use super::{convergence, profile, terrain3d, top, Drawn};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};

@@ -6,10 +6,12 @@
 //! With several paths (a compare folder) each flies over different ground,
 //! so the shared picture is clearance above the terrain instead.
 
-use super::{
-    distances, draw_along_path_mesh, draw_legend, draw_series_legend, legend_size, min_clearance,
-    padded, series_colour, Drawn, Ink, Key, Run, Scene, FAMILY,
+use super::scene::{distances, min_clearance, Run, Scene};
+use super::style::{
+    draw_along_path_mesh, draw_legend, draw_series_legend, legend_size, padded, series_colour, Ink,
+    Key, FAMILY,
 };
+use super::Drawn;
 use crate::terrain::{Ground, Surface};
 
 use plotters::coord::Shift;
@@ -444,7 +446,7 @@ fn run_ground(scene: &Scene, run: &Run) -> Ground {
 
 #[cfg(test)]
 mod tests {
-    use crate::render::tests::plan_over_a_peak;
+    use crate::render::scene::tests::plan_over_a_peak;
     use crate::render::{render, Format, Scene, View};
     use std::path::Path;
 

@@ -7,10 +7,11 @@
 //! cylinders, path and markers come after the surface: a path hidden behind
 //! a hill is still shown, which is what a reader checking it wants.
 
-use super::{
-    draw_series_legend, series_colour, terrain_colour, terrain_max, Drawn, Ink, Scene, CYLINDER,
-    FAMILY, GOAL, START,
+use super::scene::{terrain_max, Scene, Waypoint};
+use super::style::{
+    draw_series_legend, series_colour, terrain_colour, Ink, CYLINDER, FAMILY, GOAL, START,
 };
+use super::Drawn;
 use crate::terrain::Surface;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -271,7 +272,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
 /// autopilot will fly.
 fn draw_waypoints<'a, DB: DrawingBackend + 'a, X, Y, Z>(
     chart: &mut ChartContext<'a, DB, plotters::coord::cartesian::Cartesian3d<X, Y, Z>>,
-    waypoints: &[super::Waypoint],
+    waypoints: &[Waypoint],
     k: &Ink,
     legend: bool,
 ) -> Drawn

@@ -5,10 +5,12 @@
 //! The map keeps equal metres per pixel on both axes, so circles are round
 //! and distances can be judged by eye.
 
-use super::{
-    draw_legend, legend_size, series_colour, terrain_colour, terrain_max, Drawn, Ink, Key, Scene,
-    CYLINDER, FAMILY, GOAL, START,
+use super::scene::{terrain_max, Scene, Waypoint};
+use super::style::{
+    draw_legend, legend_size, series_colour, terrain_colour, Ink, Key, CYLINDER, FAMILY, GOAL,
+    START,
 };
+use super::Drawn;
 use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -252,7 +254,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
 
 /// Waypoint marks on the map: items stacked on one spot (a land below the
 /// last waypoint, say) share one mark labelled "13, 14".
-fn map_marks(waypoints: &[super::Waypoint], tol: f64) -> Vec<(f64, f64, String)> {
+fn map_marks(waypoints: &[Waypoint], tol: f64) -> Vec<(f64, f64, String)> {
     let mut marks: Vec<(f64, f64, String)> = Vec::new();
     for w in waypoints {
         let (x, y) = (w.local[0], w.local[1]);
