@@ -5,8 +5,11 @@
 //! fuzz/corpus/TARGET/ holds the seeds; tests/fuzz_regressions/TARGET/
 //! holds inputs that once crashed (fuzz/README.md says how to add one).
 
+use dhole::link::clear::Clear;
+use dhole::link::download::Download;
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::upload::{Action, Clear, Download, Endpoints, Timing, Transaction, Upload};
+use dhole::link::transaction::{Action, Endpoints, Timing, Transaction};
+use dhole::link::upload::Upload;
 use dhole::link::wire::decode_datagram;
 use dhole::mission::validate::nan_free_positions;
 use dhole::mission::{plan_file, plan_json, wpl};

@@ -7,10 +7,11 @@ mod link_common;
 
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session};
+use dhole::link::error::ProtocolError;
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::mock_runner::{serve, MockServer, ServeOptions};
 use dhole::link::signing::{Signer, SignerState, SigningKey};
-use dhole::link::upload::{ProtocolError, Timing};
+use dhole::link::transaction::Timing;
 use dhole::link::verify::compare;
 use dhole::link::wire::encode;
 use dhole::link::MavMessage;

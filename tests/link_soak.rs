@@ -10,10 +10,13 @@
 //! (`cargo test --test link_soak -- --ignored`) runs 4000. Failed runs are
 //! printed with their error; `SOAK_DEBUG=N` prints run N's protocol events.
 
+use dhole::link::download::Download;
+use dhole::link::error::ProtocolError;
 use dhole::link::items::{from_wire, to_wire};
 use dhole::link::mock::{Faults, MockConfig, MockVehicle, Personality};
 use dhole::link::sim::{Sim, SimError};
-use dhole::link::upload::{Download, Endpoints, ProtocolError, Timing, Upload};
+use dhole::link::transaction::{Endpoints, Timing};
+use dhole::link::upload::Upload;
 use dhole::link::verify::compare;
 use dhole::mission::raw::{RawHome, RawItem, RawMission};
 use rand::{Rng, SeedableRng};

@@ -11,7 +11,10 @@
 
 use arbitrary::Arbitrary;
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::upload::{Action, Clear, Download, Endpoints, Timing, Transaction, Upload};
+use dhole::link::clear::Clear;
+use dhole::link::download::Download;
+use dhole::link::transaction::{Action, Endpoints, Timing, Transaction};
+use dhole::link::upload::Upload;
 use dhole::link::MavMessage;
 // The legacy float MISSION_ITEM and MISSION_REQUEST are deprecated in the
 // dialect, but ArduPilot still sends them, so the machines must take them.

@@ -44,7 +44,7 @@ impl ListKind {
 /// (MAV_MISSION_UNSUPPORTED), as a vehicle without fence or rally support does.
 pub fn unsupported(e: &dhole::link::driver::DriverError) -> bool {
     use dhole::link::driver::DriverError;
-    use dhole::link::upload::ProtocolError;
+    use dhole::link::error::ProtocolError;
     use mavlink::dialects::ardupilotmega::MavMissionResult;
     matches!(
         e,

@@ -6,10 +6,10 @@
 use super::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
+use dhole::link::error::{parse_result, result_name};
 use dhole::link::mock::{Faults, MockConfig, MockVehicle, Personality};
 use dhole::link::mock_runner::{serve, ServeOptions};
 use dhole::link::signing::{SignerState, SigningKey};
-use dhole::link::upload::{parse_result, result_name};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,17 +1,18 @@
 //! The thin tokio driver for the ground-station side: opens a rust-mavlink
 //! connection, sends our HEARTBEAT (MAV_TYPE_GCS) at 1 Hz for as long as it
 //! is open (a vehicle on udpin learns our address from it), finds the vehicle
-//! from its HEARTBEAT, and runs [`super::upload`] transactions against it,
+//! from its HEARTBEAT, and runs [`super::transaction`]s against it,
 //! turning their timer requests into real timeouts. All protocol decisions
 //! stay in the state machines.
 
 use super::address::Address;
+use super::clear::Clear;
+use super::download::{Download, Downloaded};
+use super::error::ProtocolError;
 use super::items::{from_wire, to_wire, ItemError};
 use super::signing::{Signer, SignerState, SigningKey};
-use super::upload::{
-    Clear, Download, Downloaded, Endpoints, Event, ProtocolError, Timing, Transaction, Upload,
-    Uploaded,
-};
+use super::transaction::{Action, Endpoints, Event, Timing, Transaction};
+use super::upload::{Upload, Uploaded};
 use super::MavMessage;
 use crate::mission::raw::{Firmware, RawItem, RawMission};
 use mavlink::dialects::ardupilotmega::{
@@ -478,10 +479,10 @@ impl Session {
         loop {
             for a in std::mem::take(&mut pending) {
                 match a {
-                    super::upload::Action::Send(m) => self.send(&m).await?,
-                    super::upload::Action::StartTimer(d) => timer = Some(Instant::now() + d),
-                    super::upload::Action::Event(e) => on_event(&e),
-                    super::upload::Action::Done(r) => return r.map_err(DriverError::from),
+                    Action::Send(m) => self.send(&m).await?,
+                    Action::StartTimer(d) => timer = Some(Instant::now() + d),
+                    Action::Event(e) => on_event(&e),
+                    Action::Done(r) => return r.map_err(DriverError::from),
                 }
             }
             let far = Instant::now() + Duration::from_secs(3600);

@@ -967,10 +967,14 @@ impl MockVehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::clear::Clear;
+    use crate::link::download::Download;
+    use crate::link::error::ProtocolError;
     use crate::link::items::tests::sample;
     use crate::link::items::to_wire;
     use crate::link::sim::{Sim, SimError};
-    use crate::link::upload::{Download, Endpoints, ProtocolError, Timing, Upload};
+    use crate::link::transaction::{Action, Endpoints, Timing, Transaction};
+    use crate::link::upload::Upload;
     use crate::link::verify::compare;
     use mavlink::dialects::ardupilotmega::MISSION_REQUEST_LIST_DATA;
 
@@ -1126,12 +1130,12 @@ mod tests {
             ..EP
         };
         let mut up_b = Upload::new(ep_b, w[..2].to_vec(), T);
-        crate::link::upload::Transaction::start(&mut up_b);
-        let acts = crate::link::upload::Transaction::on_message(&mut up_b, 1, &out[0].msg);
+        Transaction::start(&mut up_b);
+        let acts = Transaction::on_message(&mut up_b, 1, &out[0].msg);
         let msg = acts
             .iter()
             .find_map(|a| match a {
-                crate::link::upload::Action::Done(Err(e)) => Some(e.to_string()),
+                Action::Done(Err(e)) => Some(e.to_string()),
                 _ => None,
             })
             .expect("B fails");
@@ -1233,7 +1237,7 @@ mod tests {
             let (_, w) = wire(p, 3);
             let mut sim = Sim::new(MockVehicle::new(MockConfig::new(p)));
             upload(&mut sim, 0, w.clone()).unwrap();
-            let mut c = crate::link::upload::Clear::new(EP, T);
+            let mut c = Clear::new(EP, T);
             sim.run(0, EP, &mut c, BUDGET).result.unwrap();
             assert!(sim.vehicle.mission().items.is_empty());
             upload(&mut sim, 0, w).unwrap();
@@ -1378,7 +1382,7 @@ mod tests {
                 assert!(diffs.is_empty(), "{p:?} {t:?}: {diffs:?}");
             }
             // Clearing the fence leaves the other two.
-            let mut c = crate::link::upload::Clear::new(EP, T).of_type(FENCE);
+            let mut c = Clear::new(EP, T).of_type(FENCE);
             sim.run(0, EP, &mut c, BUDGET).result.expect("clear");
             assert!(sim.vehicle.fence_list().is_empty());
             assert_eq!(sim.vehicle.rally_list(), r_items);

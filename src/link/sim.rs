@@ -1,5 +1,5 @@
 //! A virtual-time network between ground-station transactions
-//! ([`super::upload`]) and the mock vehicle ([`super::mock`]): no sockets,
+//! ([`super::transaction`]) and the mock vehicle ([`super::mock`]): no sockets,
 //! no sleeping, so hundreds of uploads through loss, duplication, delay and
 //! reordering run in well under a second and replay bit for bit from a
 //! seed. The soak test and the protocol tests use it; the integration tests
@@ -11,8 +11,9 @@
 //! flight when a transaction ends stay in flight and reach the next one, as
 //! they would on a radio link.
 
+use super::error::ProtocolError;
 use super::mock::{Dest, MockVehicle, Outgoing, PeerId};
-use super::upload::{Action, Endpoints, Event, ProtocolError, Transaction};
+use super::transaction::{Action, Endpoints, Event, Transaction};
 use super::MavMessage;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
