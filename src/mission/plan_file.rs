@@ -17,6 +17,41 @@
 //! part of a [`RawMission`]: `plan_fence` writes and reads them. Complex items (survey,
 //! corridor scan, structure scan) are refused with the item's key: their
 //! waypoints exist only inside QGroundControl.
+//!
+//! A mission of three items, lowered for ArduPilot and written as a .plan:
+//!
+//! ```
+//! use dhole::mission::limits::AltitudeReference;
+//! use dhole::mission::lower::lower;
+//! use dhole::mission::model::{Anchor, Item, MapPoint, Mission, Position};
+//! use dhole::mission::plan_file::{read_plan, write_plan, PlanOptions};
+//! use dhole::mission::raw::{Firmware, RawHome};
+//!
+//! let home = RawHome { lat: -35.363262, lon: 149.165237, alt_amsl: 584.0 };
+//! let anchor = Anchor::new(home, MapPoint { x: 10.0, y: 10.0, z: 0.5 }).unwrap();
+//! let at = |x, y, z, ground| Position::new(MapPoint { x, y, z }, ground);
+//! let mission = Mission {
+//!     anchor,
+//!     items: vec![
+//!         Item::Takeoff { at: at(10.0, 10.0, 10.5, 0.5), lift_m: 0.0 },
+//!         Item::Waypoint { at: at(90.0, 90.0, 30.0, 0.2), lift_m: 0.0 },
+//!         Item::Land { at: at(90.0, 90.0, 0.2, 0.2) },
+//!     ],
+//!     acceptance_radius: 1.0,
+//! };
+//! let raw = lower(&mission, Firmware::ArduPilot, AltitudeReference::Relative).unwrap();
+//!
+//! let mut out = Vec::new();
+//! write_plan(&mut out, &raw, &PlanOptions::for_mission(&raw)).unwrap();
+//!
+//! let plan: serde_json::Value = serde_json::from_slice(&out).unwrap();
+//! assert_eq!(plan["fileType"], "Plan");
+//! assert_eq!(plan["mission"]["items"].as_array().unwrap().len(), raw.items.len());
+//! assert_eq!(plan["mission"]["plannedHomePosition"][0], -35.363262);
+//! // And it reads back as the same items.
+//! let back = read_plan(std::str::from_utf8(&out).unwrap()).unwrap();
+//! assert_eq!(back.items.len(), raw.items.len());
+//! ```
 
 use super::geofence::{RawFence, RawRally};
 use super::raw::{Firmware, RawHome, RawItem, RawMission};

@@ -1,8 +1,8 @@
 //! Eq. 1 of the paper: main peaks h*exp(-((x-xj)/r)^2 - ((y-yj)/r)^2) plus
 //! small hills A*exp(-((x-xk)/sx)^2 - ((y-yk)/sy)^2), generated from a seed
-//! under the rules of the reading notes (counts and ranges, 25 m peak
-//! spacing, clear zones around start and goal, regeneration when the summed
-//! surface exceeds the height cap or rises under start or goal).
+//! under the rules the mission's `[terrain]` table sets (counts and ranges,
+//! 25 m peak spacing, clear zones around start and goal, regeneration when
+//! the summed surface exceeds the height cap or rises under start or goal).
 
 use super::{grid, Grid, Surface};
 use crate::config::MissionConfig;
@@ -133,7 +133,7 @@ impl Surface for Terrain {
     }
 }
 
-/// Generate the terrain for a mission, honouring every rule of the notes.
+/// Generate the terrain for a mission, honouring every rule above.
 pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
     generate_with_grid(cfg).map(|(terrain, _)| terrain)
 }

@@ -24,11 +24,10 @@ pub struct Grid {
     /// Row j of nodes beside row j + 1: for each node column i, the pair
     /// [z(i, j), z(i, j + 1)], `ny` rows of `row` pairs. A cell's four
     /// corners are then two neighbouring pairs, one 32-byte read after one
-    /// bounds check, in the order the interpolation takes them, and the
-    /// grid holds each height twice where four corners per cell held it
-    /// four times (the paper's map: 0.64 MB instead of 1.28 MB, so fewer
-    /// cache misses in a run and half the memory first touched at
-    /// start-up).
+    /// bounds check, in the order the interpolation takes them. The grid
+    /// holds each height twice, half of what four corners per cell would
+    /// take (the paper's map: 0.64 MB), so a run has fewer cache misses
+    /// and start-up touches less memory.
     pairs: Vec<[f64; 2]>,
 }
 
@@ -39,7 +38,8 @@ pub fn dims(size: [f64; 2], step: f64) -> [usize; 2] {
 
 /// `height` at the nodes (i step, j step) for i in 0..=nx, j in 0..=ny,
 /// each coordinate capped at `cap`, row-major (rows of nx + 1), computed
-/// on all cores (see [`crate::par`]).
+/// on all cores, each node as one thread would compute it (so the heights
+/// do not depend on how the work is split).
 pub fn node_heights(
     height: &(impl Fn(f64, f64) -> f64 + Sync),
     [nx, ny]: [usize; 2],
@@ -210,8 +210,8 @@ impl Surface for Grid {
     /// two points at once, then the reads and interpolations.
     #[inline(always)]
     fn heights(&self, xs: &[f64], ys: &[f64], out: &mut [f64]) {
-        // 32: the fitness passes runs of 32 samples; in runs of 16 a
-        // planner run took 0.5 % more instructions, in runs of 8 more still.
+        // 32: the length of the runs of samples the fitness passes, so
+        // that one of its runs is one run here.
         const RUN: usize = 32;
         let runs = xs.chunks(RUN).zip(ys.chunks(RUN)).zip(out.chunks_mut(RUN));
         for ((xs, ys), out) in runs {

@@ -1,0 +1,273 @@
+//! The mission file's schema: one Rust type per TOML table, with the
+//! paper's values (Table 3) as each field's default.
+//!
+//! Every table refuses unknown keys (`deny_unknown_fields`), so a misspelt
+//! key is an error, never silently ignored. The fields resolved on loading
+//! (`start`, `goal`, `geo`) are not read from the file; the checks on the
+//! values are in `validate.rs`, the reading in `load.rs`.
+
+use super::{Algorithm, Profile};
+use crate::terrain::dem::VerticalDatum;
+use crate::terrain::geo_mission::PointSpec;
+use crate::terrain::Peak;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The whole mission file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionConfig {
+    /// Free-form scenario name, shown in summaries.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Start as the file gives it: local [x, y, z] metres, or
+    /// { lat, lon, agl } / { lat, lon, amsl } over a DEM.
+    #[serde(rename = "start")]
+    pub start_at: PointSpec,
+    /// Goal as the file gives it (as `start`).
+    #[serde(rename = "goal")]
+    pub goal_at: PointSpec,
+    /// Local start point [x, y, z] in metres (x east, y north, z up above
+    /// the map datum), resolved from `start_at`.
+    #[serde(skip)]
+    pub start: [f64; 3],
+    /// Local goal point [x, y, z] in metres, resolved from `goal_at`.
+    #[serde(skip)]
+    pub goal: [f64; 3],
+    /// The DEM world of a mission over a DEM (resolved on loading).
+    #[serde(skip)]
+    pub geo: Option<std::sync::Arc<crate::terrain::geo_mission::GeoMission>>,
+    /// Map extent and search bounds.
+    #[serde(default)]
+    pub map: MapConfig,
+    /// Terrain generator (Eq. 1).
+    #[serde(default)]
+    pub terrain: TerrainConfig,
+    /// Where the vehicle stands: the WGS84 ground point below `start`.
+    pub home: Option<HomeConfig>,
+    /// Fitness and optimizer settings.
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    /// Vehicle limits and mission export settings (`[vehicle]`).
+    #[serde(default)]
+    pub vehicle: crate::mission::limits::VehicleConfig,
+    /// Geofence (`[fence]`); none means no fence is planned or written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<crate::mission::fence::FenceConfig>,
+    /// Rally points (`[[rally]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rally: Vec<crate::mission::fence::RallyConfig>,
+}
+
+fn default_name() -> String {
+    "mission".into()
+}
+
+/// Map extent (x in [0, size_x], y in [0, size_y]) and the altitude search bounds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MapConfig {
+    /// East extent, metres.
+    pub size_x: f64,
+    /// North extent, metres.
+    pub size_y: f64,
+    /// Lowest altitude a control point may take, metres.
+    pub z_min: f64,
+    /// Highest altitude a control point may take, metres.
+    pub z_max: f64,
+    /// Spacing of the terrain grid the optimizer interpolates, metres.
+    pub grid_step: f64,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        MapConfig {
+            size_x: 100.0,
+            size_y: 100.0,
+            z_min: 0.0,
+            z_max: 100.0,
+            grid_step: 0.5,
+        }
+    }
+}
+
+/// Which surface the fitness reads heights from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TerrainModel {
+    /// Bilinear interpolation of Eq. 1 sampled on a grid (the paper's "interpolation").
+    Grid,
+    /// Eq. 1 evaluated exactly.
+    Analytic,
+}
+
+/// Terrain generation rules: paper Eq. 1, with the counts, ranges and
+/// clear zones that make a scenario.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerrainConfig {
+    /// Seed of the terrain generator.
+    pub seed: u64,
+    /// Surface the optimizer uses.
+    pub model: TerrainModel,
+    /// Fewest main peaks.
+    pub peaks_min: usize,
+    /// Most main peaks.
+    pub peaks_max: usize,
+    /// Main-peak height range [min, max], metres.
+    pub peak_height: [f64; 2],
+    /// Main-peak radius range [min, max], metres.
+    pub peak_radius: [f64; 2],
+    /// Number of small hills.
+    pub hills: usize,
+    /// Hill height range, metres.
+    pub hill_height: [f64; 2],
+    /// Hill sigma_x / sigma_y range, metres.
+    pub hill_sigma: [f64; 2],
+    /// Least horizontal distance between main-peak centres, metres.
+    pub peak_spacing: f64,
+    /// Least horizontal distance of any peak centre from start and goal, metres.
+    pub clear_radius: f64,
+    /// Highest the summed surface may be anywhere, metres (else regenerate).
+    pub max_height: f64,
+    /// Highest the surface may be under start and goal, metres (else regenerate).
+    pub clear_height: f64,
+    /// Regenerations allowed before giving up with an error.
+    pub max_retries: usize,
+    /// Mirror the generated terrain east-west (x -> size_x - x). With start
+    /// and goal mirrored too, this is the same scenario seen in a mirror:
+    /// an optimizer without a bias towards the origin scores the same on
+    /// both (see missions/paper-mirrored.toml).
+    pub mirror_x: bool,
+    /// Explicit Gaussian terms (`[[terrain.peaks]]`, the fields plan.json
+    /// writes); when given, the generator is not used.
+    pub peaks: Vec<Peak>,
+    /// DEM file (GeoTIFF or SRTM .hgt), relative to the mission file; when
+    /// given, the ground is this DEM and start and goal are geodetic.
+    pub dem: Option<PathBuf>,
+    /// Vertical datum of the DEM's heights: "egm96" (mean sea level, as
+    /// SRTM and MAVLink's AMSL frames use) or "wgs84" (the ellipsoid).
+    pub datum: VerticalDatum,
+    /// GeoJSON obstacle file, relative to the mission file (needs `dem`).
+    pub obstacles: Option<PathBuf>,
+    /// Margin around the start-goal box for a DEM mission's map, metres.
+    pub margin: f64,
+}
+
+impl Default for TerrainConfig {
+    fn default() -> Self {
+        TerrainConfig {
+            seed: 1,
+            model: TerrainModel::Grid,
+            peaks_min: 5,
+            peaks_max: 8,
+            peak_height: [30.0, 60.0],
+            peak_radius: [8.0, 15.0],
+            hills: 3,
+            hill_height: [10.0, 25.0],
+            hill_sigma: [6.0, 11.0],
+            peak_spacing: 25.0,
+            clear_radius: 20.0,
+            max_height: 60.0,
+            clear_height: 1.0,
+            max_retries: 1000,
+            mirror_x: false,
+            peaks: Vec::new(),
+            dem: None,
+            datum: VerticalDatum::Egm96,
+            obstacles: None,
+            margin: 500.0,
+        }
+    }
+}
+
+/// The WGS84 position of the ground point below `start`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HomeConfig {
+    /// Latitude, degrees.
+    pub lat: f64,
+    /// Longitude, degrees.
+    pub lon: f64,
+    /// Ground altitude above mean sea level, metres.
+    pub alt_amsl: f64,
+}
+
+/// Fitness and optimizer settings (paper Table 3).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Profile; when absent, each command's own default (`dhole plan`:
+    /// flight; `dhole compare`: paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
+    /// Optimizer used by `dhole plan`; when absent, the profile's own
+    /// (see [`PlannerConfig::algorithm_for`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<Algorithm>,
+    /// Optimizer seed.
+    pub seed: u64,
+    /// Population size N.
+    pub population: usize,
+    /// Iterations T; the evaluation budget is N * T unless `budget` is set.
+    pub iterations: usize,
+    /// Fitness-evaluation budget; 0 means the profile's (paper:
+    /// population * iterations; flight: [`FLIGHT_BUDGET`](super::FLIGHT_BUDGET)).
+    pub budget: u64,
+    /// Flight profile: independent optimizer runs the budget is split
+    /// into, the best of which is polished; 0 means
+    /// [`FLIGHT_RESTARTS`](super::FLIGHT_RESTARTS).
+    pub restarts: usize,
+    /// Free control points n_c.
+    pub control_points: usize,
+    /// Path samples m.
+    pub samples: usize,
+    /// Weights of length, safety and smoothness; must sum to 1.
+    pub weights: [f64; 3],
+    /// Safety height above terrain and obstacle tops, metres.
+    pub h_safe: f64,
+    /// Least distance between adjacent control points, metres.
+    pub d_min: f64,
+    /// Path-length ratio L / D above which a path counts as a loop.
+    pub r_max: f64,
+    /// Width of the proximity band around an obstacle cylinder (Eq. 9), metres.
+    pub obstacle_band: f64,
+    /// IDOA chaotic-perturbation amplitude alpha0.
+    pub alpha0: f64,
+    /// IDOA perturbation decay lambda per iteration.
+    pub lambda: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            profile: None,
+            algorithm: None,
+            seed: 1,
+            population: 50,
+            iterations: 250,
+            budget: 0,
+            restarts: 0,
+            control_points: 10,
+            samples: 100,
+            weights: [0.3, 0.4, 0.3],
+            h_safe: 10.0,
+            d_min: 5.0,
+            r_max: 2.0,
+            obstacle_band: 3.0,
+            alpha0: 0.05,
+            lambda: 0.98,
+        }
+    }
+}
+
+impl MissionConfig {
+    /// Straight-line distance start -> goal, metres (D of Eq. 14).
+    pub fn straight_line(&self) -> f64 {
+        dist(self.start, self.goal)
+    }
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
