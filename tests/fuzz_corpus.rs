@@ -220,7 +220,7 @@ fn a_vehicle_announcing_65535_items_is_downloaded_one_at_a_time() {
     assert_eq!(sends, 1, "{actions:?}");
     assert!(actions.iter().any(|a| matches!(
         a,
-        Action::Event(dhole::link::upload::Event::Progress {
+        Action::Event(dhole::link::transaction::Event::Progress {
             done: 0,
             total: 65535
         })

@@ -419,7 +419,7 @@ async fn a_busy_vehicle_is_asked_again_until_it_takes_the_upload() {
         let m = mission(Firmware::ArduPilot, 2);
         let mut busy = 0;
         b.upload(&m, &mut |e| {
-            if matches!(e, dhole::link::upload::Event::Busy { .. }) {
+            if matches!(e, dhole::link::transaction::Event::Busy { .. }) {
                 busy += 1;
             }
         })

@@ -13,14 +13,11 @@
 //! given up on ([`Runaway`](ProtocolError::Runaway)).
 
 use super::error::ProtocolError;
-use super::transaction::{for_us, Action, Endpoints, Retries, Timing, Transaction, MISSION};
+use super::transaction::{for_us, Action, Endpoints, Event, Retries, Timing, Transaction, MISSION};
 use super::MavMessage;
 use mavlink::dialects::ardupilotmega::{
     MavMissionResult, MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
 };
-
-/// The events an upload reports, shared by every [`Transaction`].
-pub use super::transaction::Event;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
