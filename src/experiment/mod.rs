@@ -10,7 +10,7 @@
 
 pub mod benchfn;
 pub mod compare;
-pub mod stats;
+pub(crate) mod stats;
 pub mod tables;
 
 use serde::Serialize;

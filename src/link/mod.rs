@@ -27,7 +27,7 @@ pub mod signing;
 pub mod sim;
 pub mod terrain;
 pub mod terrain_driver;
-pub mod terrain_vehicle;
+pub(crate) mod terrain_vehicle;
 pub mod transaction;
 pub mod upload;
 pub mod verify;

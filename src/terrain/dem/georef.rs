@@ -35,8 +35,6 @@ pub const RASTER_PIXEL_IS_AREA: u16 = 1;
 pub const RASTER_PIXEL_IS_POINT: u16 = 2;
 /// EPSG code of WGS84 geographic coordinates.
 pub const EPSG_WGS84: u16 = 4326;
-/// EPSG code of EGM96 heights.
-pub const EPSG_EGM96_HEIGHT: u16 = 5773;
 
 /// What is wrong with a file's georeferencing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -13,9 +13,9 @@
 //! whose interpolation would use a void sample: no height is ever made up
 //! across a gap in the data.
 
-pub mod georef;
-pub mod geotiff;
-pub mod hgt;
+pub(crate) mod georef;
+pub(crate) mod geotiff;
+pub(crate) mod hgt;
 mod lzw_chunks;
 
 use std::fmt;
