@@ -12,7 +12,7 @@ use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
 use dhole::mission::model::{Anchor, MapPoint, Mission};
-use dhole::mission::pipeline::{plan_mission, recorded_mission, Planned};
+use dhole::mission::pipeline::{plan_mission, recorded_mission, PlannedMission};
 use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
 use dhole::mission::validate::{validate_mission, validate_plan_record};
@@ -25,7 +25,7 @@ use std::process::ExitCode;
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Format {
+pub enum ExportFormat {
     /// QGroundControl .plan.
     Plan,
     /// QGC WPL 110 .waypoints (Mission Planner).
@@ -41,7 +41,7 @@ pub enum Format {
 
 /// Autopilot the items are written for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FirmwareArg {
+pub enum ExportFirmware {
     /// ArduPilot: TAKEOFF first, home row.
     Ardupilot,
     /// PX4: RTL/DO items in MAV_FRAME_MISSION, no terrain frame.
@@ -55,10 +55,10 @@ pub struct Args {
     pub plan: PathBuf,
     /// Output format (default: from the output file's extension).
     #[arg(long, value_enum)]
-    pub format: Option<Format>,
+    pub format: Option<ExportFormat>,
     /// Firmware (default: the one the plan's mission was made for).
     #[arg(long, value_enum)]
-    pub firmware: Option<FirmwareArg>,
+    pub firmware: Option<ExportFirmware>,
     /// Altitude reference of the position items (default: the plan's).
     #[arg(long, value_enum)]
     pub alt_ref: Option<AltitudeReference>,
@@ -71,12 +71,12 @@ pub struct Args {
     pub grid_spacing: u16,
 }
 
-fn format_of(path: &Path) -> Option<Format> {
+fn format_of(path: &Path) -> Option<ExportFormat> {
     match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
-        "plan" => Some(Format::Plan),
-        "waypoints" => Some(Format::Waypoints),
-        "geojson" => Some(Format::Geojson),
-        "kml" => Some(Format::Kml),
+        "plan" => Some(ExportFormat::Plan),
+        "waypoints" => Some(ExportFormat::Waypoints),
+        "geojson" => Some(ExportFormat::Geojson),
+        "kml" => Some(ExportFormat::Kml),
         _ => None,
     }
 }
@@ -118,8 +118,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     })?;
     let vehicle = plan.vehicle.clone().unwrap_or_default();
     let firmware = match args.firmware {
-        Some(FirmwareArg::Ardupilot) => Firmware::ArduPilot,
-        Some(FirmwareArg::Px4) => Firmware::Px4,
+        Some(ExportFirmware::Ardupilot) => Firmware::ArduPilot,
+        Some(ExportFirmware::Px4) => Firmware::Px4,
         None => plan.firmware.unwrap_or(vehicle.firmware),
     };
     let alt_ref = args
@@ -143,13 +143,13 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     validate_mission(&raw).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
     let (fence, rally) = geo_of(&plan, &mission.anchor);
-    if format == Format::ArdupilotTerrain {
+    if format == ExportFormat::ArdupilotTerrain {
         return write_terrain_files(&args, &plan, &mission, &rally, &fence);
     }
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
-        Format::Plan => plan_file::write_plan_with(
+        ExportFormat::Plan => plan_file::write_plan_with(
             &mut bytes,
             &raw,
             &plan_options(vehicle.cruise_speed),
@@ -157,8 +157,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             &rally,
         )
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", args.output.display())))?,
-        Format::Waypoints => wpl::write_wpl(&mut bytes, &raw).map_err(io)?,
-        Format::Geojson => {
+        ExportFormat::Waypoints => wpl::write_wpl(&mut bytes, &raw).map_err(io)?,
+        ExportFormat::Geojson => {
             let mut fc = geojson::feature_collection(home, &recs, &path_geodetic(&plan, &mission));
             fc.features
                 .extend(fence_export::features(&fence, &rally, home));
@@ -166,7 +166,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 .map_err(|e| io(std::io::Error::other(e)))?;
             bytes.push(b'\n');
         }
-        Format::Kml => kml::write_kml_with(
+        ExportFormat::Kml => kml::write_kml_with(
             &mut bytes,
             &plan.mission,
             home,
@@ -176,7 +176,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             &rally,
         )
         .map_err(io)?,
-        Format::ArdupilotTerrain => unreachable!("written above"),
+        ExportFormat::ArdupilotTerrain => unreachable!("written above"),
     }
     write_file(&args.output, &bytes).map_err(CliError::bad_input)?;
     println!(
@@ -291,7 +291,7 @@ fn plan_options(speed: f64) -> plan_file::PlanOptions {
 
 /// What the mission step of `dhole plan` produced.
 pub(super) struct PlanMission {
-    planned: Planned,
+    planned: PlannedMission,
     /// Fence and rally rules the mission breaks.
     fenced: Vec<dhole::mission::fence_check::FenceViolation>,
     /// The fence it was held to.

@@ -43,7 +43,7 @@ pub enum PipelineError {
 
 /// A mission made from a plan, with everything learned on the way.
 #[derive(Debug, Clone)]
-pub struct Planned {
+pub struct PlannedMission {
     /// The repaired mission over the map.
     pub mission: Mission,
     /// It, lowered for the firmware.
@@ -104,7 +104,7 @@ pub fn plan_mission(
     vehicle: &VehicleConfig,
     firmware: Firmware,
     alt_ref: AltitudeReference,
-) -> Result<Planned, PipelineError> {
+) -> Result<PlannedMission, PipelineError> {
     vehicle.validate()?;
     let terrain = plan.ground()?;
     let anchor = anchor_for(plan.start, &terrain, home)?;
@@ -151,7 +151,7 @@ pub fn plan_mission(
     check.violations.extend(check_firmware(&raw));
     check.violations.sort_by_key(|v| v.item);
     let records = records(&mission, &raw);
-    Ok(Planned {
+    Ok(PlannedMission {
         mission,
         raw,
         records,
@@ -163,7 +163,7 @@ pub fn plan_mission(
     })
 }
 
-impl Planned {
+impl PlannedMission {
     /// plan.json's `mission_check`.
     pub fn summary(&self) -> CheckSummary {
         CheckSummary {

@@ -6,7 +6,7 @@
 //! Early bests can be orders of magnitude above the final one (the loop
 //! penalty), so a wide range switches the fitness axis to log10.
 
-use super::scene::{Curve, Scene};
+use super::scene::{ConvergenceCurve, Scene};
 use super::style::{draw_series_legend, padded, series_colour, Ink};
 use super::Drawn;
 use plotters::coord::Shift;
@@ -164,7 +164,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
 
 /// The area between two curves over a curve's evaluations.
 fn band(
-    c: &Curve,
+    c: &ConvergenceCurve,
     lo: &[f64],
     hi: &[f64],
     f: &impl Fn(f64) -> f64,

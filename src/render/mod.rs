@@ -24,7 +24,8 @@ mod top;
 
 pub use output::{render, render_to_file, Format};
 pub use scene::{
-    load, load_plan, read_convergence_csv, Curve, Run, Scene, Source, Waypoint, MAX_PLAN_BYTES,
+    load, load_plan, read_convergence_csv, ConvergenceCurve, Run, Scene, Source, Waypoint,
+    MAX_PLAN_BYTES,
 };
 
 use plotters::coord::Shift;

@@ -35,7 +35,7 @@ pub struct Run {
 
 /// A best-fitness curve.
 #[derive(Debug, Clone)]
-pub struct Curve {
+pub struct ConvergenceCurve {
     /// Legend text: the algorithm.
     pub label: String,
     /// Fitness evaluations at each point.
@@ -81,7 +81,7 @@ pub struct Scene {
     /// The paths, one per algorithm; empty for a mission file.
     pub runs: Vec<Run>,
     /// Convergence curves, one per algorithm.
-    pub curves: Vec<Curve>,
+    pub curves: Vec<ConvergenceCurve>,
     /// Set when a compare folder's best runs flew over different terrains.
     pub terrain_note: Option<String>,
 }
@@ -126,7 +126,7 @@ impl Scene {
     pub fn of_compare(
         dir: &Path,
         runs: Vec<Run>,
-        curves: Vec<Curve>,
+        curves: Vec<ConvergenceCurve>,
     ) -> Result<Scene, RenderError> {
         if runs.is_empty() {
             return Err(RenderError::Input {
@@ -261,9 +261,9 @@ fn check_plan(plan: &PlanFile) -> Result<(), String> {
 
 /// A single run's own trace: entry i is the best after initialisation
 /// (i = 0) and after iteration i, spread evenly over the evaluations used.
-fn plan_curve(plan: &PlanFile, label: &str) -> Curve {
+fn plan_curve(plan: &PlanFile, label: &str) -> ConvergenceCurve {
     let n = plan.convergence.len().max(1) as f64;
-    Curve {
+    ConvergenceCurve {
         label: label.to_string(),
         evals: (0..plan.convergence.len())
             .map(|i| plan.evaluations as f64 * (i as f64 + 1.0) / n)
@@ -275,7 +275,12 @@ fn plan_curve(plan: &PlanFile, label: &str) -> Curve {
 }
 
 /// `runs` must not be empty (every caller has at least one).
-fn scene_of_runs(input: &Path, source: Source, runs: Vec<Run>, curves: Vec<Curve>) -> Scene {
+fn scene_of_runs(
+    input: &Path,
+    source: Source,
+    runs: Vec<Run>,
+    curves: Vec<ConvergenceCurve>,
+) -> Scene {
     let first = &runs[0].plan;
     let mut note = None;
     let differs: Vec<&str> = runs
@@ -359,7 +364,7 @@ fn load_compare(dir: &Path) -> Result<Scene, RenderError> {
 /// Parse convergence.csv (`algorithm,evaluations,mean_best,std_best,
 /// min_best,max_best`, columns found by header name) into one curve per
 /// algorithm, in order of first appearance.
-pub fn read_convergence_csv(file: &Path) -> Result<Vec<Curve>, RenderError> {
+pub fn read_convergence_csv(file: &Path) -> Result<Vec<ConvergenceCurve>, RenderError> {
     let text = std::fs::read_to_string(file).map_err(|source| RenderError::Read {
         file: file.to_path_buf(),
         source,
@@ -384,7 +389,7 @@ pub fn read_convergence_csv(file: &Path) -> Result<Vec<Curve>, RenderError> {
     };
     let (ca, ce, cm) = (col("algorithm")?, col("evaluations")?, col("mean_best")?);
     let (cs, clo, chi) = (col("std_best")?, col("min_best")?, col("max_best")?);
-    let mut curves: Vec<Curve> = Vec::new();
+    let mut curves: Vec<ConvergenceCurve> = Vec::new();
     for (i, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let num = |c: usize, name: &str| -> Result<f64, RenderError> {
@@ -406,7 +411,7 @@ pub fn read_convergence_csv(file: &Path) -> Result<Vec<Curve>, RenderError> {
         let curve = match curves.iter_mut().position(|c| c.label == label) {
             Some(k) => &mut curves[k],
             None => {
-                curves.push(Curve {
+                curves.push(ConvergenceCurve {
                     label,
                     evals: Vec::new(),
                     best: Vec::new(),
