@@ -5,7 +5,7 @@
 //! the `geoFence` and `rallyPoints` objects come back the same, key for
 //! key and number for number.
 
-use dhole::mission::plan_fence::read_plan_fence;
+use dhole::mission::plan_file::read_plan_fence;
 use dhole::mission::plan_file::{read_plan, write_plan_with, PlanOptions};
 use serde_json::Value;
 use std::path::Path;

@@ -20,7 +20,7 @@ use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
 use dhole::mission::pipeline::{anchor_for, rules_for, surroundings_of};
-use dhole::mission::plan_fence::read_plan_fence;
+use dhole::mission::plan_file::read_plan_fence;
 use dhole::mission::raw::{RawHome, RawMission};
 use dhole::mission::validate::{validate_home, validate_home_on_terrain, validate_plan_record};
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};

@@ -1,8 +1,8 @@
 //! `dhole clear --connect ADDR`: MISSION_CLEAR_ALL, for a vehicle left with
 //! a partial mission or one that must not fly the old one.
 
+use super::link::{describe, driver_error, runtime, LinkArgs};
 use super::lists::ListKind;
-use super::upload::{describe, driver_error, runtime, LinkArgs};
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::link::driver::Session;

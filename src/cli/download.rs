@@ -3,8 +3,8 @@
 //! vehicle's fence and rally points too (QGroundControl's `geoFence` and
 //! `rallyPoints`); `--only` chooses which lists are read.
 
+use super::link::{describe, driver_error, runtime, LinkArgs, Progress};
 use super::lists::ListKind;
-use super::upload::{describe, driver_error, runtime, LinkArgs, Progress};
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::link::driver::Session;

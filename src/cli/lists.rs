@@ -122,7 +122,7 @@ pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
         Some(MissionFormat::Plan) => {
             let text = read_bounded_text(file).map_err(CliError::bad_input)?;
             let (fence, rally) =
-                dhole::mission::plan_fence::read_plan_fence(&text).map_err(|e| named(&e))?;
+                dhole::mission::plan_file::read_plan_fence(&text).map_err(|e| named(&e))?;
             Ok(Lists {
                 mission,
                 fence,

@@ -174,7 +174,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             }
         }) as dhole::link::mock_runner::OnSigningState
     });
-    let rt = super::upload::runtime()?;
+    let rt = super::link::runtime()?;
     rt.block_on(async {
         let server = serve(
             &address,

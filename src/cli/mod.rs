@@ -8,6 +8,7 @@ mod plan;
 // Mission check and export.
 mod check;
 mod export;
+mod link;
 mod lists;
 // MAVLink link commands
 mod clear;

@@ -4,7 +4,7 @@
 //! (or, with `--idle-exit`, until the vehicle has stopped asking).
 //! Also the terrain step of `dhole upload --serve-terrain`.
 
-use super::upload::{describe, driver_error, runtime, LinkArgs};
+use super::link::{describe, driver_error, runtime, LinkArgs};
 use super::CliError;
 use anyhow::anyhow;
 use clap::Args as ClapArgs;

@@ -31,7 +31,6 @@ pub mod limits;
 pub mod lower;
 pub mod model;
 pub mod pipeline;
-pub mod plan_fence;
 pub mod plan_file;
 pub mod plan_json;
 pub mod raw;

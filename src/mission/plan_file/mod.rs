@@ -14,7 +14,7 @@
 //!
 //! The reader accepts what QGroundControl writes, including the older item
 //! form with a separate `coordinate` array. Fence and rally points are not
-//! part of a [`RawMission`]: `plan_fence` writes and reads them. Complex items (survey,
+//! part of a [`RawMission`]: [`fence`] writes and reads them. Complex items (survey,
 //! corridor scan, structure scan) are refused with the item's key: their
 //! waypoints exist only inside QGroundControl.
 //!
@@ -52,6 +52,10 @@
 //! let back = read_plan(std::str::from_utf8(&out).unwrap()).unwrap();
 //! assert_eq!(back.items.len(), raw.items.len());
 //! ```
+
+pub mod fence;
+
+pub use fence::read_plan_fence;
 
 use super::geofence::{RawFence, RawRally};
 use super::raw::{Firmware, RawHome, RawItem, RawMission};
@@ -241,8 +245,8 @@ pub fn write_plan_with(
             "plannedHomePosition": [json_f64(round_deg(home.lat)), json_f64(round_deg(home.lon)), json_f64(home.alt_amsl)],
             "items": items,
         },
-        "geoFence": super::plan_fence::fence_json(fence),
-        "rallyPoints": super::plan_fence::rally_json(rally),
+        "geoFence": fence::fence_json(fence),
+        "rallyPoints": fence::rally_json(rally),
     });
     // QGroundControl writes 4-space indented JSON; so do we, so that files
     // diff cleanly against ones saved from QGroundControl.

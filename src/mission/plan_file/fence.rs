@@ -20,9 +20,9 @@
 //! `version` and `inclusion` on every polygon. Older QGroundControl wrote
 //! circles without a `version`; those are read too.
 
-use super::check_lat_lon;
-use super::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
-use super::plan_file::{round_deg, PlanFileError};
+use super::{round_deg, PlanFileError};
+use crate::mission::check_lat_lon;
+use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
 use serde_json::{json, Map, Value};
 
 /// Version of the `geoFence` object QGroundControl writes and reads.
