@@ -30,10 +30,14 @@ use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::terrain::{self, Cylinder, Grid, Ground, Surface, Terrain, TerrainError};
 
 mod record;
+mod validate;
 
 pub use record::{
     metrics, record, FitnessSettings, Metrics, PlanFile, SampledVerdicts, TerrainRecord,
     VERDICT_SPACING_M,
+};
+pub use validate::{
+    validate_plan_record, PlanRecordError, PLAN_CONTROL_POINTS, PLAN_PATH_TOLERANCE_M, PLAN_SAMPLES,
 };
 
 /// A planning failure.

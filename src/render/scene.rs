@@ -182,7 +182,7 @@ pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
         bad(format!("key `{key}`: {}", e.into_inner()))
     })?;
     check_plan(&plan).map_err(bad)?;
-    crate::mission::validate::validate_plan_record(&plan).map_err(|e| bad(e.to_string()))?;
+    crate::plan::validate_plan_record(&plan).map_err(|e| bad(e.to_string()))?;
     Ok(run_of(plan))
 }
 
