@@ -107,7 +107,7 @@ pub fn lift(
                         radius: o.radius + GRAZE,
                         ..*o
                     };
-                    if curve::chord_inside(last, p, &wide).is_some() {
+                    if crate::terrain::obstacles::chord_inside(last, p, &wide).is_some() {
                         top = top.max(o.height);
                     }
                 }

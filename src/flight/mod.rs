@@ -303,7 +303,7 @@ impl<S: Surface> FlightProblem<S> {
                 for k in run_start..run_end {
                     let a = [xs[k], ys[k], zs[k]];
                     let b = [xs[k + 1], ys[k + 1], zs[k + 1]];
-                    if let Some((t0, t1)) = curve::chord_inside(a, b, c) {
+                    if let Some((t0, t1)) = crate::terrain::obstacles::chord_inside(a, b, c) {
                         let za = a[2] + t0 * (b[2] - a[2]);
                         let zb = a[2] + t1 * (b[2] - a[2]);
                         let short = (c.height + target - za.min(zb)).max(0.0);

@@ -12,6 +12,7 @@
 //! no sampling step can miss a corner. Footprints are closed sets: a leg
 //! that only touches an edge or a corner is over the obstacle there.
 
+use super::Cylinder;
 use serde::{Deserialize, Serialize};
 
 /// Where an obstacle stands: its ground footprint in the map frame.
@@ -225,6 +226,41 @@ pub fn shortfall(obstacles: &[Obstacle], p: [f64; 3], h_safe: f64, ceiling: f64)
         .fold(0.0, f64::max)
 }
 
+/// The part of the chord a-b (parameter t in [0, 1]) whose horizontal
+/// projection lies strictly inside the disc of `c`, or None.
+#[inline]
+pub fn chord_inside(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, f64)> {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let (fx, fy) = (a[0] - c.x, a[1] - c.y);
+    let qa = dx * dx + dy * dy;
+    let qb = 2.0 * (fx * dx + fy * dy);
+    let qc = fx * fx + fy * fy - c.radius * c.radius;
+    if qa <= 1e-18 {
+        // A vertical chord: inside for all t or none.
+        return (qc < 0.0).then_some((0.0, 1.0));
+    }
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc <= 0.0 {
+        return None;
+    }
+    let r = disc.sqrt();
+    let t0 = ((-qb - r) / (2.0 * qa)).max(0.0);
+    let t1 = ((-qb + r) / (2.0 * qa)).min(1.0);
+    (t1 > t0).then_some((t0, t1))
+}
+
+/// Least height of the chord a-b above the top of `c` where it is inside
+/// the cylinder's disc, metres (negative: through the cylinder), or None
+/// when the chord never passes over or through its disc.
+#[inline]
+pub fn chord_over_top(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, [f64; 3])> {
+    let (t0, t1) = chord_inside(a, b, c)?;
+    let at = |t: f64| std::array::from_fn(|k| a[k] + t * (b[k] - a[k]));
+    let (p0, p1): ([f64; 3], [f64; 3]) = (at(t0), at(t1));
+    let low = if p0[2] <= p1[2] { p0 } else { p1 };
+    Some((low[2] - c.height, low))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -378,5 +414,19 @@ mod tests {
         assert_eq!(shortfall(&obs, [50.0, 52.0, 85.0], 10.0, 200.0), 5.0);
         let nofly = [square(Top::NoFly)];
         assert_eq!(shortfall(&nofly, [5.0, 5.0, 500.0], 10.0, 200.0), 10.0);
+    }
+
+    #[test]
+    fn chord_inside_matches_the_circle() {
+        let c = Cylinder {
+            x: 0.0,
+            y: 0.0,
+            radius: 1.0,
+            height: 5.0,
+        };
+        let (t0, t1) = chord_inside([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], &c).unwrap();
+        assert!((t0 - 0.25).abs() < 1e-12 && (t1 - 0.75).abs() < 1e-12);
+        assert!(chord_inside([-2.0, 1.0, 0.0], [2.0, 1.0, 0.0], &c).is_none());
+        assert!(chord_inside([2.0, 0.0, 0.0], [3.0, 0.0, 0.0], &c).is_none());
     }
 }

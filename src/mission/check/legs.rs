@@ -85,7 +85,7 @@ pub(crate) fn leg_over_cylinders(
     world
         .obstacles
         .iter()
-        .filter_map(|o| crate::flight::curve::chord_over_top(pa, pb, o))
+        .filter_map(|o| crate::terrain::obstacles::chord_over_top(pa, pb, o))
         .map(|(c, p)| {
             (
                 c,
@@ -109,7 +109,7 @@ pub(crate) fn leg_cylinder_crossings(
     let (pa, pb) = ([a.x, a.y, a.z], [b.x, b.y, b.z]);
     let mut out = Vec::new();
     for o in world.obstacles {
-        if let Some((t0, t1)) = crate::flight::curve::chord_inside(pa, pb, o) {
+        if let Some((t0, t1)) = crate::terrain::obstacles::chord_inside(pa, pb, o) {
             out.push((t0, o.height));
             out.push((t1, o.height));
         }
