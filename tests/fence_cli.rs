@@ -6,7 +6,7 @@
 //! terrain files.
 
 use dhole::apterrain::{BlockId, HeightSource, MapHeights};
-use dhole::mission::pipeline::anchor_for;
+use dhole::plan::pipeline::anchor_for;
 use dhole::plan::PlanFile;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

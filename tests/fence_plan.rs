@@ -11,8 +11,8 @@
 
 use dhole::config;
 use dhole::mission::fence_check::check_fence;
-use dhole::mission::pipeline::plan_mission;
 use dhole::mission::raw::RawHome;
+use dhole::plan::pipeline::plan_mission;
 use dhole::plan::{self, Site};
 use std::path::Path;
 

@@ -12,9 +12,9 @@ use anyhow::anyhow;
 use clap::ValueEnum;
 use dhole::apterrain::{HeightSource, MapHeights};
 use dhole::mission::geofence::{RawFence, RawRally};
-use dhole::mission::pipeline::anchor_for;
 use dhole::mission::raw::RawMission;
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
+use dhole::plan::pipeline::anchor_for;
 use dhole::terrain::Terrain;
 use std::path::{Path, PathBuf};
 

@@ -12,7 +12,7 @@ use dhole::apterrain::MapHeights;
 use dhole::link::driver::Session;
 use dhole::link::terrain::{TerrainServer, DEFAULT_RATE_HZ};
 use dhole::link::terrain_driver::{serve_terrain, ServeUntil, TerrainEvent};
-use dhole::mission::pipeline::anchor_for;
+use dhole::plan::pipeline::anchor_for;
 use dhole::terrain::Terrain;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -125,6 +125,19 @@ impl MissionConfig {
         Ok(())
     }
 
+    /// The fence penalty the objectives add, if the file has a `[fence]`:
+    /// the fence's margin plus the vehicle's chord tolerance (how far the
+    /// mission's straight legs may stray from the curve), so that the legs
+    /// flown keep the margin too. A fence the file cannot give is left to
+    /// the file's validation to refuse.
+    pub(crate) fn fence_penalty(&self) -> Option<crate::mission::fence_penalty::FencePenalty> {
+        let fence = self.fence().ok().flatten()?;
+        let margin = fence.margin_m + self.vehicle.chord_tolerance;
+        Some(crate::mission::fence_penalty::FencePenalty::new(
+            fence, margin,
+        ))
+    }
+
     /// The fence of the mission, checked, with start, goal and the rally
     /// points held to it; `None` without a `[fence]` table.
     pub fn fence(

@@ -32,7 +32,7 @@ fn attach_mission(cfg: &MissionConfig, plan: &mut PlanFile) {
         alt_amsl: h.alt_amsl,
     };
     let v = &cfg.vehicle;
-    if let Ok(m) = crate::mission::pipeline::plan_mission(plan, home, v, v.firmware, v.alt_ref) {
+    if let Ok(m) = crate::plan::pipeline::plan_mission(plan, home, v, v.firmware, v.alt_ref) {
         m.record_in(plan, v);
     }
 }

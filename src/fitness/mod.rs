@@ -219,7 +219,7 @@ impl<S: Surface> PathProblem<S> {
             p.samples,
             [cfg.map.z_min, cfg.map.z_max],
         )
-        .with_fence(crate::mission::fence_penalty::for_config(cfg))
+        .with_fence(cfg.fence_penalty())
     }
 
     /// The surface heights are read from.

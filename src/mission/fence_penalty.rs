@@ -71,17 +71,6 @@ impl FencePenalty {
     }
 }
 
-/// The fence penalty of a mission file, if it has a `[fence]`: the
-/// fence's margin plus the vehicle's chord tolerance (how far the
-/// mission's straight legs may stray from the curve), so that the legs
-/// flown keep the margin too. A fence the file cannot give is left to the
-/// file's validation to refuse.
-pub fn for_config(cfg: &crate::config::MissionConfig) -> Option<FencePenalty> {
-    let fence = cfg.fence().ok().flatten()?;
-    let margin = fence.margin_m + cfg.vehicle.chord_tolerance;
-    Some(FencePenalty::new(fence, margin))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,6 +1,6 @@
 //! Missions: the typed model, the raw MAVLink form, and the file formats.
 //!
-//! The way from a plan to a flyable mission (`pipeline` runs it): `sampling`
+//! The way from a plan to a flyable mission (`plan::pipeline` runs it): `sampling`
 //! turns the spline into waypoints and builds the `model::Mission` around
 //! them, `repair` raises waypoints to the clearance asked for within the
 //! `limits`, `check` judges the result, `lower` writes it as a `raw`
@@ -30,7 +30,6 @@ pub mod kml;
 pub mod limits;
 pub mod lower;
 pub mod model;
-pub mod pipeline;
 pub mod plan_file;
 pub mod plan_json;
 pub mod raw;

@@ -29,6 +29,7 @@ use crate::flight::{self, lift::Lift, FlightParams, FlightProblem, FlightTerms};
 use crate::optim::{self, doa, idoa, Observer, Optimizer, RunResult};
 use crate::terrain::{self, Cylinder, Grid, Ground, Surface, Terrain, TerrainError};
 
+pub mod pipeline;
 mod record;
 mod validate;
 
@@ -232,7 +233,7 @@ impl Site {
             [cfg.map.z_min, cfg.map.z_max],
         );
         FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
-            .with_fence(crate::mission::fence_penalty::for_config(cfg))
+            .with_fence(cfg.fence_penalty())
     }
 }
 

@@ -4,17 +4,17 @@
 //! result, and lower it for a firmware. `dhole plan` and `dhole export`
 //! both go through here, so what is written is always what was checked.
 
-use super::check::{check, check_firmware, CheckReport, Rules, Surroundings};
-use super::limits::{AltitudeReference, LimitsError, VehicleConfig};
-use super::lower::{lower, records, LowerError};
-use super::model::{Anchor, ImportError, MapPoint, Mission};
-use super::plan_json::{CheckSummary, SlowedLeg, WaypointRecord};
-use super::raw::{Firmware, RawHome, RawMission};
-use super::repair::{repair, RepairReport};
-use super::sampling::{build_mission, sample_curve, Sampled, SamplingError};
-use super::speed::slow_steep_legs;
+use super::PlanFile;
 use crate::frames::FrameError;
-use crate::plan::PlanFile;
+use crate::mission::check::{check, check_firmware, CheckReport, Rules, Surroundings};
+use crate::mission::limits::{AltitudeReference, LimitsError, VehicleConfig};
+use crate::mission::lower::{lower, records, LowerError};
+use crate::mission::model::{Anchor, ImportError, MapPoint, Mission};
+use crate::mission::plan_json::{CheckSummary, SlowedLeg, WaypointRecord};
+use crate::mission::raw::{Firmware, RawHome, RawMission};
+use crate::mission::repair::{repair, RepairReport};
+use crate::mission::sampling::{build_mission, sample_curve, Sampled, SamplingError};
+use crate::mission::speed::slow_steep_legs;
 use crate::terrain::dem::DemError;
 use crate::terrain::{Ground, Surface};
 
@@ -88,7 +88,7 @@ pub fn rules_for(plan: &PlanFile, vehicle: &VehicleConfig) -> Rules {
 }
 
 /// The world a plan is judged in: its exact ground and obstacle cylinders
-/// (the other obstacles are judged by [`super::check_shapes`]).
+/// (the other obstacles are judged by [`crate::mission::check_shapes`]).
 pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
     Surroundings {
         surface: ground,
@@ -136,16 +136,19 @@ pub fn plan_mission(
         // The inserted speed changes renumbered the items: say what is
         // left in the numbers of the mission as written (a second repair
         // finds the same problems and nothing more to lift).
-        let again = super::repair::repair(&mut mission, &repair_world, rules.h_safe, vehicle);
+        let again =
+            crate::mission::repair::repair(&mut mission, &repair_world, rules.h_safe, vehicle);
         repair.unresolved = again.unresolved;
         repair.lifted.extend(again.lifted);
     }
     let mut check = check(&mission, &world, &rules);
-    check.violations.extend(super::check_shapes::check_shapes(
-        &mission,
-        terrain.shapes(),
-        rules.h_safe,
-    ));
+    check
+        .violations
+        .extend(crate::mission::check_shapes::check_shapes(
+            &mission,
+            terrain.shapes(),
+            rules.h_safe,
+        ));
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));
@@ -217,9 +220,9 @@ pub fn recorded_mission(
     if let Some(recs) = &plan.waypoints {
         for (item, rec) in m.items.iter_mut().zip(recs) {
             match item {
-                super::model::Item::Takeoff { lift_m, .. }
-                | super::model::Item::Waypoint { lift_m, .. }
-                | super::model::Item::LoiterTime { lift_m, .. } => *lift_m = rec.lift_m,
+                crate::mission::model::Item::Takeoff { lift_m, .. }
+                | crate::mission::model::Item::Waypoint { lift_m, .. }
+                | crate::mission::model::Item::LoiterTime { lift_m, .. } => *lift_m = rec.lift_m,
                 _ => {}
             }
         }
