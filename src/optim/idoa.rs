@@ -382,8 +382,8 @@ mod tests {
         assert_eq!(explore_probability(&s, 0.9), 0.2);
     }
 
-    /// Small populations make the look-ahead read the row just replaced
-    /// often (the move is then built again).
+    /// Small populations too, where a move often reads the row just
+    /// replaced.
     #[test]
     fn early_stops_change_nothing() {
         for population in [2, 3, 5, 50] {
