@@ -21,6 +21,23 @@ fn mission() -> config::MissionConfig {
         .expect("missions/paper-nofly.toml loads")
 }
 
+/// The plan.json record of what `dhole plan` does by default (the flight
+/// profile, seed 1).
+fn default_plan(cfg: &config::MissionConfig) -> plan::PlanFile {
+    let world = Site::new(cfg).unwrap();
+    let profile = config::Profile::Flight;
+    let algo = cfg.planner.algorithm_for(profile);
+    let run = plan::plan_run(
+        &world,
+        cfg,
+        profile,
+        algo,
+        1,
+        &mut |_: usize, _: u64, _: f64| {},
+    );
+    plan::record(&world, cfg, algo.name(), 1, &run, 0.0)
+}
+
 #[test]
 fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
     let base = mission();
@@ -34,19 +51,7 @@ fn every_plan_keeps_the_curve_inside_the_fence_with_the_margin() {
     for terrain_seed in 1..=20u64 {
         let mut cfg = base.clone();
         cfg.terrain.seed = terrain_seed;
-        let world = Site::new(&cfg).unwrap();
-        // What `dhole plan` does by default: the flight profile.
-        let profile = config::Profile::Flight;
-        let algo = cfg.planner.algorithm_for(profile);
-        let run = plan::plan_run(
-            &world,
-            &cfg,
-            profile,
-            algo,
-            1,
-            &mut |_: usize, _: u64, _: f64| {},
-        );
-        let record = plan::record(&world, &cfg, algo.name(), 1, &run, 0.0);
+        let record = default_plan(&cfg);
         let spline = record.spline();
         let n = 20_000;
         let pts: Vec<[f64; 2]> = (0..=n)
@@ -107,19 +112,7 @@ fn without_the_fence_the_paper_plans_cut_through_the_circle() {
         let mut cfg = base.clone();
         cfg.fence = None;
         cfg.terrain.seed = terrain_seed;
-        let world = Site::new(&cfg).unwrap();
-        // What `dhole plan` does by default: the flight profile.
-        let profile = config::Profile::Flight;
-        let algo = cfg.planner.algorithm_for(profile);
-        let run = plan::plan_run(
-            &world,
-            &cfg,
-            profile,
-            algo,
-            1,
-            &mut |_: usize, _: u64, _: f64| {},
-        );
-        let record = plan::record(&world, &cfg, algo.name(), 1, &run, 0.0);
+        let record = default_plan(&cfg);
         let cut = record.path.windows(2).any(|w| {
             fence
                 .segment_clearance([w[0][0], w[0][1]], [w[1][0], w[1][1]])
