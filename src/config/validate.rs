@@ -235,12 +235,7 @@ impl MissionConfig {
             }
         }
         for (k, p) in t.peaks.iter().enumerate() {
-            let ok = [p.x, p.y, p.height, p.sigma_x, p.sigma_y]
-                .iter()
-                .all(|v| v.is_finite())
-                && p.sigma_x > 0.0
-                && p.sigma_y > 0.0;
-            if !ok {
+            if !p.is_well_formed() {
                 return Err(bad(
                     &format!("peaks[{k}]"),
                     format!(

@@ -111,12 +111,7 @@ pub fn validate_plan_record(plan: &PlanFile) -> Result<(), PlanRecordError> {
         ));
     }
     for (i, p) in plan.terrain.peaks.iter().enumerate() {
-        let ok = [p.x, p.y, p.height, p.sigma_x, p.sigma_y]
-            .iter()
-            .all(|v| v.is_finite())
-            && p.sigma_x > 0.0
-            && p.sigma_y > 0.0;
-        if !ok {
+        if !p.is_well_formed() {
             return Err(bad(
                 &format!("terrain.peaks[{i}]"),
                 "needs finite numbers and positive sigmas".into(),

@@ -53,6 +53,17 @@ pub struct Peak {
 }
 
 impl Peak {
+    /// Every number finite and both spreads positive: a term
+    /// [`Peak::at`] can evaluate. Mission files and plan.json records
+    /// are refused otherwise.
+    pub fn is_well_formed(&self) -> bool {
+        [self.x, self.y, self.height, self.sigma_x, self.sigma_y]
+            .iter()
+            .all(|v| v.is_finite())
+            && self.sigma_x > 0.0
+            && self.sigma_y > 0.0
+    }
+
     /// This term's height contribution at (x, y), metres.
     #[inline]
     pub fn at(&self, x: f64, y: f64) -> f64 {
