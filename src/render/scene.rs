@@ -181,7 +181,6 @@ pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
         let key = e.path().to_string();
         bad(format!("key `{key}`: {}", e.into_inner()))
     })?;
-    check_plan(&plan).map_err(bad)?;
     crate::plan::validate_plan_record(&plan).map_err(|e| bad(e.to_string()))?;
     Ok(run_of(plan))
 }
@@ -234,29 +233,6 @@ fn waypoints_of(plan: &PlanFile) -> Vec<Waypoint> {
             })
         })
         .collect()
-}
-
-/// What the views index into must be there.
-fn check_plan(plan: &PlanFile) -> Result<(), String> {
-    if plan.path.len() < 2 {
-        return Err("key `path`: needs at least 2 samples".into());
-    }
-    let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
-    if !plan.path.iter().all(finite) || !finite(&plan.start) || !finite(&plan.goal) {
-        return Err("key `path`: coordinates must be finite numbers".into());
-    }
-    let [sx, sy] = plan.terrain.size;
-    if !(sx > 0.0 && sy > 0.0 && sx.is_finite() && sy.is_finite()) {
-        return Err("key `terrain.size`: must be positive".into());
-    }
-    for (i, p) in plan.terrain.peaks.iter().enumerate() {
-        if !(p.sigma_x > 0.0 && p.sigma_y > 0.0 && p.height.is_finite()) {
-            return Err(format!(
-                "key `terrain.peaks[{i}]`: sigma must be positive and height finite"
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// A single run's own trace: entry i is the best after initialisation
