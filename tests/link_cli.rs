@@ -8,60 +8,16 @@ mod link_common;
 use dhole::link::verify::compare;
 use dhole::mission::raw::{Firmware, RawMission};
 use dhole::mission::{read_raw_mission, write_raw_mission};
-use link_common::mission;
-use std::io::{BufRead, BufReader};
+use link_common::{mission, Mock};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 const LIMIT: Duration = Duration::from_secs(30);
 
-/// A running mock autopilot, killed on drop.
-struct Mock {
-    child: Child,
-    /// The address a GCS uses to reach it (udpout:/tcpout: for udpin:/tcpin:).
-    connect: String,
-}
-
-impl Drop for Mock {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn mock(args: &[&str]) -> Mock {
-    let mut child = Command::new(BIN)
-        .arg("mock-autopilot")
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("spawn mock");
-    let stdout = child.stdout.take().expect("stdout");
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let mut line = String::new();
-        let _ = BufReader::new(stdout).read_line(&mut line);
-        let _ = tx.send(line);
-    });
-    let line = match rx.recv_timeout(Duration::from_secs(10)) {
-        Ok(l) => l,
-        Err(_) => {
-            let _ = child.kill();
-            panic!("mock-autopilot did not report its address");
-        }
-    };
-    let bound = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    let connect = bound
-        .replacen("udpin:", "udpout:", 1)
-        .replacen("tcpin:", "tcpout:", 1);
-    Mock { child, connect }
+    link_common::mock(BIN, args)
 }
 
 /// Run `dhole ARGS` to completion within LIMIT.

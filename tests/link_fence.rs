@@ -8,45 +8,18 @@
 
 mod link_common;
 
+use link_common::Mock;
+
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
-struct Mock {
-    child: Child,
-    connect: String,
-}
-
-impl Drop for Mock {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn mock(args: &[&str]) -> Mock {
-    let mut child = Command::new(BIN)
-        .args(["mock-autopilot", "--listen", "udpin:127.0.0.1:0"])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn mock");
-    let stdout = child.stdout.take().expect("stdout");
-    let mut line = String::new();
-    BufReader::new(stdout)
-        .read_line(&mut line)
-        .expect("address line");
-    let connect = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_else(|| panic!("unexpected {line:?}"))
-        .replacen("udpin:", "udpout:", 1);
-    Mock { child, connect }
+    let listen = ["--listen", "udpin:127.0.0.1:0"];
+    link_common::mock(BIN, &[&listen[..], args].concat())
 }
 
 fn run(args: &[&str], dir: &Path, limit: Duration) -> Output {

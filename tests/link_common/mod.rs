@@ -1,9 +1,13 @@
-//! The mission the link tests upload: shared by the integration tests
-//! that talk to the mock autopilot, and how they handle a missing tool.
+//! What the integration tests that talk to the mock autopilot share: the
+//! mission they upload, a running `dhole mock-autopilot`, and how they
+//! handle a missing tool.
 // Each test binary uses only some of these.
 #![allow(dead_code)]
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
 
 pub fn mission(firmware: Firmware, n: usize) -> RawMission {
     let mut items = vec![RawItem {
@@ -54,4 +58,53 @@ pub fn tool_missing(what: &str) {
         panic!("{what} (DHOLE_REQUIRE_TOOLS is set, so this test must run)");
     }
     eprintln!("SKIPPED: {what}");
+}
+
+/// A running mock autopilot, killed on drop.
+pub struct Mock {
+    pub child: Child,
+    /// The address a GCS uses to reach it (udpout:/tcpout: for udpin:/tcpin:).
+    pub connect: String,
+}
+
+impl Drop for Mock {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Start `BIN mock-autopilot ARGS` and wait (at most 10 s) for the
+/// address it reports listening on.
+pub fn mock(bin: &str, args: &[&str]) -> Mock {
+    let mut child = Command::new(bin)
+        .arg("mock-autopilot")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("spawn mock");
+    let stdout = child.stdout.take().expect("stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let line = match rx.recv_timeout(Duration::from_secs(10)) {
+        Ok(l) => l,
+        Err(_) => {
+            let _ = child.kill();
+            panic!("mock-autopilot did not report its address");
+        }
+    };
+    let bound = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    let connect = bound
+        .replacen("udpin:", "udpout:", 1)
+        .replacen("tcpin:", "tcpout:", 1);
+    Mock { child, connect }
 }
