@@ -57,7 +57,7 @@ pub fn load(path: &Path) -> Result<MissionConfig, ConfigError> {
         source,
     };
     let mut bytes = Vec::new();
-    std::fs::File::open(path)
+    crate::util::input::open_regular_file(path)
         .map_err(io)?
         .take(MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)

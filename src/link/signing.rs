@@ -150,7 +150,7 @@ impl SigningKey {
             source,
         };
         let mut bytes = Vec::new();
-        std::fs::File::open(path)
+        crate::util::input::open_regular_file(path)
             .map_err(read)?
             .take(MAX_KEY_FILE_BYTES + 1)
             .read_to_end(&mut bytes)
@@ -242,7 +242,7 @@ impl SignerState {
             path: path.to_path_buf(),
             reason,
         };
-        let file = match std::fs::File::open(path) {
+        let file = match crate::util::input::open_regular_file(path) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(SignerState::default()),
             Err(e) => return Err(err(format!("cannot read: {e}"))),
             Ok(f) => f,

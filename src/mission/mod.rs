@@ -40,7 +40,6 @@ pub mod validate;
 pub mod wpl;
 
 use raw::RawMission;
-use std::fs;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
@@ -260,7 +259,7 @@ pub fn read_bounded_text(path: &Path) -> Result<String, MissionFileError> {
         path: path.to_path_buf(),
         source,
     };
-    let file = fs::File::open(path).map_err(read_err)?;
+    let file = crate::util::input::open_regular_file(path).map_err(read_err)?;
     let mut bytes = Vec::new();
     // Read one byte past the limit to tell "exactly at the limit" from "over".
     file.take(MAX_FILE_BYTES + 1)
@@ -373,6 +372,7 @@ mod tests {
     use super::*;
     use raw::{Firmware, RawHome, RawItem};
 
+    use std::fs;
     fn sample() -> RawMission {
         RawMission {
             firmware: Firmware::ArduPilot,

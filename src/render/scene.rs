@@ -198,7 +198,7 @@ fn read_bounded(file: &Path) -> Result<Vec<u8>, RenderError> {
         source,
     };
     let mut bytes = Vec::new();
-    std::fs::File::open(file)
+    crate::util::input::open_regular_file(file)
         .map_err(read)?
         .take(MAX_PLAN_BYTES + 1)
         .read_to_end(&mut bytes)
@@ -341,14 +341,16 @@ fn load_compare(dir: &Path) -> Result<Scene, RenderError> {
 /// min_best,max_best`, columns found by header name) into one curve per
 /// algorithm, in order of first appearance.
 pub fn read_convergence_csv(file: &Path) -> Result<Vec<ConvergenceCurve>, RenderError> {
-    let text = std::fs::read_to_string(file).map_err(|source| RenderError::Read {
-        file: file.to_path_buf(),
-        source,
-    })?;
     let bad = |reason: String| RenderError::Input {
         file: file.to_path_buf(),
         reason,
     };
+    let text = String::from_utf8(read_bounded(file)?).map_err(|e| {
+        bad(format!(
+            "not UTF-8 text (byte {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })?;
     let mut lines = text
         .lines()
         .enumerate()

@@ -99,7 +99,7 @@ pub fn read(path: &Path) -> Result<Vec<GeoObstacle>, ObstacleFileError> {
         source,
     };
     let mut text = String::new();
-    std::fs::File::open(path)
+    crate::util::input::open_regular_file(path)
         .map_err(io)?
         .take(MAX_FILE_BYTES + 1)
         .read_to_string(&mut text)

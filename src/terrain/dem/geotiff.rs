@@ -26,7 +26,7 @@ const COMPRESSIONS: [(u16, &str); 4] = [
 
 /// Read a GeoTIFF DEM.
 pub fn read(path: &Path) -> Result<Dem, DemError> {
-    let file = std::fs::File::open(path).map_err(|source| DemError::Io {
+    let file = crate::util::input::open_regular_file(path).map_err(|source| DemError::Io {
         file: path.to_path_buf(),
         source,
     })?;

@@ -61,7 +61,7 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
         file: path.to_path_buf(),
         source,
     };
-    let file = std::fs::File::open(path).map_err(io)?;
+    let file = crate::util::input::open_regular_file(path).map_err(io)?;
     let len = file.metadata().map_err(io)?.len();
     let n = match len {
         l if l == 2 * 3601 * 3601 => 3601,
