@@ -231,15 +231,21 @@ pub(super) fn print_track(
     )
 }
 
-/// Print the report: a line per violation, the notes, the summary.
-pub(super) fn print_report(out: &mut dyn Write, report: &CheckReport) -> std::io::Result<()> {
+/// Print the report: a line per violation, the notes, and one verdict
+/// line counting these and the `fenced` fence or rally violations
+/// printed before it.
+pub(super) fn print_report(
+    out: &mut dyn Write,
+    report: &CheckReport,
+    fenced: usize,
+) -> std::io::Result<()> {
     for v in &report.violations {
         writeln!(out, "{v}")?;
     }
     for n in &report.notes {
         writeln!(out, "note: {n}")?;
     }
-    writeln!(out, "{}", report.summary())
+    writeln!(out, "{}", report.summary_with(fenced))
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -249,6 +255,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         // whatever the terrain is taken from.
         read_plan_file(&args.file)?;
     }
+    // What an upload of the file's lists to its firmware would refuse,
+    // check refuses too (exit 2).
+    let lists = super::lists::read_lists(&args.file)?;
+    super::export::firmware_limits(
+        &lists.fence,
+        &lists.rally,
+        raw.firmware,
+        &args.file.display().to_string(),
+    )?;
     let ctx = context(&args)?;
     let home = ctx.home.or(raw.home).ok_or_else(|| {
         CliError::bad_input(anyhow!(
@@ -323,10 +338,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     for v in &fenced {
         let _ = writeln!(out, "{v}");
     }
-    let _ = print_report(&mut out, &report);
-    if !fenced.is_empty() {
-        let _ = writeln!(out, "FAIL: {} fence or rally violation(s)", fenced.len());
-    }
+    let _ = print_report(&mut out, &report, fenced.len());
     Ok(if report.passed() && fenced.is_empty() {
         ExitCode::SUCCESS
     } else {

@@ -54,6 +54,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             args.output.display()
         )));
     }
+    writable_target(&args.output)?;
     let rt = runtime()?;
     let (mission, opaque_id, fence, rally) = rt.block_on(async {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
@@ -154,4 +155,30 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Refuse (exit 2), before the link opens, an output path that cannot be
+/// written: its folder missing or not a folder, or the path itself a
+/// folder. Writing can still fail later (a full disk), but a download is
+/// not made only to be thrown away for a mistyped path.
+fn writable_target(output: &std::path::Path) -> Result<(), CliError> {
+    let bad = |why: String| {
+        CliError::bad_input(anyhow::anyhow!(
+            "{}: {why}; nothing was downloaded",
+            output.display()
+        ))
+    };
+    let dir = match output.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => return Err(bad(format!("{} is not a directory", dir.display()))),
+        Err(e) => return Err(bad(format!("cannot use directory {}: {e}", dir.display()))),
+    }
+    if std::fs::metadata(output).is_ok_and(|m| m.is_dir()) {
+        return Err(bad("is a directory".to_string()));
+    }
+    Ok(())
 }

@@ -144,6 +144,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     validate_mission(&raw).map_err(|e| named(&e))?;
     let recs = records(&mission, &raw);
     let (fence, rally) = geo_of(&plan, &mission.anchor);
+    firmware_limits(&fence, &rally, firmware, &args.plan.display().to_string())?;
     if format == ExportFormat::ArdupilotTerrain {
         return write_terrain_files(&args, &plan, &mission, &rally, &fence);
     }
@@ -266,6 +267,21 @@ pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRall
     (fence, rally)
 }
 
+/// Refuse (exit 2) a fence or rally list the mission's firmware would
+/// refuse at upload; `what` (the file) is what the message names.
+pub(super) fn firmware_limits(
+    fence: &RawFence,
+    rally: &[RawRally],
+    firmware: Firmware,
+    what: &str,
+) -> Result<(), CliError> {
+    dhole::link::fence_items::check_firmware_limits(fence, rally, firmware).map_err(|e| {
+        CliError::bad_input(anyhow!(
+            "{what}: {e} (mission firmware {firmware:?}: an upload would be refused)"
+        ))
+    })
+}
+
 /// Refuse a mission file whose rally points sit less than h_safe above
 /// the terrain (the terrain exists only once the world is made).
 pub(super) fn check_rally(
@@ -329,6 +345,12 @@ pub(super) fn mission_for_plan(
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();
     let (fence, rally) = geo_of(record, &planned.mission.anchor);
+    firmware_limits(
+        &fence,
+        &rally,
+        planned.raw.firmware,
+        &format!("the planned mission for {}", out.display()),
+    )?;
     plan_file::write_plan_with(
         &mut plan_bytes,
         &planned.raw,
@@ -408,7 +430,7 @@ impl PlanMission {
         for v in &self.fenced {
             writeln!(out, "{v}")?;
         }
-        super::check::print_report(out, &p.check)?;
+        super::check::print_report(out, &p.check, self.fenced.len())?;
         let names: Vec<String> = self
             .files
             .iter()

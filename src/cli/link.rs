@@ -138,6 +138,7 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
 pub fn driver_error(e: DriverError) -> CliError {
     match e {
         DriverError::Protocol(ProtocolError::Rejected { .. })
+        | DriverError::Protocol(ProtocolError::TooManyItems { .. })
         | DriverError::UnreadableItem { .. } => CliError::failed(e),
         DriverError::Items(_) => CliError::bad_input(e),
         _ => CliError::link(e),

@@ -16,6 +16,14 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
 };
 
+/// A download may take in all this many answer timeouts ...
+pub const DEADLINE_BASE_TIMEOUTS: u32 = 40;
+/// ... plus this many per item the vehicle announced: with MAVLink's
+/// 1.5 s timeout, 60 s plus 3 s per item. Each item is still bounded by
+/// the retries; this bounds a vehicle that answers just slowly enough to
+/// keep them from running out.
+pub const DEADLINE_TIMEOUTS_PER_ITEM: u32 = 2;
+
 /// Our MISSION_ACK to the vehicle.
 fn ack(ep: &Endpoints, result: MavMissionResult, mission_type: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
@@ -159,6 +167,13 @@ impl Transaction for Download {
                 if m.count == 0 {
                     return self.finish();
                 }
+                if usize::from(m.count) > super::super::mission::MAX_ITEMS {
+                    self.phase = DownPhase::Finished;
+                    return vec![Action::Done(Err(ProtocolError::TooManyItems {
+                        count: m.count,
+                        limit: super::super::mission::MAX_ITEMS,
+                    }))];
+                }
                 self.phase = DownPhase::Receiving { count: m.count };
                 vec![
                     Action::Send(self.request_msg(0)),
@@ -240,6 +255,23 @@ impl Transaction for Download {
             }
             _ => Vec::new(),
         }
+    }
+
+    fn deadline(&self) -> Option<(std::time::Duration, ProtocolError)> {
+        let DownPhase::Receiving { count } = self.phase else {
+            return None;
+        };
+        let timeouts = DEADLINE_BASE_TIMEOUTS + DEADLINE_TIMEOUTS_PER_ITEM * u32::from(count);
+        let d = self.retries.timing.timeout * timeouts;
+        Some((
+            d,
+            ProtocolError::Deadline {
+                operation: "download",
+                count,
+                done: self.items.len(),
+                seconds: d.as_secs_f64(),
+            },
+        ))
     }
 
     fn on_timeout(&mut self) -> Vec<Action<Downloaded>> {

@@ -472,11 +472,17 @@ impl Session {
         on_event: &mut (dyn FnMut(&Event) + Send),
     ) -> Result<T::Output, DriverError> {
         let mut timer: Option<Instant> = None;
+        let started = Instant::now();
         // Whatever arrived before this transaction began cannot answer it
         // (a late ACK of the previous one could otherwise end it).
         while self.rx.try_recv().is_ok() {}
         let mut pending = tx.start();
         loop {
+            if let Some((limit, err)) = tx.deadline() {
+                if started.elapsed() > limit {
+                    return Err(DriverError::Protocol(err));
+                }
+            }
             for a in std::mem::take(&mut pending) {
                 match a {
                     Action::Send(m) => self.send(&m).await?,
@@ -486,6 +492,15 @@ impl Session {
                 }
             }
             let far = Instant::now() + Duration::from_secs(3600);
+            // Wake at the deadline too, so a vehicle that keeps the timer
+            // from firing still meets it.
+            let deadline = tx
+                .deadline()
+                .map(|(limit, _)| started + limit + Duration::from_millis(1));
+            let wake = match (timer, deadline) {
+                (Some(t), Some(d)) => Some(t.min(d)),
+                (t, d) => t.or(d),
+            };
             tokio::select! {
                 m = self.rx.recv() => match m {
                     Some((_, h, msg)) => {
@@ -494,9 +509,12 @@ impl Session {
                     }
                     None => return Err(DriverError::Closed { address: self.cfg.address.to_string() }),
                 },
-                _ = tokio::time::sleep_until(timer.unwrap_or(far)), if timer.is_some() => {
-                    timer = None;
-                    pending = tx.on_timeout();
+                _ = tokio::time::sleep_until(wake.unwrap_or(far)), if wake.is_some() => {
+                    // The deadline is judged at the top of the loop.
+                    if timer.is_some_and(|t| t <= Instant::now()) {
+                        timer = None;
+                        pending = tx.on_timeout();
+                    }
                 }
             }
         }

@@ -35,6 +35,27 @@ pub enum ProtocolError {
         /// Items in the upload.
         count: u16,
     },
+    /// The vehicle announced more items than a mission may hold.
+    #[error("the vehicle reports {count} items in its list; at most {limit} are read")]
+    TooManyItems {
+        /// The count in its MISSION_COUNT.
+        count: u16,
+        /// The most items read.
+        limit: usize,
+    },
+    /// The transfer went on past its overall deadline (scaled to the
+    /// item count), however often the vehicle answered.
+    #[error("the {operation} of {count} items did not finish within its deadline of {seconds:.0} s ({done} items received)")]
+    Deadline {
+        /// upload, download or clear.
+        operation: &'static str,
+        /// Items announced.
+        count: u16,
+        /// Items received when it ran out.
+        done: usize,
+        /// The deadline, seconds.
+        seconds: f64,
+    },
     /// No answer after every retry.
     #[error("no {waiting_for} from the vehicle after {attempts} attempts of {timeout_ms} ms each")]
     Timeout {

@@ -194,6 +194,27 @@ pub fn rally_items(rally: &[RawRally], firmware: Firmware) -> Result<Vec<RawItem
         .collect()
 }
 
+/// Refuse a fence or rally list that `firmware` cannot take: what an
+/// upload to it would refuse, judged before any file is written or any
+/// link opened. A mission for no firmware in particular (`Generic`) may
+/// go to either, so it is held to both ArduPilot's and PX4's limits.
+pub fn check_firmware_limits(
+    fence: &RawFence,
+    rally: &[RawRally],
+    firmware: Firmware,
+) -> Result<(), FenceItemError> {
+    let targets: &[Firmware] = match firmware {
+        Firmware::Generic => &[Firmware::ArduPilot, Firmware::Px4],
+        Firmware::ArduPilot => &[Firmware::ArduPilot],
+        Firmware::Px4 => &[Firmware::Px4],
+    };
+    for &fw in targets {
+        fence_items(fence, fw)?;
+        rally_items(rally, fw)?;
+    }
+    Ok(())
+}
+
 /// The fence a downloaded fence list holds.
 pub fn fence_from_items(items: &[RawItem]) -> Result<RawFence, FenceItemError> {
     let mut fence = RawFence::default();

@@ -457,6 +457,15 @@ impl TerrainMode {
     }
 }
 
+/// Hand the signing state to its hook if it changed since the last time.
+fn flush_signing_state(signing: Option<&Signer>, hook: &mut Option<OnSigningState>) {
+    if let (Some(s), Some(hook)) = (signing, hook.as_mut()) {
+        if let Some(state) = s.take_changed() {
+            hook(&state);
+        }
+    }
+}
+
 async fn run_loop(
     vehicle: Arc<Mutex<MockVehicle>>,
     mut inbound: mpsc::UnboundedReceiver<Inbound>,
@@ -519,6 +528,10 @@ async fn run_loop(
                     }
                 }
                 if v.take_changed() && !v.is_receiving() {
+                    // The frames that made this list are on disk before
+                    // the ACK that accepts it goes out: a restart right
+                    // after it still refuses their replay.
+                    flush_signing_state(signing.as_deref(), &mut on_signing_state);
                     let mission = v.mission();
                     if let Some(hook) = on_store.as_mut() {
                         hook(&mission);
@@ -529,11 +542,7 @@ async fn run_loop(
             _ = tick.tick() => {
                 // The signing state goes to disk every tick it changed, so
                 // a restart refuses replays of what was accepted before.
-                if let (Some(s), Some(hook)) = (&signing, on_signing_state.as_mut()) {
-                    if let Some(state) = s.take_changed() {
-                        hook(&state);
-                    }
-                }
+                flush_signing_state(signing.as_deref(), &mut on_signing_state);
                 let mut v = vehicle.lock().unwrap_or_else(|p| p.into_inner());
                 outs.extend(v.on_tick(start.elapsed()));
                 outs.extend(terrain.poll(start.elapsed().as_secs_f64() * 1000.0));

@@ -42,6 +42,9 @@ pub const MAX_KEY_FILE_BYTES: u64 = 1024;
 /// timestamp may be before its frame is dropped.
 pub const MAX_AHEAD_10US: u64 = 60 * 100_000;
 
+/// Signing timestamps are 48-bit: every one is below this.
+pub const MAX_TIMESTAMP: u64 = 1 << 48;
+
 /// How far behind the newest timestamp we know (10 us units: one minute)
 /// the first frame of a stream may be, as the MAVLink spec recommends.
 const NEW_STREAM_BEHIND_10US: u64 = 60 * 100_000;
@@ -198,7 +201,16 @@ impl SignerState {
     }
 
     /// Parse [`SignerState::to_text`]'s output; `path` is for messages.
+    /// Every timestamp must fit MAVLink's 48 bits and be no more than
+    /// [`MAX_AHEAD_10US`] ahead of our clock: a state from the future
+    /// would make every honest frame look like a replay.
     pub fn from_text(path: &Path, text: &str) -> Result<SignerState, SigningError> {
+        SignerState::from_text_at(path, text, clock_10us())
+    }
+
+    /// [`SignerState::from_text`] with our clock reading `now` (10 us
+    /// units since 2015-01-01).
+    pub fn from_text_at(path: &Path, text: &str, now: u64) -> Result<SignerState, SigningError> {
         let bad = |line: usize, reason: &str| SigningError::State {
             path: path.to_path_buf(),
             reason: format!("line {line}: {reason}"),
@@ -215,14 +227,31 @@ impl SignerState {
                 s.parse::<u64>()
                     .map_err(|_| bad(n, "expected a whole number"))
             };
+            let stamp = |s: &str| {
+                let t = num(s)?;
+                if t >= MAX_TIMESTAMP {
+                    return Err(bad(n, "timestamp does not fit MAVLink's 48 bits"));
+                }
+                if t > now.saturating_add(MAX_AHEAD_10US) {
+                    return Err(bad(
+                        n,
+                        &format!(
+                            "timestamp {t} is {:.1} s ahead of this clock ({now}); at most {} s are allowed",
+                            (t - now) as f64 / 100_000.0,
+                            MAX_AHEAD_10US / 100_000
+                        ),
+                    ));
+                }
+                Ok(t)
+            };
             match f.as_slice() {
                 [] => {}
-                ["own", t] => st.own = num(t)?,
+                ["own", t] => st.own = stamp(t)?,
                 ["stream", l, sys, c, t] => {
                     let l = u8::try_from(num(l)?).map_err(|_| bad(n, "link id above 255"))?;
                     let sys = u32::try_from(num(sys)?).map_err(|_| bad(n, "system id too big"))?;
                     let c = u8::try_from(num(c)?).map_err(|_| bad(n, "component above 255"))?;
-                    st.streams.insert((l, sys, c), num(t)?);
+                    st.streams.insert((l, sys, c), stamp(t)?);
                 }
                 _ => {
                     return Err(bad(

@@ -115,6 +115,12 @@ pub trait Transaction {
     fn on_message(&mut self, from_system: u8, msg: &MavMessage) -> Vec<Action<Self::Output>>;
     /// The timer armed last expired.
     fn on_timeout(&mut self) -> Vec<Action<Self::Output>>;
+    /// How long the whole transaction may run from its start, if that is
+    /// bounded beyond the per-answer retries, and the error it ends with
+    /// when it runs out. Asked again after every step.
+    fn deadline(&self) -> Option<(std::time::Duration, super::error::ProtocolError)> {
+        None
+    }
 }
 
 /// Is a vehicle message addressed to us (or broadcast) and from our vehicle?

@@ -214,6 +214,13 @@ impl CheckReport {
 
     /// The one-line summary.
     pub fn summary(&self) -> String {
+        self.summary_with(0)
+    }
+
+    /// The one verdict line of a check that also judged `others` fence
+    /// or rally violations (reported on their own lines): PASS only when
+    /// there are none of either.
+    pub fn summary_with(&self, others: usize) -> String {
         let clearance = if self.min_clearance_m.is_finite() {
             format!(
                 "minimum clearance {:.2} m (item {})",
@@ -222,10 +229,19 @@ impl CheckReport {
         } else {
             "no leg to measure clearance on".to_string()
         };
+        let of_fence = if others > 0 {
+            format!(" ({others} of them fence or rally violation(s))")
+        } else {
+            String::new()
+        };
         format!(
-            "{}: {} violation(s) over {} legs ({} clearance samples); {clearance}",
-            if self.passed() { "PASS" } else { "FAIL" },
-            self.violations.len(),
+            "{}: {} violation(s){of_fence} over {} legs ({} clearance samples); {clearance}",
+            if self.passed() && others == 0 {
+                "PASS"
+            } else {
+                "FAIL"
+            },
+            self.violations.len() + others,
             self.legs,
             self.samples,
         )

@@ -50,8 +50,8 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
         });
     }
     let mut limits = Limits::default();
-    // Room for the largest raster read (the decoder's own default is 256 MiB).
-    limits.decoding_buffer_size = super::MAX_SAMPLES * 8;
+    // Room for the largest raster read; check_memory refuses more first.
+    limits.decoding_buffer_size = super::MAX_DECODED_BYTES as usize;
     let mut dec = Decoder::new(r)
         .map_err(|e| err(e, "header"))?
         .with_limits(limits);
@@ -86,6 +86,11 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
     let (w, h) = dec.dimensions().map_err(|e| err(e, "image size"))?;
     let (cols, rows) = (w as usize, h as usize);
     check_size(path, cols, rows)?;
+    let bits = dec
+        .find_tag_unsigned::<u16>(Tag::BitsPerSample)
+        .map_err(|e| err(e, "BitsPerSample tag"))?
+        .unwrap_or(1);
+    super::check_memory(path, cols, rows, u64::from(bits.max(8)).div_ceil(8))?;
     let (offsets, counts) = check_chunks(path, &mut dec, len)?;
 
     let keys = match dec.find_tag(Tag::GeoKeyDirectoryTag) {

@@ -25,6 +25,13 @@ use std::path::{Path, PathBuf};
 /// a few of them mosaicked and refuses a corrupt header asking for more).
 pub const MAX_SAMPLES: usize = 100_000_000;
 
+/// Most memory a DEM's samples may take while it is read, bytes: the
+/// decoded raster (samples x the file's bytes per sample) plus the f32
+/// heights kept (samples x 4). 512 MiB holds a 1" tile as float64 many
+/// times over; a small compressed file claiming more is refused before
+/// anything is allocated for it.
+pub const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
+
 /// A DEM file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum DemError {
@@ -358,6 +365,32 @@ pub(crate) fn check_size(file: &Path, cols: usize, rows: usize) -> Result<(), De
             file: file.to_path_buf(),
             what: "size",
             reason: format!("{cols} x {rows} samples; at most {MAX_SAMPLES} are read"),
+        });
+    }
+    Ok(())
+}
+
+/// Check the memory a raster of `samples` samples of `bytes_per_sample`
+/// bytes each takes to read against [`MAX_DECODED_BYTES`], before any of
+/// it is allocated.
+pub(crate) fn check_memory(
+    file: &Path,
+    cols: usize,
+    rows: usize,
+    bytes_per_sample: u64,
+) -> Result<(), DemError> {
+    let samples = (cols as u64).saturating_mul(rows as u64);
+    let need = samples.saturating_mul(bytes_per_sample.saturating_add(4));
+    if need > MAX_DECODED_BYTES {
+        return Err(DemError::Unsupported {
+            file: file.to_path_buf(),
+            what: "size",
+            reason: format!(
+                "{cols} x {rows} samples of {bytes_per_sample} bytes take {} MiB to read; \
+                 at most {} MiB are allowed",
+                need.div_ceil(1024 * 1024),
+                MAX_DECODED_BYTES / (1024 * 1024)
+            ),
         });
     }
     Ok(())
