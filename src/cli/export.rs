@@ -16,7 +16,7 @@ use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::{Firmware, RawHome};
 use dhole::mission::validate::validate_mission;
 use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
-use dhole::plan::pipeline::{plan_mission, recorded_mission, PlannedMission};
+use dhole::plan::pipeline::{anchor_for, plan_mission, recorded_mission, PlannedMission};
 use dhole::plan::validate_plan_record;
 use dhole::plan::PlanFile;
 use dhole::terrain::Surface;
@@ -282,6 +282,42 @@ pub(super) fn firmware_limits(
     })
 }
 
+/// Refuse (exit 2), before planning, a mission file whose fence or rally
+/// points its firmware (`vehicle.firmware`) would refuse at upload.
+pub(super) fn check_firmware_limits(
+    cfg: &MissionConfig,
+    terrain: &dyn Surface,
+    file: &Path,
+) -> Result<(), CliError> {
+    let Some(h) = cfg.home else {
+        // No home, no mission: nothing is written for a vehicle.
+        return Ok(());
+    };
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let home = RawHome {
+        lat: h.lat,
+        lon: h.lon,
+        alt_amsl: h.alt_amsl,
+    };
+    let anchor = anchor_for(cfg.start, terrain, home).map_err(|e| named(&e))?;
+    let fence = cfg
+        .fence()
+        .map_err(|e| named(&e))?
+        .map(|f| RawFence::from_fence(&f, &anchor))
+        .unwrap_or_default();
+    let rally: Vec<RawRally> = dhole::mission::fence::rally_points(&cfg.rally, None)
+        .map_err(|e| named(&e))?
+        .iter()
+        .map(|r| RawRally::from_point(r, &anchor))
+        .collect();
+    firmware_limits(
+        &fence,
+        &rally,
+        cfg.vehicle.firmware,
+        &file.display().to_string(),
+    )
+}
+
 /// Refuse a mission file whose rally points sit less than h_safe above
 /// the terrain (the terrain exists only once the world is made).
 pub(super) fn check_rally(
@@ -345,12 +381,6 @@ pub(super) fn mission_for_plan(
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();
     let (fence, rally) = geo_of(record, &planned.mission.anchor);
-    firmware_limits(
-        &fence,
-        &rally,
-        planned.raw.firmware,
-        &format!("the planned mission for {}", out.display()),
-    )?;
     plan_file::write_plan_with(
         &mut plan_bytes,
         &planned.raw,

@@ -77,6 +77,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
     super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
+    super::export::check_firmware_limits(&cfg, &world.terrain, &args.mission)?;
 
     let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
     let mut observe = |_t: usize, evals: u64, best: f64| {

@@ -391,6 +391,37 @@ mod tests {
     }
 
     #[test]
+    fn a_count_above_the_item_limit_ends_the_download_at_once() {
+        let mut d = Download::new(EP, T);
+        d.start();
+        let a = d.on_message(1, &count_msg(u16::MAX));
+        assert_eq!(requested(&a), None);
+        let e = done(&a).unwrap().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the vehicle reports 65535 items in its list; at most 65534 are read"
+        );
+        // The largest count allowed is asked for as usual.
+        let mut d = Download::new(EP, T);
+        d.start();
+        assert_eq!(requested(&d.on_message(1, &count_msg(65_534))), Some(0));
+    }
+
+    #[test]
+    fn the_deadline_scales_with_the_count() {
+        let mut d = Download::new(EP, T);
+        d.start();
+        assert!(d.deadline().is_none(), "no deadline before the count");
+        d.on_message(1, &count_msg(10));
+        let (limit, e) = d.deadline().unwrap();
+        assert_eq!(
+            limit,
+            T.timeout * (DEADLINE_BASE_TIMEOUTS + 10 * DEADLINE_TIMEOUTS_PER_ITEM)
+        );
+        assert!(e.to_string().contains("download of 10 items"), "{e}");
+    }
+
+    #[test]
     fn download_of_an_empty_mission_and_timeout() {
         let mut d = Download::new(EP, T);
         d.start();

@@ -448,6 +448,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn state_timestamps_are_48_bit_and_not_from_the_future() {
+        let p = Path::new("s");
+        let now = 300_000_000_000u64;
+        let text = |body: String| format!("# dhole signing state 1\n{body}");
+        let ok = SignerState::from_text_at(
+            p,
+            &text(format!(
+                "own {now}\nstream 0 255 190 {}\n",
+                now + MAX_AHEAD_10US
+            )),
+            now,
+        )
+        .unwrap();
+        assert_eq!(ok.own, now);
+        for (body, line, why) in [
+            (format!("own {}\n", 1u64 << 48), 2, "48 bits"),
+            (format!("own {}\n", u64::MAX), 2, "48 bits"),
+            (
+                format!("own {}\n", now + MAX_AHEAD_10US + 1),
+                2,
+                "ahead of this clock",
+            ),
+            (
+                format!("own 5\nstream 0 255 190 {}\n", now + 100 * MAX_AHEAD_10US),
+                3,
+                "ahead of this clock",
+            ),
+        ] {
+            let e = SignerState::from_text_at(p, &text(body.clone()), now)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("line {line}: ")) && e.contains(why),
+                "{body}: {e}"
+            );
+        }
+    }
+
+    #[test]
     fn reads_raw_and_hex_keys() {
         let p = Path::new("k");
         let raw: Vec<u8> = (0u8..32).collect();
