@@ -71,7 +71,7 @@ async fn stingy_vehicle(count: u16, every: u32) -> (String, Arc<AtomicU32>) {
                         seen.fetch_add(1, Ordering::SeqCst);
                         let k = asks.entry(r.seq).or_insert(0);
                         *k += 1;
-                        if *k % every == 0 {
+                        if (*k).is_multiple_of(every) {
                             out.push(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
                                 seq: r.seq,
                                 target_system: 255,
