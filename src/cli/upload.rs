@@ -10,7 +10,8 @@ use clap::Args as ClapArgs;
 use dhole::link::driver::{DriverError, Session};
 use dhole::link::error::ProtocolError;
 use dhole::link::fence_items::{fence_items, rally_items};
-use dhole::link::verify::compare;
+use dhole::link::storage::List;
+use dhole::link::verify::{compare, compare_list};
 use dhole::mission::raw::Firmware;
 use mavlink::dialects::ardupilotmega::MavMissionType;
 use std::path::PathBuf;
@@ -193,12 +194,12 @@ async fn upload_list(
         .await;
     progress.finish();
     let back = back.map_err(driver_error)?;
-    let as_list = |items: Vec<dhole::mission::raw::RawItem>| dhole::mission::raw::RawMission {
-        firmware: Firmware::Generic,
-        home: None,
-        items,
+    let list = match kind {
+        ListKind::Mission => List::Mission,
+        ListKind::Fence => List::Fence,
+        ListKind::Rally => List::Rally,
     };
-    let diffs = compare(&as_list(items.to_vec()), &as_list(back));
+    let diffs = compare_list(session.vehicle().firmware, list, items, &back);
     if !diffs.is_empty() {
         for d in &diffs {
             eprintln!("mismatch: {name}: {d}");

@@ -25,6 +25,7 @@ pub mod mock;
 pub mod mock_runner;
 pub mod signing;
 pub mod sim;
+pub mod storage;
 pub mod terrain;
 pub mod terrain_driver;
 pub(crate) mod terrain_vehicle;

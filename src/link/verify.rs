@@ -1,7 +1,10 @@
 //! Does the vehicle hold the mission we sent? Compares the uploaded raw
 //! mission with the one downloaded back, every field of every item.
 //!
-//! What is compared, and to what precision (the storage of each firmware):
+//! The sent item is first put through the storage rules of the vehicle's
+//! firmware ([`storage`](super::storage)): what an ArduPilot vehicle does
+//! not keep (a waypoint's acceptance radius, a takeoff's NaN yaw) is
+//! expected back as the firmware gives it. Everything else must match:
 //! - command and autocontinue, exactly;
 //! - frame, with the _INT frames 5/6/11 equal to 0/3/10; an item without a
 //!   position (RTL, DO_*) may come back in MAV_FRAME_MISSION (2) whatever
@@ -11,9 +14,7 @@
 //!   the integers MISSION_ITEM_INT carries;
 //! - the altitude (z, param7) to 1.1 cm (ArduPilot keeps whole centimetres);
 //! - param1..param4 as the f32 the message carries (NaN equal to NaN), to
-//!   1e-4 or 1e-6 relative, whichever is larger; the params ArduPilot does
-//!   not store (a NAV_WAYPOINT's pass radius and yaw, param3 and param4)
-//!   may come back as 0 from an ArduPilot vehicle, and only as 0.
+//!   1e-4 or 1e-6 relative, whichever is larger.
 //!
 //! mission_type is MISSION for every stored item by construction: the
 //! download takes no item of another type. Home is not compared: ArduPilot
@@ -22,6 +23,7 @@
 //! Items are numbered as `dhole check` numbers them: 1 is the first item.
 
 use super::items::{deg_to_e7, has_position, normalise_frame};
+use super::storage::{stored_item, List};
 use crate::mission::raw::{Firmware, RawItem, RawMission};
 use std::fmt;
 
@@ -42,7 +44,7 @@ pub enum Mismatch {
         /// Which field: command, frame, lat, lon, alt, param1..param4,
         /// autocontinue.
         field: &'static str,
-        /// What we sent.
+        /// What the vehicle should hold: what we sent, as its firmware stores it.
         sent: String,
         /// What the vehicle holds.
         stored: String,
@@ -63,7 +65,7 @@ impl fmt::Display for Mismatch {
             } => {
                 write!(
                     f,
-                    "item {item}: {field} is {stored} on the vehicle, {sent} was sent"
+                    "item {item}: {field} is {stored} on the vehicle, {sent} expected"
                 )
             }
         }
@@ -81,19 +83,7 @@ fn same_param(a: f32, b: f32) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1.0e-4_f32.max(1.0e-6 * a.abs())
 }
 
-/// Params (0-based) a firmware does not store for a command, so they may
-/// come back as 0.
-fn dropped(firmware: Firmware, command: u16, k: usize) -> bool {
-    firmware == Firmware::ArduPilot && command == 16 && matches!(k, 2 | 3)
-}
-
-fn compare_item(
-    firmware: Firmware,
-    index: usize,
-    a: &RawItem,
-    b: &RawItem,
-    out: &mut Vec<Mismatch>,
-) {
+fn compare_item(index: usize, a: &RawItem, b: &RawItem, out: &mut Vec<Mismatch>) {
     let mut diff = |field: &'static str, sent: String, stored: String| {
         out.push(Mismatch::Field {
             item: index + 1,
@@ -133,8 +123,7 @@ fn compare_item(
     const NAMES: [&str; 4] = ["param1", "param2", "param3", "param4"];
     for (k, name) in NAMES.iter().enumerate() {
         let (p, q) = (a.params[k], b.params[k]);
-        let kept = same_param(p, q) || dropped(firmware, a.command, k) && q == 0.0;
-        if !kept {
+        if !same_param(p, q) {
             diff(name, p.to_string(), q.to_string());
         }
     }
@@ -150,15 +139,27 @@ fn compare_item(
 /// Every difference between `sent` and `stored` (the firmware of `stored`
 /// says what it keeps); empty means verified.
 pub fn compare(sent: &RawMission, stored: &RawMission) -> Vec<Mismatch> {
+    compare_list(stored.firmware, List::Mission, &sent.items, &stored.items)
+}
+
+/// Every difference between the items sent to one of a vehicle's lists and
+/// the items downloaded back from it, `firmware` saying what it keeps.
+pub fn compare_list(
+    firmware: Firmware,
+    list: List,
+    sent: &[RawItem],
+    stored: &[RawItem],
+) -> Vec<Mismatch> {
     let mut out = Vec::new();
-    if sent.items.len() != stored.items.len() {
+    if sent.len() != stored.len() {
         out.push(Mismatch::Count {
-            sent: sent.items.len(),
-            stored: stored.items.len(),
+            sent: sent.len(),
+            stored: stored.len(),
         });
     }
-    for (i, (a, b)) in sent.items.iter().zip(&stored.items).enumerate() {
-        compare_item(stored.firmware, i, a, b, &mut out);
+    for (i, (a, b)) in sent.iter().zip(stored).enumerate() {
+        let expected = stored_item(firmware, list, a);
+        compare_item(i, &expected, b, &mut out);
     }
     out
 }

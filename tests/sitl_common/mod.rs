@@ -309,6 +309,17 @@ fn read_serial0(conn: &mavlink::Connection<MavMessage>, ready: &(Mutex<Ready>, C
     loop {
         let msg = match conn.recv() {
             Ok((_, msg)) => msg,
+            // A read timeout is not the end of the link; anything else is.
+            Err(mavlink::error::MessageReadError::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue
+            }
             Err(mavlink::error::MessageReadError::Io(_)) => break,
             Err(_) => continue,
         };
