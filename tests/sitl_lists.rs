@@ -3,10 +3,15 @@
 //! --verify` exits 0, `download` gives back what the vehicle's storage keeps
 //! of what was sent, and `clear` empties all three lists.
 //!
+//! The same upload, download and verify against `dhole mock-autopilot
+//! --firmware ardupilot` gives the same downloaded lists, item for item:
+//! the mock stores what the real vehicle stores.
+//!
 //! Each test starts its own vehicle at the mission's home (see
 //! `sitl_common`); without a SITL binary they report themselves skipped,
 //! and fail under CI (`DHOLE_REQUIRE_SITL`).
 
+mod link_common;
 mod sitl_common;
 
 use dhole::link::storage::stored_mission;
@@ -216,6 +221,65 @@ fn lists_round_trip(name: &str) {
         "{name}: SITL lists round trip in {:.1} s",
         t0.elapsed().as_secs_f64()
     );
+}
+
+/// Upload `plan` with --verify to `connect` and download it back: the
+/// downloaded .plan.
+fn upload_and_download(plan: &Path, connect: &str, out: &Path) -> Value {
+    ok(&[
+        "upload",
+        plan.to_str().expect("path"),
+        "--connect",
+        connect,
+        "--verify",
+    ]);
+    ok(&[
+        "download",
+        "--connect",
+        connect,
+        "-o",
+        out.to_str().expect("path"),
+    ]);
+    json(out)
+}
+
+#[test]
+fn mock_ardupilot_stores_what_arducopter_stores() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // paper-nofly has every kind of item dhole sends but DO_CHANGE_SPEED,
+    // jacksboro has those.
+    for name in ["paper-nofly", "jacksboro"] {
+        let d = dir.path().join(name);
+        let plan_file = plan(name, &d);
+        let Some(sitl) = sitl_common::Sitl::start(home_of(&json(&plan_file))) else {
+            return;
+        };
+        let real = upload_and_download(&plan_file, &sitl.connect(), &d.join("sitl.plan"));
+        drop(sitl);
+        let mock = link_common::mock(
+            BIN,
+            &["--listen", "tcpin:127.0.0.1:0", "--firmware", "ardupilot"],
+        );
+        let imitation = upload_and_download(&plan_file, &mock.connect, &d.join("mock.plan"));
+        for key in [&["mission", "items"][..], &["geoFence"], &["rallyPoints"]] {
+            let get = |v: &Value| {
+                let mut v = key.iter().fold(v.clone(), |v, k| v[*k].clone());
+                // A .plan's AMSL altitudes add the vehicle's home, which the
+                // vehicle sets itself; the stored items are compared.
+                for it in v.as_array_mut().into_iter().flatten() {
+                    if let Some(o) = it.as_object_mut() {
+                        o.remove("AMSLAltAboveTerrain");
+                    }
+                }
+                v
+            };
+            assert_eq!(
+                get(&imitation),
+                get(&real),
+                "{name}: the mock's {key:?} differ from ArduCopter's"
+            );
+        }
+    }
 }
 
 #[test]

@@ -184,6 +184,16 @@ impl Progress {
                 });
             }
             Event::Ignored(_) => {}
+            Event::NoSpace { waited, wait } => {
+                self.bar.suspend(|| {
+                    eprintln!(
+                        "the vehicle has no room (MAV_MISSION_NO_SPACE), as right after it boots; asking again in {} ms ({} s of {} s waited)",
+                        wait.as_millis(),
+                        waited.as_secs(),
+                        dhole::link::driver::NO_SPACE_WINDOW.as_secs()
+                    )
+                });
+            }
             Event::Busy { attempt, of, wait } => {
                 self.bar.suspend(|| {
                     eprintln!(

@@ -60,6 +60,10 @@ pub struct Args {
     /// vehicle that only `dhole upload --verify` can catch.
     #[arg(long, value_name = "N=VALUE")]
     pub alter_param: Option<String>,
+    /// Refuse every upload with MAV_MISSION_NO_SPACE for this long after
+    /// start, as ArduPilot does for a moment after it boots.
+    #[arg(long, default_value_t = 0, value_name = "MS")]
+    pub no_space_ms: u64,
     /// Seed for the fault injection.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -143,6 +147,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         reject,
         lose_final_ack: args.lose_final_ack,
         alter_param,
+        no_space_until: Duration::from_millis(args.no_space_ms),
     };
     let on_store =
         args.store.clone().map(|path| {

@@ -213,6 +213,12 @@ pub const DENIED_BACKOFF: Duration = Duration::from_millis(500);
 /// Longest wait between re-starts after a DENIED.
 pub const DENIED_BACKOFF_MAX: Duration = Duration::from_secs(4);
 
+/// How long uploads refused with MAV_MISSION_NO_SPACE are tried again:
+/// ArduPilot refuses uploads so for a few seconds after it boots, and
+/// accepts the same upload a moment later. A vehicle that still has no
+/// room after this long has none, and the upload fails.
+pub const NO_SPACE_WINDOW: Duration = Duration::from_secs(12);
+
 /// An open link with a discovered vehicle.
 pub struct Session {
     conn: Arc<Conn>,
@@ -570,7 +576,9 @@ impl Session {
     }
 
     /// Upload numbered wire items to the list of `mission_type`, starting
-    /// again (with a back-off) while the vehicle answers DENIED.
+    /// again (with a back-off) while the vehicle answers DENIED, and while
+    /// it answers NO_SPACE within [`NO_SPACE_WINDOW`] (back-off 0.5, 1,
+    /// 2, 4, 4 s: five more tries).
     async fn upload_wire(
         &mut self,
         items: Vec<MISSION_ITEM_INT_DATA>,
@@ -580,9 +588,26 @@ impl Session {
         let ep = self.endpoints();
         let retries = self.cfg.busy_retries;
         let mut wait = DENIED_BACKOFF;
-        for attempt in 1..=retries.saturating_add(1) {
+        let mut no_space_wait = DENIED_BACKOFF;
+        let mut no_space_waited = Duration::ZERO;
+        let mut attempt = 0u8;
+        loop {
+            attempt = attempt.saturating_add(1);
             let mut up = Upload::new(ep, items.clone(), self.cfg.timing).of_type(mission_type);
             match self.run(&mut up, on_event).await {
+                Err(DriverError::Protocol(ProtocolError::Rejected {
+                    result: MavMissionResult::MAV_MISSION_NO_SPACE,
+                    ..
+                })) if no_space_waited + no_space_wait <= NO_SPACE_WINDOW => {
+                    on_event(&Event::NoSpace {
+                        waited: no_space_waited,
+                        wait: no_space_wait,
+                    });
+                    tokio::time::sleep(no_space_wait).await;
+                    no_space_waited += no_space_wait;
+                    no_space_wait = (no_space_wait * 2).min(DENIED_BACKOFF_MAX);
+                    attempt = attempt.saturating_sub(1);
+                }
                 Err(DriverError::Protocol(ProtocolError::Rejected {
                     result: MavMissionResult::MAV_MISSION_DENIED,
                     ..
@@ -598,10 +623,6 @@ impl Session {
                 other => return other,
             }
         }
-        Err(DriverError::Protocol(ProtocolError::Rejected {
-            operation: "upload",
-            result: MavMissionResult::MAV_MISSION_DENIED,
-        }))
     }
 
     /// Download the vehicle's mission (and its opaque_id, 0 if none).

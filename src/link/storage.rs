@@ -9,7 +9,8 @@
 //! 4.7 SITL) keeps each command in a small packed struct and answers
 //! every param it does not keep as 0:
 //! - positions as the integers of MISSION_ITEM_INT; the altitude as whole
-//!   centimetres, truncated towards zero (`z * 100` converted to int32);
+//!   centimetres, truncated towards zero (`z * 100` converted to int32),
+//!   sent back as `cm * 0.01` in f32;
 //!   frames GLOBAL (MISSION counts as GLOBAL), RELATIVE_ALT or TERRAIN_ALT;
 //! - autocontinue is not stored: every item comes back with it set;
 //! - NAV_WAYPOINT (16): param1 (hold, whole seconds, uint16) only;
@@ -19,7 +20,8 @@
 //!   it was negative, else 1 (a NaN yaw comes back 1);
 //! - NAV_LOITER_TIME (19): param1 (uint16), param3 as -1/1 by its sign,
 //!   param4 as 1 if positive, else 0;
-//! - NAV_RETURN_TO_LAUNCH (20): nothing;
+//! - NAV_RETURN_TO_LAUNCH (20): no params; its (zero) location as for
+//!   any located command, so MAV_FRAME_MISSION comes back GLOBAL;
 //! - DO_CHANGE_SPEED (178): param1 as uint8, param2 and param3 as floats;
 //!   like every DO/CONDITION command below, no location: x, y, z and the
 //!   frame come back 0 (MAV_FRAME_GLOBAL) whatever was sent;
@@ -78,12 +80,14 @@ fn u16_field(x: f32) -> f32 {
     int_field(x, 16, false)
 }
 
-/// Whole centimetres, truncated towards zero, as ArduPilot's Location keeps them.
+/// Whole centimetres, truncated towards zero, as ArduPilot's Location keeps
+/// them, and back to metres as it sends them (`cm * 0.01f`, which is not
+/// always the f32 nearest to `cm / 100`).
 fn centimetres(z: f32) -> f32 {
     if !z.is_finite() {
         return z;
     }
-    ((z * 100.0) as i32) as f32 / 100.0
+    ((z * 100.0) as i32) as f32 * 0.01
 }
 
 fn integer_position(item: &mut RawItem) {
@@ -131,7 +135,8 @@ fn ardupilot_mission_item(item: &RawItem) -> RawItem {
     };
     out.params = params;
     out.autocontinue = true;
-    if super::items::has_position(item.command) {
+    // RTL keeps a (zero) location too.
+    if super::items::has_position(item.command) || item.command == 20 {
         integer_position(&mut out);
         out.alt = centimetres(item.alt);
         if out.frame == 2 {
@@ -249,6 +254,6 @@ mod tests {
         assert_eq!(u16_field(-1.0), 65535.0);
         assert_eq!(int_field(-1.0, 8, true), -1.0);
         assert_eq!(int_field(300.0, 8, false), 44.0);
-        assert_eq!(centimetres(-3.019), -3.01);
+        assert_eq!(centimetres(-3.019), -301.0 * 0.01);
     }
 }

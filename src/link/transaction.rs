@@ -87,6 +87,14 @@ pub enum Event {
         /// The back-off before it.
         wait: Duration,
     },
+    /// The vehicle answered NO_SPACE, as ArduPilot does for a moment after
+    /// it boots; the upload starts again after `wait`.
+    NoSpace {
+        /// How long we have waited for room so far.
+        waited: Duration,
+        /// The back-off before the next try.
+        wait: Duration,
+    },
 }
 
 /// What the runner must do next.

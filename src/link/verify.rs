@@ -168,12 +168,13 @@ pub fn compare_list(
 mod tests {
     use super::*;
     use crate::link::items::tests::sample;
+    use crate::link::storage::stored_mission;
     use crate::mission::raw::Firmware;
 
     #[test]
     fn int_and_plain_frames_are_equal() {
         let a = sample(Firmware::Px4, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         for it in &mut b.items {
             it.frame = match it.frame {
                 0 => 5,
@@ -187,7 +188,7 @@ mod tests {
     #[test]
     fn finds_moved_waypoint_changed_command_and_missing_item() {
         let a = sample(Firmware::ArduPilot, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[2].lat += 3.0e-7;
         let m = compare(&a, &b);
         assert_eq!(m.len(), 1);
@@ -199,7 +200,7 @@ mod tests {
                 ..
             }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].command = 19;
         assert!(matches!(
             compare(&a, &b)[0],
@@ -208,13 +209,13 @@ mod tests {
                 ..
             }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items.pop();
         assert!(matches!(
             compare(&a, &b)[0],
             Mismatch::Count { sent: 6, stored: 5 }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].frame = 10;
         assert!(matches!(
             compare(&a, &b)[0],
@@ -225,12 +226,14 @@ mod tests {
     #[test]
     fn one_unit_of_1e7_is_tolerated_home_is_ignored() {
         let a = sample(Firmware::ArduPilot, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[2].lon += 1.0e-7;
         b.home = None;
-        b.items[1].params[2] = 0.0; // ArduPilot drops a waypoint's param3
-        b.items[1].params[3] = 0.0; // and its yaw
         assert!(compare(&a, &b).is_empty());
+        // ArduPilot drops a waypoint's acceptance radius, pass radius and
+        // yaw: the mission sent, compared as it came back, passes.
+        assert_eq!(b.items[1].params[1], 0.0);
+        assert!(a.items[1].params[1] != 0.0);
     }
 
     #[test]
@@ -238,7 +241,7 @@ mod tests {
         for fw in [Firmware::ArduPilot, Firmware::Px4] {
             let a = sample(fw, 3);
             for (k, field) in ["param1", "param2", "param3", "param4"].iter().enumerate() {
-                let mut b = a.clone();
+                let mut b = stored_mission(&a);
                 b.items[2].params[k] = 30.0;
                 let m = compare(&a, &b);
                 assert!(
@@ -246,7 +249,7 @@ mod tests {
                     "{fw:?} {field}: {m:?}"
                 );
             }
-            let mut b = a.clone();
+            let mut b = stored_mission(&a);
             b.items[0].autocontinue = false;
             assert!(matches!(
                 &compare(&a, &b)[..],
@@ -257,7 +260,7 @@ mod tests {
                 }]
             ));
             // A NaN yaw that comes back as a number was changed.
-            let mut b = a.clone();
+            let mut b = stored_mission(&a);
             b.items[0].params[3] = 5.0;
             assert_eq!(compare(&a, &b).len(), 1, "{fw:?}");
         }
@@ -267,7 +270,7 @@ mod tests {
     fn ardupilot_centimetre_altitudes_pass_a_2_cm_change_does_not() {
         let mut a = sample(Firmware::ArduPilot, 2);
         a.items[1].alt = 54.980_3;
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].alt = 54.98;
         assert!(compare(&a, &b).is_empty());
         b.items[1].alt = 55.0;
@@ -278,9 +281,47 @@ mod tests {
     }
 
     #[test]
+    fn ardupilot_storage_is_expected_but_a_real_difference_still_fails() {
+        let a = sample(Firmware::ArduPilot, 3);
+        // As sent (NaN yaws, acceptance radii) is not what ArduPilot holds.
+        assert!(!compare(&a, &a).is_empty());
+        let b = stored_mission(&a);
+        assert!(compare(&a, &b).is_empty());
+        // A changed acceptance radius comes back 0 on ArduPilot whatever
+        // was sent; a changed hold time or position does not.
+        let mut c = b.clone();
+        c.items[1].params[0] = 5.0;
+        assert!(matches!(
+            &compare(&a, &c)[..],
+            [Mismatch::Field {
+                item: 2,
+                field: "param1",
+                ..
+            }]
+        ));
+        let mut c = b.clone();
+        c.items[1].alt += 0.5;
+        assert!(matches!(
+            &compare(&a, &c)[..],
+            [Mismatch::Field {
+                item: 2,
+                field: "alt",
+                ..
+            }]
+        ));
+        let mut c = b.clone();
+        c.items[0].params[3] = f32::NAN;
+        assert_eq!(
+            compare(&a, &c).len(),
+            1,
+            "a takeoff yaw kept as NaN is not ArduPilot's"
+        );
+    }
+
+    #[test]
     fn speed_change_is_compared_by_its_params() {
         let a = sample(Firmware::Px4, 1);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         let i = b.items.iter().position(|it| it.command == 178).unwrap();
         b.items[i].params[1] = 9.0;
         assert!(matches!(

@@ -103,6 +103,10 @@ pub struct MockConfig {
     /// happened: a vehicle whose stored mission differs from the sent one,
     /// which only a verify can catch.
     pub alter_param: Option<(usize, f32)>,
+    /// Refuse every non-empty upload with MAV_MISSION_NO_SPACE until this
+    /// long after the vehicle started, as ArduPilot does for a moment
+    /// after it boots.
+    pub no_space_until: Duration,
 }
 
 impl MockConfig {
@@ -117,6 +121,7 @@ impl MockConfig {
             reject: None,
             lose_final_ack: false,
             alter_param: None,
+            no_space_until: Duration::ZERO,
         }
     }
 }

@@ -8,11 +8,15 @@
 
 use super::{listed, Dest, Finished, MockVehicle, Outgoing, PeerId, Personality, Receiving};
 use super::{FENCE, MISSION, RALLY};
-use crate::link::items::has_position;
+use crate::link::items::{has_position, normalise_frame, raw_item};
+use crate::link::storage::{stored_item, List};
 use crate::link::MavMessage;
+use crate::mission::raw::Firmware;
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavMissionResult, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA,
+    MavCmd, MavFrame, MavMissionResult, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+    MISSION_REQUEST_INT_DATA,
 };
+use num_traits::FromPrimitive;
 // MISSION_REQUEST is deprecated in common.xml, but ArduPilot still sends it.
 #[allow(deprecated)]
 use mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA;
@@ -86,7 +90,7 @@ impl MockVehicle {
             (Personality::Px4, RALLY) => 32,
             _ => u16::MAX,
         };
-        if m.count > room {
+        if m.count > room || (m.count > 0 && now < self.cfg.no_space_until) {
             self.ack(out, peer, from, MavMissionResult::MAV_MISSION_NO_SPACE);
             return;
         }
@@ -210,21 +214,24 @@ impl MockVehicle {
         let mut item = m.clone();
         item.current = 0;
         let t = m.mission_type;
-        if self.cfg.personality == Personality::ArduPilot
-            && t == MISSION
-            && has_position(item.command as u16)
-        {
-            // ArduPilot keeps altitudes as whole centimetres.
-            item.z = (f64::from(item.z) * 100.0).round() as f32 / 100.0;
-        }
-        if self.cfg.personality == Personality::ArduPilot && t != MISSION {
-            // ArduPilot keeps rally altitudes as int16 metres and circle
-            // radii as whole metres.
-            if t == RALLY {
-                item.z = item.z.trunc();
+        if self.cfg.personality == Personality::ArduPilot && !(t == MISSION && item.seq == 0) {
+            // ArduPilot keeps what its storage holds (seq 0 is its home).
+            let list = match t {
+                FENCE => List::Fence,
+                RALLY => List::Rally,
+                _ => List::Mission,
+            };
+            let kept = stored_item(Firmware::ArduPilot, list, &raw_item(&item));
+            [item.param1, item.param2, item.param3, item.param4] = kept.params;
+            item.z = kept.alt;
+            item.autocontinue = u8::from(kept.autocontinue);
+            if !has_position(item.command as u16) && kept.lat == 0.0 && kept.lon == 0.0 {
+                (item.x, item.y) = (0, 0);
             }
-            if matches!(item.command as u16, 5003 | 5004) {
-                item.param1 = item.param1.trunc();
+            if kept.frame != normalise_frame(item.frame as u8) {
+                if let Some(f) = MavFrame::from_u8(kept.frame) {
+                    item.frame = f;
+                }
             }
         }
         if let Some((k, v)) = self.cfg.alter_param {
