@@ -15,7 +15,8 @@
 //! [`frames`] converts between the local map and WGS84; [`link`] speaks
 //! the MAVLink mission protocol (and holds the mock autopilot);
 //! [`apterrain`] writes ArduPilot's terrain files. [`render`] draws plans
-//! and [`experiment`] runs the paper's comparisons.
+//! and [`experiment`] runs the paper's comparisons; [`track`] judges a
+//! flown track (read from a telemetry log by [`link::tlog`]) against its plan.
 
 pub mod apterrain;
 pub mod config;
@@ -30,6 +31,7 @@ pub mod path;
 pub mod plan;
 pub mod render;
 pub mod terrain;
+pub mod track;
 mod util;
 
 /// All-or-nothing output files: what every command that writes results

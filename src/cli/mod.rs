@@ -22,6 +22,7 @@ mod compare;
 mod dem;
 mod limits;
 mod render;
+mod track;
 
 /// Offline 3D path planning for quadrotor UAVs over hilly terrain, and the
 /// mission export and MAVLink upload that make the plan flyable.
@@ -58,6 +59,8 @@ enum Command {
     Render(render::Args),
     /// Read a DEM file (GeoTIFF or SRTM .hgt): extent, heights, lookups.
     Dem(dem::Args),
+    /// Judge a flown track (.tlog) against its plan.json; draw it over the plan.
+    Track(track::Args),
 }
 
 /// A failure with the exit code it maps to (see `main.rs`).
@@ -119,6 +122,7 @@ pub fn main() -> ExitCode {
         Command::Benchfn(a) => benchfn::run(a),
         Command::Render(a) => render::run(a),
         Command::Dem(a) => dem::run(a),
+        Command::Track(a) => track::run(a),
     };
     match outcome {
         Ok(code) => code,

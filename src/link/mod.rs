@@ -28,6 +28,7 @@ pub mod sim;
 pub mod terrain;
 pub mod terrain_driver;
 pub(crate) mod terrain_vehicle;
+pub mod tlog;
 pub mod transaction;
 pub mod upload;
 pub mod verify;

@@ -9,7 +9,7 @@
 use super::scene::{distances, min_clearance, Run, Scene};
 use super::style::{
     draw_along_path_mesh, draw_legend, draw_series_legend, legend_size, padded, series_colour, Ink,
-    Key, FAMILY,
+    Key, FAMILY, FLOWN,
 };
 use super::Drawn;
 use crate::terrain::{Ground, Surface};
@@ -123,7 +123,7 @@ fn draw_one<DB: DrawingBackend>(
     for w in &run.waypoints {
         top = top.max(w.local[2]);
     }
-    let top = top * 1.12;
+    let mut top = top * 1.12;
 
     // Everything the legend lists, worked out before the chart so the
     // legend can have its own column beside the plot and hide nothing.
@@ -178,6 +178,14 @@ fn draw_one<DB: DrawingBackend>(
     entries.push((Key::Line(colour), format!("{} path altitude", run.label)));
     if !legs.is_empty() {
         entries.push((Key::Waypoint, "mission legs and waypoints".into()));
+    }
+    let flown = flown_along(&tr, &scene.flown);
+    if !flown.is_empty() {
+        top = top.max(flown.iter().map(|p| p.1 * 1.12).fold(0.0, f64::max));
+        entries.push((
+            Key::Line(FLOWN),
+            "flown altitude (at the nearest point of the path)".into(),
+        ));
     }
     if !low.is_empty() {
         entries.push((
@@ -269,6 +277,13 @@ fn draw_one<DB: DrawingBackend>(
         }))?;
     }
 
+    if !flown.is_empty() {
+        chart.draw_series(LineSeries::new(
+            flown.iter().copied(),
+            FLOWN.stroke_width(k.line.max(2)),
+        ))?;
+    }
+
     let r = (k.line + 2) as i32;
     chart.draw_series(low.iter().map(|p| Circle::new(*p, r, MARK.filled())))?;
 
@@ -318,6 +333,25 @@ fn draw_one<DB: DrawingBackend>(
         }
     };
     draw_legend(area, at, &entries, k)
+}
+
+/// The flown track's points as (distance along the planned path of the
+/// dense point nearest each horizontally, flown altitude): a track that
+/// follows its legs draws over the planned profile.
+fn flown_along(tr: &Track, flown: &[[f64; 3]]) -> Vec<(f64, f64)> {
+    flown
+        .iter()
+        .map(|p| {
+            let j = (0..tr.d.len())
+                .min_by(|&a, &b| {
+                    let da = (tr.x[a] - p[0]).powi(2) + (tr.y[a] - p[1]).powi(2);
+                    let db = (tr.x[b] - p[0]).powi(2) + (tr.y[b] - p[1]).powi(2);
+                    da.total_cmp(&db)
+                })
+                .unwrap_or(0);
+            (tr.d[j], p[2])
+        })
+        .collect()
 }
 
 /// The upper corner over the lower end of the picture: the legend is tall

@@ -84,6 +84,9 @@ pub struct Scene {
     pub curves: Vec<ConvergenceCurve>,
     /// Set when a compare folder's best runs flew over different terrains.
     pub terrain_note: Option<String>,
+    /// A flown track drawn over the plan (`dhole track`): map points
+    /// [x, y, z], metres, in flight order; empty when there is none.
+    pub flown: Vec<[f64; 3]>,
 }
 
 /// Load INPUT: a plan.json, a mission .toml, or a compare folder.
@@ -159,6 +162,7 @@ fn load_mission(input: &Path) -> Result<Scene, RenderError> {
         runs: Vec::new(),
         curves: Vec::new(),
         terrain_note: None,
+        flown: Vec::new(),
     })
 }
 
@@ -287,6 +291,7 @@ fn scene_of_runs(
         h_safe: first.settings.h_safe,
         curves,
         terrain_note: note,
+        flown: Vec::new(),
         runs,
     }
 }

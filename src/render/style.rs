@@ -89,6 +89,9 @@ pub(crate) fn series_colour(i: usize) -> RGBColor {
     P[i % P.len()]
 }
 
+/// The flown track of `dhole track`, in the top and profile views.
+pub(crate) const FLOWN: RGBColor = RGBColor(220, 0, 160);
+
 /// A legend swatch, for legends drawn outside a chart's plotting area.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Key {

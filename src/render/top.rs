@@ -10,6 +10,7 @@ use super::style::{
     draw_legend, legend_size, series_colour, terrain_colour, Ink, Key, CYLINDER, FAMILY, GOAL,
     START,
 };
+use super::style::FLOWN;
 use super::Drawn;
 use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;
@@ -212,6 +213,13 @@ pub(crate) fn draw<DB: DrawingBackend>(
         }
     }
 
+    if scene.flown.len() > 1 {
+        chart.draw_series(std::iter::once(PathElement::new(
+            scene.flown.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+            FLOWN.stroke_width(k.line.max(2)),
+        )))?;
+    }
+
     let mk = k.marker;
     chart.draw_series(std::iter::once(TriangleMarker::new(
         (scene.start[0], scene.start[1]),
@@ -286,6 +294,9 @@ fn legend_entries(scene: &Scene) -> Vec<(Key, String)> {
         .collect();
     if scene.runs.iter().any(|r| !r.waypoints.is_empty()) {
         e.push((Key::Waypoint, "waypoints and legs".into()));
+    }
+    if scene.flown.len() > 1 {
+        e.push((Key::Line(FLOWN), "flown track".into()));
     }
     e.push((Key::Start, "start".into()));
     e.push((Key::Goal, "goal".into()));
