@@ -90,7 +90,7 @@ fn fly(pts: &[MapPoint], step: f64) -> Vec<MapPoint> {
 fn tlog(anchor: &Anchor, track: &[MapPoint]) -> Vec<u8> {
     let mut b = Vec::new();
     let mut t_us: u64 = 1_700_000_000_000_000;
-    let mut put = |b: &mut Vec<u8>, t: u64, sys: u8, v: MavlinkVersion, m: &ap::MavMessage| {
+    let put = |b: &mut Vec<u8>, t: u64, sys: u8, v: MavlinkVersion, m: &ap::MavMessage| {
         b.extend_from_slice(&t.to_be_bytes());
         let h = MavHeader {
             system_id: u32::from(sys),
@@ -288,7 +288,7 @@ fn a_dem_mission_is_judged_over_the_dem_not_the_plans_empty_terrain() {
         "level.tlog",
         &tlog(&f.anchor, &fly(&level, 2.0)),
         &plan_path,
-        &["--max-deviation", "100000"],
+        &["--max-deviation", "10000"],
     );
     let out = text(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");

@@ -130,6 +130,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         samples.len(),
         log.vehicle.map_or("?".to_string(), |v| v.0.to_string())
     );
+    if let (Some(a), Some(b)) = (log.positions.first(), log.positions.last()) {
+        let vehicle_s = f64::from(b.time_boot_ms.saturating_sub(a.time_boot_ms)) * 1e-3;
+        let log_s = b.log_time_us.saturating_sub(a.log_time_us) as f64 * 1e-6;
+        if log_s > 0.0 {
+            // A simulator's speed-up shows here; a real flight gives 1.
+            println!(
+                "clock {vehicle_s:.1} s of vehicle time over {log_s:.1} s of log time ({:.2}x)",
+                vehicle_s / log_s
+            );
+        }
+    }
     println!(
         "plan  {plan_path}: h_safe {} m over {}",
         criteria.h_safe,

@@ -314,7 +314,7 @@ mod tests {
         MavMessage::GLOBAL_POSITION_INT(ap::GLOBAL_POSITION_INT_DATA {
             time_boot_ms: t_ms,
             lat,
-            lon: 1_491_652_370,
+            lon: if lat == 0 { 0 } else { 1_491_652_370 },
             alt: alt_mm,
             relative_alt: alt_mm - 584_000,
             vx: 0,
@@ -363,9 +363,9 @@ mod tests {
     #[test]
     fn a_bad_checksum_is_skipped_and_counted() {
         let mut b = sample_log();
-        // The last payload byte of the third record (a v1 position).
+        // The last payload byte of the fourth record (a v1 position).
         let mut at = 0;
-        for _ in 0..3 {
+        for _ in 0..4 {
             let len = usize::from(b[at + 9]);
             at += 8 + if b[at + 8] == 0xFE { 8 + len } else { 12 + len };
         }

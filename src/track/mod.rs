@@ -526,7 +526,8 @@ impl Judgement {
         if let Some(l) = &self.lowest_above_surface {
             out.push(Line {
                 name: "surface",
-                passed: Some(l.clearance_m >= -c.tolerance_m),
+                // A report at rest on the ground reads within REST_M of it.
+                passed: Some(l.clearance_m >= -(REST_M + c.tolerance_m)),
                 text: format!(
                     "lowest {:.2} m above {} (take-off and landing included) {}",
                     l.clearance_m,
