@@ -49,7 +49,14 @@ fn plan(dir: &Path, mission: &str) -> PathBuf {
         .join("missions")
         .join(mission);
     let o = dhole(
-        &["plan", m.to_str().unwrap(), "--quiet", "--no-render", "--out", "out"],
+        &[
+            "plan",
+            m.to_str().unwrap(),
+            "--quiet",
+            "--no-render",
+            "--out",
+            "out",
+        ],
         dir,
     );
     assert!(o.status.success(), "{}", text(&o));
@@ -98,12 +105,8 @@ impl Recorder {
                         .map_or(0, |d| d.as_micros() as u64);
                     let mut s = state.lock().expect("recorder state");
                     s.tlog.extend_from_slice(&now.to_be_bytes());
-                    let _ = mavlink::write_versioned_msg(
-                        &mut s.tlog,
-                        MavlinkVersion::V2,
-                        header,
-                        &msg,
-                    );
+                    let _ =
+                        mavlink::write_versioned_msg(&mut s.tlog, MavlinkVersion::V2, header, &msg);
                     match &msg {
                         MavMessage::HEARTBEAT(h) if header.system_id == 1 => {
                             s.armed = Some(
@@ -129,7 +132,10 @@ impl Recorder {
         };
         // Positions at 5 Hz of simulated time, and the landed state.
         r.command(ap::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, [33.0, 200_000.0]);
-        r.command(ap::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, [245.0, 1_000_000.0]);
+        r.command(
+            ap::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [245.0, 1_000_000.0],
+        );
         r
     }
 
@@ -249,7 +255,14 @@ fn fly(mission: &str) -> Option<String> {
 }
 
 fn assert_safe(out: &str) {
-    for name in ["take-off", "clearance", "surface", "zones", "legs", "landing"] {
+    for name in [
+        "take-off",
+        "clearance",
+        "surface",
+        "zones",
+        "legs",
+        "landing",
+    ] {
         let line = out
             .lines()
             .find(|l| l.get(5..).is_some_and(|r| r.starts_with(name)))

@@ -31,7 +31,9 @@ fn text(o: &Output) -> String {
 
 /// Plan `mission` into `dir/NAME/plan.json`.
 fn plan(dir: &Path, mission: &str) -> PathBuf {
-    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions").join(mission);
+    let m = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("missions")
+        .join(mission);
     let out = dir.join(mission.trim_end_matches(".toml"));
     let o = dhole(
         &[
@@ -118,7 +120,13 @@ fn tlog(anchor: &Anchor, track: &[MapPoint]) -> Vec<u8> {
         })
     };
     let home = anchor.home();
-    put(&mut b, t_us, 255, MavlinkVersion::V2, &beat(ap::MavType::MAV_TYPE_GCS, false));
+    put(
+        &mut b,
+        t_us,
+        255,
+        MavlinkVersion::V2,
+        &beat(ap::MavType::MAV_TYPE_GCS, false),
+    );
     let quad = ap::MavType::MAV_TYPE_QUADROTOR;
     put(&mut b, t_us, 1, MavlinkVersion::V2, &beat(quad, false));
     let mut boot_ms = 30_000u32;
@@ -172,7 +180,12 @@ fn flight(plan_path: &Path) -> Flight {
 fn track(dir: &Path, name: &str, log: &[u8], plan: &Path, extra: &[&str]) -> Output {
     let file = dir.join(name);
     std::fs::write(&file, log).unwrap();
-    let mut args = vec!["track", file.to_str().unwrap(), "--plan", plan.to_str().unwrap()];
+    let mut args = vec![
+        "track",
+        file.to_str().unwrap(),
+        "--plan",
+        plan.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     dhole(&args, dir)
 }
@@ -190,7 +203,13 @@ fn a_track_along_the_legs_passes_and_is_drawn_over_the_plan() {
     let f = flight(&plan_path);
     let path = fly(&legs(&f.plan, &f.ground), 1.0);
     let log = tlog(&f.anchor, &path);
-    let o = track(dir.path(), "ok.tlog", &log, &plan_path, &["-o", "flown.png"]);
+    let o = track(
+        dir.path(),
+        "ok.tlog",
+        &log,
+        &plan_path,
+        &["-o", "flown.png"],
+    );
     let out = text(&o);
     assert_eq!(o.status.code(), Some(0), "{out}");
     assert!(line(&out, "clearance").starts_with("ok"), "{out}");
@@ -204,7 +223,8 @@ fn a_track_along_the_legs_passes_and_is_drawn_over_the_plan() {
 
     // With an estimate: the flown time is judged against it.
     let flown_s = path.len() as f64 * 0.2;
-    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan_path).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&plan_path).unwrap()).unwrap();
     for (estimate, ok) in [(flown_s, true), (flown_s * 1.5, false)] {
         v["mission_check"]["flight_time_s"] = serde_json::json!(estimate);
         let p = dir.path().join("estimated.json");
@@ -212,7 +232,10 @@ fn a_track_along_the_legs_passes_and_is_drawn_over_the_plan() {
         let o = track(dir.path(), "ok.tlog", &log, &p, &[]);
         let out = text(&o);
         assert_eq!(o.status.code(), Some(if ok { 0 } else { 1 }), "{out}");
-        assert!(line(&out, "flight time").starts_with(if ok { "ok" } else { "FAIL" }), "{out}");
+        assert!(
+            line(&out, "flight time").starts_with(if ok { "ok" } else { "FAIL" }),
+            "{out}"
+        );
     }
 }
 
@@ -226,7 +249,13 @@ fn a_dip_below_h_safe_fails_with_where_it_happened() {
     for p in &mut path[n * 2 / 5..n * 3 / 5] {
         p.z = f.ground.height(p.x, p.y) + 4.0;
     }
-    let o = track(dir.path(), "dip.tlog", &tlog(&f.anchor, &path), &plan_path, &[]);
+    let o = track(
+        dir.path(),
+        "dip.tlog",
+        &tlog(&f.anchor, &path),
+        &plan_path,
+        &[],
+    );
     let out = text(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");
     let l = line(&out, "clearance");
@@ -236,7 +265,10 @@ fn a_dip_below_h_safe_fails_with_where_it_happened() {
         .and_then(|r| r.split(' ').next())
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("{out}"));
-    assert!(l.starts_with("FAIL") && (3.9..=4.01).contains(&least), "{out}");
+    assert!(
+        l.starts_with("FAIL") && (3.9..=4.01).contains(&least),
+        "{out}"
+    );
     assert!(l.contains("above terrain (held to 10.00 m)"), "{out}");
     assert!(out.contains("track FAILED"), "{out}");
 }
@@ -262,7 +294,10 @@ fn crossing_the_no_fly_zone_fails() {
     let out = text(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");
     let z = line(&out, "zones");
-    assert!(z.starts_with("FAIL") && z.contains("entered zone `school`"), "{out}");
+    assert!(
+        z.starts_with("FAIL") && z.contains("entered zone `school`"),
+        "{out}"
+    );
     assert!(line(&out, "clearance").starts_with("ok"), "{out}");
 }
 
@@ -274,7 +309,13 @@ fn a_dem_mission_is_judged_over_the_dem_not_the_plans_empty_terrain() {
     let l = legs(&f.plan, &f.ground);
     // Along the legs: passes.
     let along = fly(&l, 2.0);
-    let o = track(dir.path(), "legs.tlog", &tlog(&f.anchor, &along), &plan_path, &[]);
+    let o = track(
+        dir.path(),
+        "legs.tlog",
+        &tlog(&f.anchor, &along),
+        &plan_path,
+        &[],
+    );
     let out = text(&o);
     assert_eq!(o.status.code(), Some(0), "{out}");
     assert!(line(&out, "clearance").contains("above terrain"), "{out}");
@@ -307,14 +348,24 @@ fn a_garbled_or_cut_log_is_bad_input_and_nothing_is_drawn() {
     let o = track(dir.path(), "cut.tlog", cut, &plan_path, &["-o", "cut.png"]);
     let out = text(&o);
     assert_eq!(o.status.code(), Some(2), "{out}");
-    assert!(out.contains("cut.tlog: byte ") && out.contains("ends inside a record"), "{out}");
-    let o = track(dir.path(), "text.tlog", b"lat,lon,alt\n1,2,3\n", &plan_path, &["-o", "text.png"]);
+    assert!(
+        out.contains("cut.tlog: byte ") && out.contains("ends inside a record"),
+        "{out}"
+    );
+    let o = track(
+        dir.path(),
+        "text.tlog",
+        b"lat,lon,alt\n1,2,3\n",
+        &plan_path,
+        &["-o", "text.png"],
+    );
     let out = text(&o);
     assert_eq!(o.status.code(), Some(2), "{out}");
     assert!(out.contains("byte 8:"), "{out}");
     assert!(!dir.path().join("cut.png").exists() && !dir.path().join("text.png").exists());
     // A plan without a mission is bad input too, naming the key.
-    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan_path).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&plan_path).unwrap()).unwrap();
     v.as_object_mut().unwrap().remove("waypoints");
     let p = dir.path().join("nomission.json");
     std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();

@@ -173,11 +173,21 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 })?,
             );
         }
-        dhole::output::write_all_atomic(&[(out.as_path(), &drawn[0]), (profile.as_path(), &drawn[1])])
-            .map_err(|e| CliError::failed(anyhow!("{}: {e}", out.display())))?;
+        dhole::output::write_all_atomic(&[
+            (out.as_path(), &drawn[0]),
+            (profile.as_path(), &drawn[1]),
+        ])
+        .map_err(|e| CliError::failed(anyhow!("{}: {e}", out.display())))?;
     }
     let passed = verdict.passed();
-    println!("{}", if passed { "track passed" } else { "track FAILED" });
+    println!(
+        "{}",
+        if passed {
+            "track passed"
+        } else {
+            "track FAILED"
+        }
+    );
     Ok(if passed {
         ExitCode::SUCCESS
     } else {
@@ -189,7 +199,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 /// thousands of positions; the picture cannot show more).
 const MAX_DRAWN: usize = 4000;
 
-fn drawn_points(samples: &[dhole::track::Sample], anchor: &dhole::mission::model::Anchor) -> Vec<[f64; 3]> {
+fn drawn_points(
+    samples: &[dhole::track::Sample],
+    anchor: &dhole::mission::model::Anchor,
+) -> Vec<[f64; 3]> {
     let every = samples.len().div_ceil(MAX_DRAWN).max(1);
     samples
         .iter()
@@ -208,7 +221,11 @@ fn drawn_points(samples: &[dhole::track::Sample], anchor: &dhole::mission::model
 
 /// `dir/name-profile.png` beside `dir/name.png`.
 fn sibling(path: &std::path::Path, suffix: &str) -> PathBuf {
-    let stem = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    let ext = path.extension().map_or_else(String::new, |e| e.to_string_lossy().into_owned());
+    let stem = path
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| e.to_string_lossy().into_owned());
     path.with_file_name(format!("{stem}{suffix}.{ext}"))
 }

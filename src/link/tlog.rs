@@ -33,7 +33,9 @@ pub enum TlogError {
         limit: u64,
     },
     /// The file ends inside a record.
-    #[error("byte {offset}: the file ends inside a record ({what}: {needed} bytes needed, {have} left)")]
+    #[error(
+        "byte {offset}: the file ends inside a record ({what}: {needed} bytes needed, {have} left)"
+    )]
     Truncated {
         /// Offset of the record's first byte.
         offset: u64,
@@ -152,7 +154,10 @@ fn parse(bytes: &[u8]) -> Result<Tlog, TlogError> {
             0xFE => (MavlinkVersion::V1, 6 + len + 2),
             0xFD => {
                 let signed = frame[2] & 0x01 != 0;
-                (MavlinkVersion::V2, 10 + len + 2 + if signed { 13 } else { 0 })
+                (
+                    MavlinkVersion::V2,
+                    10 + len + 2 + if signed { 13 } else { 0 },
+                )
             }
             byte => {
                 return Err(TlogError::Garbled {
@@ -183,7 +188,8 @@ fn parse(bytes: &[u8]) -> Result<Tlog, TlogError> {
     log.vehicle = frames.iter().find_map(|f| match &f.message {
         MavMessage::HEARTBEAT(h)
             if h.mavtype != MavType::MAV_TYPE_GCS
-                && h.autopilot != mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_INVALID =>
+                && h.autopilot
+                    != mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_INVALID =>
         {
             Some((f.system, f.component))
         }
@@ -334,11 +340,35 @@ mod tests {
             }
         });
         record(&mut b, 1, MavlinkVersion::V2, 255, &gcs);
-        record(&mut b, 2, MavlinkVersion::V2, 1, &heartbeat(ap::MavType::MAV_TYPE_QUADROTOR, false));
+        record(
+            &mut b,
+            2,
+            MavlinkVersion::V2,
+            1,
+            &heartbeat(ap::MavType::MAV_TYPE_QUADROTOR, false),
+        );
         record(&mut b, 3, MavlinkVersion::V1, 1, &position(1000, 0, 0));
-        record(&mut b, 4, MavlinkVersion::V1, 1, &position(1200, -353_632_620, 584_000));
-        record(&mut b, 5, MavlinkVersion::V2, 1, &heartbeat(ap::MavType::MAV_TYPE_QUADROTOR, true));
-        record(&mut b, 6, MavlinkVersion::V2, 1, &position(1400, -353_632_620, 590_500));
+        record(
+            &mut b,
+            4,
+            MavlinkVersion::V1,
+            1,
+            &position(1200, -353_632_620, 584_000),
+        );
+        record(
+            &mut b,
+            5,
+            MavlinkVersion::V2,
+            1,
+            &heartbeat(ap::MavType::MAV_TYPE_QUADROTOR, true),
+        );
+        record(
+            &mut b,
+            6,
+            MavlinkVersion::V2,
+            1,
+            &position(1400, -353_632_620, 590_500),
+        );
         // Another system's position is not the vehicle's.
         record(&mut b, 7, MavlinkVersion::V2, 2, &position(1500, 0, 1));
         b
@@ -350,7 +380,11 @@ mod tests {
         assert_eq!(log.vehicle, Some((1, 1)));
         assert_eq!(log.records, 7);
         assert_eq!(log.skipped, 0);
-        assert_eq!(log.positions.len(), 2, "the zero fix and system 2 are left out");
+        assert_eq!(
+            log.positions.len(),
+            2,
+            "the zero fix and system 2 are left out"
+        );
         let s = log.samples();
         assert!(!s[0].armed && s[1].armed);
         assert!((s[1].alt_amsl_m - 590.5).abs() < 1e-9);
@@ -394,7 +428,13 @@ mod tests {
     fn a_file_that_is_not_a_tlog_is_garbled_at_byte_8() {
         let err = read_tlog(&b"this is plain text, not telemetry"[..]).expect_err("garbled");
         assert!(
-            matches!(err, TlogError::Garbled { offset: 8, byte: b'p' }),
+            matches!(
+                err,
+                TlogError::Garbled {
+                    offset: 8,
+                    byte: b'p'
+                }
+            ),
             "{err}"
         );
         assert!(matches!(read_tlog(&b""[..]), Err(TlogError::Empty)));

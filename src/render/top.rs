@@ -6,11 +6,11 @@
 //! and distances can be judged by eye.
 
 use super::scene::{terrain_max, Scene, Waypoint};
+use super::style::FLOWN;
 use super::style::{
     draw_legend, legend_size, series_colour, terrain_colour, Ink, Key, CYLINDER, FAMILY, GOAL,
     START,
 };
-use super::style::FLOWN;
 use super::Drawn;
 use crate::terrain::{Ground, Surface};
 use plotters::coord::Shift;

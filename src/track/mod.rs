@@ -317,13 +317,15 @@ pub fn judge(
             .rev()
             .find(|&k| map[k].horizontal_distance(goal) > criteria.land_radius_m)
             .map_or(i, |k| k + 1);
-        (into_goal..samples.len()).find(|&k| at_rest(k)).or_else(|| {
-            let rest = (i..samples.len())
-                .rev()
-                .find(|&k| samples[k].relative_alt_m > end_alt + AIRBORNE_M)
-                .map_or(i, |k| k + 1);
-            (rest < samples.len()).then_some(rest)
-        })
+        (into_goal..samples.len())
+            .find(|&k| at_rest(k))
+            .or_else(|| {
+                let rest = (i..samples.len())
+                    .rev()
+                    .find(|&k| samples[k].relative_alt_m > end_alt + AIRBORNE_M)
+                    .map_or(i, |k| k + 1);
+                (rest < samples.len()).then_some(rest)
+            })
     });
     let takeoff = first_up.map(|i| i.saturating_sub(1));
     let mut j = Judgement {
@@ -351,10 +353,7 @@ pub fn judge(
     let i1 = touchdown.unwrap_or(samples.len() - 1);
     j.flown_samples = i1 - i0 + 1;
     if !criteria.flat_ground_sim {
-        j.after_touchdown_below_m = map[i1..]
-            .iter()
-            .map(|&p| -above_ground(p))
-            .reduce(f64::max);
+        j.after_touchdown_below_m = map[i1..].iter().map(|&p| -above_ground(p)).reduce(f64::max);
     }
 
     // The planned clearance allowances of the first and last legs.
@@ -364,7 +363,8 @@ pub fn judge(
     // Leaving the take-off column ends the climb; the landing column is
     // the part after the last time the track was outside it.
     let t0 = samples[i0].t_s;
-    let left_start = (i0..=i1).find(|&k| map[k].horizontal_distance(start) > criteria.land_radius_m);
+    let left_start =
+        (i0..=i1).find(|&k| map[k].horizontal_distance(start) > criteria.land_radius_m);
     let last_outside_goal = (i0..=i1)
         .rev()
         .find(|&k| map[k].horizontal_distance(goal) > criteria.land_radius_m);
@@ -375,8 +375,7 @@ pub fn judge(
     for k in i0..i1 {
         let (a, b) = (map[k], map[k + 1]);
         let (ta, tb) = (samples[k].t_s - t0, samples[k + 1].t_s - t0);
-        let in_column = left_start.is_none_or(|l| k < l)
-            || last_outside_goal.is_none_or(|l| k > l);
+        let in_column = left_start.is_none_or(|l| k < l) || last_outside_goal.is_none_or(|l| k > l);
         let steps = (a.distance(b) / STEP_M).ceil().max(1.0) as usize;
         let last = k + 1 == i1;
         for s in 0..steps + usize::from(last) {
@@ -408,9 +407,7 @@ pub fn judge(
                     let inside = z.shape.contains([p.x, p.y]);
                     match side {
                         Side::Outside if inside => note_zone(&mut zone_entries, &z.name, true, at),
-                        Side::Inside if !inside => {
-                            note_zone(&mut zone_entries, &z.name, false, at)
-                        }
+                        Side::Inside if !inside => note_zone(&mut zone_entries, &z.name, false, at),
                         _ => {}
                     }
                 }
