@@ -78,6 +78,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
     super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
 
+    if profile == Profile::Flight {
+        // No corridor, no plan: exit 1 naming what closes the way, nothing
+        // written.
+        if let Err(e) = world.guide(&cfg) {
+            eprintln!("error: {}: {e}", args.mission.display());
+            return Ok(ExitCode::from(1));
+        }
+    }
     let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
     let mut observe = |_t: usize, evals: u64, best: f64| {
         bar.set_position(evals);

@@ -1,46 +1,76 @@
-//! Decision variables in the frame of the start–goal line.
+//! Decision variables in the frame of a guide polyline from start to goal
+//! (the straight start–goal line when nothing is in the way, see
+//! [`crate::flight::guide`]).
 //!
 //! Free control point i of n (i = 1..=n) is three numbers:
-//! - `along`: a shift of its station along the horizontal start–goal line,
-//!   in units of the station spacing D/(n+1), bounded to (-1/2, 1/2), so
-//!   the stations stay strictly in order from start to goal;
-//! - `lateral`: its signed horizontal offset from that line, metres (left
-//!   positive), in a band symmetric about the line that covers the map;
+//! - `along`: a shift of its station along the guide, in units of the
+//!   station spacing D/(n+1) (D the guide's length), bounded to
+//!   (-1/2, 1/2), so the stations stay strictly in order from start to
+//!   goal;
+//! - `lateral`: its signed horizontal offset from the guide, across the
+//!   guide's segment at that station, metres (left positive), in a band
+//!   symmetric about the guide;
 //! - `vertical`: its offset from the straight line's altitude at its
 //!   nominal station, metres, bounded so the point stays within the
 //!   mission's altitude bounds.
 //!
-//! Why: the all-zero vector is the straight line, and every bound is
-//! symmetric about it, so an optimizer's pull towards the origin or the
-//! box centre favours no part of the map; the same scenario mirrored or
-//! rotated has the same decision space. Because the stations are strictly
-//! increasing, the curve's along-track coordinate is monotone (a B-spline's
-//! coordinate function is monotone when its control coefficients are): no
-//! encodable path turns back or loops.
+//! Why: the all-zero vector is the guide, and every bound is symmetric
+//! about it, so an optimizer's pull towards the origin or the box centre
+//! favours no part of the map; the same scenario mirrored or rotated has
+//! the same decision space. The stations are strictly increasing along the
+//! guide, so the control points never go back along it: a path that must
+//! first move away from the goal (out of a cup) is encodable when the
+//! guide does so, and a loop is not. Along a straight guide the band
+//! reaches the farthest map corner, and the curve's along-track coordinate
+//! is monotone (a B-spline's coordinate function is monotone when its
+//! control coefficients are). Along a bent guide the band is narrower
+//! ([`bent_band`]): the guide already says which way round to go.
 
 /// Largest station shift, in station spacings (strictly below one half, so
 /// that neighbouring stations never meet).
 pub const MAX_SHIFT: f64 = 0.45;
 
-/// The start–goal frame and the bounds of the decision variables.
+/// One segment of the guide.
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    /// Its first vertex, metres.
+    origin: [f64; 2],
+    /// Unit vector along it.
+    along: [f64; 2],
+    /// Unit vector to its left.
+    left: [f64; 2],
+    /// Guide arc length at its first vertex, metres.
+    s0: f64,
+}
+
+/// The guide's frame and the bounds of the decision variables.
 #[derive(Debug, Clone)]
 pub struct Encoding {
     start: [f64; 3],
     goal: [f64; 3],
     n_free: usize,
-    /// Unit vector along the horizontal start–goal line.
-    along: [f64; 2],
-    /// Unit vector to its left.
-    left: [f64; 2],
-    /// Horizontal start–goal distance, metres.
+    /// The guide's segments, in order (one for the straight line).
+    segs: Vec<Seg>,
+    /// Horizontal length of the guide, metres.
     distance: f64,
     lower: Vec<f64>,
     upper: Vec<f64>,
 }
 
+/// The lateral band of a bent guide, metres: twice the station spacing
+/// D/(n+1), at least 5 m, and never wider than the straight line's band.
+/// Wider offsets at a bend would let neighbouring control points cross
+/// over each other's side of the guide.
+pub fn bent_band(distance: f64, n_free: usize, straight_band: f64) -> f64 {
+    (2.0 * distance / (n_free + 1) as f64)
+        .max(5.0)
+        .min(straight_band)
+}
+
 impl Encoding {
     /// The encoding for `n_free` free points between `start` and `goal`
-    /// over a map [0, size_x] x [0, size_y] with altitudes in `z_bounds`.
+    /// along the straight line between them, over a map [0, size_x] x
+    /// [0, size_y] with altitudes in `z_bounds`.
     pub fn new(
         start: [f64; 3],
         goal: [f64; 3],
@@ -48,21 +78,66 @@ impl Encoding {
         size: [f64; 2],
         z_bounds: [f64; 2],
     ) -> Encoding {
-        let (dx, dy) = (goal[0] - start[0], goal[1] - start[1]);
-        let distance = (dx * dx + dy * dy).sqrt();
-        let along = if distance > 1e-9 {
-            [dx / distance, dy / distance]
-        } else {
-            [1.0, 0.0]
-        };
-        let left = [-along[1], along[0]];
-        // The band reaches the farthest map corner on either side, the
-        // same width both ways.
-        let lateral = [[0.0, 0.0], [size[0], 0.0], [0.0, size[1]], size]
+        Encoding::along(
+            &[[start[0], start[1]], [goal[0], goal[1]]],
+            start,
+            goal,
+            n_free,
+            size,
+            z_bounds,
+        )
+    }
+
+    /// The encoding along `guide` (vertices in the plane, the first at
+    /// the start and the last at the goal; repeated vertices are dropped).
+    pub fn along(
+        guide: &[[f64; 2]],
+        start: [f64; 3],
+        goal: [f64; 3],
+        n_free: usize,
+        size: [f64; 2],
+        z_bounds: [f64; 2],
+    ) -> Encoding {
+        let mut pts: Vec<[f64; 2]> = vec![[start[0], start[1]]];
+        let inner = guide.get(1..guide.len().saturating_sub(1)).unwrap_or(&[]);
+        for p in inner.iter().chain([&[goal[0], goal[1]]]) {
+            let q = pts[pts.len() - 1];
+            if (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-9 || pts.len() == 1 {
+                pts.push(*p);
+            }
+        }
+        let mut segs = Vec::with_capacity(pts.len() - 1);
+        let mut s0 = 0.0;
+        for w in pts.windows(2) {
+            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+            let len = (dx * dx + dy * dy).sqrt();
+            let along = if len > 1e-9 {
+                [dx / len, dy / len]
+            } else {
+                [1.0, 0.0]
+            };
+            segs.push(Seg {
+                origin: w[0],
+                along,
+                left: [-along[1], along[0]],
+                s0,
+            });
+            s0 += len;
+        }
+        let distance = s0;
+        // The straight line's band reaches the farthest map corner on
+        // either side, the same width both ways.
+        let left = segs[0].left;
+        let straight_band = [[0.0, 0.0], [size[0], 0.0], [0.0, size[1]], size]
             .iter()
             .map(|c| ((c[0] - start[0]) * left[0] + (c[1] - start[1]) * left[1]).abs())
             .fold(0.0, f64::max)
             .max(1.0);
+        let lateral = if segs.len() == 1 {
+            straight_band
+        } else {
+            bent_band(distance, n_free, straight_band)
+        };
         let mut lower = Vec::with_capacity(3 * n_free);
         let mut upper = Vec::with_capacity(3 * n_free);
         for i in 1..=n_free {
@@ -74,8 +149,7 @@ impl Encoding {
             start,
             goal,
             n_free,
-            along,
-            left,
+            segs,
             distance,
             lower,
             upper,
@@ -107,6 +181,13 @@ impl Encoding {
         self.goal
     }
 
+    /// The guide's vertices in the plane, metres.
+    pub fn guide(&self) -> Vec<[f64; 2]> {
+        let mut v: Vec<[f64; 2]> = self.segs.iter().map(|s| s.origin).collect();
+        v.push([self.goal[0], self.goal[1]]);
+        v
+    }
+
     /// The control polygon [start, C1..Cn, goal] for x, into `out` (n + 2
     /// points). x must lie within the bounds.
     #[inline]
@@ -115,13 +196,20 @@ impl Encoding {
         out[0] = self.start;
         out[n + 1] = self.goal;
         let spacing = 1.0 / (n + 1) as f64;
+        // Stations increase with i, so the segment index only moves on.
+        let mut k = 0;
         for (i, v) in x.chunks_exact(3).enumerate().take(n) {
             let f = station(i + 1, n);
             let a = (f + v[0] * spacing) * self.distance;
+            while k + 1 < self.segs.len() && a >= self.segs[k + 1].s0 {
+                k += 1;
+            }
+            let seg = &self.segs[k];
+            let a = a - seg.s0;
             let l = v[1];
             out[i + 1] = [
-                self.start[0] + a * self.along[0] + l * self.left[0],
-                self.start[1] + a * self.along[1] + l * self.left[1],
+                seg.origin[0] + a * seg.along[0] + l * seg.left[0],
+                seg.origin[1] + a * seg.along[1] + l * seg.left[1],
                 self.start[2] + f * (self.goal[2] - self.start[2]) + v[2],
             ];
         }
@@ -135,9 +223,10 @@ impl Encoding {
     }
 
     /// The decision vector of free control points `free` (n of them), when
-    /// they can be encoded: None when their stations along the line are
+    /// they can be encoded: None when their stations along the guide are
     /// not strictly in order within the allowed shifts, or a point is out
-    /// of bounds.
+    /// of bounds. Each point is read in the frame of the segment its
+    /// station falls on, as [`Encoding::decode_into`] places it.
     pub fn encode(&self, free: &[[f64; 3]]) -> Option<Vec<f64>> {
         if free.len() != self.n_free || self.distance <= 1e-9 {
             return None;
@@ -147,10 +236,18 @@ impl Encoding {
         let mut x = Vec::with_capacity(3 * n);
         for (i, p) in free.iter().enumerate() {
             let f = station(i + 1, n);
-            let (dx, dy) = (p[0] - self.start[0], p[1] - self.start[1]);
-            let a = dx * self.along[0] + dy * self.along[1];
-            let l = dx * self.left[0] + dy * self.left[1];
-            let shift = (a / self.distance - f) / spacing;
+            // The segment whose frame reads the point back onto itself.
+            let found = self.segs.iter().enumerate().find_map(|(k, seg)| {
+                let (dx, dy) = (p[0] - seg.origin[0], p[1] - seg.origin[1]);
+                let a = dx * seg.along[0] + dy * seg.along[1];
+                let l = dx * seg.left[0] + dy * seg.left[1];
+                let end = self.segs.get(k + 1).map_or(f64::INFINITY, |s| s.s0);
+                let s = seg.s0 + a;
+                let first = k == 0 && s < seg.s0;
+                ((s >= seg.s0 || first) && s < end).then_some((s, l))
+            });
+            let (s, l) = found?;
+            let shift = (s / self.distance - f) / spacing;
             let v = p[2] - (self.start[2] + f * (self.goal[2] - self.start[2]));
             x.extend([shift, l, v]);
         }

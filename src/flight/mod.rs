@@ -31,6 +31,7 @@
 
 pub mod curve;
 pub mod encoding;
+pub mod guide;
 pub mod lift;
 
 use crate::optim::{Problem, Workspace};

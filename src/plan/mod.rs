@@ -223,9 +223,17 @@ pub struct Planned {
 impl Site {
     /// The flight-profile problem over this world with the mission's
     /// surface model.
+    ///
+    /// Its decision variables lie along the guide of [`Site::guide`]; with
+    /// no corridor (which `dhole plan` refuses first) along the straight
+    /// line.
     pub fn flight_problem(&self, cfg: &MissionConfig) -> FlightProblem<&Grid> {
         let surface = &self.dilated;
-        let enc = flight::Encoding::new(
+        let guide = self
+            .guide(cfg)
+            .unwrap_or_else(|_| flight::guide::Guide::straight(cfg.start, cfg.goal));
+        let enc = flight::Encoding::along(
+            &guide.points,
             cfg.start,
             cfg.goal,
             cfg.planner.control_points,
@@ -236,6 +244,37 @@ impl Site {
             .with_fence(cfg.fence_penalty())
     }
 }
+
+impl Site {
+    /// The corridor from start to goal through the free plane (terrain
+    /// under `map.z_max` with h_safe to spare, the too-tall cylinders, the
+    /// fence and its no-fly zones), as [`flight::guide::corridor`] finds
+    /// it over the grid the flight objective reads; or which limits close
+    /// the way.
+    pub fn guide(
+        &self,
+        cfg: &MissionConfig,
+    ) -> Result<flight::guide::Guide, flight::guide::NoCorridor> {
+        let fence = cfg.fence_penalty();
+        let p = flight_params(cfg);
+        let spec = flight::guide::CorridorSpec {
+            start: cfg.start,
+            goal: cfg.goal,
+            size: [cfg.map.size_x, cfg.map.size_y],
+            z_max: cfg.map.z_max,
+            h_safe: cfg.planner.h_safe,
+            slack: GUIDE_SLACK_M + p.buffer,
+            fence: fence.as_ref().map(|f| f.fence()),
+            cylinders: &self.cylinders,
+        };
+        flight::guide::corridor(&spec, &self.dilated)
+    }
+}
+
+/// Room the guide keeps from every limit where it can, on top of the
+/// objective's buffer, metres: space for the spline to round the guide's
+/// corners (tuned on the scenarios of benches/nofly-scenarios.py).
+pub const GUIDE_SLACK_M: f64 = 2.0;
 
 /// The flight objective's settings for a mission: spacing from the map
 /// (see [`flight::spacing_for`]); the buffer above h_safe covers the
