@@ -241,7 +241,13 @@ impl Site {
             [cfg.map.z_min, cfg.map.z_max],
         );
         FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
-            .with_fence(cfg.fence_penalty())
+            .with_fence(cfg.fence_penalty().map(|f| {
+                // The same 0.1 m over the chord tolerance as the terrain
+                // buffer: the mission's legs stray from the curve by up to
+                // the tolerance, and a little more at sharp corners.
+                let margin = f.margin() + FENCE_BUFFER_M;
+                crate::mission::fence_penalty::FencePenalty::new(f.fence().clone(), margin)
+            }))
     }
 }
 
@@ -275,6 +281,10 @@ impl Site {
 /// objective's buffer, metres: space for the spline to round the guide's
 /// corners (tuned on the scenarios of benches/nofly-scenarios.py).
 pub const GUIDE_SLACK_M: f64 = 2.0;
+
+/// What the flight objective's fence margin adds to the fence's margin
+/// plus the chord tolerance, metres.
+pub const FENCE_BUFFER_M: f64 = 0.1;
 
 /// The flight objective's settings for a mission: spacing from the map
 /// (see [`flight::spacing_for`]); the buffer above h_safe covers the
