@@ -367,12 +367,15 @@ def main():
     names = args.scenarios.split(",")
     with tempfile.TemporaryDirectory() as work:
         jobs = [(n, s) for n in names for s in args.seeds]
+        rows = []
+        sink = open(args.rows, "w") if args.rows else None
         with ThreadPoolExecutor(args.jobs) as pool:
-            rows = list(pool.map(lambda j: run_one(args, j[0], j[1], work), jobs))
-    if args.rows:
-        with open(args.rows, "w") as f:
-            for r in rows:
-                f.write(json.dumps(r) + "\n")
+            for r in pool.map(lambda j: run_one(args, j[0], j[1], work), jobs):
+                rows.append(r)
+                print(f"{r['scenario']} seed {r['seed']}: exit {r['exit']}", file=sys.stderr, flush=True)
+                if sink:
+                    sink.write(json.dumps(r) + "\n")
+                    sink.flush()
     for r in rows:
         if r["exit"] != 0 and r["exists"]:
             print(f"# {r['scenario']} seed {r['seed']}: exit {r['exit']}: {' '.join(r['stderr'])}")

@@ -161,7 +161,10 @@ fn no_corridor_is_refused_naming_what_closes_it() {
     let o = plan(&m, &out, "200");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("no corridor") && err.contains("map.z_max"), "{err}");
+    assert!(
+        err.contains("no corridor") && err.contains("map.z_max"),
+        "{err}"
+    );
     assert!(!out.join("plan.json").exists() && !out.join("mission.plan").exists());
 
     // The cup closed at its foot but for a 2 m slit, narrower than twice

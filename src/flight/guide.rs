@@ -24,8 +24,9 @@
 //! Raphael, 1968) finds the cheapest cell path; it is then shortened by
 //! line of sight: each vertex is joined to the farthest later one whose
 //! straight segment stays in cells no worse than the cells it replaces.
-//! With nothing in the way the guide is the straight line from start to
-//! goal.
+//! With nothing in the way (the straight line, looked at every quarter
+//! cell, meets no limit and no slack) the guide is that line, and no cell
+//! is classified.
 //!
 //! When no cell path exists the search says which limits close the way:
 //! those of the closed cells bordering the cells reachable from the start.
@@ -262,6 +263,17 @@ pub fn corridor(spec: &CorridorSpec<'_>, ground: &dyn Surface) -> Result<Guide, 
         let r = spec.h_safe + step;
         dist(p, s2) < r || dist(p, g2) < r
     };
+    // Straight line first: when it is clear of every limit and its slack
+    // (looked at every quarter cell), nothing is searched.
+    let n = ((dist(s2, g2) / (0.25 * step)).ceil() as usize).max(1);
+    let clear = (0..=n).all(|k| {
+        let t = k as f64 / n as f64;
+        let p = [s2[0] + t * (g2[0] - s2[0]), s2[1] + t * (g2[1] - s2[1])];
+        classify(p, spec, ground, near(p)).0 == OPEN
+    });
+    if clear {
+        return Ok(Guide::straight(spec.start, spec.goal));
+    }
     let mut cells = Cells {
         nx,
         ny,
@@ -292,17 +304,10 @@ pub fn corridor(spec: &CorridorSpec<'_>, ground: &dyn Surface) -> Result<Guide, 
             cells.state[k] = TIGHT;
         }
     }
-    // Straight line first: nothing in the way, nothing to search.
-    if segment_ok(&cells, s2, g2, OPEN) {
-        return Ok(Guide::straight(spec.start, spec.goal));
-    }
     let Some(path) = astar(&cells, start, goal, g2) else {
         return Err(closed_by(&cells, start, spec));
     };
-    let mut pts: Vec<[f64; 2]> = path
-        .iter()
-        .map(|&k| cells.centre(k % nx, k / nx))
-        .collect();
+    let mut pts: Vec<[f64; 2]> = path.iter().map(|&k| cells.centre(k % nx, k / nx)).collect();
     let tiers: Vec<u8> = path.iter().map(|&k| cells.state[k]).collect();
     pts[0] = s2;
     let last = pts.len() - 1;
@@ -328,7 +333,13 @@ fn astar(cells: &Cells, start: usize, goal: usize, g2: [f64; 2]) -> Option<Vec<u
         f: h(start),
         cell: start,
     });
-    let cost = |k: usize| if cells.state[k] == TIGHT { TIGHT_COST } else { 1.0 };
+    let cost = |k: usize| {
+        if cells.state[k] == TIGHT {
+            TIGHT_COST
+        } else {
+            1.0
+        }
+    };
     while let Some(Entry { f, cell }) = heap.pop() {
         if cell == goal {
             let mut path = vec![goal];
@@ -452,7 +463,15 @@ fn closed_by(cells: &Cells, start: usize, spec: &CorridorSpec<'_>) -> NoCorridor
     }
     // The inclusion fence surrounds every region; it is named only when
     // nothing else closes the way.
-    let inner = |b: &Blocker| matches!(b, Blocker::Zone { inclusion: true, .. });
+    let inner = |b: &Blocker| {
+        matches!(
+            b,
+            Blocker::Zone {
+                inclusion: true,
+                ..
+            }
+        )
+    };
     if found.iter().any(|b| !inner(b)) {
         found.retain(|b| !inner(b));
     }
@@ -554,8 +573,14 @@ mod tests {
     fn a_closed_ring_names_the_zone() {
         // A ring of two zones around the start: a wall and a cap.
         let f = fence(vec![
-            ("west", vec![[20.0, 0.0], [25.0, 0.0], [25.0, 60.0], [20.0, 60.0]]),
-            ("north", vec![[0.0, 55.0], [25.0, 55.0], [25.0, 60.0], [0.0, 60.0]]),
+            (
+                "west",
+                vec![[20.0, 0.0], [25.0, 0.0], [25.0, 60.0], [20.0, 60.0]],
+            ),
+            (
+                "north",
+                vec![[0.0, 55.0], [25.0, 55.0], [25.0, 60.0], [0.0, 60.0]],
+            ),
         ]);
         let e = corridor(
             &spec(Some(&f), [10.0, 10.0, 10.0], [90.0, 90.0, 30.0]),

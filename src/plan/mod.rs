@@ -240,14 +240,15 @@ impl Site {
             [cfg.map.size_x, cfg.map.size_y],
             [cfg.map.z_min, cfg.map.z_max],
         );
-        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg))
-            .with_fence(cfg.fence_penalty().map(|f| {
+        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg)).with_fence(
+            cfg.fence_penalty().map(|f| {
                 // The same 0.1 m over the chord tolerance as the terrain
                 // buffer: the mission's legs stray from the curve by up to
                 // the tolerance, and a little more at sharp corners.
                 let margin = f.margin() + FENCE_BUFFER_M;
                 crate::mission::fence_penalty::FencePenalty::new(f.fence().clone(), margin)
-            }))
+            }),
+        )
     }
 }
 
