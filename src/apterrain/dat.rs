@@ -24,7 +24,7 @@
 //! Blocks between the ones written are left zero: ArduPilot reads such a
 //! block as absent (bad version and CRC) and asks for it over MAVLink.
 
-use super::{distance_ne, offset, subgrid_heights, BlockId, HeightSource};
+use super::{subgrid_heights, BlockId, HeightSource, Placement};
 use super::{FULL_MASK, MUL_Y, SIZE_X, SIZE_Y, SPACING_Y, SUBGRID, SUBGRIDS};
 use std::collections::BTreeMap;
 
@@ -52,14 +52,16 @@ pub fn crc16_xmodem(bytes: &[u8]) -> u16 {
     crc
 }
 
-/// Block columns per degree file at the file's latitude (AP_Terrain::east_blocks).
-pub fn east_blocks(lat_degrees: i8, lon_degrees: i16, spacing: u16) -> u32 {
+/// Block columns per degree file at the file's latitude
+/// (AP_Terrain::east_blocks): the width of the degree at its southern
+/// edge plus two blocks, in block steps.
+pub fn east_blocks(lat_degrees: i8, lon_degrees: i16, spacing: u16, placement: Placement) -> u32 {
     let lat = i64::from(lat_degrees) * 10_000_000;
     let lon = i64::from(lon_degrees) * 10_000_000;
     let s = f64::from(spacing);
-    let (lat2, lon2) = offset(lat, lon + 10_000_000, 0.0, 2.0 * s * SIZE_Y as f64);
-    let (_, east) = distance_ne(lat, lon, lat2, lon2);
-    (east / (s * SPACING_Y as f64)) as u32
+    let (lat2, lon2) = placement.offset(lat, lon + 10_000_000, 0.0, 2.0 * s * SIZE_Y as f64);
+    let (_, east) = placement.distance_ne(lat, lon, lat2, lon2);
+    (east as f32 / (s * SPACING_Y as f64) as f32) as u32
 }
 
 /// A block with its heights, as a file holds it.
@@ -103,7 +105,12 @@ impl GridBlock {
 
     /// The IO block number within its degree file.
     pub fn blocknum(&self) -> u32 {
-        east_blocks(self.id.lat_degrees, self.id.lon_degrees, self.id.spacing)
+        east_blocks(
+            self.id.lat_degrees,
+            self.id.lon_degrees,
+            self.id.spacing,
+            self.id.placement,
+        )
             * u32::from(self.id.grid_idx_x)
             + u32::from(self.id.grid_idx_y)
     }
@@ -132,9 +139,9 @@ impl GridBlock {
         b
     }
 
-    /// Read an IO block back: `None` for an empty slot (zero version);
-    /// an error for a bad CRC or version.
-    pub fn from_bytes(b: &[u8]) -> Result<Option<GridBlock>, DatError> {
+    /// Read an IO block back, as placed by `placement`: `None` for an
+    /// empty slot (zero version); an error for a bad CRC or version.
+    pub fn from_bytes(b: &[u8], placement: Placement) -> Result<Option<GridBlock>, DatError> {
         if b.len() < BLOCK_DATA {
             return Err(DatError::Short { len: b.len() });
         }
@@ -177,6 +184,7 @@ impl GridBlock {
                 lat: i32_at(8),
                 lon: i32_at(12),
                 spacing: u16_at(20),
+                placement,
             },
             bitmap: u64::from_le_bytes(bitmap),
             height,
@@ -251,10 +259,10 @@ pub fn files(blocks: &[GridBlock]) -> Vec<(String, Vec<u8>)> {
 
 /// Every block of a degree file (empty slots skipped), or the first bad
 /// block's number and why.
-pub fn read_file(bytes: &[u8]) -> Result<Vec<GridBlock>, (usize, DatError)> {
+pub fn read_file(bytes: &[u8], placement: Placement) -> Result<Vec<GridBlock>, (usize, DatError)> {
     let mut out = Vec::new();
     for (n, chunk) in bytes.chunks(IO_BLOCK).enumerate() {
-        if let Some(b) = GridBlock::from_bytes(chunk).map_err(|e| (n, e))? {
+        if let Some(b) = GridBlock::from_bytes(chunk, placement).map_err(|e| (n, e))? {
             out.push(b);
         }
     }
@@ -263,10 +271,10 @@ pub fn read_file(bytes: &[u8]) -> Result<Vec<GridBlock>, (usize, DatError)> {
 
 /// The blocks ArduPilot would want for a mission: those around each of
 /// `positions` (degrees), as it requests them, at `spacing` metres.
-pub fn blocks_for(positions: &[(f64, f64)], spacing: u16) -> Vec<BlockId> {
+pub fn blocks_for(positions: &[(f64, f64)], spacing: u16, placement: Placement) -> Vec<BlockId> {
     let mut out: Vec<BlockId> = Vec::new();
     for &(lat, lon) in positions {
-        for b in BlockId::around(lat, lon, spacing) {
+        for b in BlockId::around(lat, lon, spacing, placement) {
             if !out.contains(&b) {
                 out.push(b);
             }
@@ -289,21 +297,53 @@ mod tests {
     fn blocks_read_back_with_their_crc() {
         let source =
             |lat: f64, lon: f64| Some(500.0 + (lat + 35.0) * 1000.0 + (lon - 149.0) * 100.0);
-        let id = BlockId::containing(-35.363262, 149.165237, 100);
+        let id = BlockId::containing(-35.363262, 149.165237, 100, Placement::Current);
         let block = GridBlock::fill(id, &source);
         assert!(block.complete());
         let bytes = block.to_bytes();
         assert_eq!(bytes.len(), IO_BLOCK);
         assert!(bytes[BLOCK_DATA..].iter().all(|&b| b == 0));
-        let back = GridBlock::from_bytes(&bytes).unwrap().unwrap();
+        let back = GridBlock::from_bytes(&bytes, Placement::Current)
+            .unwrap()
+            .unwrap();
         assert_eq!(back, block);
         let mut bad = bytes;
         bad[100] ^= 1;
         assert!(matches!(
-            GridBlock::from_bytes(&bad),
+            GridBlock::from_bytes(&bad, Placement::Current),
             Err(DatError::Crc { .. })
         ));
         assert_eq!(file_name(-36, 149), "S36E149.DAT");
         assert_eq!(file_name(47, -8), "N47W008.DAT");
+    }
+
+    /// ArduCopter 4.7 SITL, served the nine blocks around
+    /// (-35.363262, 149.165237), wrote them to S36E149.DAT at IO blocks
+    /// 956..958, 990..992 and 1024..1026: 34 block columns per row, the
+    /// home block (row 29, column 5) at 991.
+    #[test]
+    fn blocks_sit_where_arducopter_4_7_writes_them() {
+        assert_eq!(east_blocks(-36, 149, 100, Placement::Current), 34);
+        let around = BlockId::around(-35.363262, 149.165237, 100, Placement::Current);
+        let source = |_: f64, _: f64| Some(1.0);
+        let mut nums: Vec<u32> = around
+            .iter()
+            .map(|&id| GridBlock::fill(id, &source).blocknum())
+            .collect();
+        assert_eq!(nums[0], 991);
+        nums.sort();
+        assert_eq!(nums, [956, 957, 958, 990, 991, 992, 1024, 1025, 1026]);
+        let files = files(
+            &around
+                .iter()
+                .map(|&id| GridBlock::fill(id, &source))
+                .collect::<Vec<_>>(),
+        );
+        assert_eq!(files.len(), 1);
+        assert_eq!(files[0].0, "S36E149.DAT");
+        assert_eq!(files[0].1.len(), 1027 * IO_BLOCK);
+        let back = read_file(&files[0].1, Placement::Current).unwrap();
+        assert_eq!(back.len(), 9);
+        assert!(back.iter().all(|b| b.complete() && around.contains(&b.id)));
     }
 }

@@ -20,6 +20,7 @@
 //! centimetres AP_Terrain tolerates.
 
 pub mod dat;
+pub mod ground;
 
 /// Points per side of a MAVLink sub-grid (TERRAIN_DATA carries 4 x 4).
 pub const SUBGRID: usize = 4;
@@ -42,38 +43,126 @@ pub const FULL_MASK: u64 = (1u64 << SUBGRIDS) - 1;
 /// ArduPilot's TERRAIN_SPACING default, metres.
 pub const DEFAULT_SPACING_M: u16 = 100;
 
+/// How a vehicle's firmware places the grid on the earth: the flat-earth
+/// offsets of ArduPilot's `Location` class, which changed in ArduPilot 4.1.
+///
+/// Both scale longitude by the cosine of a latitude; they differ in which
+/// one. A block corner is a whole number of block steps east of the
+/// integer degree, so the two conventions put the same corner up to tens
+/// of metres apart, and a vehicle finds neither a served sub-grid nor a
+/// `.DAT` block placed by the other.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+pub enum Placement {
+    /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
+    /// scale longitude at the middle latitude of the two positions, in
+    /// double precision (SITL and boards with a double-precision FPU).
+    #[default]
+    #[value(name = "4.1")]
+    #[serde(rename = "4.1")]
+    Current,
+    /// ArduPilot before 4.1: `location_offset` and `location_diff` scale
+    /// longitude at the first position's latitude, in single precision.
+    #[value(name = "pre-4.1")]
+    #[serde(rename = "pre-4.1")]
+    Pre41,
+}
+
+impl Placement {
+    /// The name used on the command line and in mission files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Placement::Current => "4.1",
+            Placement::Pre41 => "pre-4.1",
+        }
+    }
+
+    /// Metres per 1e-7 degree of latitude (LOCATION_SCALING_FACTOR).
+    fn scaling(self) -> f64 {
+        match self {
+            Placement::Current => LOCATION_SCALING_FACTOR,
+            Placement::Pre41 => f32r(LOCATION_SCALING_FACTOR),
+        }
+    }
+
+    /// 1e-7 degrees per metre (LOCATION_SCALING_FACTOR_INV).
+    fn scaling_inv(self) -> f64 {
+        match self {
+            Placement::Current => LOCATION_SCALING_FACTOR_INV,
+            Placement::Pre41 => f32r(LOCATION_SCALING_FACTOR_INV),
+        }
+    }
+
+    /// ArduPilot's longitude_scale at `lat` (1e-7 degrees): cos(latitude),
+    /// no less than 0.01.
+    fn longitude_scale(self, lat: f64) -> f64 {
+        match self {
+            Placement::Current => (lat * (1.0e-7 * (std::f64::consts::PI / 180.0)))
+                .cos()
+                .max(0.01),
+            Placement::Pre41 => f32r(f32r((lat * 1e-7).to_radians()).cos()).max(0.01),
+        }
+    }
+
+    /// North and east metres from (lat1, lon1) to (lat2, lon2), all 1e-7
+    /// degrees (`get_distance_NE`, or `location_diff` before 4.1; both
+    /// return single-precision metres).
+    pub fn distance_ne(self, lat1: i64, lon1: i64, lat2: i64, lon2: i64) -> (f64, f64) {
+        let scale_lat = match self {
+            Placement::Current => ((lat1 + lat2) / 2) as f64,
+            Placement::Pre41 => lat1 as f64,
+        };
+        (
+            f32r((lat2 - lat1) as f64 * self.scaling()),
+            f32r((lon2 - lon1) as f64 * self.scaling() * self.longitude_scale(scale_lat)),
+        )
+    }
+
+    /// (lat, lon) in 1e-7 degrees moved `north` and `east` metres, each
+    /// step truncated to whole 1e-7 degrees as the firmware does
+    /// (`Location::offset`, or `location_offset` before 4.1).
+    pub fn offset(self, lat: i64, lon: i64, north: f64, east: f64) -> (i64, i64) {
+        let dlat = (north * self.scaling_inv()).trunc() as i64;
+        let scale_lat = match self {
+            Placement::Current => (lat + dlat / 2) as f64,
+            Placement::Pre41 => lat as f64,
+        };
+        let dlon = ((east * self.scaling_inv()) / self.longitude_scale(scale_lat)).trunc() as i64;
+        (lat + dlat, lon + dlon)
+    }
+
+    /// The position (1e-7 degrees, not truncated) `north` and `east`
+    /// metres from the integer degree (lat0, lon0) by the firmware's own
+    /// distance: the point whose [`Placement::distance_ne`] from there is
+    /// (north, east).
+    fn exact_from_degree(self, lat0: i64, lon0: i64, north: f64, east: f64) -> (f64, f64) {
+        let lat = lat0 as f64 + north * self.scaling_inv();
+        let scale_lat = match self {
+            Placement::Current => (lat0 as f64 + lat) / 2.0,
+            Placement::Pre41 => lat0 as f64,
+        };
+        (
+            lat,
+            lon0 as f64 + east * self.scaling_inv() / self.longitude_scale(scale_lat),
+        )
+    }
+}
+
+impl std::fmt::Display for Placement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Metres per 1e-7 degree of latitude at the equator: 1e-7 degrees in
+/// radians times the earth radius ArduPilot uses (6378100 m).
+const LOCATION_SCALING_FACTOR: f64 = 0.011_131_884_502_145_034;
+/// Its inverse.
+const LOCATION_SCALING_FACTOR_INV: f64 = 89.832_049_533_689_22;
+
 fn f32r(v: f64) -> f64 {
     v as f32 as f64
-}
-
-/// Metres per 1e-7 degree of latitude (ArduPilot's LOCATION_SCALING_FACTOR, as float).
-fn scaling() -> f64 {
-    f32r(0.011_131_884_502_145_034)
-}
-
-/// 1e-7 degrees per metre (LOCATION_SCALING_FACTOR_INV, as float).
-fn scaling_inv() -> f64 {
-    f32r(89.832_049_533_689_22)
-}
-
-/// ArduPilot's longitude_scale: cos(latitude), no less than 0.01.
-fn longitude_scale(lat_deg: f64) -> f64 {
-    f32r(f32r(lat_deg.to_radians()).cos()).max(0.01)
-}
-
-/// North and east metres from (lat1, lon1) to (lat2, lon2), all 1e-7 degrees.
-pub fn distance_ne(lat1: i64, lon1: i64, lat2: i64, lon2: i64) -> (f64, f64) {
-    (
-        (lat2 - lat1) as f64 * scaling(),
-        (lon2 - lon1) as f64 * scaling() * longitude_scale(lat1 as f64 * 1e-7),
-    )
-}
-
-/// (lat, lon) in 1e-7 degrees moved `north` and `east` metres.
-pub fn offset(lat: i64, lon: i64, north: f64, east: f64) -> (i64, i64) {
-    let dlat = (north * scaling_inv()).trunc() as i64;
-    let dlon = ((east * scaling_inv()) / longitude_scale(lat as f64 * 1e-7)).trunc() as i64;
-    (lat + dlat, lon + dlon)
 }
 
 /// Degrees as ArduPilot's 1e-7 integers.
@@ -98,23 +187,49 @@ pub struct BlockId {
     pub lon: i32,
     /// Grid spacing, metres.
     pub spacing: u16,
+    /// The firmware convention the block is placed by.
+    pub placement: Placement,
 }
 
 impl BlockId {
     /// The block ArduPilot keeps the position (degrees) in, at `spacing`
     /// metres (AP_Terrain::calculate_grid_info).
-    pub fn containing(lat_deg: f64, lon_deg: f64, spacing: u16) -> BlockId {
+    pub fn containing(lat_deg: f64, lon_deg: f64, spacing: u16, placement: Placement) -> BlockId {
         let (lat, lon) = (e7(lat_deg), e7(lon_deg));
         let lat_degrees = lat.div_euclid(10_000_000);
         let lon_degrees = lon.div_euclid(10_000_000);
         let (ref_lat, ref_lon) = (lat_degrees * 10_000_000, lon_degrees * 10_000_000);
-        let (n, e) = distance_ne(ref_lat, ref_lon, lat, lon);
+        let (n, e) = placement.distance_ne(ref_lat, ref_lon, lat, lon);
+        // Single-precision metres over the spacing, truncated, as the firmware.
+        let s = f32::from(spacing);
+        let idx_x = (n as f32 / s).max(0.0) as u64;
+        let idx_y = (e as f32 / s).max(0.0) as u64;
+        BlockId::at_indices(
+            lat_degrees as i8,
+            lon_degrees as i16,
+            (idx_x / SPACING_X as u64) as u16,
+            (idx_y / SPACING_Y as u64) as u16,
+            spacing,
+            placement,
+        )
+    }
+
+    /// The block `grid_idx_x` rows north and `grid_idx_y` columns east of
+    /// the integer degree (lat_degrees, lon_degrees).
+    pub fn at_indices(
+        lat_degrees: i8,
+        lon_degrees: i16,
+        grid_idx_x: u16,
+        grid_idx_y: u16,
+        spacing: u16,
+        placement: Placement,
+    ) -> BlockId {
+        let (ref_lat, ref_lon) = (
+            i64::from(lat_degrees) * 10_000_000,
+            i64::from(lon_degrees) * 10_000_000,
+        );
         let s = f64::from(spacing);
-        let idx_x = (n / s).max(0.0) as u64;
-        let idx_y = (e / s).max(0.0) as u64;
-        let grid_idx_x = (idx_x / SPACING_X as u64) as u16;
-        let grid_idx_y = (idx_y / SPACING_Y as u64) as u16;
-        let (clat, clon) = offset(
+        let (clat, clon) = placement.offset(
             ref_lat,
             ref_lon,
             f64::from(grid_idx_x) * SPACING_X as f64 * s,
@@ -128,36 +243,75 @@ impl BlockId {
             lat: clat as i32,
             lon: clon as i32,
             spacing,
+            placement,
         }
     }
 
-    /// The position (degrees) of grid point `gx` north, `gy` east of the corner.
+    /// The block whose south-west corner a vehicle named (a TERRAIN_REQUEST
+    /// or TERRAIN_DATA), or `None` when no block of `placement` has its
+    /// corner exactly there: the vehicle places blocks by the other
+    /// convention, or the corner is not a block's at all.
+    pub fn with_corner(lat: i32, lon: i32, spacing: u16, placement: Placement) -> Option<BlockId> {
+        if spacing == 0 {
+            return None;
+        }
+        let (lat64, lon64) = (i64::from(lat), i64::from(lon));
+        // The corner lies within a centimetre (truncation) of a whole
+        // number of block steps from the degree south-west of it; nudged
+        // north-east by that, it falls in its own degree.
+        let lat_degrees = (lat64 + 1).div_euclid(10_000_000);
+        let lon_degrees = (lon64 + 1).div_euclid(10_000_000);
+        let (ref_lat, ref_lon) = (lat_degrees * 10_000_000, lon_degrees * 10_000_000);
+        let (n, e) = placement.distance_ne(ref_lat, ref_lon, lat64, lon64);
+        let s = f64::from(spacing);
+        let gx = (n / (SPACING_X as f64 * s)).round();
+        let gy = (e / (SPACING_Y as f64 * s)).round();
+        if !(0.0..=f64::from(u16::MAX)).contains(&gx) || !(0.0..=f64::from(u16::MAX)).contains(&gy)
+        {
+            return None;
+        }
+        let b = BlockId::at_indices(
+            i8::try_from(lat_degrees).ok()?,
+            i16::try_from(lon_degrees).ok()?,
+            gx as u16,
+            gy as u16,
+            spacing,
+            placement,
+        );
+        (b.lat == lat && b.lon == lon).then_some(b)
+    }
+
+    /// The position (degrees) of grid point `gx` north, `gy` east of the
+    /// corner: where the firmware takes height[gx][gy] to be. It measures
+    /// every position from the integer degree (calculate_grid_info), so
+    /// the point is the one whose distance from the degree is the whole
+    /// number of grid steps, not an offset from the (truncated) corner.
     pub fn point(&self, gx: usize, gy: usize) -> (f64, f64) {
         let s = f64::from(self.spacing);
-        let (lat, lon) = offset(
-            i64::from(self.lat),
-            i64::from(self.lon),
-            gx as f64 * s,
-            gy as f64 * s,
+        let (lat, lon) = self.placement.exact_from_degree(
+            i64::from(self.lat_degrees) * 10_000_000,
+            i64::from(self.lon_degrees) * 10_000_000,
+            (usize::from(self.grid_idx_x) * SPACING_X + gx) as f64 * s,
+            (usize::from(self.grid_idx_y) * SPACING_Y + gy) as f64 * s,
         );
-        (lat as f64 * 1e-7, lon as f64 * 1e-7)
+        (lat * 1e-7, lon * 1e-7)
     }
 
     /// The blocks ArduPilot asks for around a position: its own and the
     /// eight reached by stepping 0.7 of a block north/south and east/west
     /// (AP_Terrain::send_request).
-    pub fn around(lat_deg: f64, lon_deg: f64, spacing: u16) -> Vec<BlockId> {
+    pub fn around(lat_deg: f64, lon_deg: f64, spacing: u16, placement: Placement) -> Vec<BlockId> {
         let s = f64::from(spacing);
-        let mut out = vec![BlockId::containing(lat_deg, lon_deg, spacing)];
+        let mut out = vec![BlockId::containing(lat_deg, lon_deg, spacing, placement)];
         for x in -1i32..=1 {
             for y in -1i32..=1 {
-                let (lat, lon) = offset(
+                let (lat, lon) = placement.offset(
                     e7(lat_deg),
                     e7(lon_deg),
                     f64::from(x) * SIZE_X as f64 * 0.7 * s,
                     f64::from(y) * SIZE_Y as f64 * 0.7 * s,
                 );
-                let b = BlockId::containing(lat as f64 * 1e-7, lon as f64 * 1e-7, spacing);
+                let b = BlockId::containing(lat as f64 * 1e-7, lon as f64 * 1e-7, spacing, placement);
                 if !out.contains(&b) {
                     out.push(b);
                 }
@@ -240,13 +394,15 @@ impl<S: crate::terrain::Surface> HeightSource for MapHeights<S> {
 mod tests {
     use super::*;
 
+    const P: Placement = Placement::Current;
+
     #[test]
     fn blocks_start_on_whole_block_steps_from_the_degree() {
-        let b = BlockId::containing(-35.363262, 149.165237, 100);
+        let b = BlockId::containing(-35.363262, 149.165237, 100, P);
         assert_eq!((b.lat_degrees, b.lon_degrees), (-36, 149));
         // The corner is south-west of the point, within one block step.
         assert!(b.lat as f64 * 1e-7 <= -35.363262 && b.lon as f64 * 1e-7 <= 149.165237);
-        let (n, e) = distance_ne(
+        let (n, e) = P.distance_ne(
             i64::from(b.lat),
             i64::from(b.lon),
             e7(-35.363262),
@@ -256,10 +412,76 @@ mod tests {
         assert!((0.0..(SPACING_Y as f64 * 100.0 + 1.0)).contains(&e), "{e}");
         // A point of the block lies in the block again.
         let (lat, lon) = b.point(3, 5);
-        assert_eq!(BlockId::containing(lat + 1e-7, lon + 1e-7, 100), b);
-        let around = BlockId::around(-35.363262, 149.165237, 100);
+        assert_eq!(BlockId::containing(lat + 1e-7, lon + 1e-7, 100, P), b);
+        let around = BlockId::around(-35.363262, 149.165237, 100, P);
         assert_eq!(around[0], b);
         assert!((4..=9).contains(&around.len()), "{}", around.len());
+    }
+
+    /// ArduCopter 4.7 SITL started at (-35.363262, 149.165237) asks first
+    /// for the block at (-35.3747690, 149.1548424), then for the eight
+    /// around it at these corners (TERRAIN_REQUEST, 100 m spacing). Before
+    /// 4.1 the home block's corner was at longitude 149.1554539.
+    #[test]
+    fn corners_are_where_arducopter_4_7_asks_for_them() {
+        let asked = [
+            (-353747690, 1491548424),
+            (-353963287, 1491238906),
+            (-353963287, 1491548633),
+            (-353963287, 1491858360),
+            (-353747690, 1491238739),
+            (-353747690, 1491858108),
+            (-353532093, 1491238571),
+            (-353532093, 1491548214),
+            (-353532093, 1491857857),
+        ];
+        let around = BlockId::around(-35.363262, 149.165237, 100, P);
+        let mut got: Vec<(i32, i32)> = around.iter().map(|b| (b.lat, b.lon)).collect();
+        assert_eq!(got[0], asked[0]);
+        got.sort();
+        let mut want = asked.to_vec();
+        want.sort();
+        assert_eq!(got, want);
+        let old = BlockId::containing(-35.363262, 149.165237, 100, Placement::Pre41);
+        assert_eq!((old.lat, old.lon), (-353747690, 1491554539));
+        // Every corner asked for is recognised as a block's, by its own
+        // convention only.
+        for (lat, lon) in asked {
+            let b = BlockId::with_corner(lat, lon, 100, P).expect("a 4.1 corner");
+            assert_eq!((b.lat, b.lon, b.lat_degrees, b.lon_degrees), (lat, lon, -36, 149));
+        }
+        assert!(BlockId::with_corner(-353747690, 1491548424, 100, Placement::Pre41).is_none());
+        assert!(BlockId::with_corner(-353747690, 1491554539, 100, Placement::Pre41).is_some());
+        assert!(BlockId::with_corner(-353747691, 1491548424, 100, P).is_none());
+    }
+
+    #[test]
+    fn grid_points_are_whole_steps_from_the_degree() {
+        for placement in [Placement::Current, Placement::Pre41] {
+            let b = BlockId::containing(36.524167, -84.171667, 100, placement);
+            let ref_e7 = (
+                i64::from(b.lat_degrees) * 10_000_000,
+                i64::from(b.lon_degrees) * 10_000_000,
+            );
+            for (gx, gy) in [(0, 0), (27, 31), (13, 5)] {
+                let (lat, lon) = b.point(gx, gy);
+                let (n, e) = placement.distance_ne(ref_e7.0, ref_e7.1, e7(lat), e7(lon));
+                let want_n = (usize::from(b.grid_idx_x) * SPACING_X + gx) as f64 * 100.0;
+                let want_e = (usize::from(b.grid_idx_y) * SPACING_Y + gy) as f64 * 100.0;
+                assert!((n - want_n).abs() < 0.05, "{placement}: {n} vs {want_n}");
+                assert!((e - want_e).abs() < 0.05, "{placement}: {e} vs {want_e}");
+            }
+            // Row 24 of a block is row 0 of the block north of it.
+            let north = BlockId::at_indices(
+                b.lat_degrees,
+                b.lon_degrees,
+                b.grid_idx_x + 1,
+                b.grid_idx_y,
+                100,
+                placement,
+            );
+            assert_eq!(b.point(SPACING_X, 3), north.point(0, 3));
+        }
     }
 
     #[test]

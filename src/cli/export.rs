@@ -70,6 +70,11 @@ pub struct Args {
     /// TERRAIN_SPACING; ArduPilot's default is 100).
     #[arg(long, default_value_t = dhole::apterrain::DEFAULT_SPACING_M, value_parser = clap::value_parser!(u16).range(1..))]
     pub grid_spacing: u16,
+    /// How the vehicle places its terrain grid, for ardupilot-terrain:
+    /// "4.1" for ArduPilot 4.1 and later, "pre-4.1" for older firmware
+    /// (a block placed the other way is not found by the vehicle).
+    #[arg(long, value_enum, default_value_t = dhole::apterrain::Placement::Current)]
+    pub terrain_placement: dhole::apterrain::Placement,
 }
 
 fn format_of(path: &Path) -> Option<ExportFormat> {
@@ -201,7 +206,8 @@ fn write_terrain_files(
     rally: &[RawRally],
     fence: &RawFence,
 ) -> Result<ExitCode, CliError> {
-    use dhole::apterrain::{dat, MapHeights};
+    use dhole::apterrain::dat;
+    use dhole::apterrain::ground::PlanHeights;
     let mut positions: Vec<(f64, f64)> = mission
         .items
         .iter()
@@ -221,14 +227,21 @@ fn write_terrain_files(
             .flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))),
     );
     positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
-    let source = MapHeights {
-        surface: plan.terrain(),
-        anchor: mission.anchor,
-    };
-    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, args.grid_spacing)
-        .into_iter()
-        .map(|id| dat::GridBlock::fill(id, &source))
-        .collect();
+    // The ground the plan was made over: over a DEM the DEM itself, whose
+    // gaps and edges leave sub-grids out rather than invent heights.
+    let ground = plan.ground().map_err(|e| {
+        CliError::bad_input(anyhow!("{}: {e}", args.plan.display()))
+    })?;
+    let source = PlanHeights::of_ground(ground, mission.anchor);
+    let blocks: Vec<dat::GridBlock> =
+        dat::blocks_for(&positions, args.grid_spacing, args.terrain_placement)
+            .into_iter()
+            .map(|id| dat::GridBlock::fill(id, &source))
+            .collect();
+    let missing: u32 = blocks
+        .iter()
+        .map(|b| dhole::apterrain::SUBGRIDS - b.bitmap.count_ones())
+        .sum();
     std::fs::create_dir_all(&args.output).map_err(|e| {
         CliError::bad_input(anyhow!(
             "{}: cannot create directory: {e}",
@@ -242,11 +255,19 @@ fn write_terrain_files(
     }
     let full = blocks.iter().filter(|b| b.complete()).count();
     println!(
-        "terrain          {} blocks of 28 x 32 points at {} m spacing ({} complete), heights AMSL from the plan's terrain",
+        "terrain          {} blocks of 28 x 32 points at {} m spacing ({} complete), placed as ArduPilot {}, heights AMSL from {}",
         blocks.len(),
         args.grid_spacing,
-        full
+        full,
+        args.terrain_placement,
+        source.describe()
     );
+    if missing > 0 {
+        println!(
+            "terrain gaps     {missing} sub-grid(s) of 4 x 4 points left out: the ground data does not cover them; \
+             the vehicle asks a ground station for them (dhole terrain-server)"
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -267,7 +288,8 @@ pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRall
 }
 
 /// Refuse a mission file whose rally points sit less than h_safe above
-/// the terrain (the terrain exists only once the world is made).
+/// the ground (the exact ground, DEM or Gaussian: it exists only once the
+/// world is made).
 pub(super) fn check_rally(
     cfg: &MissionConfig,
     terrain: &dyn Surface,
@@ -306,10 +328,12 @@ pub(super) struct PlanMission {
 
 /// The mission step of `dhole plan`: when the mission file has a home,
 /// make the mission from the optimised spline, record it in `record`
-/// (plan.json), and give mission.plan and mission.waypoints for `out`.
+/// (plan.json), judge its rally points over `terrain` (the exact ground),
+/// and give mission.plan and mission.waypoints for `out`.
 pub(super) fn mission_for_plan(
     cfg: &MissionConfig,
     record: &mut PlanFile,
+    terrain: &dyn Surface,
     out: &Path,
 ) -> Result<Option<PlanMission>, CliError> {
     let Some(h) = cfg.home else { return Ok(None) };
@@ -341,7 +365,6 @@ pub(super) fn mission_for_plan(
     let mut wpl_bytes = Vec::new();
     wpl::write_wpl(&mut wpl_bytes, &planned.raw)
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
-    let terrain = record.terrain();
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut fenced = record
         .fence

@@ -10,12 +10,12 @@
 use super::CliError;
 use anyhow::anyhow;
 use clap::ValueEnum;
-use dhole::apterrain::{HeightSource, MapHeights};
+use dhole::apterrain::ground::PlanHeights;
+use dhole::apterrain::HeightSource;
 use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::raw::RawMission;
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
 use dhole::plan::pipeline::anchor_for;
-use dhole::terrain::Terrain;
 use std::path::{Path, PathBuf};
 
 /// One of the vehicle's lists (MAVLink mission_type 0, 1, 2).
@@ -102,16 +102,11 @@ pub fn plan_json_of(file: &Path) -> Option<PathBuf> {
     beside.is_file().then_some(beside)
 }
 
-/// The terrain heights AMSL of a plan.json, if it can be read and has a home.
-pub fn heights_of(plan: &Path) -> Option<MapHeights<Terrain>> {
+/// The ground heights AMSL of a plan.json (its DEM when it has one), if
+/// it can be read and has a home.
+pub fn heights_of(plan: &Path) -> Option<PlanHeights> {
     let record = super::check::read_plan_file(plan).ok()?;
-    let home = record.home?;
-    let terrain = record.terrain();
-    let anchor = anchor_for(record.start, &terrain, home).ok()?;
-    Some(MapHeights {
-        surface: terrain,
-        anchor,
-    })
+    PlanHeights::of_plan(&record).ok()
 }
 
 /// Read the lists of a mission file (.plan, .waypoints or plan.json).
@@ -137,8 +132,10 @@ pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
                 record.fence.is_some() || !record.rally.is_empty(),
             ) {
                 (Some(home), true) => {
-                    let terrain = record.terrain();
-                    let anchor = anchor_for(record.start, &terrain, home).map_err(|e| named(&e))?;
+                    // The ground the plan was made over ties its map to
+                    // the earth (over a DEM, map z is near AMSL).
+                    let ground = record.ground().map_err(|e| named(&e))?;
+                    let anchor = anchor_for(record.start, &ground, home).map_err(|e| named(&e))?;
                     super::export::geo_of(&record, &anchor)
                 }
                 _ => (RawFence::default(), Vec::new()),

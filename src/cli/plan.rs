@@ -76,7 +76,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let seed = args.seed.unwrap_or(cfg.planner.seed);
     let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
-    super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
+    super::export::check_rally(&cfg, &world.ground, &args.mission)?;
 
     let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
     let mut observe = |_t: usize, evals: u64, best: f64| {
@@ -109,7 +109,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
-    let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
+    let mission = super::export::mission_for_plan(&cfg, &mut record, &world.ground, &args.out)?;
     let path = args.out.join("plan.json");
     let json =
         serde_json::to_vec_pretty(&record).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;

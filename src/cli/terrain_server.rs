@@ -8,12 +8,11 @@ use super::link::{describe, driver_error, runtime, LinkArgs};
 use super::CliError;
 use anyhow::anyhow;
 use clap::Args as ClapArgs;
-use dhole::apterrain::MapHeights;
+use dhole::apterrain::ground::PlanHeights;
+use dhole::apterrain::Placement;
 use dhole::link::driver::Session;
 use dhole::link::terrain::{TerrainServer, DEFAULT_RATE_HZ};
 use dhole::link::terrain_driver::{serve_terrain, ServeUntil, TerrainEvent};
-use dhole::plan::pipeline::anchor_for;
-use dhole::terrain::Terrain;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -41,24 +40,19 @@ pub struct TerrainArgs {
     /// Most TERRAIN_DATA messages per second.
     #[arg(long, default_value_t = DEFAULT_RATE_HZ)]
     pub terrain_rate: f64,
+    /// How the vehicle places its terrain grid: "4.1" for ArduPilot 4.1
+    /// and later, "pre-4.1" for older firmware (requests placed the other
+    /// way are refused and counted).
+    #[arg(long, value_enum, default_value_t = Placement::Current)]
+    pub terrain_placement: Placement,
 }
 
-/// The heights of the terrain `plan` (a plan.json) was made over, AMSL.
-pub(super) fn heights_of(plan: &Path) -> Result<MapHeights<Terrain>, CliError> {
+/// The heights AMSL of the ground `plan` (a plan.json) was made over: its
+/// DEM when it has one, else its Gaussian terrain.
+pub(super) fn heights_of(plan: &Path) -> Result<PlanHeights, CliError> {
     let record = super::check::read_plan_file(plan)?;
-    let home = record.home.ok_or_else(|| {
-        CliError::bad_input(anyhow!(
-            "{}: key `home`: missing; the terrain cannot be placed on the earth without it",
-            plan.display()
-        ))
-    })?;
-    let terrain = record.terrain();
-    let anchor = anchor_for(record.start, &terrain, home)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))?;
-    Ok(MapHeights {
-        surface: terrain,
-        anchor,
-    })
+    PlanHeights::of_plan(&record)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))
 }
 
 fn check_rate(rate: f64) -> Result<(), CliError> {
@@ -74,12 +68,18 @@ fn check_rate(rate: f64) -> Result<(), CliError> {
 /// and a summary.
 pub(super) async fn serve(
     session: &mut Session,
-    heights: MapHeights<Terrain>,
+    heights: PlanHeights,
     args: &TerrainArgs,
     until: ServeUntil,
 ) -> Result<(), CliError> {
     check_rate(args.terrain_rate)?;
-    let mut server = TerrainServer::new(heights, args.terrain_rate);
+    println!(
+        "terrain: heights from {}, grid placed as ArduPilot {} places it",
+        heights.describe(),
+        args.terrain_placement
+    );
+    let mut server =
+        TerrainServer::new(heights, args.terrain_rate).with_placement(args.terrain_placement);
     let started = std::time::Instant::now();
     let stats = serve_terrain(session, &mut server, until, &mut |e| match e {
         TerrainEvent::Request {
@@ -96,12 +96,28 @@ pub(super) async fn serve(
     .await
     .map_err(driver_error)?;
     println!(
-        "terrain served: {} TERRAIN_DATA for {} request(s) in {:.1} s ({} sub-grid(s) outside the terrain)",
+        "terrain served: {} TERRAIN_DATA for {} request(s) in {:.1} s ({} sub-grid(s) outside the terrain data, not sent)",
         stats.sent,
         stats.requests,
         started.elapsed().as_secs_f64(),
         stats.unavailable
     );
+    if stats.refused > 0 {
+        println!(
+            "terrain refused: {} request(s) for blocks that ArduPilot {} does not place there; \
+             if the vehicle runs firmware {}, pass --terrain-placement {}",
+            stats.refused,
+            args.terrain_placement,
+            match args.terrain_placement {
+                Placement::Current => "older than 4.1",
+                Placement::Pre41 => "4.1 or later",
+            },
+            match args.terrain_placement {
+                Placement::Current => Placement::Pre41,
+                Placement::Pre41 => Placement::Current,
+            }
+        );
+    }
     Ok(())
 }
 

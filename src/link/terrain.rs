@@ -7,7 +7,12 @@
 //! vehicle lacks. Each wanted sub-grid is answered with one TERRAIN_DATA:
 //! the block's corner and spacing, the bit, and 16 heights in whole
 //! metres AMSL (row by row northwards, each row eastwards), at the grid
-//! points [`crate::apterrain`] places exactly as the vehicle does. A later
+//! points [`crate::apterrain`] places exactly as the vehicle does, by the
+//! server's [`Placement`] (ArduPilot 4.1 and later unless told otherwise).
+//! A request whose corner is no block's under that placement is refused
+//! and counted: the vehicle places its grid by the other convention, and
+//! heights sent for it would land tens of metres from where they belong.
+//! A later
 //! request for the same block replaces the earlier one's mask (the
 //! vehicle asks again, every two seconds, for what it still lacks). Bits
 //! the height source cannot fill are dropped and counted.
@@ -17,14 +22,44 @@
 //! [`TerrainServer::next_due`].
 
 use super::MavMessage;
-use crate::apterrain::{subgrid_heights, BlockId, HeightSource, FULL_MASK};
+use crate::apterrain::{subgrid_heights, BlockId, HeightSource, Placement, FULL_MASK};
+#[allow(deprecated)] // REQUEST_DATA_STREAM: see extra3_request
+use mavlink::dialects::ardupilotmega::{MavDataStream, REQUEST_DATA_STREAM_DATA};
 use mavlink::dialects::ardupilotmega::TERRAIN_DATA_DATA;
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 
 /// Default most TERRAIN_DATA messages per second. A TERRAIN_DATA frame is
 /// 55 bytes in MAVLink 2, so this is about all a 57600 baud telemetry
 /// radio carries: lower it where the radio is shared with other traffic.
 pub const DEFAULT_RATE_HZ: f64 = 100.0;
+
+/// Stream rate asked for, Hz. ArduPilot sends at most one TERRAIN_REQUEST
+/// per stream tick and waits two seconds between requests on a link, so
+/// any rate from 0.5 Hz up gets every request it makes; 2 Hz halves the
+/// wait after a block is complete.
+pub const EXTRA3_RATE_HZ: u16 = 2;
+
+/// The message that makes ArduPilot ask this link for terrain.
+///
+/// ArduPilot sends TERRAIN_REQUEST (and TERRAIN_REPORT) as part of its
+/// EXTRA3 stream, on each link only as fast as that link's ground station
+/// asked for the stream (REQUEST_DATA_STREAM or the SRn_EXTRA3 parameter).
+/// A fresh link has asked for nothing, so a vehicle with missing terrain
+/// never asks a ground station that does not send this. It goes to the
+/// link it arrives on only, and leaves the other links' rates alone.
+/// MAVLink marks REQUEST_DATA_STREAM deprecated in favour of message
+/// intervals, but ArduPilot's streams are still set by it, as every
+/// ground station that serves terrain (MAVProxy, Mission Planner) does.
+#[allow(deprecated)]
+pub fn extra3_request(target_system: u8, target_component: u8) -> MavMessage {
+    MavMessage::REQUEST_DATA_STREAM(REQUEST_DATA_STREAM_DATA {
+        req_message_rate: EXTRA3_RATE_HZ,
+        target_system,
+        target_component,
+        req_stream_id: MavDataStream::MAV_DATA_STREAM_EXTRA3,
+        start_stop: 1,
+    })
+}
 
 /// Counters of a server.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -41,9 +76,7 @@ pub struct TerrainStats {
 
 #[derive(Debug, Clone, Copy)]
 struct Pending {
-    lat: i32,
-    lon: i32,
-    spacing: u16,
+    block: BlockId,
     mask: u64,
 }
 
@@ -54,6 +87,10 @@ pub struct TerrainServer<S> {
     interval_ms: f64,
     next_ms: f64,
     stats: TerrainStats,
+    placement: Placement,
+    /// Per block, the sub-grids found unavailable: asked for again, they
+    /// are not new work.
+    unavailable: HashMap<BlockId, u64>,
 }
 
 impl<S: HeightSource> TerrainServer<S> {
@@ -65,7 +102,20 @@ impl<S: HeightSource> TerrainServer<S> {
             interval_ms: 1000.0 / rate_hz.max(0.001),
             next_ms: 0.0,
             stats: TerrainStats::default(),
+            placement: Placement::default(),
+            unavailable: HashMap::new(),
         }
+    }
+
+    /// The same server placing blocks by `placement`.
+    pub fn with_placement(mut self, placement: Placement) -> TerrainServer<S> {
+        self.placement = placement;
+        self
+    }
+
+    /// The placement the server answers by.
+    pub fn placement(&self) -> Placement {
+        self.placement
     }
 
     /// Counters so far.
@@ -78,31 +128,27 @@ impl<S: HeightSource> TerrainServer<S> {
         !self.pending.is_empty()
     }
 
-    /// Take a message from the vehicle; anything but TERRAIN_REQUEST is ignored.
-    pub fn handle(&mut self, msg: &MavMessage) {
+    /// Take a message from the vehicle; anything but TERRAIN_REQUEST is
+    /// ignored. True when the request asks for sub-grids the server can
+    /// still try to send (not refused, not all known to be unavailable):
+    /// a vehicle asking again and again for what nobody has is not work.
+    pub fn handle(&mut self, msg: &MavMessage) -> bool {
         let MavMessage::TERRAIN_REQUEST(r) = msg else {
-            return;
+            return false;
         };
         self.stats.requests += 1;
-        if r.grid_spacing == 0 {
+        let Some(block) = BlockId::with_corner(r.lat, r.lon, r.grid_spacing, self.placement) else {
             self.stats.refused += 1;
-            return;
-        }
-        let mask = r.mask & FULL_MASK;
-        match self
-            .pending
-            .iter_mut()
-            .find(|p| (p.lat, p.lon, p.spacing) == (r.lat, r.lon, r.grid_spacing))
-        {
+            return false;
+        };
+        let mask =
+            r.mask & FULL_MASK & !self.unavailable.get(&block).copied().unwrap_or(0);
+        match self.pending.iter_mut().find(|p| p.block == block) {
             Some(p) => p.mask = mask,
-            None if mask != 0 => self.pending.push_back(Pending {
-                lat: r.lat,
-                lon: r.lon,
-                spacing: r.grid_spacing,
-                mask,
-            }),
+            None if mask != 0 => self.pending.push_back(Pending { block, mask }),
             None => {}
         }
+        mask != 0
     }
 
     /// When the next message may go, ms (None when nothing is pending).
@@ -122,38 +168,23 @@ impl<S: HeightSource> TerrainServer<S> {
             }
             let bit = p.mask.trailing_zeros();
             p.mask &= !(1u64 << bit);
-            let block = block_at(p.lat, p.lon, p.spacing);
+            let block = p.block;
             let Some(data) = subgrid_heights(&self.source, &block, bit) else {
                 self.stats.unavailable += 1;
+                *self.unavailable.entry(block).or_default() |= 1u64 << bit;
                 continue;
             };
             self.stats.sent += 1;
             self.next_ms = now_ms.max(self.next_ms) + self.interval_ms;
             return Some(MavMessage::TERRAIN_DATA(TERRAIN_DATA_DATA {
-                lat: p.lat,
-                lon: p.lon,
-                grid_spacing: p.spacing,
+                lat: block.lat,
+                lon: block.lon,
+                grid_spacing: block.spacing,
                 data,
                 gridbit: bit as u8,
             }));
         }
         None
-    }
-}
-
-/// The block whose corner the vehicle named: grid points are offsets from
-/// that corner, so only the corner and spacing matter here; the indices
-/// are what a vehicle would compute for a point just inside it.
-fn block_at(lat: i32, lon: i32, spacing: u16) -> BlockId {
-    BlockId {
-        lat,
-        lon,
-        spacing,
-        ..BlockId::containing(
-            f64::from(lat) * 1e-7 + 1e-7,
-            f64::from(lon) * 1e-7 + 1e-7,
-            spacing,
-        )
     }
 }
 
@@ -175,7 +206,7 @@ mod tests {
     fn answers_each_wanted_subgrid_at_the_rate() {
         let source = |lat: f64, _lon: f64| Some(600.0 + (lat + 35.0) * 10_000.0);
         let mut s = TerrainServer::new(source, 10.0);
-        let b = BlockId::containing(-35.36, 149.16, 100);
+        let b = BlockId::containing(-35.36, 149.16, 100, Placement::Current);
         s.handle(&request(&b, 0b1010_0001));
         let mut sent = Vec::new();
         let mut t: f64 = 0.0;
@@ -203,11 +234,33 @@ mod tests {
     fn a_new_request_replaces_the_mask_and_gaps_are_counted() {
         let source = |lat: f64, _lon: f64| (lat > -35.0).then_some(10.0);
         let mut s = TerrainServer::new(source, 1000.0);
-        let b = BlockId::containing(-35.36, 149.16, 100);
-        s.handle(&request(&b, 0b11));
-        s.handle(&request(&b, 0b100));
+        let b = BlockId::containing(-35.36, 149.16, 100, Placement::Current);
+        assert!(s.handle(&request(&b, 0b11)));
+        assert!(s.handle(&request(&b, 0b100)));
         assert!(s.poll(0.0).is_none());
         assert_eq!(s.stats().unavailable, 1);
         assert!(!s.busy());
+        // Asked again for what is known to be missing: nothing to do.
+        assert!(!s.handle(&request(&b, 0b100)));
+        assert!(!s.busy());
+        assert_eq!(s.stats().unavailable, 1);
+    }
+
+    #[test]
+    fn corners_of_the_other_placement_are_refused() {
+        let source = |_: f64, _: f64| Some(600.0);
+        let old = BlockId::containing(-35.363262, 149.165237, 100, Placement::Pre41);
+        let new = BlockId::containing(-35.363262, 149.165237, 100, Placement::Current);
+        let mut s = TerrainServer::new(source, 1000.0);
+        s.handle(&request(&old, 1));
+        assert_eq!(s.stats().refused, 1);
+        assert!(!s.busy());
+        s.handle(&request(&new, 1));
+        assert!(matches!(s.poll(0.0), Some(MavMessage::TERRAIN_DATA(d)) if d.lon == new.lon));
+        let mut s = TerrainServer::new(source, 1000.0).with_placement(Placement::Pre41);
+        s.handle(&request(&new, 1));
+        s.handle(&request(&old, 1));
+        assert_eq!(s.stats().refused, 1);
+        assert!(matches!(s.poll(0.0), Some(MavMessage::TERRAIN_DATA(d)) if d.lon == old.lon));
     }
 }

@@ -13,7 +13,7 @@ use tokio::time::Instant;
 /// When to stop serving.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServeUntil {
-    /// Stop once nothing has been asked or sent for this long (ArduPilot
+    /// Stop once nothing new has been asked or sent for this long (ArduPilot
     /// asks again every two seconds while it lacks anything, so a few
     /// seconds of quiet mean it has all it wants). `None`: serve until
     /// the link closes.
@@ -36,18 +36,31 @@ pub enum TerrainEvent {
     },
 }
 
+/// How often the EXTRA3 stream is asked for again while serving (a vehicle
+/// that rebooted, or a link another program reset, has forgotten it).
+pub const STREAM_REFRESH: Duration = Duration::from_secs(10);
+
 /// Serve terrain to the session's vehicle until `until` says stop (or the
-/// link closes, which is an error only when serving was to go on).
+/// link closes, which is an error only when serving was to go on). First,
+/// and every [`STREAM_REFRESH`], the vehicle is asked for the stream that
+/// carries its terrain requests ([`super::terrain::extra3_request`]).
 pub async fn serve_terrain<S: HeightSource>(
     session: &mut Session,
     server: &mut TerrainServer<S>,
     until: ServeUntil,
     on_event: &mut (dyn FnMut(&TerrainEvent) + Send),
 ) -> Result<TerrainStats, DriverError> {
-    let vehicle = session.vehicle().system;
+    let info = session.vehicle();
+    let vehicle = info.system;
+    let stream = super::terrain::extra3_request(info.system, info.component);
     let start = Instant::now();
     let mut last_activity = Instant::now();
+    let mut stream_due = Instant::now();
     loop {
+        if Instant::now() >= stream_due {
+            session.send(&stream).await?;
+            stream_due = Instant::now() + STREAM_REFRESH;
+        }
         let now_ms = start.elapsed().as_secs_f64() * 1000.0;
         while let Some(msg) = server.poll(now_ms) {
             session.send(&msg).await?;
@@ -57,10 +70,10 @@ pub async fn serve_terrain<S: HeightSource>(
             .next_due()
             .map(|ms| start + Duration::from_secs_f64(ms.max(0.0) / 1000.0));
         let idle_end = until.idle.map(|d| last_activity + d);
-        let wake = match (due, idle_end) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
+        let wake = [due, idle_end, Some(stream_due)]
+            .into_iter()
+            .flatten()
+            .min();
         tokio::select! {
             got = session.recv() => {
                 let (sys, msg) = got?;
@@ -74,9 +87,10 @@ pub async fn serve_terrain<S: HeightSource>(
                         spacing: r.grid_spacing,
                         subgrids: (r.mask & crate::apterrain::FULL_MASK).count_ones(),
                     });
+                }
+                if server.handle(&msg) {
                     last_activity = Instant::now();
                 }
-                server.handle(&msg);
             }
             _ = tokio::time::sleep_until(wake.unwrap_or_else(Instant::now)), if wake.is_some() => {
                 if !server.busy() && idle_end.is_some_and(|t| Instant::now() >= t) {

@@ -15,7 +15,7 @@
 //! terrain takes.
 
 use super::MavMessage;
-use crate::apterrain::{e7, offset, BlockId, FULL_MASK, MUL_Y, SIZE_X, SIZE_Y, SUBGRID};
+use crate::apterrain::{e7, BlockId, Placement, FULL_MASK, MUL_Y, SIZE_X, SIZE_Y, SUBGRID};
 use crate::mission::raw::{RawHome, RawMission};
 use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
 
@@ -58,7 +58,7 @@ fn waypoint_points(lat: f64, lon: f64, spacing: u16) -> Vec<(f64, f64)> {
     let mut pts = vec![(lat, lon)];
     for k in 0..4 {
         let bearing = (45.0 + 90.0 * f64::from(k)).to_radians();
-        let (la, lo) = offset(e7(lat), e7(lon), d * bearing.cos(), d * bearing.sin());
+        let (la, lo) = Placement::Current.offset(e7(lat), e7(lon), d * bearing.cos(), d * bearing.sin());
         pts.push((la as f64 * 1e-7, lo as f64 * 1e-7));
     }
     pts
@@ -66,7 +66,8 @@ fn waypoint_points(lat: f64, lon: f64, spacing: u16) -> Vec<(f64, f64)> {
 
 impl TerrainRequester {
     /// What a vehicle at `home` wants for `mission` at `spacing` metres:
-    /// nothing unless the mission has a terrain-frame item.
+    /// nothing unless the mission has a terrain-frame item. Blocks are
+    /// placed as ArduPilot 4.1 and later place them.
     pub fn for_mission(
         mission: &RawMission,
         home: Option<RawHome>,
@@ -81,11 +82,11 @@ impl TerrainRequester {
         if mission.items.iter().any(|i| i.frame == 10) {
             for it in mission.items.iter().filter(|i| i.command == 16) {
                 for (lat, lon) in waypoint_points(it.lat, it.lon, spacing) {
-                    add(BlockId::containing(lat, lon, spacing));
+                    add(BlockId::containing(lat, lon, spacing, Placement::Current));
                 }
             }
             if let Some(h) = home.or(mission.home) {
-                for b in BlockId::around(h.lat, h.lon, spacing) {
+                for b in BlockId::around(h.lat, h.lon, spacing, Placement::Current) {
                     add(b);
                 }
             }

@@ -61,6 +61,17 @@ pub enum FenceUploadError {
         /// The terrain there, metres AMSL.
         ground_amsl: f64,
     },
+    /// The ground data has no height under a rally point (outside the DEM,
+    /// or a void): its clearance cannot be known.
+    #[error("rallyPoints.points[{index}] at ({lat:.7}, {lon:.7}): the terrain data has no height there, so its clearance cannot be checked")]
+    RallyNoTerrain {
+        /// Rally point index.
+        index: usize,
+        /// Latitude, degrees.
+        lat: f64,
+        /// Longitude, degrees.
+        lon: f64,
+    },
 }
 
 fn place(fence: &Fence, p: [f64; 2]) -> Option<String> {
@@ -73,7 +84,8 @@ fn place(fence: &Fence, p: [f64; 2]) -> Option<String> {
 }
 
 /// Check `fence` and `rally` for upload with `mission`. `ground_amsl`
-/// gives the terrain height AMSL at (lat, lon) degrees where known.
+/// gives the terrain height AMSL at (lat, lon) degrees where known; when
+/// it is given, a rally point where it knows no height is refused.
 pub fn check_for_upload(
     mission: &RawMission,
     fence: &RawFence,
@@ -89,16 +101,21 @@ pub fn check_for_upload(
     };
     for (index, r) in rally.iter().enumerate() {
         let alt_amsl = home.alt_amsl + r.alt_rel;
-        if let Some(g) = ground(r.lat, r.lon) {
-            if alt_amsl <= g {
-                return Err(FenceUploadError::RallyUnderTerrain {
-                    index,
-                    lat: r.lat,
-                    lon: r.lon,
-                    alt_amsl,
-                    ground_amsl: g,
-                });
-            }
+        let Some(g) = ground(r.lat, r.lon) else {
+            return Err(FenceUploadError::RallyNoTerrain {
+                index,
+                lat: r.lat,
+                lon: r.lon,
+            });
+        };
+        if alt_amsl <= g {
+            return Err(FenceUploadError::RallyUnderTerrain {
+                index,
+                lat: r.lat,
+                lon: r.lon,
+                alt_amsl,
+                ground_amsl: g,
+            });
         }
     }
     Ok(())
