@@ -56,8 +56,10 @@ pub const DEFAULT_SPACING_M: u16 = 100;
 )]
 pub enum Placement {
     /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
-    /// scale longitude at the middle latitude of the two positions, in
-    /// double precision (SITL and boards with a double-precision FPU).
+    /// scale longitude at the middle latitude of the two positions, with
+    /// the cosine in double precision (as SITL and boards with a
+    /// double-precision FPU compute it; the corners SITL asks for are
+    /// matched to the 1e-7 degree in the tests).
     #[default]
     #[value(name = "4.1")]
     #[serde(rename = "4.1")]
@@ -78,20 +80,15 @@ impl Placement {
         }
     }
 
-    /// Metres per 1e-7 degree of latitude (LOCATION_SCALING_FACTOR).
+    /// Metres per 1e-7 degree of latitude (LOCATION_SCALING_FACTOR, a
+    /// single-precision constant in both).
     fn scaling(self) -> f64 {
-        match self {
-            Placement::Current => LOCATION_SCALING_FACTOR,
-            Placement::Pre41 => f32r(LOCATION_SCALING_FACTOR),
-        }
+        f32r(LOCATION_SCALING_FACTOR)
     }
 
-    /// 1e-7 degrees per metre (LOCATION_SCALING_FACTOR_INV).
+    /// 1e-7 degrees per metre (LOCATION_SCALING_FACTOR_INV, single precision).
     fn scaling_inv(self) -> f64 {
-        match self {
-            Placement::Current => LOCATION_SCALING_FACTOR_INV,
-            Placement::Pre41 => f32r(LOCATION_SCALING_FACTOR_INV),
-        }
+        f32r(LOCATION_SCALING_FACTOR_INV)
     }
 
     /// ArduPilot's longitude_scale at `lat` (1e-7 degrees): cos(latitude),
@@ -305,12 +302,12 @@ impl BlockId {
         let mut out = vec![BlockId::containing(lat_deg, lon_deg, spacing, placement)];
         for x in -1i32..=1 {
             for y in -1i32..=1 {
-                let (lat, lon) = placement.offset(
-                    e7(lat_deg),
-                    e7(lon_deg),
-                    f64::from(x) * SIZE_X as f64 * 0.7 * s,
-                    f64::from(y) * SIZE_Y as f64 * 0.7 * s,
-                );
+                // Single-precision metres, as the firmware's 0.7f product.
+                let step = |k: i32, size: usize| {
+                    f64::from(k as f32 * size as f32 * 0.7f32 * s as f32)
+                };
+                let (lat, lon) =
+                    placement.offset(e7(lat_deg), e7(lon_deg), step(x, SIZE_X), step(y, SIZE_Y));
                 let b = BlockId::containing(lat as f64 * 1e-7, lon as f64 * 1e-7, spacing, placement);
                 if !out.contains(&b) {
                     out.push(b);
