@@ -56,9 +56,9 @@ pub const DEFAULT_SPACING_M: u16 = 100;
 )]
 pub enum Placement {
     /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
-    /// scale longitude at the middle latitude of the two positions, with
-    /// the cosine in double precision (as SITL and boards with a
-    /// double-precision FPU compute it; the corners SITL asks for are
+    /// scale longitude at the middle latitude of the two positions (a
+    /// single-precision cosine; the offsets themselves in double precision,
+    /// as ArduCopter 4.7 SITL computes them: the corners it asks for are
     /// matched to the 1e-7 degree in the tests).
     #[default]
     #[value(name = "4.1")]
@@ -95,9 +95,10 @@ impl Placement {
     /// no less than 0.01.
     fn longitude_scale(self, lat: f64) -> f64 {
         match self {
-            Placement::Current => (lat * (1.0e-7 * (std::f64::consts::PI / 180.0)))
-                .cos()
-                .max(0.01),
+            Placement::Current => {
+                let c = f32r(f32r(1.0e-7) * f32r(std::f64::consts::PI / 180.0));
+                f32r(f32r(f32r(lat) * c).cos()).max(0.01)
+            }
             Placement::Pre41 => f32r(f32r((lat * 1e-7).to_radians()).cos()).max(0.01),
         }
     }
@@ -450,6 +451,15 @@ mod tests {
         assert!(BlockId::with_corner(-353747690, 1491548424, 100, Placement::Pre41).is_none());
         assert!(BlockId::with_corner(-353747690, 1491554539, 100, Placement::Pre41).is_some());
         assert!(BlockId::with_corner(-353747691, 1491548424, 100, P).is_none());
+        // Corners the same SITL asked for over missions/jacksboro.toml.
+        for (lat, lon) in [
+            (364958728, -841578935),
+            (364958728, -842202717),
+            (365174325, -841889707),
+            (364958728, -841890826),
+        ] {
+            assert!(BlockId::with_corner(lat, lon, 100, P).is_some(), "({lat}, {lon})");
+        }
     }
 
     #[test]
