@@ -249,7 +249,12 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
             lat,
             lon,
             spacing: 100,
-            ..BlockId::containing(lat as f64 * 1e-7 + 1e-6, lon as f64 * 1e-7 + 1e-6, 100)
+            ..BlockId::containing(
+                lat as f64 * 1e-7 + 1e-6,
+                lon as f64 * 1e-7 + 1e-6,
+                100,
+                dhole::apterrain::Placement::Current,
+            )
         };
         assert_eq!(
             (u16_at(1814), u16_at(1816)),

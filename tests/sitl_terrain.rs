@@ -84,12 +84,20 @@ fn start_sitl(bin: &Path, dir: &Path, instance: u16, home: [f64; 3]) -> Killed {
     let log = std::fs::File::create(dir.join("sitl.log")).unwrap();
     let defaults = bin.with_file_name("copter.parm");
     let mut cmd = Command::new(bin);
-    cmd.args(["--model", "+", "--speedup", "10", "-I", &instance.to_string(), "-w"])
-        .arg("--home")
-        .arg(format!("{},{},{},0", home[0], home[1], home[2]))
-        .current_dir(dir)
-        .stdout(log.try_clone().unwrap())
-        .stderr(log);
+    cmd.args([
+        "--model",
+        "+",
+        "--speedup",
+        "10",
+        "-I",
+        &instance.to_string(),
+        "-w",
+    ])
+    .arg("--home")
+    .arg(format!("{},{},{},0", home[0], home[1], home[2]))
+    .current_dir(dir)
+    .stdout(log.try_clone().unwrap())
+    .stderr(log);
     if defaults.is_file() {
         cmd.arg("--defaults").arg(&defaults);
     }
@@ -254,7 +262,9 @@ fn judge(name: &str, reports: &[Report], last: &serde_json::Value, want: &dyn Fn
 #[test]
 fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     let Some(bin) = sitl_binary() else {
-        skip_or_fail("sitl_terrain: no SITL binary (set DHOLE_SITL to your arducopter SITL binary)");
+        skip_or_fail(
+            "sitl_terrain: no SITL binary (set DHOLE_SITL to your arducopter SITL binary)",
+        );
         return;
     };
     if !pymavlink_available() {
@@ -266,13 +276,20 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     let d = tmp.path();
     let mission = root().join("missions/jacksboro.toml");
     let out = dhole(&["plan", mission.to_str().unwrap(), "--out", "plan"], d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let plan_dir = d.join("plan");
     let plan_json = plan_dir.join("plan.json");
-    let record: PlanFile =
-        serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
+    let record: PlanFile = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let home = record.home.unwrap();
-    let dem_rec = record.terrain.dem.clone().expect("jacksboro is planned over its DEM");
+    let dem_rec = record
+        .terrain
+        .dem
+        .clone()
+        .expect("jacksboro is planned over its DEM");
     let dem = Dem::load(&dem_rec.file).unwrap();
     let ground = |lat: f64, lon: f64| dem.height(lat, lon).unwrap() + dem_rec.shift_m;
     let points = route_points(&plan_dir);
@@ -290,7 +307,11 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let dat_file = "N36W085.DAT";
     let exported = std::fs::read(d.join("dat").join(dat_file)).unwrap();
 
@@ -330,11 +351,19 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
         if ours.iter().all(|&b| b == 0) {
             continue;
         }
-        assert_eq!(ours, theirs, "IO block {n} of {dat_file} differs from the vehicle's");
+        assert_eq!(
+            ours, theirs,
+            "IO block {n} of {dat_file} differs from the vehicle's"
+        );
         same += 1;
     }
-    assert!(same >= 9, "only {same} blocks in common with the vehicle's file");
-    eprintln!("served: the vehicle's {dat_file} equals dhole's export in all {same} blocks both hold");
+    assert!(
+        same >= 9,
+        "only {same} blocks in common with the vehicle's file"
+    );
+    eprintln!(
+        "served: the vehicle's {dat_file} equals dhole's export in all {same} blocks both hold"
+    );
 
     // 2. From dhole's .DAT files, nothing served.
     let disk = d.join("disk");
@@ -355,8 +384,5 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     let (reports, last) = terrain_check("tcp:127.0.0.1:6140", &points, 90);
     drop(sitl);
     judge("from .DAT", &reports, &last, &want);
-    eprintln!(
-        "sitl_terrain took {:.1} s",
-        started.elapsed().as_secs_f64()
-    );
+    eprintln!("sitl_terrain took {:.1} s", started.elapsed().as_secs_f64());
 }

@@ -35,7 +35,11 @@ fn jacksboro_terrain_for_the_vehicle_is_the_dem() {
     let d = tmp.path();
     let mission = root().join("missions/jacksboro.toml");
     let out = dhole(&["plan", mission.to_str().unwrap(), "--out", "plan"], d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let plan_json = d.join("plan/plan.json");
     let record: PlanFile = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let dem_rec = record.terrain.dem.clone().unwrap();
@@ -73,9 +77,15 @@ fn jacksboro_terrain_for_the_vehicle_is_the_dem() {
             }
         }
     }
-    assert!(lo >= 236 && hi <= 1076, "heights {lo}..{hi} m outside the DEM's 236..1076 m");
+    assert!(
+        lo >= 236 && hi <= 1076,
+        "heights {lo}..{hi} m outside the DEM's 236..1076 m"
+    );
     assert!(hi - lo > 400, "heights {lo}..{hi} m: no ridge");
-    eprintln!(".DAT over Jacksboro: {} blocks, heights {lo}..{hi} m", blocks.len());
+    eprintln!(
+        ".DAT over Jacksboro: {} blocks, heights {lo}..{hi} m",
+        blocks.len()
+    );
 
     // The server answers the DEM at the mast ridge.
     let heights = PlanHeights::of_plan(&record).unwrap();

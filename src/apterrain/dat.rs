@@ -110,8 +110,7 @@ impl GridBlock {
             self.id.lon_degrees,
             self.id.spacing,
             self.id.placement,
-        )
-            * u32::from(self.id.grid_idx_x)
+        ) * u32::from(self.id.grid_idx_x)
             + u32::from(self.id.grid_idx_y)
     }
 

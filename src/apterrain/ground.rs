@@ -64,10 +64,7 @@ impl PlanHeights {
     /// The heights of `ground`, whose map `anchor` places on the earth.
     pub fn of_ground(ground: Ground, anchor: Anchor) -> PlanHeights {
         match ground {
-            Ground::Peaks(t) => PlanHeights::Peaks(MapHeights {
-                surface: t,
-                anchor,
-            }),
+            Ground::Peaks(t) => PlanHeights::Peaks(MapHeights { surface: t, anchor }),
             Ground::Dem(w) => PlanHeights::Dem(DemHeights::new(w.ground)),
         }
     }

@@ -52,7 +52,18 @@ pub const DEFAULT_SPACING_M: u16 = 100;
 /// of metres apart, and a vehicle finds neither a served sub-grid nor a
 /// `.DAT` block placed by the other.
 #[derive(
-    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
 )]
 pub enum Placement {
     /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
@@ -304,12 +315,12 @@ impl BlockId {
         for x in -1i32..=1 {
             for y in -1i32..=1 {
                 // Single-precision metres, as the firmware's 0.7f product.
-                let step = |k: i32, size: usize| {
-                    f64::from(k as f32 * size as f32 * 0.7f32 * s as f32)
-                };
+                let step =
+                    |k: i32, size: usize| f64::from(k as f32 * size as f32 * 0.7f32 * s as f32);
                 let (lat, lon) =
                     placement.offset(e7(lat_deg), e7(lon_deg), step(x, SIZE_X), step(y, SIZE_Y));
-                let b = BlockId::containing(lat as f64 * 1e-7, lon as f64 * 1e-7, spacing, placement);
+                let b =
+                    BlockId::containing(lat as f64 * 1e-7, lon as f64 * 1e-7, spacing, placement);
                 if !out.contains(&b) {
                     out.push(b);
                 }
@@ -446,7 +457,10 @@ mod tests {
         // convention only.
         for (lat, lon) in asked {
             let b = BlockId::with_corner(lat, lon, 100, P).expect("a 4.1 corner");
-            assert_eq!((b.lat, b.lon, b.lat_degrees, b.lon_degrees), (lat, lon, -36, 149));
+            assert_eq!(
+                (b.lat, b.lon, b.lat_degrees, b.lon_degrees),
+                (lat, lon, -36, 149)
+            );
         }
         assert!(BlockId::with_corner(-353747690, 1491548424, 100, Placement::Pre41).is_none());
         assert!(BlockId::with_corner(-353747690, 1491554539, 100, Placement::Pre41).is_some());
@@ -458,7 +472,10 @@ mod tests {
             (365174325, -841889707),
             (364958728, -841890826),
         ] {
-            assert!(BlockId::with_corner(lat, lon, 100, P).is_some(), "({lat}, {lon})");
+            assert!(
+                BlockId::with_corner(lat, lon, 100, P).is_some(),
+                "({lat}, {lon})"
+            );
         }
     }
 

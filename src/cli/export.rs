@@ -229,9 +229,9 @@ fn write_terrain_files(
     positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
     // The ground the plan was made over: over a DEM the DEM itself, whose
     // gaps and edges leave sub-grids out rather than invent heights.
-    let ground = plan.ground().map_err(|e| {
-        CliError::bad_input(anyhow!("{}: {e}", args.plan.display()))
-    })?;
+    let ground = plan
+        .ground()
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.plan.display())))?;
     let source = PlanHeights::of_ground(ground, mission.anchor);
     let blocks: Vec<dat::GridBlock> =
         dat::blocks_for(&positions, args.grid_spacing, args.terrain_placement)

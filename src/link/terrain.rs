@@ -23,9 +23,9 @@
 
 use super::MavMessage;
 use crate::apterrain::{subgrid_heights, BlockId, HeightSource, Placement, FULL_MASK};
+use mavlink::dialects::ardupilotmega::TERRAIN_DATA_DATA;
 #[allow(deprecated)] // REQUEST_DATA_STREAM: see extra3_request
 use mavlink::dialects::ardupilotmega::{MavDataStream, REQUEST_DATA_STREAM_DATA};
-use mavlink::dialects::ardupilotmega::TERRAIN_DATA_DATA;
 use std::collections::{HashMap, VecDeque};
 
 /// Default most TERRAIN_DATA messages per second. A TERRAIN_DATA frame is
@@ -141,8 +141,7 @@ impl<S: HeightSource> TerrainServer<S> {
             self.stats.refused += 1;
             return false;
         };
-        let mask =
-            r.mask & FULL_MASK & !self.unavailable.get(&block).copied().unwrap_or(0);
+        let mask = r.mask & FULL_MASK & !self.unavailable.get(&block).copied().unwrap_or(0);
         match self.pending.iter_mut().find(|p| p.block == block) {
             Some(p) => p.mask = mask,
             None if mask != 0 => self.pending.push_back(Pending { block, mask }),

@@ -58,7 +58,8 @@ fn waypoint_points(lat: f64, lon: f64, spacing: u16) -> Vec<(f64, f64)> {
     let mut pts = vec![(lat, lon)];
     for k in 0..4 {
         let bearing = (45.0 + 90.0 * f64::from(k)).to_radians();
-        let (la, lo) = Placement::Current.offset(e7(lat), e7(lon), d * bearing.cos(), d * bearing.sin());
+        let (la, lo) =
+            Placement::Current.offset(e7(lat), e7(lon), d * bearing.cos(), d * bearing.sin());
         pts.push((la as f64 * 1e-7, lo as f64 * 1e-7));
     }
     pts
