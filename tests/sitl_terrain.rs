@@ -18,8 +18,12 @@
 //! The SITL binary is `$DHOLE_SITL`, else ../shared/sitl/arducopter beside
 //! the repository. Without it (or without pymavlink) the test reports
 //! itself skipped, and fails when DHOLE_REQUIRE_TOOLS or
-//! DHOLE_REQUIRE_SITL is set. SITL instances 37 and 38 (TCP ports
-//! 6130..6133 and 6140..6143).
+//! DHOLE_REQUIRE_SITL is set. SITL instances 71 and 72 (TCP ports
+//! 6470..6473 and 6480..6483), above the 1..=60 that tests starting a
+//! vehicle before any data is in place share through lock files: the
+//! second vehicle here must boot with dhole's files already in its
+//! terrain/ folder, because the firmware reads a block from disk once and
+//! then only asks a ground station for it.
 
 use dhole::plan::PlanFile;
 use dhole::terrain::dem::Dem;
@@ -318,18 +322,18 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     // 1. Served by dhole terrain-server on the vehicle's first link.
     let served = d.join("served");
     std::fs::create_dir(&served).unwrap();
-    let sitl = start_sitl(&bin, &served, 37, [home.lat, home.lon, home.alt_amsl]);
+    let sitl = start_sitl(&bin, &served, 71, [home.lat, home.lon, home.alt_amsl]);
     let server = Killed(
         Command::new(BIN)
             .args(["terrain-server", "--plan"])
             .arg(&plan_json)
-            .args(["--connect", "tcpout:127.0.0.1:6130"])
+            .args(["--connect", "tcpout:127.0.0.1:6470"])
             .stdout(std::fs::File::create(d.join("server.log")).unwrap())
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
     );
-    let (reports, last) = terrain_check("tcp:127.0.0.1:6132", &points, 150);
+    let (reports, last) = terrain_check("tcp:127.0.0.1:6472", &points, 150);
     drop(server);
     drop(sitl);
     let shown = std::fs::read_to_string(d.join("server.log")).unwrap_or_default();
@@ -380,8 +384,8 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
         d,
     );
     assert!(out.status.success());
-    let sitl = start_sitl(&bin, &disk, 38, [home.lat, home.lon, home.alt_amsl]);
-    let (reports, last) = terrain_check("tcp:127.0.0.1:6140", &points, 90);
+    let sitl = start_sitl(&bin, &disk, 72, [home.lat, home.lon, home.alt_amsl]);
+    let (reports, last) = terrain_check("tcp:127.0.0.1:6480", &points, 90);
     drop(sitl);
     judge("from .DAT", &reports, &last, &want);
     eprintln!("sitl_terrain took {:.1} s", started.elapsed().as_secs_f64());
