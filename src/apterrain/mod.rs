@@ -245,8 +245,8 @@ impl BlockId {
             f64::from(grid_idx_y) * SPACING_Y as f64 * s,
         );
         BlockId {
-            lat_degrees: lat_degrees as i8,
-            lon_degrees: lon_degrees as i16,
+            lat_degrees,
+            lon_degrees,
             grid_idx_x,
             grid_idx_y,
             lat: clat as i32,
