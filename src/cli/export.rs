@@ -370,6 +370,15 @@ impl PlanMission {
         self.planned.check.passed() && self.fenced.is_empty()
     }
 
+    /// Every rule the mission as written breaks, one line each: the
+    /// check's violations, then the fence and rally ones.
+    pub(super) fn failures(&self) -> Vec<String> {
+        let check = self.planned.check.violations.iter().map(|v| v.to_string());
+        check
+            .chain(self.fenced.iter().map(|v| v.to_string()))
+            .collect()
+    }
+
     /// The mission lines of `dhole plan`'s summary.
     pub(super) fn print(&self, out: &mut dyn Write) -> std::io::Result<()> {
         let p = &self.planned;

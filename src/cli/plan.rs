@@ -109,7 +109,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
+    let curve_only = record.clone();
     let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
+    if let Some(m) = mission.as_ref().filter(|m| !m.passed()) {
+        return refuse_mission(&args, m, curve_only);
+    }
     let path = args.out.join("plan.json");
     let json =
         serde_json::to_vec_pretty(&record).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;
@@ -136,14 +140,6 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(m) = &mission {
         if !args.quiet {
             let _ = m.print(&mut std::io::stdout().lock());
-        }
-        // The plan itself succeeded; a mission that fails its check is
-        // reported (also under --quiet) and `dhole check` gives the verdict.
-        if !m.passed() {
-            eprintln!(
-                "warning: the mission fails its check; see `dhole check {}`",
-                args.out.join("mission.plan").display()
-            );
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -239,4 +235,55 @@ fn write_summary(
     )?;
     writeln!(out, "wrote            {}", path.display())?;
     Ok(())
+}
+
+/// A planned mission that fails its check leaves no mission behind: exit
+/// 1, every broken rule on standard error, and no mission.plan or
+/// mission.waypoints in DIR (those of an earlier run are removed with the
+/// rest of the old set, so a script cannot pick them up). What is written
+/// is the curve, so that the user can see why: plan.json without a
+/// mission (no home, waypoints or mission check, so no command takes it
+/// for one to fly) and, unless `--no-render`, overview.png.
+fn refuse_mission(
+    args: &Args,
+    mission: &super::export::PlanMission,
+    mut curve: PlanFile,
+) -> Result<ExitCode, CliError> {
+    curve.home = None;
+    curve.firmware = None;
+    curve.waypoints = None;
+    curve.mission_check = None;
+    let path = args.out.join("plan.json");
+    let json =
+        serde_json::to_vec_pretty(&curve).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;
+    let stale: Vec<PathBuf> = mission
+        .files
+        .iter()
+        .map(|(p, _)| p.clone())
+        .chain([args.out.join("overview.png")])
+        .collect();
+    write_output_set(&[(&path, &json)], &stale).map_err(CliError::bad_input)?;
+    let picture = if args.no_render {
+        None
+    } else {
+        Some(render_overview(&curve, &path, &args.out)?)
+    };
+    if !args.quiet {
+        let _ = mission.print(&mut std::io::stdout().lock());
+    }
+    let failures = mission.failures();
+    eprintln!(
+        "error: {}: the planned mission fails its check ({} broken rule(s)); no mission was written:",
+        args.mission.display(),
+        failures.len()
+    );
+    for f in &failures {
+        eprintln!("  {f}");
+    }
+    let curve_files = match &picture {
+        Some(p) => format!("{} and {}", path.display(), p.display()),
+        None => path.display().to_string(),
+    };
+    eprintln!("the curve (no mission) is in {curve_files}");
+    Ok(ExitCode::from(1))
 }
