@@ -333,3 +333,71 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ExitCode::from(1)
     })
 }
+
+/// What `dhole upload` holds a file to before it opens a link: the rules
+/// of `dhole check` against `plan_json` (its terrain, obstacles, fence,
+/// h_safe and vehicle limits, with a .plan's own fence), each broken one
+/// as a line, flagged `true` when it concerns a rally point only. The
+/// same judgment as [`run`], kept beside it so the two stay one.
+pub(super) fn judge_against_plan(
+    file: &Path,
+    raw: &RawMission,
+    plan_json: &Path,
+) -> Result<Vec<(bool, String)>, CliError> {
+    let plan = read_plan_file(plan_json)?;
+    let ctx = from_plan(&plan, plan_json.display().to_string())?;
+    let home = ctx.home.or(raw.home).ok_or_else(|| {
+        CliError::bad_input(anyhow!(
+            "{}: no home position (the file has none and {} gives none)",
+            file.display(),
+            ctx.source
+        ))
+    })?;
+    validate_home(&home).map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
+    let anchor = anchor_for(ctx.start, &ctx.terrain, home)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
+    if let Some(h) = raw.home {
+        let at = anchor.to_map(Geodetic {
+            lat_deg: h.lat,
+            lon_deg: h.lon,
+            height_m: h.alt_amsl,
+        });
+        let ground = anchor.to_geodetic(MapPoint {
+            z: ctx.terrain.height(at.x, at.y),
+            ..at
+        });
+        validate_home_on_terrain(&h, ground.height_m).map_err(|e| {
+            CliError::bad_input(anyhow!(
+                "{}: {e} (terrain from {})",
+                file.display(),
+                ctx.source
+            ))
+        })?;
+    }
+    let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
+    let mission = Mission::from_raw(raw, anchor, &ground)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
+    let mut report = check(&mission, &surroundings_of(&ctx.terrain), &ctx.rules);
+    report.violations.extend(check_shapes(
+        &mission,
+        ctx.terrain.shapes(),
+        ctx.rules.h_safe,
+    ));
+    report.violations.extend(check_firmware(raw));
+    report.violations.sort_by_key(|v| v.item);
+    let mut out: Vec<(bool, String)> =
+        report.violations.iter().map(|v| (false, v.to_string())).collect();
+    let (fence, rally) = fence_of(file, &ctx, &anchor)?;
+    let mut fenced = fence
+        .as_ref()
+        .map(|f| check_fence(&mission, f))
+        .unwrap_or_default();
+    fenced.extend(check_rally(
+        &rally,
+        fence.as_ref(),
+        &ground,
+        ctx.rules.h_safe,
+    ));
+    out.extend(fenced.iter().map(|v| (v.rally, v.to_string())));
+    Ok(out)
+}

@@ -15,6 +15,7 @@ mod clear;
 mod download;
 mod mock_autopilot;
 mod terrain_server;
+mod preflight;
 mod upload;
 // Experiments.
 mod benchfn;

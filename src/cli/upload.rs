@@ -47,6 +47,10 @@ pub struct Args {
     /// and clears the vehicle's.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub only: Option<Vec<ListKind>>,
+    /// Send a mission that fails its pre-flight check (terrain, obstacles,
+    /// limits and fence, as `dhole check` judges them), and say so.
+    #[arg(long)]
+    pub force: bool,
 }
 
 const PARTIAL: &str = "warning: the vehicle may now hold a partial or broken mission \
@@ -79,6 +83,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         )));
     }
     check_lists(&args.file, &lists, &send)?;
+    // Judged before any link opens: a refused mission sends nothing.
+    super::preflight::gate(&args.file, &lists, &send, args.force)?;
     let mission = lists.mission.clone();
     // Everything the terrain step needs is checked before anything is sent.
     let heights = if args.serve_terrain {

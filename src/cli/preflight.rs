@@ -1,0 +1,142 @@
+//! `dhole upload`'s pre-flight gate: the mission about to be sent is
+//! judged before any link opens, and one that breaks a rule is refused
+//! (exit 1) unless `--force` is given.
+//!
+//! What it is judged against, and the message says which:
+//! - with a plan.json (the file itself, or the one `dhole plan` wrote
+//!   beside a .plan or .waypoints): every rule of `dhole check`: terrain,
+//!   obstacles, vehicle limits, and the fence (a .plan's own `geoFence`,
+//!   which is what would be sent with it);
+//! - without one: a .plan's own fence and rally points, leg by leg, over
+//!   the whole length of each leg (the terrain is unknown, so clearance
+//!   above it is not judged, and the message says so);
+//! - a .waypoints file without a plan.json carries nothing to judge it
+//!   against: it is sent with a warning that it was not checked.
+
+use super::lists::{plan_json_of, ListKind, Lists};
+use super::CliError;
+use anyhow::anyhow;
+use dhole::mission::fence::DEFAULT_MARGIN_M;
+use dhole::mission::fence_check::{check_fence, check_rally};
+use dhole::mission::model::{Anchor, MapPoint, Mission};
+use dhole::mission::MissionFormat;
+use std::path::Path;
+
+/// The gate's verdict on a file.
+pub(super) struct Verdict {
+    /// What the file was judged against, in words.
+    pub against: String,
+    /// Every broken rule of the lists being sent, one line each.
+    pub failures: Vec<String>,
+}
+
+/// Judge what `dhole upload` is about to send of `file` (`send`: the
+/// lists chosen). Bad input (a plan.json that cannot be read, a home
+/// that does not stand on its terrain) is exit 2 as for `dhole check`.
+pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Verdict, CliError> {
+    let keep = |rally: bool| {
+        if rally {
+            send.contains(&ListKind::Rally)
+        } else {
+            send.contains(&ListKind::Mission)
+        }
+    };
+    if let Some(plan) = plan_json_of(file) {
+        let lines = super::check::judge_against_plan(file, &lists.mission, &plan)?;
+        return Ok(Verdict {
+            against: format!("the terrain, obstacles, limits and fence of {}", plan.display()),
+            failures: lines
+                .into_iter()
+                .filter(|(r, _)| keep(*r))
+                .map(|(_, l)| l)
+                .collect(),
+        });
+    }
+    if MissionFormat::from_path(file) != Some(MissionFormat::Plan) || lists.fence.is_empty() {
+        return Ok(Verdict {
+            against: String::new(),
+            failures: Vec::new(),
+        });
+    }
+    // The fence is a horizontal matter: the map is put with home at its
+    // origin over flat ground, and only positions are compared.
+    let home = lists.mission.home.ok_or_else(|| {
+        CliError::bad_input(anyhow!(
+            "{}: no home position to place the fence",
+            file.display()
+        ))
+    })?;
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let anchor = Anchor::new(
+        home,
+        MapPoint {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+    )
+    .map_err(|e| named(&e))?;
+    let fence = lists.fence.to_fence(&anchor, DEFAULT_MARGIN_M, None);
+    let flat = |_: f64, _: f64| 0.0;
+    let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
+    let rally: Vec<_> = lists
+        .rally
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.to_point(&anchor, format!("rally {}", i + 1)))
+        .collect();
+    let mut fenced = check_fence(&mission, &fence);
+    // No terrain: rally points are held to the fence only.
+    let below_all = |_: f64, _: f64| f64::NEG_INFINITY;
+    fenced.extend(check_rally(&rally, Some(&fence), &below_all, 0.0));
+    Ok(Verdict {
+        against: format!(
+            "the fence in {} (margin {DEFAULT_MARGIN_M} m; no plan.json beside it, so not the terrain)",
+            file.display()
+        ),
+        failures: fenced
+            .iter()
+            .filter(|v| keep(v.rally))
+            .map(|v| v.to_string())
+            .collect(),
+    })
+}
+
+/// Apply the gate: `Ok(())` when the file may be sent (it passed, or
+/// `force` overrides, which is said on standard error), else exit 1 with
+/// every broken rule.
+pub(super) fn gate(file: &Path, lists: &Lists, send: &[ListKind], force: bool) -> Result<(), CliError> {
+    let v = judge(file, lists, send)?;
+    if v.against.is_empty() {
+        eprintln!(
+            "warning: {}: not checked before upload: no plan.json beside it and no fence in it (run `dhole check {} --mission MISSION.toml`)",
+            file.display(),
+            file.display()
+        );
+        return Ok(());
+    }
+    if v.failures.is_empty() {
+        eprintln!("pre-flight check passed against {}", v.against);
+        return Ok(());
+    }
+    let list = v
+        .failures
+        .iter()
+        .map(|f| format!("\n  {f}"))
+        .collect::<String>();
+    if force {
+        eprintln!(
+            "warning: --force: sending {} although it fails its check against {} ({} broken rule(s)):{list}",
+            file.display(),
+            v.against,
+            v.failures.len()
+        );
+        return Ok(());
+    }
+    Err(CliError::failed(anyhow!(
+        "{}: refused: the mission fails its check against {} ({} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
+        file.display(),
+        v.against,
+        v.failures.len()
+    )))
+}
