@@ -180,7 +180,10 @@ fn upload_refuses_a_plan_whose_leg_cuts_a_zone_and_force_sends_it() {
         let out = upload(d, file, &m.connect, true);
         let t = text(&out);
         assert!(out.status.success(), "{file}: {t}");
-        assert!(t.contains("--force") && t.contains("no-fly zone"), "{file}: {t}");
+        assert!(
+            t.contains("--force") && t.contains("no-fly zone"),
+            "{file}: {t}"
+        );
         let kept: Value = serde_json::from_slice(&std::fs::read(&held).unwrap()).unwrap();
         assert_eq!(
             kept["mission"]["items"].as_array().map(Vec::len),

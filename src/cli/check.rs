@@ -385,8 +385,11 @@ pub(super) fn judge_against_plan(
     ));
     report.violations.extend(check_firmware(raw));
     report.violations.sort_by_key(|v| v.item);
-    let mut out: Vec<(bool, String)> =
-        report.violations.iter().map(|v| (false, v.to_string())).collect();
+    let mut out: Vec<(bool, String)> = report
+        .violations
+        .iter()
+        .map(|v| (false, v.to_string()))
+        .collect();
     let (fence, rally) = fence_of(file, &ctx, &anchor)?;
     let mut fenced = fence
         .as_ref()

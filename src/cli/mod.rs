@@ -14,8 +14,8 @@ mod lists;
 mod clear;
 mod download;
 mod mock_autopilot;
-mod terrain_server;
 mod preflight;
+mod terrain_server;
 mod upload;
 // Experiments.
 mod benchfn;

@@ -44,7 +44,10 @@ pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Ver
     if let Some(plan) = plan_json_of(file) {
         let lines = super::check::judge_against_plan(file, &lists.mission, &plan)?;
         return Ok(Verdict {
-            against: format!("the terrain, obstacles, limits and fence of {}", plan.display()),
+            against: format!(
+                "the terrain, obstacles, limits and fence of {}",
+                plan.display()
+            ),
             failures: lines
                 .into_iter()
                 .filter(|(r, _)| keep(*r))
@@ -105,7 +108,12 @@ pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Ver
 /// Apply the gate: `Ok(())` when the file may be sent (it passed, or
 /// `force` overrides, which is said on standard error), else exit 1 with
 /// every broken rule.
-pub(super) fn gate(file: &Path, lists: &Lists, send: &[ListKind], force: bool) -> Result<(), CliError> {
+pub(super) fn gate(
+    file: &Path,
+    lists: &Lists,
+    send: &[ListKind],
+    force: bool,
+) -> Result<(), CliError> {
     let v = judge(file, lists, send)?;
     if v.against.is_empty() {
         eprintln!(

@@ -163,38 +163,117 @@ impl std::fmt::Display for NotSimple {
     }
 }
 
+/// Up to this many vertices, [`near_edge_pairs`] and
+/// [`first_repeated_vertex`] look at every pair.
+const ALL_PAIRS_UP_TO: usize = 64;
+
+/// The pairs (i, j), i < j, of edges (edge i runs from vertex i to vertex
+/// i + 1) that may share a point, in increasing order: every pair that
+/// does is among them. Found through a uniform grid over the polygon, so
+/// that a polygon of n short edges takes time about linear in n rather
+/// than n squared.
+pub(crate) fn near_edge_pairs(poly: &[P2]) -> Vec<(usize, usize)> {
+    let n = poly.len();
+    let finite = poly.iter().flatten().all(|v| v.is_finite());
+    if n <= ALL_PAIRS_UP_TO || !finite {
+        return (0..n)
+            .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+            .collect();
+    }
+    let (lo, hi) = poly.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
+    );
+    let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+    let pad = 1e-9 * extent;
+    let cells = (2 * n) as f64;
+    let cell = ((hi[0] - lo[0] + 2.0 * pad) * (hi[1] - lo[1] + 2.0 * pad) / cells)
+        .sqrt()
+        .max(extent / cells.sqrt() / 4.0);
+    let dims = |len: f64| ((len / cell).ceil() as usize).clamp(1, 1 << 15);
+    let (nx, ny) = (
+        dims(hi[0] - lo[0] + 2.0 * pad),
+        dims(hi[1] - lo[1] + 2.0 * pad),
+    );
+    let at = |v: f64, o: f64, n: usize| (((v - o) / cell).floor().max(0.0) as usize).min(n - 1);
+    let mut in_cell = Vec::new();
+    for (k, (a, b)) in edges(poly).enumerate() {
+        let i0 = at(a[0].min(b[0]) - pad, lo[0] - pad, nx);
+        let i1 = at(a[0].max(b[0]) + pad, lo[0] - pad, nx);
+        let j0 = at(a[1].min(b[1]) - pad, lo[1] - pad, ny);
+        let j1 = at(a[1].max(b[1]) + pad, lo[1] - pad, ny);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                in_cell.push((j * nx + i, k));
+            }
+        }
+    }
+    in_cell.sort_unstable();
+    let mut pairs = Vec::new();
+    for group in in_cell.chunk_by(|x, y| x.0 == y.0) {
+        for (u, x) in group.iter().enumerate() {
+            for y in &group[u + 1..] {
+                pairs.push((x.1.min(y.1), x.1.max(y.1)));
+            }
+        }
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
+/// The first pair (i, j), i < j, of vertices at the same place, in the
+/// order of a scan over i then j.
+fn first_repeated_vertex(poly: &[P2]) -> Option<(usize, usize)> {
+    let n = poly.len();
+    let finite = poly.iter().flatten().all(|v| v.is_finite());
+    if n <= ALL_PAIRS_UP_TO || !finite {
+        return (0..n)
+            .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+            .find(|&(i, j)| poly[i] == poly[j]);
+    }
+    // Equal values have equal bits once -0 is made 0.
+    let key = |i: usize| ((poly[i][0] + 0.0).to_bits(), (poly[i][1] + 0.0).to_bits());
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_unstable_by_key(|&i| (key(i), i));
+    order
+        .windows(2)
+        .filter(|w| key(w[0]) == key(w[1]))
+        .map(|w| (w[0], w[1]))
+        .min()
+}
+
 /// Check that a polygon is simple: at least three distinct vertices, no
 /// two edges meeting except neighbours at their shared vertex, and some
-/// area. O(n^2) in the vertex count, which fences keep small.
+/// area. Only edges that may meet are tested (see [`near_edge_pairs`]),
+/// so a zone of many short edges is checked in about linear time.
 pub fn check_simple(poly: &[P2]) -> Result<(), NotSimple> {
     let n = poly.len();
     if n < 3 {
         return Err(NotSimple::TooFewVertices(n));
     }
-    for i in 0..n {
-        for j in i + 1..n {
-            if poly[i] == poly[j] {
-                return Err(NotSimple::RepeatedVertex(i, j));
-            }
-        }
+    if let Some((i, j)) = first_repeated_vertex(poly) {
+        return Err(NotSimple::RepeatedVertex(i, j));
     }
     let edge = |i: usize| (poly[i], poly[(i + 1) % n]);
-    for i in 0..n {
-        for j in i + 1..n {
-            let (a, b) = edge(i);
-            let (c, d) = edge(j);
-            let neighbours = j == i + 1 || (i == 0 && j == n - 1);
-            if neighbours {
-                // They share one vertex; they must not fold back on each other.
-                let (shared, p, q) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
-                let folds =
-                    orient(p, shared, q) == 0.0 && dot(sub(p, shared), sub(q, shared)) > 0.0;
-                if folds {
-                    return Err(NotSimple::EdgesCross(i, j));
-                }
-            } else if segments_intersect(a, b, c, d) {
+    for (i, j) in near_edge_pairs(poly) {
+        let (a, b) = edge(i);
+        let (c, d) = edge(j);
+        let neighbours = j == i + 1 || (i == 0 && j == n - 1);
+        if neighbours {
+            // They share one vertex; they must not fold back on each other.
+            let (shared, p, q) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
+            let folds = orient(p, shared, q) == 0.0 && dot(sub(p, shared), sub(q, shared)) > 0.0;
+            if folds {
                 return Err(NotSimple::EdgesCross(i, j));
             }
+        } else if segments_intersect(a, b, c, d) {
+            return Err(NotSimple::EdgesCross(i, j));
         }
     }
     let (lo, hi) = poly.iter().fold(
@@ -294,5 +373,72 @@ mod tests {
         assert_eq!(check_simple(&concave), Ok(()));
         // A segment between the arms of the concave polygon crosses its notch.
         assert!(segment_crosses_boundary([1.0, 8.0], [9.0, 8.0], &concave));
+    }
+
+    /// The brute-force checks, every pair of vertices and of edges.
+    fn simple_by_all_pairs(poly: &[P2]) -> Result<(), NotSimple> {
+        let n = poly.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                if poly[i] == poly[j] {
+                    return Err(NotSimple::RepeatedVertex(i, j));
+                }
+            }
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (poly[i], poly[(i + 1) % n]);
+                let (c, d) = (poly[j], poly[(j + 1) % n]);
+                let neighbours = j == i + 1 || (i == 0 && j == n - 1);
+                if neighbours {
+                    let (shared, p, q) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
+                    if orient(p, shared, q) == 0.0 && dot(sub(p, shared), sub(q, shared)) > 0.0 {
+                        return Err(NotSimple::EdgesCross(i, j));
+                    }
+                } else if segments_intersect(a, b, c, d) {
+                    return Err(NotSimple::EdgesCross(i, j));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn large_polygons_get_the_verdict_of_all_pairs() {
+        let ring = |n: usize| -> Vec<P2> {
+            (0..n)
+                .map(|k| {
+                    let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                    let r = 50.0 + 10.0 * ((7 * k) as f64).sin();
+                    [r * a.cos(), r * a.sin()]
+                })
+                .collect()
+        };
+        let good = ring(500);
+        assert_eq!(check_simple(&good), Ok(()));
+        assert_eq!(simple_by_all_pairs(&good), Ok(()));
+        let mut crossed = good.clone();
+        crossed.swap(100, 300);
+        assert_eq!(check_simple(&crossed), simple_by_all_pairs(&crossed));
+        assert!(check_simple(&crossed).is_err());
+        let mut repeated = good.clone();
+        repeated[400] = repeated[17];
+        repeated[450] = repeated[3];
+        assert_eq!(
+            check_simple(&repeated),
+            Err(NotSimple::RepeatedVertex(3, 450))
+        );
+        let mut folded = good;
+        folded[201] = [
+            (folded[200][0] + folded[202][0]) / 2.0,
+            (folded[200][1] + folded[202][1]) / 2.0,
+        ];
+        folded.swap(201, 202);
+        assert_eq!(check_simple(&folded), simple_by_all_pairs(&folded));
+        // A 100 000-vertex zone is checked at once.
+        let big = ring(100_000);
+        let t = std::time::Instant::now();
+        assert_eq!(check_simple(&big), Ok(()));
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
     }
 }

@@ -11,8 +11,15 @@
 //! fence must outweigh every other term (with the terrain terms' weights,
 //! some paper plans with a no-fly circle still cut into it; the plans of
 //! tests/fence_plan.rs, with these weights, do not).
+//!
+//! Each polygon zone has an [`EdgeGrid`]: a chord is tested against the
+//! edges near it only, and one far from every line on the right side is
+//! told in a few cell look-ups. The penalty is the same, to the bit, as
+//! judging every chord against every edge (tested below).
 
-use super::fence::Fence;
+use super::fence::{Fence, Shape, Side};
+use super::fence_geometry::P2;
+use super::fence_index::EdgeGrid;
 
 /// Step added for a segment closer to a fence line than the margin: ten
 /// times a sample outside the map (Eq. 10's boundary penalty).
@@ -28,6 +35,8 @@ pub struct FencePenalty {
     /// Margin the curve keeps, metres: the fence's margin plus what the
     /// mission's straight legs may stray from the curve.
     margin: f64,
+    /// The grid of each polygon zone, in the order of [`Fence::zones`].
+    grids: Vec<Option<EdgeGrid>>,
 }
 
 impl FencePenalty {
@@ -35,7 +44,21 @@ impl FencePenalty {
     /// least the fence's own margin) from every line.
     pub fn new(fence: Fence, margin_m: f64) -> FencePenalty {
         let margin = margin_m.max(fence.margin_m);
-        FencePenalty { fence, margin }
+        // Beyond the margin by a millimetre: far more than rounding, so a
+        // chord the grid passes clears the margin however it is computed.
+        let reach = margin + 1e-3;
+        let grids = fence
+            .zones()
+            .map(|(z, _)| match &z.shape {
+                Shape::Polygon(v) => Some(EdgeGrid::new(v, reach)),
+                Shape::Circle { .. } => None,
+            })
+            .collect();
+        FencePenalty {
+            fence,
+            margin,
+            grids,
+        }
     }
 
     /// The margin the curve keeps, metres.
@@ -51,12 +74,38 @@ impl FencePenalty {
     /// Penalty of the segment from `a` to `b` (map metres): zero when it
     /// keeps the margin from every zone.
     pub fn segment(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-        match self.fence.segment_clearance(a, b) {
-            Some(n) if n.clearance < self.margin => {
-                let short = self.margin - n.clearance;
-                P_FENCE + W_FENCE * short * short
+        // The least clearance over the zones, as Fence::segment_clearance
+        // has it; a zone the grid passes clears the margin and cannot set
+        // a penalty, and the others give their exact clearance when it is
+        // below the margin.
+        let mut least = f64::INFINITY;
+        for ((zone, side), grid) in self.fence.zones().zip(&self.grids) {
+            let c = match (&zone.shape, grid) {
+                (Shape::Polygon(v), Some(g)) => {
+                    let inside = side == Side::Inside;
+                    if g.clear_of(a, b, inside) {
+                        continue;
+                    }
+                    if inside {
+                        inside_clearance(g, v, a, b)
+                    } else {
+                        outside_clearance(g, v, a, b)
+                    }
+                }
+                (shape, _) => match side {
+                    Side::Inside => shape.inside_clearance(a, b),
+                    Side::Outside => shape.outside_clearance(a, b),
+                },
+            };
+            if c.total_cmp(&least).is_lt() {
+                least = c;
             }
-            _ => 0.0,
+        }
+        if least < self.margin {
+            let short = self.margin - least;
+            P_FENCE + W_FENCE * short * short
+        } else {
+            0.0
         }
     }
 
@@ -68,6 +117,40 @@ impl FencePenalty {
             let j = i.saturating_sub(1);
             pen[i] += self.segment([xs[j], ys[j]], [xs[i], ys[i]]);
         }
+    }
+}
+
+/// [`Shape::inside_clearance`] of a polygon through its grid: the same
+/// value where it is below the grid's reach.
+fn inside_clearance(g: &EdgeGrid, v: &[P2], a: P2, b: P2) -> f64 {
+    if !(g.point_in_polygon(v, a) && g.point_in_polygon(v, b)) {
+        // An end outside: the farther one's depth, as the shape has it.
+        let out = g.signed_distance(v, a).max(g.signed_distance(v, b));
+        if out >= 0.0 {
+            return -out;
+        }
+    }
+    // Both ends inside (an end on the line gives 0 either way).
+    if g.crosses(v, a, b) {
+        0.0
+    } else {
+        g.segment_dist_below_reach(v, a, b)
+    }
+}
+
+/// [`Shape::outside_clearance`] of a polygon through its grid: the same
+/// value where it is below the grid's reach.
+fn outside_clearance(g: &EdgeGrid, v: &[P2], a: P2, b: P2) -> f64 {
+    if g.point_in_polygon(v, a) || g.point_in_polygon(v, b) {
+        let deepest = g.signed_distance(v, a).min(g.signed_distance(v, b));
+        if deepest <= 0.0 {
+            return deepest;
+        }
+    }
+    if g.crosses(v, a, b) {
+        0.0
+    } else {
+        g.segment_dist_below_reach(v, a, b)
     }
 }
 
@@ -89,5 +172,42 @@ mod tests {
         assert_eq!(pen[0], 0.0);
         assert!(pen[1] >= P_FENCE + W_FENCE * 7.5 * 7.5 - 1e-6, "{}", pen[1]);
         assert_eq!(pen[2], 0.0);
+    }
+
+    /// The penalty of judging every chord against every edge.
+    fn every_edge(p: &FencePenalty, a: P2, b: P2) -> f64 {
+        match p.fence.segment_clearance(a, b) {
+            Some(n) if n.clearance < p.margin => {
+                let short = p.margin - n.clearance;
+                P_FENCE + W_FENCE * short * short
+            }
+            _ => 0.0,
+        }
+    }
+
+    #[test]
+    fn the_grids_change_no_penalty_to_the_bit() {
+        let cfg: FenceConfig = toml::from_str(
+            "[[no_fly]]\ncircle = { center = [50.0, 50.0], radius = 10.0 }\n\
+             [[no_fly]]\npolygon = [[15,45],[85,45],[85,15],[78,15],[78,40],[22,40],[22,15],[15,15]]",
+        )
+        .unwrap();
+        let p = FencePenalty::new(cfg.fence([100.0, 100.0], 100.0).unwrap(), 2.5);
+        let mut s = 99u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut paid = 0;
+        for _ in 0..20_000 {
+            let a = [next() * 120.0 - 10.0, next() * 120.0 - 10.0];
+            let b = [a[0] + next() * 4.0 - 2.0, a[1] + next() * 4.0 - 2.0];
+            let want = every_edge(&p, a, b);
+            assert_eq!(p.segment(a, b).to_bits(), want.to_bits(), "{a:?} {b:?}");
+            paid += usize::from(want > 0.0);
+        }
+        assert!(paid > 1000, "{paid}");
     }
 }

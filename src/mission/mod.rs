@@ -21,6 +21,7 @@ pub mod fence;
 pub mod fence_check;
 pub mod fence_export;
 pub(crate) mod fence_geometry;
+pub(crate) mod fence_index;
 pub(crate) mod fence_penalty;
 pub mod fence_upload;
 pub mod geodesy;

@@ -314,8 +314,20 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             };
             let ground_h = |x: f64, y: f64| ground.ground(x, y).map_err(|e| e.to_string());
             let amsl = |x: f64, y: f64, h: f64| ground.z_of_amsl(x, y, h).unwrap_or(h);
-            obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, 1.0)
-                .map_err(|e| bad("terrain.obstacles", e.to_string()))?
+            let (kept, skipped) =
+                obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, 1.0, [[0.0; 2], size])
+                    .map_err(|e| bad("terrain.obstacles", e.to_string()))?;
+            if skipped > 0 {
+                warnings.push(format!(
+                    "{}: skipped {skipped} of {} obstacles wholly outside the planning area ({:.0} m x {:.0} m); kept {}",
+                    path.display(),
+                    geo.len(),
+                    size[0],
+                    size[1],
+                    kept.len()
+                ));
+            }
+            kept
         }
     };
 

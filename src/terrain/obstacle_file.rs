@@ -320,7 +320,7 @@ fn polygon(coords: &Json) -> Result<GeoFootprint, String> {
     Ok(GeoFootprint::Polygon(v))
 }
 
-/// Two non-adjacent edges of the closed ring that meet, if any (in the
+/// The first two non-adjacent edges of the closed ring that meet, if any (in the
 /// plane of lat/lon, which is as good as any projection for this test on
 /// obstacle-sized rings).
 fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
@@ -354,27 +354,26 @@ fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
             || (o3 == 0 && within(c, d, a))
             || (o4 == 0 && within(c, d, b))
     };
-    for i in 0..n {
-        for j in i + 1..n {
-            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-            if adjacent {
-                continue;
-            }
-            if meet(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]) {
-                return Some((i, j));
-            }
-        }
-    }
-    None
+    // Only edges that may share a point, in the order of a scan over every
+    // pair: a ring of many vertices is checked in about linear time.
+    crate::mission::fence_geometry::near_edge_pairs(v)
+        .into_iter()
+        .filter(|&(i, j)| !(j == i + 1 || (i == 0 && j == n - 1)))
+        .find(|&(i, j)| meet(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]))
 }
 
-/// Obstacles in the map frame.
+/// Obstacles in the map frame, and how many were skipped.
 ///
 /// `to_map(lat, lon)` gives the map [x, y] of a ground position;
 /// `ground(x, y)` the terrain's map height there (an error text when there
 /// is none); `amsl_to_z(x, y, amsl)` the map altitude of an AMSL altitude
 /// above (x, y). An AGL top is the highest ground under the footprint
 /// (sampled every `step` metres and at every corner) plus the height.
+///
+/// A footprint wholly outside `area` (map [x, y] from `area[0]` to
+/// `area[1]`, the planning area) is skipped: no path planned or checked
+/// there can meet it, and data sets covering a whole country are mostly
+/// such. One that reaches into the area, even by a corner, is kept whole.
 pub fn to_map(
     file: &Path,
     obstacles: &[GeoObstacle],
@@ -382,45 +381,70 @@ pub fn to_map(
     ground: &dyn Fn(f64, f64) -> Result<f64, String>,
     amsl_to_z: &dyn Fn(f64, f64, f64) -> f64,
     step: f64,
-) -> Result<Vec<Obstacle>, ObstacleFileError> {
-    obstacles
-        .iter()
-        .enumerate()
-        .map(|(index, o)| {
-            let bad = |reason: String| ObstacleFileError::Feature {
-                file: file.to_path_buf(),
-                index,
-                name: format!(" ({:?})", o.name),
-                reason,
-            };
-            let footprint = match &o.footprint {
-                GeoFootprint::Polygon(v) => {
-                    Footprint::Polygon(v.iter().map(|p| to_map(p[0], p[1])).collect())
-                }
-                GeoFootprint::Circle { centre, radius_m } => Footprint::Circle {
-                    centre: to_map(centre[0], centre[1]),
-                    radius: *radius_m,
-                },
-            };
-            let anchor = match &footprint {
-                Footprint::Polygon(v) => v[0],
-                Footprint::Circle { centre, .. } => *centre,
-            };
-            let top = match o.top {
-                GeoTop::NoFly => Top::NoFly,
-                GeoTop::Amsl(h) => Top::At(amsl_to_z(anchor[0], anchor[1], h)),
-                GeoTop::Agl(h) => {
-                    let g = highest_ground(&footprint, ground, step).map_err(bad)?;
-                    Top::At(g + h)
-                }
-            };
-            Ok(Obstacle {
-                name: o.name.clone(),
-                footprint,
-                top,
-            })
-        })
-        .collect()
+    area: [[f64; 2]; 2],
+) -> Result<(Vec<Obstacle>, usize), ObstacleFileError> {
+    let mut out = Vec::new();
+    let mut skipped = 0;
+    for (index, o) in obstacles.iter().enumerate() {
+        let bad = |reason: String| ObstacleFileError::Feature {
+            file: file.to_path_buf(),
+            index,
+            name: format!(" ({:?})", o.name),
+            reason,
+        };
+        let footprint = match &o.footprint {
+            GeoFootprint::Polygon(v) => {
+                Footprint::Polygon(v.iter().map(|p| to_map(p[0], p[1])).collect())
+            }
+            GeoFootprint::Circle { centre, radius_m } => Footprint::Circle {
+                centre: to_map(centre[0], centre[1]),
+                radius: *radius_m,
+            },
+        };
+        if !reaches(&footprint, area) {
+            skipped += 1;
+            continue;
+        }
+        let anchor = match &footprint {
+            Footprint::Polygon(v) => v[0],
+            Footprint::Circle { centre, .. } => *centre,
+        };
+        let top = match o.top {
+            GeoTop::NoFly => Top::NoFly,
+            GeoTop::Amsl(h) => Top::At(amsl_to_z(anchor[0], anchor[1], h)),
+            GeoTop::Agl(h) => {
+                let g = highest_ground(&footprint, ground, step).map_err(bad)?;
+                Top::At(g + h)
+            }
+        };
+        out.push(Obstacle {
+            name: o.name.clone(),
+            footprint,
+            top,
+        });
+    }
+    Ok((out, skipped))
+}
+
+/// Whether the footprint's bounding box meets the box `area` (closed).
+fn reaches(f: &Footprint, [lo, hi]: [[f64; 2]; 2]) -> bool {
+    let (flo, fhi) = match f {
+        Footprint::Polygon(v) => {
+            v.iter()
+                .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(l, h), p| {
+                    (
+                        [l[0].min(p[0]), l[1].min(p[1])],
+                        [h[0].max(p[0]), h[1].max(p[1])],
+                    )
+                })
+        }
+        Footprint::Circle { centre, radius } => (
+            [centre[0] - radius, centre[1] - radius],
+            [centre[0] + radius, centre[1] + radius],
+        ),
+    };
+    // NaN compares false everywhere and is kept, for the checks to refuse.
+    !(fhi[0] < lo[0] || flo[0] > hi[0] || fhi[1] < lo[1] || flo[1] > hi[1])
 }
 
 /// The highest ground over a footprint: at its corners (or centre) and on
@@ -583,8 +607,10 @@ mod tests {
             &|x, _| Ok(x),
             &|_, _, h| h,
             7.0,
+            [[-1e9; 2], [1e9; 2]],
         )
-        .unwrap();
+        .unwrap()
+        .0;
         assert!(
             matches!(m[0].top, Top::At(t) if (t - 110.0).abs() < 1e-6),
             "{:?}",
@@ -597,6 +623,7 @@ mod tests {
             &|_, _| Err("over a void".into()),
             &|_, _, h| h,
             7.0,
+            [[-1e9; 2], [1e9; 2]],
         )
         .unwrap_err()
         .to_string();

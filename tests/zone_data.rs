@@ -1,0 +1,159 @@
+//! Real zone data covers far more than one flight: an obstacle file of
+//! 10 000 features, nearly all of them outside the planning area, loads
+//! (the outside ones skipped and counted, the ones straddling the edge
+//! kept as zones) and plans; a no-fly polygon of 100 000 vertices plans.
+//! The files are generated here.
+
+use serde_json::{json, Value};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Instant;
+
+const BIN: &str = env!("CARGO_BIN_EXE_dhole");
+
+fn missions() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("missions")
+}
+
+/// A small closed square ring of `side` degrees at (lat, lon), GeoJSON order.
+fn square(lat: f64, lon: f64, side: f64) -> Value {
+    json!([[
+        [lon, lat],
+        [lon + side, lat],
+        [lon + side, lat + side],
+        [lon, lat + side],
+        [lon, lat]
+    ]])
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn ten_thousand_features_most_outside_the_map_load_and_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(missions().join("dem"), d.join("dem")).unwrap();
+    let mut base: Value = serde_json::from_str(
+        &std::fs::read_to_string(missions().join("jacksboro-obstacles.geojson")).unwrap(),
+    )
+    .unwrap();
+    let mut features = base["features"].as_array().unwrap().clone();
+    let own = features.len();
+    // 9 900 buildings and zones over the country around, outside the map
+    // (and the DEM): AGL tops there used to stop the plan.
+    for k in 0..9_900 {
+        let (lat, lon) = (
+            37.0 + (k / 100) as f64 * 0.01,
+            -85.0 + (k % 100) as f64 * 0.01,
+        );
+        let props = if k % 3 == 0 {
+            json!({"name": format!("far zone {k}"), "nofly": true})
+        } else {
+            json!({"name": format!("far building {k}"), "height_m": 20, "ref": "agl"})
+        };
+        features.push(json!({"type": "Feature", "properties": props,
+            "geometry": {"type": "Polygon", "coordinates": square(lat, lon, 0.002)}}));
+    }
+    // 90 masts in the map's north-east corner, away from start and goal.
+    for k in 0..90 {
+        let (lat, lon) = (
+            36.5505 + (k / 10) as f64 * 0.0006,
+            -84.1795 + (k % 10) as f64 * 0.0009,
+        );
+        features.push(json!({"type": "Feature",
+            "properties": {"name": format!("mast {k}"), "height_m": 15, "ref": "agl", "radius_m": 5},
+            "geometry": {"type": "Point", "coordinates": [lon, lat]}}));
+    }
+    // Zones across the map's south edge (the map ends 500 m south of the
+    // start, near lat 36.5197): kept.
+    let edge = features.len();
+    while features.len() < own + 10_000 {
+        let k = features.len() - edge;
+        features.push(json!({"type": "Feature",
+            "properties": {"name": format!("edge zone {k}"), "nofly": true},
+            "geometry": {"type": "Polygon", "coordinates": square(36.5180, -84.2300 + k as f64 * 0.004, 0.003)}}));
+    }
+    let edge_zones = features.len() - edge;
+    base["features"] = Value::Array(features);
+    std::fs::write(d.join("many.geojson"), serde_json::to_vec(&base).unwrap()).unwrap();
+    let text_toml = std::fs::read_to_string(missions().join("jacksboro.toml"))
+        .unwrap()
+        .replace("jacksboro-obstacles.geojson", "many.geojson")
+        + "\n[fence]\n";
+    let file = d.join("many.toml");
+    std::fs::write(&file, text_toml).unwrap();
+
+    let t = Instant::now();
+    let cfg = dhole::config::load(&file).expect("the mission with 10 000 features loads");
+    let load_s = t.elapsed().as_secs_f64();
+    let warnings: Vec<&String> = cfg.geo.iter().flat_map(|g| &g.warnings).collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains(&format!("skipped 9900 of {} obstacles", own + 10_000))),
+        "{warnings:?}"
+    );
+    let fence = cfg.fence().unwrap().expect("a fence");
+    let names: Vec<&str> = fence.exclusion.iter().map(|z| z.name.as_str()).collect();
+    assert!(names.contains(&"village"), "{names:?}");
+    assert_eq!(
+        names.iter().filter(|n| n.starts_with("edge zone")).count(),
+        edge_zones,
+        "{names:?}"
+    );
+    assert!(!names.iter().any(|n| n.starts_with("far")), "{names:?}");
+    // Linear in the file: well under the time of the plan itself.
+    assert!(load_s < 10.0, "loading took {load_s} s");
+
+    let out = Command::new(BIN)
+        .args(["plan", "many.toml", "--quiet", "--no-render"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let t = text(&out);
+    // The plan runs (exit 0, or 1 for a mission that fails its check),
+    // never refused as bad input.
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{t}");
+    assert!(t.contains("skipped 9900"), "{t}");
+}
+
+#[test]
+fn a_no_fly_zone_of_100_000_vertices_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A jagged ring around (50, 50), radius 8 to 12 m, across the straight
+    // line of the paper's scenario.
+    let n = 100_000;
+    let ring: Vec<String> = (0..n)
+        .map(|k| {
+            let a = k as f64 / n as f64 * std::f64::consts::TAU;
+            let r = 10.0 + 2.0 * ((k % 5) as f64 / 4.0 - 0.5);
+            format!("[{:.6}, {:.6}]", 50.0 + r * a.cos(), 50.0 + r * a.sin())
+        })
+        .collect();
+    let mission = std::fs::read_to_string(missions().join("paper.toml")).unwrap()
+        + &format!(
+            "\n[fence]\n\n[[fence.no_fly]]\nname = \"jagged\"\npolygon = [{}]\n",
+            ring.join(", ")
+        );
+    std::fs::write(d.join("jagged.toml"), mission).unwrap();
+    let t = Instant::now();
+    let out = Command::new(BIN)
+        .args(["plan", "jagged.toml", "--quiet", "--no-render"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let took = t.elapsed().as_secs_f64();
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(took < 60.0, "{took} s");
+    let plan: Value =
+        serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["mission_check"]["passed"], json!(true), "{plan}");
+}
