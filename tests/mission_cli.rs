@@ -277,8 +277,9 @@ fn missions_planned_with_the_paper_vehicle_pass_their_check() {
 #[test]
 fn plan_and_check_agree() {
     // With the default (fast, 10 m/s) vehicle the paper map's climbs are
-    // usually too steep; whatever the verdict, plan, plan.json and check
-    // must tell the same story. `dhole plan` itself succeeds either way.
+    // usually too steep. A mission that passes its check is written and
+    // `dhole check` passes every file; one that fails is not written: exit
+    // 1, every broken rule on standard error, plan.json with the curve only.
     let dir = tempfile::tempdir().unwrap();
     let toml = mission_toml(dir.path(), Some(""));
     let out = dhole(
@@ -292,27 +293,29 @@ fn plan_and_check_agree() {
         ],
         dir.path(),
     );
-    assert_eq!(code(&out), 0, "{}", text(&out));
     let plan = read_json(&dir.path().join("out/plan.json"));
-    let passed = plan["mission_check"]["passed"].as_bool().unwrap();
-    assert_eq!(
-        text(&out).contains("warning: the mission fails its check"),
-        !passed,
-        "{}",
-        text(&out)
-    );
-    let n = plan["mission_check"]["violations"]
-        .as_array()
-        .unwrap()
-        .len();
-    for f in ["out/plan.json", "out/mission.plan", "out/mission.waypoints"] {
-        let c = dhole(&["check", f], dir.path());
-        assert_eq!(code(&c), if passed { 0 } else { 1 }, "{f}: {}", text(&c));
-        let lines = String::from_utf8_lossy(&c.stdout)
-            .lines()
-            .filter(|l| l.starts_with("item "))
-            .count();
-        assert_eq!(lines, n, "{f}: same violations as plan.json records");
+    match code(&out) {
+        0 => {
+            assert_eq!(plan["mission_check"]["passed"], true, "{}", text(&out));
+            for f in ["out/plan.json", "out/mission.plan", "out/mission.waypoints"] {
+                let c = dhole(&["check", f], dir.path());
+                assert_eq!(code(&c), 0, "{f}: {}", text(&c));
+            }
+        }
+        1 => {
+            let t = text(&out);
+            assert!(t.contains("the planned mission fails its check"), "{t}");
+            let listed = String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .filter(|l| l.starts_with("  item "))
+                .count();
+            assert!(listed > 0, "{t}");
+            assert!(plan["mission_check"].is_null() && plan["waypoints"].is_null());
+            for f in ["out/mission.plan", "out/mission.waypoints"] {
+                assert!(!dir.path().join(f).exists(), "{f} was written: {t}");
+            }
+        }
+        c => panic!("exit {c}: {}", text(&out)),
     }
 }
 

@@ -93,7 +93,7 @@ fn plan_writes_no_mission_when_it_fails_its_check() {
     // The curve is kept to look at, with no mission in it.
     let plan: Value =
         serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
-    assert!(plan.get("waypoints").map_or(true, Value::is_null), "{plan}");
+    assert!(plan.get("waypoints").is_none_or(Value::is_null), "{plan}");
     let up = run(
         &["upload", "out/plan.json", "--connect", "udpout:127.0.0.1:9"],
         d,

@@ -29,8 +29,9 @@ const MAX_CELLS: usize = 1 << 22;
 pub(crate) struct EdgeGrid {
     /// Lower corner of the grid, metres.
     lo: P2,
-    /// Cell side, metres.
+    /// Cell side, metres, and its inverse.
     cell: f64,
+    inv_cell: f64,
     nx: usize,
     ny: usize,
     /// How near an edge must come to a cell to be listed by it, metres.
@@ -89,7 +90,8 @@ impl EdgeGrid {
         cell = cell.max(size[0].max(size[1]) / target.sqrt().max(1.0) / 4.0);
         let dims = |len: f64| ((len / cell).ceil() as usize).clamp(1, 1 << 16);
         let (nx, ny) = (dims(size[0]), dims(size[1]));
-        let clamp_i = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+        // Truncation is the floor of what max leaves (NaN becomes 0).
+        let clamp_i = |v: f64, n: usize| (v.max(0.0) as usize).min(n - 1);
         let mut pairs = Vec::new();
         let mut rows = Vec::new();
         for (k, (a, b)) in geo::edges(poly).enumerate() {
@@ -118,6 +120,7 @@ impl EdgeGrid {
         let mut grid = EdgeGrid {
             lo,
             cell,
+            inv_cell: 1.0 / cell,
             nx,
             ny,
             reach,
@@ -158,7 +161,15 @@ impl EdgeGrid {
 
     /// Cell column or row of a coordinate (unclamped).
     fn index(&self, v: f64, axis: usize) -> isize {
-        ((v - self.lo[axis]) / self.cell).floor() as isize
+        // Truncation is the floor for t >= 0, and below 0 any negative
+        // index says the same ("before the grid"); NaN is before it too.
+        // (floor itself is a library call on the baseline x86-64 target.)
+        let t = (v - self.lo[axis]) * self.inv_cell;
+        if t >= 0.0 {
+            t as isize
+        } else {
+            -1
+        }
     }
 
     /// The cells (clamped to the grid) of the box of a-b, and whether the
@@ -312,8 +323,8 @@ impl EdgeGrid {
 fn clip_misses(a: P2, b: P2, lo: P2, hi: P2) -> bool {
     let d = [b[0] - a[0], b[1] - a[1]];
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for k in 0..2 {
-        for (p, q) in [(-d[k], a[k] - lo[k]), (d[k], hi[k] - a[k])] {
+    for (dk, ak, lok, hik) in [(d[0], a[0], lo[0], hi[0]), (d[1], a[1], lo[1], hi[1])] {
+        for (p, q) in [(-dk, ak - lok), (dk, hik - ak)] {
             if p == 0.0 {
                 if q < 0.0 {
                     return true;

@@ -28,6 +28,10 @@ const P_FENCE: f64 = 100_000.0;
 /// (twenty times Eq. 4's).
 const W_FENCE: f64 = 10_000.0;
 
+/// How far beyond the margin a zone must surely be to be passed over
+/// without its exact clearance, metres: far more than rounding.
+const MARGIN_SLACK_M: f64 = 1e-3;
+
 /// The fence as the fitness sees it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FencePenalty {
@@ -46,7 +50,7 @@ impl FencePenalty {
         let margin = margin_m.max(fence.margin_m);
         // Beyond the margin by a millimetre: far more than rounding, so a
         // chord the grid passes clears the margin however it is computed.
-        let reach = margin + 1e-3;
+        let reach = margin + MARGIN_SLACK_M;
         let grids = fence
             .zones()
             .map(|(z, _)| match &z.shape {
@@ -92,6 +96,12 @@ impl FencePenalty {
                         outside_clearance(g, v, a, b)
                     }
                 }
+                (Shape::Circle { center, radius }, _)
+                    if side == Side::Outside
+                        && circle_clear(*center, *radius + self.margin, a, b) =>
+                {
+                    continue
+                }
                 (shape, _) => match side {
                     Side::Inside => shape.inside_clearance(a, b),
                     Side::Outside => shape.outside_clearance(a, b),
@@ -118,6 +128,22 @@ impl FencePenalty {
             pen[i] += self.segment([xs[j], ys[j]], [xs[i], ys[i]]);
         }
     }
+}
+
+/// Whether the segment a-b surely stays more than `r` (the radius plus
+/// the margin) and a millimetre from the centre `c`: its nearest point's
+/// squared distance, without the square root the exact clearance takes.
+fn circle_clear(c: P2, r: f64, a: P2, b: P2) -> bool {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ac = [c[0] - a[0], c[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if len2 > 0.0 {
+        ((ac[0] * ab[0] + ac[1] * ab[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = [ac[0] - ab[0] * t, ac[1] - ab[1] * t];
+    d[0] * d[0] + d[1] * d[1] > (r + MARGIN_SLACK_M) * (r + MARGIN_SLACK_M)
 }
 
 /// [`Shape::inside_clearance`] of a polygon through its grid: the same
