@@ -9,7 +9,7 @@ country around, outside the map and the DEM, 90 masts in the map's
 north-east corner, 10 no-fly squares across its south edge (the same
 file tests/zone_data.rs generates).
 DIR/jagged.toml: missions/paper.toml with one no-fly polygon of 100 000
-vertices, a jagged ring of radius 9 to 11 m around (50, 50).
+vertices, a wavy ring of radius 9 to 11 m around (50, 50).
 DIR/cup.toml: a cup-shaped no-fly polygon around the start, open away
 from the goal, over flat ground.
 """
@@ -62,7 +62,7 @@ n = 100000
 ring = []
 for k in range(n):
     a = k / n * 2 * math.pi
-    r = 10.0 + 2.0 * ((k % 5) / 4.0 - 0.5)
+    r = 10.0 + math.sin(50 * a)
     ring.append(f"[{50 + r * math.cos(a):.6f}, {50 + r * math.sin(a):.6f}]")
 with open(os.path.join(root, "paper.toml")) as f:
     paper = f.read()

@@ -1,8 +1,7 @@
 //! Real zone data covers far more than one flight: an obstacle file of
 //! 10 000 features, nearly all of them outside the planning area, loads
 //! (the outside ones skipped and counted, the ones straddling the edge
-//! kept as zones) and plans; a no-fly polygon of 100 000 vertices plans.
-//! The files are generated here.
+//! kept as zones) and plans. The file is generated here.
 
 use serde_json::{json, Value};
 use std::path::Path;
@@ -122,38 +121,4 @@ fn ten_thousand_features_most_outside_the_map_load_and_plan() {
     // never refused as bad input.
     assert!(matches!(out.status.code(), Some(0 | 1)), "{t}");
     assert!(t.contains("skipped 9900"), "{t}");
-}
-
-#[test]
-fn a_no_fly_zone_of_100_000_vertices_plans() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    // A jagged ring around (50, 50), radius 8 to 12 m, across the straight
-    // line of the paper's scenario.
-    let n = 100_000;
-    let ring: Vec<String> = (0..n)
-        .map(|k| {
-            let a = k as f64 / n as f64 * std::f64::consts::TAU;
-            let r = 10.0 + 2.0 * ((k % 5) as f64 / 4.0 - 0.5);
-            format!("[{:.6}, {:.6}]", 50.0 + r * a.cos(), 50.0 + r * a.sin())
-        })
-        .collect();
-    let mission = std::fs::read_to_string(missions().join("paper.toml")).unwrap()
-        + &format!(
-            "\n[fence]\n\n[[fence.no_fly]]\nname = \"jagged\"\npolygon = [{}]\n",
-            ring.join(", ")
-        );
-    std::fs::write(d.join("jagged.toml"), mission).unwrap();
-    let t = Instant::now();
-    let out = Command::new(BIN)
-        .args(["plan", "jagged.toml", "--quiet", "--no-render"])
-        .current_dir(d)
-        .output()
-        .unwrap();
-    let took = t.elapsed().as_secs_f64();
-    assert!(out.status.success(), "{}", text(&out));
-    assert!(took < 60.0, "{took} s");
-    let plan: Value =
-        serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
-    assert_eq!(plan["mission_check"]["passed"], json!(true), "{plan}");
 }

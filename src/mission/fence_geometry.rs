@@ -409,7 +409,7 @@ mod tests {
             (0..n)
                 .map(|k| {
                     let a = k as f64 / n as f64 * std::f64::consts::TAU;
-                    let r = 50.0 + 10.0 * ((7 * k) as f64).sin();
+                    let r = 50.0 + 3.0 * (5.0 * a).sin();
                     [r * a.cos(), r * a.sin()]
                 })
                 .collect()

@@ -88,6 +88,9 @@ impl EdgeGrid {
         let mut cell = (size[0] * size[1] / target).sqrt();
         // A thin polygon: no more than the target along its length.
         cell = cell.max(size[0].max(size[1]) / target.sqrt().max(1.0) / 4.0);
+        // No smaller than reach: an edge is then listed by a few cells at
+        // most, however dense the polygon (building stays linear in n).
+        cell = cell.max(reach);
         let dims = |len: f64| ((len / cell).ceil() as usize).clamp(1, 1 << 16);
         let (nx, ny) = (dims(size[0]), dims(size[1]));
         // Truncation is the floor of what max leaves (NaN becomes 0).
@@ -147,6 +150,7 @@ impl EdgeGrid {
     }
 
     /// The margin below which the nearby-edge answers are exact, metres.
+    #[cfg(test)]
     pub(crate) fn reach(&self) -> f64 {
         self.reach
     }
