@@ -76,8 +76,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let seed = args.seed.unwrap_or(cfg.planner.seed);
     let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
-    super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
+    super::export::check_rally(&cfg, &world.ground, &args.mission)?;
+    super::export::check_firmware_limits(&cfg, &world.ground, &args.mission)?;
 
+    if profile == Profile::Flight {
+        // No corridor, no plan: exit 1 naming what closes the way, nothing
+        // written.
+        if let Err(e) = world.guide(&cfg) {
+            eprintln!("error: {}: {e}", args.mission.display());
+            return Ok(ExitCode::from(1));
+        }
+    }
     let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
     let mut observe = |_t: usize, evals: u64, best: f64| {
         bar.set_position(evals);
@@ -110,7 +119,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
     let curve_only = record.clone();
-    let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
+    let mission = super::export::mission_for_plan(&cfg, &mut record, &world.ground, &args.out)?;
     if let Some(m) = mission.as_ref().filter(|m| !m.passed()) {
         return refuse_mission(&args, m, curve_only);
     }

@@ -16,6 +16,14 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
 };
 
+/// A download may take in all this many answer timeouts ...
+pub const DEADLINE_BASE_TIMEOUTS: u32 = 40;
+/// ... plus this many per item the vehicle announced: with MAVLink's
+/// 1.5 s timeout, 60 s plus 3 s per item. Each item is still bounded by
+/// the retries; this bounds a vehicle that answers just slowly enough to
+/// keep them from running out.
+pub const DEADLINE_TIMEOUTS_PER_ITEM: u32 = 2;
+
 /// Our MISSION_ACK to the vehicle.
 fn ack(ep: &Endpoints, result: MavMissionResult, mission_type: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
@@ -159,6 +167,13 @@ impl Transaction for Download {
                 if m.count == 0 {
                     return self.finish();
                 }
+                if usize::from(m.count) > super::super::mission::MAX_ITEMS {
+                    self.phase = DownPhase::Finished;
+                    return vec![Action::Done(Err(ProtocolError::TooManyItems {
+                        count: m.count,
+                        limit: super::super::mission::MAX_ITEMS,
+                    }))];
+                }
                 self.phase = DownPhase::Receiving { count: m.count };
                 vec![
                     Action::Send(self.request_msg(0)),
@@ -240,6 +255,23 @@ impl Transaction for Download {
             }
             _ => Vec::new(),
         }
+    }
+
+    fn deadline(&self) -> Option<(std::time::Duration, ProtocolError)> {
+        let DownPhase::Receiving { count } = self.phase else {
+            return None;
+        };
+        let timeouts = DEADLINE_BASE_TIMEOUTS + DEADLINE_TIMEOUTS_PER_ITEM * u32::from(count);
+        let d = self.retries.timing.timeout * timeouts;
+        Some((
+            d,
+            ProtocolError::Deadline {
+                operation: "download",
+                count,
+                done: self.items.len(),
+                seconds: d.as_secs_f64(),
+            },
+        ))
     }
 
     fn on_timeout(&mut self) -> Vec<Action<Downloaded>> {
@@ -356,6 +388,37 @@ mod tests {
             (got.items[0].x, got.items[0].y, got.items[0].z),
             (475_000_000, -82_500_000, 30.0)
         );
+    }
+
+    #[test]
+    fn a_count_above_the_item_limit_ends_the_download_at_once() {
+        let mut d = Download::new(EP, T);
+        d.start();
+        let a = d.on_message(1, &count_msg(u16::MAX));
+        assert_eq!(requested(&a), None);
+        let e = done(&a).unwrap().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the vehicle reports 65535 items in its list; at most 65534 are read"
+        );
+        // The largest count allowed is asked for as usual.
+        let mut d = Download::new(EP, T);
+        d.start();
+        assert_eq!(requested(&d.on_message(1, &count_msg(65_534))), Some(0));
+    }
+
+    #[test]
+    fn the_deadline_scales_with_the_count() {
+        let mut d = Download::new(EP, T);
+        d.start();
+        assert!(d.deadline().is_none(), "no deadline before the count");
+        d.on_message(1, &count_msg(10));
+        let (limit, e) = d.deadline().unwrap();
+        assert_eq!(
+            limit,
+            T.timeout * (DEADLINE_BASE_TIMEOUTS + 10 * DEADLINE_TIMEOUTS_PER_ITEM)
+        );
+        assert!(e.to_string().contains("download of 10 items"), "{e}");
     }
 
     #[test]

@@ -87,6 +87,14 @@ pub enum Event {
         /// The back-off before it.
         wait: Duration,
     },
+    /// The vehicle answered NO_SPACE, as ArduPilot does for a moment after
+    /// it boots; the upload starts again after `wait`.
+    NoSpace {
+        /// How long we have waited for room so far.
+        waited: Duration,
+        /// The back-off before the next try.
+        wait: Duration,
+    },
 }
 
 /// What the runner must do next.
@@ -115,6 +123,12 @@ pub trait Transaction {
     fn on_message(&mut self, from_system: u8, msg: &MavMessage) -> Vec<Action<Self::Output>>;
     /// The timer armed last expired.
     fn on_timeout(&mut self) -> Vec<Action<Self::Output>>;
+    /// How long the whole transaction may run from its start, if that is
+    /// bounded beyond the per-answer retries, and the error it ends with
+    /// when it runs out. Asked again after every step.
+    fn deadline(&self) -> Option<(std::time::Duration, super::error::ProtocolError)> {
+        None
+    }
 }
 
 /// Is a vehicle message addressed to us (or broadcast) and from our vehicle?

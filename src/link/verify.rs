@@ -1,7 +1,10 @@
 //! Does the vehicle hold the mission we sent? Compares the uploaded raw
 //! mission with the one downloaded back, every field of every item.
 //!
-//! What is compared, and to what precision (the storage of each firmware):
+//! The sent item is first put through the storage rules of the vehicle's
+//! firmware ([`storage`](super::storage)): what an ArduPilot vehicle does
+//! not keep (a waypoint's acceptance radius, a takeoff's NaN yaw) is
+//! expected back as the firmware gives it. Everything else must match:
 //! - command and autocontinue, exactly;
 //! - frame, with the _INT frames 5/6/11 equal to 0/3/10; an item without a
 //!   position (RTL, DO_*) may come back in MAV_FRAME_MISSION (2) whatever
@@ -11,9 +14,7 @@
 //!   the integers MISSION_ITEM_INT carries;
 //! - the altitude (z, param7) to 1.1 cm (ArduPilot keeps whole centimetres);
 //! - param1..param4 as the f32 the message carries (NaN equal to NaN), to
-//!   1e-4 or 1e-6 relative, whichever is larger; the params ArduPilot does
-//!   not store (a NAV_WAYPOINT's pass radius and yaw, param3 and param4)
-//!   may come back as 0 from an ArduPilot vehicle, and only as 0.
+//!   1e-4 or 1e-6 relative, whichever is larger.
 //!
 //! mission_type is MISSION for every stored item by construction: the
 //! download takes no item of another type. Home is not compared: ArduPilot
@@ -22,6 +23,7 @@
 //! Items are numbered as `dhole check` numbers them: 1 is the first item.
 
 use super::items::{deg_to_e7, has_position, normalise_frame};
+use super::storage::{stored_item, List};
 use crate::mission::raw::{Firmware, RawItem, RawMission};
 use std::fmt;
 
@@ -42,7 +44,7 @@ pub enum Mismatch {
         /// Which field: command, frame, lat, lon, alt, param1..param4,
         /// autocontinue.
         field: &'static str,
-        /// What we sent.
+        /// What the vehicle should hold: what we sent, as its firmware stores it.
         sent: String,
         /// What the vehicle holds.
         stored: String,
@@ -63,7 +65,7 @@ impl fmt::Display for Mismatch {
             } => {
                 write!(
                     f,
-                    "item {item}: {field} is {stored} on the vehicle, {sent} was sent"
+                    "item {item}: {field} is {stored} on the vehicle, {sent} expected"
                 )
             }
         }
@@ -81,19 +83,7 @@ fn same_param(a: f32, b: f32) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1.0e-4_f32.max(1.0e-6 * a.abs())
 }
 
-/// Params (0-based) a firmware does not store for a command, so they may
-/// come back as 0.
-fn dropped(firmware: Firmware, command: u16, k: usize) -> bool {
-    firmware == Firmware::ArduPilot && command == 16 && matches!(k, 2 | 3)
-}
-
-fn compare_item(
-    firmware: Firmware,
-    index: usize,
-    a: &RawItem,
-    b: &RawItem,
-    out: &mut Vec<Mismatch>,
-) {
+fn compare_item(index: usize, a: &RawItem, b: &RawItem, out: &mut Vec<Mismatch>) {
     let mut diff = |field: &'static str, sent: String, stored: String| {
         out.push(Mismatch::Field {
             item: index + 1,
@@ -133,8 +123,7 @@ fn compare_item(
     const NAMES: [&str; 4] = ["param1", "param2", "param3", "param4"];
     for (k, name) in NAMES.iter().enumerate() {
         let (p, q) = (a.params[k], b.params[k]);
-        let kept = same_param(p, q) || dropped(firmware, a.command, k) && q == 0.0;
-        if !kept {
+        if !same_param(p, q) {
             diff(name, p.to_string(), q.to_string());
         }
     }
@@ -150,15 +139,27 @@ fn compare_item(
 /// Every difference between `sent` and `stored` (the firmware of `stored`
 /// says what it keeps); empty means verified.
 pub fn compare(sent: &RawMission, stored: &RawMission) -> Vec<Mismatch> {
+    compare_list(stored.firmware, List::Mission, &sent.items, &stored.items)
+}
+
+/// Every difference between the items sent to one of a vehicle's lists and
+/// the items downloaded back from it, `firmware` saying what it keeps.
+pub fn compare_list(
+    firmware: Firmware,
+    list: List,
+    sent: &[RawItem],
+    stored: &[RawItem],
+) -> Vec<Mismatch> {
     let mut out = Vec::new();
-    if sent.items.len() != stored.items.len() {
+    if sent.len() != stored.len() {
         out.push(Mismatch::Count {
-            sent: sent.items.len(),
-            stored: stored.items.len(),
+            sent: sent.len(),
+            stored: stored.len(),
         });
     }
-    for (i, (a, b)) in sent.items.iter().zip(&stored.items).enumerate() {
-        compare_item(stored.firmware, i, a, b, &mut out);
+    for (i, (a, b)) in sent.iter().zip(stored).enumerate() {
+        let expected = stored_item(firmware, list, a);
+        compare_item(i, &expected, b, &mut out);
     }
     out
 }
@@ -167,12 +168,13 @@ pub fn compare(sent: &RawMission, stored: &RawMission) -> Vec<Mismatch> {
 mod tests {
     use super::*;
     use crate::link::items::tests::sample;
+    use crate::link::storage::stored_mission;
     use crate::mission::raw::Firmware;
 
     #[test]
     fn int_and_plain_frames_are_equal() {
         let a = sample(Firmware::Px4, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         for it in &mut b.items {
             it.frame = match it.frame {
                 0 => 5,
@@ -186,7 +188,7 @@ mod tests {
     #[test]
     fn finds_moved_waypoint_changed_command_and_missing_item() {
         let a = sample(Firmware::ArduPilot, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[2].lat += 3.0e-7;
         let m = compare(&a, &b);
         assert_eq!(m.len(), 1);
@@ -198,7 +200,7 @@ mod tests {
                 ..
             }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].command = 19;
         assert!(matches!(
             compare(&a, &b)[0],
@@ -207,13 +209,13 @@ mod tests {
                 ..
             }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items.pop();
         assert!(matches!(
             compare(&a, &b)[0],
             Mismatch::Count { sent: 6, stored: 5 }
         ));
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].frame = 10;
         assert!(matches!(
             compare(&a, &b)[0],
@@ -224,12 +226,14 @@ mod tests {
     #[test]
     fn one_unit_of_1e7_is_tolerated_home_is_ignored() {
         let a = sample(Firmware::ArduPilot, 3);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[2].lon += 1.0e-7;
         b.home = None;
-        b.items[1].params[2] = 0.0; // ArduPilot drops a waypoint's param3
-        b.items[1].params[3] = 0.0; // and its yaw
         assert!(compare(&a, &b).is_empty());
+        // ArduPilot drops a waypoint's acceptance radius, pass radius and
+        // yaw: the mission sent, compared as it came back, passes.
+        assert_eq!(b.items[1].params[1], 0.0);
+        assert!(a.items[1].params[1] != 0.0);
     }
 
     #[test]
@@ -237,7 +241,7 @@ mod tests {
         for fw in [Firmware::ArduPilot, Firmware::Px4] {
             let a = sample(fw, 3);
             for (k, field) in ["param1", "param2", "param3", "param4"].iter().enumerate() {
-                let mut b = a.clone();
+                let mut b = stored_mission(&a);
                 b.items[2].params[k] = 30.0;
                 let m = compare(&a, &b);
                 assert!(
@@ -245,7 +249,7 @@ mod tests {
                     "{fw:?} {field}: {m:?}"
                 );
             }
-            let mut b = a.clone();
+            let mut b = stored_mission(&a);
             b.items[0].autocontinue = false;
             assert!(matches!(
                 &compare(&a, &b)[..],
@@ -256,7 +260,7 @@ mod tests {
                 }]
             ));
             // A NaN yaw that comes back as a number was changed.
-            let mut b = a.clone();
+            let mut b = stored_mission(&a);
             b.items[0].params[3] = 5.0;
             assert_eq!(compare(&a, &b).len(), 1, "{fw:?}");
         }
@@ -266,7 +270,7 @@ mod tests {
     fn ardupilot_centimetre_altitudes_pass_a_2_cm_change_does_not() {
         let mut a = sample(Firmware::ArduPilot, 2);
         a.items[1].alt = 54.980_3;
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         b.items[1].alt = 54.98;
         assert!(compare(&a, &b).is_empty());
         b.items[1].alt = 55.0;
@@ -277,9 +281,47 @@ mod tests {
     }
 
     #[test]
+    fn ardupilot_storage_is_expected_but_a_real_difference_still_fails() {
+        let a = sample(Firmware::ArduPilot, 3);
+        // As sent (NaN yaws, acceptance radii) is not what ArduPilot holds.
+        assert!(!compare(&a, &a).is_empty());
+        let b = stored_mission(&a);
+        assert!(compare(&a, &b).is_empty());
+        // A changed acceptance radius comes back 0 on ArduPilot whatever
+        // was sent; a changed hold time or position does not.
+        let mut c = b.clone();
+        c.items[1].params[0] = 5.0;
+        assert!(matches!(
+            &compare(&a, &c)[..],
+            [Mismatch::Field {
+                item: 2,
+                field: "param1",
+                ..
+            }]
+        ));
+        let mut c = b.clone();
+        c.items[1].alt += 0.5;
+        assert!(matches!(
+            &compare(&a, &c)[..],
+            [Mismatch::Field {
+                item: 2,
+                field: "alt",
+                ..
+            }]
+        ));
+        let mut c = b.clone();
+        c.items[0].params[3] = f32::NAN;
+        assert_eq!(
+            compare(&a, &c).len(),
+            1,
+            "a takeoff yaw kept as NaN is not ArduPilot's"
+        );
+    }
+
+    #[test]
     fn speed_change_is_compared_by_its_params() {
         let a = sample(Firmware::Px4, 1);
-        let mut b = a.clone();
+        let mut b = stored_mission(&a);
         let i = b.items.iter().position(|it| it.command == 178).unwrap();
         b.items[i].params[1] = 9.0;
         assert!(matches!(
