@@ -14,6 +14,7 @@ mod lists;
 mod clear;
 mod download;
 mod mock_autopilot;
+mod preflight;
 mod terrain_server;
 mod upload;
 // Experiments.
