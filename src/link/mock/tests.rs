@@ -8,9 +8,10 @@ use crate::link::error::ProtocolError;
 use crate::link::items::tests::sample;
 use crate::link::items::to_wire;
 use crate::link::sim::{Sim, SimError};
+use crate::link::storage::List;
 use crate::link::transaction::{Action, Endpoints, Timing, Transaction};
 use crate::link::upload::Upload;
-use crate::link::verify::compare;
+use crate::link::verify::{compare, compare_list};
 use mavlink::dialects::ardupilotmega::{MISSION_COUNT_DATA, MISSION_REQUEST_LIST_DATA};
 
 const GCS: (u8, u8) = (255, 190);
@@ -396,27 +397,29 @@ fn three_lists_are_kept_apart_through_a_lossy_link() {
             }
         }
         assert!(compare(&m, &sim.vehicle.mission()).is_empty(), "{p:?}");
-        assert_eq!(sim.vehicle.fence_list(), f_items, "{p:?}");
-        assert_eq!(sim.vehicle.rally_list(), r_items, "{p:?}");
-        for (t, want) in [(FENCE, &f_items), (RALLY, &r_items)] {
+        // Kept as the firmware stores fence and rally items.
+        let fw = p.firmware();
+        let f_diffs = compare_list(fw, List::Fence, &f_items, &sim.vehicle.fence_list());
+        assert!(f_diffs.is_empty(), "{p:?}: {f_diffs:?}");
+        let r_diffs = compare_list(fw, List::Rally, &r_items, &sim.vehicle.rally_list());
+        assert!(r_diffs.is_empty(), "{p:?}: {r_diffs:?}");
+        for (t, list, want) in [
+            (FENCE, List::Fence, &f_items),
+            (RALLY, List::Rally, &r_items),
+        ] {
             let mut d = Download::new(EP, T).of_type(t);
             let got = sim.run(0, EP, &mut d, BUDGET).result.expect("download");
             assert!(got.items.iter().all(|i| i.mission_type == t));
-            let as_list = |items: Vec<crate::mission::raw::RawItem>| RawMission {
-                firmware: crate::mission::raw::Firmware::Generic,
-                home: None,
-                items,
-            };
             let back = from_wire(&got.items, crate::mission::raw::Firmware::Generic).items;
             // Through verify's tolerances (PX4 may give back 1e-7 degree less).
-            let diffs = compare(&as_list(want.clone()), &as_list(back));
+            let diffs = compare_list(fw, list, want, &back);
             assert!(diffs.is_empty(), "{p:?} {t:?}: {diffs:?}");
         }
         // Clearing the fence leaves the other two.
         let mut c = Clear::new(EP, T).of_type(FENCE);
         sim.run(0, EP, &mut c, BUDGET).result.expect("clear");
         assert!(sim.vehicle.fence_list().is_empty());
-        assert_eq!(sim.vehicle.rally_list(), r_items);
+        assert!(compare_list(fw, List::Rally, &r_items, &sim.vehicle.rally_list()).is_empty());
         assert!(compare(&m, &sim.vehicle.mission()).is_empty());
     }
 }
