@@ -96,7 +96,7 @@ fn integer_position(item: &mut RawItem) {
 }
 
 fn ardupilot_mission_item(item: &RawItem) -> RawItem {
-    let mut out = item.clone();
+    let mut out = *item;
     let p = item.params;
     let params = match item.command {
         16 => Some([u16_field(p[0]), 0.0, 0.0, 0.0]),
@@ -154,7 +154,7 @@ fn ardupilot_mission_item(item: &RawItem) -> RawItem {
 }
 
 fn ardupilot_fence_item(item: &RawItem) -> RawItem {
-    let mut out = item.clone();
+    let mut out = *item;
     integer_position(&mut out);
     // The loader's download leaves autocontinue, like z and frame, 0.
     out.autocontinue = false;
@@ -162,7 +162,7 @@ fn ardupilot_fence_item(item: &RawItem) -> RawItem {
         5001 | 5002 => [int_field(item.params[0], 8, false), 0.0, 0.0, 0.0],
         5003 | 5004 => [item.params[0], 0.0, 0.0, 0.0],
         5000 => [0.0; 4],
-        _ => return item.clone(),
+        _ => return *item,
     };
     out.alt = 0.0;
     out.frame = 0;
@@ -171,9 +171,9 @@ fn ardupilot_fence_item(item: &RawItem) -> RawItem {
 
 fn ardupilot_rally_item(item: &RawItem) -> RawItem {
     if item.command != 5100 {
-        return item.clone();
+        return *item;
     }
-    let mut out = item.clone();
+    let mut out = *item;
     integer_position(&mut out);
     out.params = [0.0; 4];
     out.alt = item.alt.trunc();
@@ -188,7 +188,7 @@ pub fn stored_item(firmware: Firmware, list: List, item: &RawItem) -> RawItem {
         (Firmware::ArduPilot, List::Mission) => ardupilot_mission_item(item),
         (Firmware::ArduPilot, List::Fence) => ardupilot_fence_item(item),
         (Firmware::ArduPilot, List::Rally) => ardupilot_rally_item(item),
-        _ => item.clone(),
+        _ => *item,
     }
 }
 
