@@ -40,6 +40,11 @@ pub struct Args {
     /// limits (default: the plan.json itself, or the one beside FILE).
     #[arg(long)]
     pub mission: Option<PathBuf>,
+    /// Autopilot parameter file (Mission Planner / MAVProxy `.param` or
+    /// QGC `.params`): the flight time, and `vehicle.endurance_s`, are
+    /// judged at these parameters (default: the firmware's defaults).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
 }
 
 /// What a mission is judged against.
@@ -231,6 +236,24 @@ pub(super) fn print_track(
     )
 }
 
+/// The mission's flight time at `params`, and the endurance rule on it.
+fn judge_flight_time(
+    mission: &Mission,
+    vehicle: &VehicleConfig,
+    params: &dhole::mission::vehicle_params::FlightParams,
+    report: &mut CheckReport,
+) -> dhole::mission::flight_time::FlightTime {
+    let time = dhole::mission::flight_time::estimate(mission, params);
+    report
+        .violations
+        .extend(dhole::mission::flight_time::endurance_violation(
+            &time,
+            vehicle,
+            mission.items.len(),
+        ));
+    time
+}
+
 /// Print the report: a line per violation, the notes, the summary.
 pub(super) fn print_report(out: &mut dyn Write, report: &CheckReport) -> std::io::Result<()> {
     for v in &report.violations {
@@ -290,6 +313,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ctx.rules.h_safe,
     ));
     report.violations.extend(check_firmware(&raw));
+    let params = super::vehicle_params::load(args.params.as_deref(), raw.firmware)?;
+    let flight_time = judge_flight_time(&mission, &ctx.rules.vehicle, &params, &mut report);
     report.violations.sort_by_key(|v| v.item);
     let (fence, rally) = fence_of(&args.file, &ctx, &anchor)?;
     let mut fenced = fence
@@ -317,6 +342,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         v.max_descent_rate
     );
     let _ = print_track(&mut out, &raw, v.cruise_speed);
+    let _ = super::vehicle_params::print_flight_time(
+        &mut out,
+        &flight_time,
+        &params,
+        args.params.as_deref(),
+    );
     if let Some(f) = &fence {
         let _ = writeln!(out, "{}", fence_line(f, rally.len()));
     }

@@ -302,6 +302,7 @@ pub(super) struct PlanMission {
     /// mission.plan and mission.waypoints, for the caller to write.
     pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
+    params: dhole::mission::vehicle_params::FlightParams,
 }
 
 /// The mission step of `dhole plan`: when the mission file has a home,
@@ -311,6 +312,7 @@ pub(super) fn mission_for_plan(
     cfg: &MissionConfig,
     record: &mut PlanFile,
     out: &Path,
+    params: &dhole::mission::vehicle_params::FlightParams,
 ) -> Result<Option<PlanMission>, CliError> {
     let Some(h) = cfg.home else { return Ok(None) };
     let home = RawHome {
@@ -320,7 +322,8 @@ pub(super) fn mission_for_plan(
     };
     let v = &cfg.vehicle;
     let planned =
-        plan_mission(record, home, v, v.firmware, v.alt_ref).map_err(CliError::bad_input)?;
+        dhole::plan::pipeline::plan_mission_with(record, home, v, v.firmware, v.alt_ref, params)
+            .map_err(CliError::bad_input)?;
     // The planner's own items pass the same gate as a file's.
     validate_mission(&planned.raw).map_err(|e| {
         CliError::bad_input(anyhow!("the planned mission for {}: {e}", out.display()))
@@ -361,6 +364,7 @@ pub(super) fn mission_for_plan(
         planned,
         files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
+        params: params.clone(),
     }))
 }
 
@@ -402,6 +406,7 @@ impl PlanMission {
             writeln!(out, "repair failed    {u}")?;
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
+        super::vehicle_params::print_flight_time(out, &p.flight_time, &self.params, None)?;
         if let Some(f) = &self.fence {
             writeln!(out, "{}", super::check::fence_line(f, self.rally))?;
         }

@@ -16,6 +16,7 @@ mod download;
 mod mock_autopilot;
 mod terrain_server;
 mod upload;
+mod vehicle_params;
 // Experiments.
 mod benchfn;
 mod compare;

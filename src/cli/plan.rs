@@ -42,6 +42,11 @@ pub struct Args {
     /// No progress bar and no summary table.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Autopilot parameter file (Mission Planner / MAVProxy `.param` or
+    /// QGC `.params`): the flight time is estimated at these parameters
+    /// (default: the firmware's defaults).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
     /// Do not render overview.png.
     #[arg(long)]
     pub no_render: bool,
@@ -74,6 +79,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .unwrap_or(Profile::Flight);
     let algo = args.algo.unwrap_or(cfg.planner.algorithm_for(profile));
     let seed = args.seed.unwrap_or(cfg.planner.seed);
+    let params = super::vehicle_params::load(args.params.as_deref(), cfg.vehicle.firmware)?;
     let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
     super::export::check_rally(&cfg, &world.terrain, &args.mission)?;
@@ -109,7 +115,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
-    let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out)?;
+    let mission = super::export::mission_for_plan(&cfg, &mut record, &args.out, &params)?;
     let path = args.out.join("plan.json");
     let json =
         serde_json::to_vec_pretty(&record).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;

@@ -101,6 +101,9 @@ pub enum Rule {
     BelowSurface,
     /// A leg enters a no-fly zone.
     NoFlyZone,
+    /// The estimated flight time leaves less than the reserve of the
+    /// vehicle's endurance.
+    Endurance,
 }
 
 impl Rule {
@@ -120,6 +123,7 @@ impl Rule {
             Rule::Firmware => "firmware rule",
             Rule::BelowSurface => "clearance below the surface",
             Rule::NoFlyZone => "no-fly zone",
+            Rule::Endurance => "estimated flight time",
         }
     }
 
@@ -127,6 +131,7 @@ impl Rule {
         match self {
             Rule::ClimbAngle | Rule::DescentAngle | Rule::TurnAngle => "deg",
             Rule::ClimbRate | Rule::DescentRate => "m/s",
+            Rule::Endurance => "s",
             _ => "m",
         }
     }

@@ -96,6 +96,12 @@ pub struct VehicleConfig {
     pub firmware: Firmware,
     /// Altitude reference of the exported position items.
     pub alt_ref: AltitudeReference,
+    /// Flight time the vehicle has, seconds (battery to landing); a
+    /// mission whose estimate leaves less than the reserve
+    /// (`mission::flight_time::ENDURANCE_RESERVE`) is refused. Unset = not
+    /// judged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub endurance_s: Option<f64>,
 }
 
 impl Default for VehicleConfig {
@@ -117,6 +123,7 @@ impl Default for VehicleConfig {
             acceptance_radius: 1.0,
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
+            endurance_s: None,
         }
     }
 }
@@ -205,6 +212,17 @@ impl VehicleConfig {
                     crate::mission::validate::show(self.acceptance_radius)
                 ),
             );
+        }
+        if let Some(e) = self.endurance_s {
+            if !e.is_finite() || e <= 0.0 || e > 86_400.0 {
+                return bad(
+                    "endurance_s",
+                    format!(
+                        "must be a number in (0, 86400] s, got {}",
+                        crate::mission::validate::show(e)
+                    ),
+                );
+            }
         }
         if self.firmware == Firmware::Px4 && self.alt_ref == AltitudeReference::Terrain {
             return bad(

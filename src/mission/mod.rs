@@ -19,6 +19,7 @@ pub mod check;
 pub mod check_shapes;
 pub mod fence;
 pub mod fence_check;
+pub mod flight_time;
 pub mod fence_export;
 pub(crate) mod fence_geometry;
 pub(crate) mod fence_penalty;
@@ -37,6 +38,7 @@ pub(crate) mod repair;
 pub mod sampling;
 pub(crate) mod speed;
 pub mod validate;
+pub mod vehicle_params;
 pub mod wpl;
 
 use raw::RawMission;

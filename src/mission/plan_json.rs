@@ -169,6 +169,13 @@ pub struct CheckSummary {
     pub unresolved: Vec<String>,
     /// Altitude reference of the exported items.
     pub alt_ref: super::limits::AltitudeReference,
+    /// Estimated flight time, takeoff (arming) to landing (disarm),
+    /// seconds, at the vehicle's parameters (see `mission::flight_time`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flight_time_s: Option<f64>,
+    /// The part of it spent in the final descent and disarm, seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub landing_s: Option<f64>,
 }
 
 /// A leg flown below cruise speed (`mission_check.slowed_legs`).

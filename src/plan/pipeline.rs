@@ -14,7 +14,9 @@ use crate::mission::plan_json::{CheckSummary, SlowedLeg, WaypointRecord};
 use crate::mission::raw::{Firmware, RawHome, RawMission};
 use crate::mission::repair::{repair, RepairReport};
 use crate::mission::sampling::{build_mission, sample_curve, Sampled, SamplingError};
+use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
 use crate::mission::speed::slow_steep_legs;
+use crate::mission::vehicle_params::FlightParams;
 use crate::terrain::dem::DemError;
 use crate::terrain::{Ground, Surface};
 
@@ -60,6 +62,8 @@ pub struct PlannedMission {
     pub check: CheckReport,
     /// Altitude reference of `raw`.
     pub alt_ref: AltitudeReference,
+    /// The estimated flight time, takeoff to landing.
+    pub flight_time: FlightTime,
 }
 
 /// The anchor of a plan's map: `home` is the ground point below the start.
@@ -97,13 +101,34 @@ pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
     }
 }
 
-/// Make the mission for `plan`: sample, build, repair, check, lower.
+/// Make the mission for `plan`: sample, build, repair, check, lower; the
+/// flight time is estimated with the firmware's default parameters.
 pub fn plan_mission(
     plan: &PlanFile,
     home: RawHome,
     vehicle: &VehicleConfig,
     firmware: Firmware,
     alt_ref: AltitudeReference,
+) -> Result<PlannedMission, PipelineError> {
+    plan_mission_with(
+        plan,
+        home,
+        vehicle,
+        firmware,
+        alt_ref,
+        &FlightParams::defaults(firmware),
+    )
+}
+
+/// [`plan_mission`] for a vehicle flying with the parameters `params`
+/// (its flight time, and the endurance check on it).
+pub fn plan_mission_with(
+    plan: &PlanFile,
+    home: RawHome,
+    vehicle: &VehicleConfig,
+    firmware: Firmware,
+    alt_ref: AltitudeReference,
+    params: &FlightParams,
 ) -> Result<PlannedMission, PipelineError> {
     vehicle.validate()?;
     let terrain = plan.ground()?;
@@ -152,6 +177,10 @@ pub fn plan_mission(
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));
+    let flight_time = estimate(&mission, params);
+    check
+        .violations
+        .extend(endurance_violation(&flight_time, vehicle, mission.items.len()));
     check.violations.sort_by_key(|v| v.item);
     let records = records(&mission, &raw);
     Ok(PlannedMission {
@@ -163,6 +192,7 @@ pub fn plan_mission(
         slowed,
         check,
         alt_ref,
+        flight_time,
     })
 }
 
@@ -191,6 +221,8 @@ impl PlannedMission {
             max_lift_m: self.repair.max_lift(),
             unresolved: self.repair.unresolved.clone(),
             alt_ref: self.alt_ref,
+            flight_time_s: Some(self.flight_time.total_s()),
+            landing_s: Some(self.flight_time.landing_s),
         }
     }
 
