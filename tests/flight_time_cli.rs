@@ -1,0 +1,140 @@
+//! The flight-time estimate through the real binary: `dhole plan` records
+//! `mission_check.flight_time_s` at the autopilot's parameters (`--params`
+//! or the firmware's defaults), `dhole check --params` reports it, a
+//! mission longer than `vehicle.endurance_s` less the reserve fails
+//! (exit 1), and a bad parameter file is bad input (exit 2) naming the line.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dhole(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dhole"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run dhole")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// missions/paper.toml with a small budget and `extra` appended to its
+/// `[vehicle]` section.
+fn mission(dir: &Path, extra: &str) -> PathBuf {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let paper = std::fs::read_to_string(repo.join("missions/paper.toml")).unwrap();
+    let mut doc: toml::Table = toml::from_str(&paper).unwrap();
+    doc["planner"]
+        .as_table_mut()
+        .unwrap()
+        .insert("iterations".into(), toml::Value::Integer(60));
+    let more: toml::Table = toml::from_str(extra).unwrap();
+    doc["vehicle"].as_table_mut().unwrap().extend(more);
+    let path = dir.join("m.toml");
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+fn flight_time(dir: &Path, out: &str) -> f64 {
+    let plan: Value =
+        serde_json::from_slice(&std::fs::read(dir.join(out).join("plan.json")).unwrap()).unwrap();
+    plan["mission_check"]["flight_time_s"].as_f64().unwrap()
+}
+
+#[test]
+fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let m = mission(d, "");
+    let m = m.to_str().unwrap();
+    let o = dhole(&["plan", m, "--out", "a", "--quiet", "--no-render"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    let default = flight_time(d, "a");
+    // Half the climb and descent rates, a slower landing (QGC format).
+    std::fs::write(
+        d.join("slow.params"),
+        "# Onboard parameters\n1\t1\tWPNAV_SPEED_UP\t125\t9\n1\t1\tWPNAV_SPEED_DN\t75\t9\n1\t1\tLAND_SPEED\t30\t4\n",
+    )
+    .unwrap();
+    let o = dhole(
+        &[
+            "plan",
+            m,
+            "--out",
+            "b",
+            "--quiet",
+            "--no-render",
+            "--params",
+            "slow.params",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let slow = flight_time(d, "b");
+    assert!(slow > default * 1.3, "{slow} s vs {default} s");
+
+    // check reports the same estimate for the same parameters.
+    let o = dhole(&["check", "b/plan.json", "--params", "slow.params"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!("({:.0} s:", slow)),
+        "{}",
+        text(&o)
+    );
+
+    // An endurance whose 80 % the estimate exceeds fails the check.
+    let tight = mission(d, &format!("endurance_s = {}", (default / 0.8 - 5.0).round()));
+    let o = dhole(
+        &["check", "a/plan.json", "--mission", tight.to_str().unwrap()],
+        d,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("estimated flight time") && text(&o).contains("20 % reserve"),
+        "{}",
+        text(&o)
+    );
+    let roomy = mission(d, &format!("endurance_s = {}", (default / 0.8 + 5.0).round()));
+    let o = dhole(
+        &["check", "a/plan.json", "--mission", roomy.to_str().unwrap()],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn bad_parameter_files_are_bad_input_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let m = mission(d, "");
+    std::fs::write(d.join("bad.param"), "WPNAV_SPEED,800\nWPNAV_SPEED_UP,fast\n").unwrap();
+    std::fs::write(d.join("zero.param"), "WPNAV_SPEED_UP,0\n").unwrap();
+    std::fs::write(d.join("px4.params"), "1\t1\tMPC_XY_CRUISE\t8\t9\n").unwrap();
+    for (file, says) in [
+        ("bad.param", "bad.param: line 2: value `fast` of WPNAV_SPEED_UP"),
+        ("zero.param", "WPNAV_SPEED_UP = 0 (zero.param line 1)"),
+        ("px4.params", "none of the ArduCopter flight parameters"),
+    ] {
+        let o = dhole(
+            &[
+                "plan",
+                m.to_str().unwrap(),
+                "--out",
+                "x",
+                "--quiet",
+                "--params",
+                file,
+            ],
+            d,
+        );
+        assert_eq!(o.status.code(), Some(2), "{file}: {}", text(&o));
+        assert!(text(&o).contains(says), "{file}: {}", text(&o));
+        assert!(!d.join("x").exists(), "{file}: nothing is written");
+    }
+}
