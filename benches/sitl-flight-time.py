@@ -190,12 +190,18 @@ def main():
     ap.add_argument("--instance", type=int, default=7)
     ap.add_argument("--speedup", type=int, default=20)
     ap.add_argument("--params")
-    ap.add_argument("--timeout", type=float, default=900, help="wall-clock seconds per flight")
+    ap.add_argument("--timeout", type=float, default=3600, help="wall-clock seconds per flight")
     args = ap.parse_args()
     params = read_params(args.params) if args.params else []
     rows = []
+    failed = 0
     for plan in args.plans:
-        r = fly(plan, args.instance, args.speedup, params, args.timeout)
+        try:
+            r = fly(plan, args.instance, args.speedup, params, args.timeout)
+        except (RuntimeError, OSError, subprocess.TimeoutExpired) as e:
+            print(f"{plan}: {e}", file=sys.stderr)
+            failed += 1
+            continue
         print(json.dumps(r), flush=True)
         rows.append(r)
     print(f"{'plan':40} {'estimate s':>10} {'flown s':>9} {'error':>7}", file=sys.stderr)
@@ -203,6 +209,7 @@ def main():
         err = (r["estimate_s"] - r["flown_s"]) / r["flown_s"] * 100 if r["estimate_s"] else float("nan")
         est = r["estimate_s"] if r["estimate_s"] is not None else float("nan")
         print(f"{r['plan']:40} {est:10.1f} {r['flown_s']:9.1f} {err:+6.1f}%", file=sys.stderr)
+    sys.exit(1 if failed else 0)
 
 
 if __name__ == "__main__":
