@@ -89,7 +89,10 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
     );
 
     // An endurance whose 80 % the estimate exceeds fails the check.
-    let tight = mission(d, &format!("endurance_s = {}", (default / 0.8 - 5.0).round()));
+    let tight = mission(
+        d,
+        &format!("endurance_s = {}", (default / 0.8 - 5.0).round()),
+    );
     let o = dhole(
         &["check", "a/plan.json", "--mission", tight.to_str().unwrap()],
         d,
@@ -100,7 +103,10 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
         "{}",
         text(&o)
     );
-    let roomy = mission(d, &format!("endurance_s = {}", (default / 0.8 + 5.0).round()));
+    let roomy = mission(
+        d,
+        &format!("endurance_s = {}", (default / 0.8 + 5.0).round()),
+    );
     let o = dhole(
         &["check", "a/plan.json", "--mission", roomy.to_str().unwrap()],
         d,
@@ -113,11 +119,18 @@ fn bad_parameter_files_are_bad_input_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let m = mission(d, "");
-    std::fs::write(d.join("bad.param"), "WPNAV_SPEED,800\nWPNAV_SPEED_UP,fast\n").unwrap();
+    std::fs::write(
+        d.join("bad.param"),
+        "WPNAV_SPEED,800\nWPNAV_SPEED_UP,fast\n",
+    )
+    .unwrap();
     std::fs::write(d.join("zero.param"), "WPNAV_SPEED_UP,0\n").unwrap();
     std::fs::write(d.join("px4.params"), "1\t1\tMPC_XY_CRUISE\t8\t9\n").unwrap();
     for (file, says) in [
-        ("bad.param", "bad.param: line 2: value `fast` of WPNAV_SPEED_UP"),
+        (
+            "bad.param",
+            "bad.param: line 2: value `fast` of WPNAV_SPEED_UP",
+        ),
         ("zero.param", "WPNAV_SPEED_UP = 0 (zero.param line 1)"),
         ("px4.params", "none of the ArduCopter flight parameters"),
     ] {

@@ -125,39 +125,34 @@ impl Profile {
         2.0 * self.t_acc + self.t_cruise
     }
 
-    /// (distance, speed) `t` seconds into the acceleration ramp.
-    fn ramp_at(&self, t: f64) -> (f64, f64) {
+    /// (distance, speed, acceleration) `t` seconds into the acceleration
+    /// ramp.
+    fn ramp_at(&self, t: f64) -> (f64, f64, f64) {
         let (a, j, v) = (self.accel, self.jerk, self.peak);
         let t = t.clamp(0.0, self.t_acc);
-        if v >= a * a / j {
-            let tj = a / j;
-            let tc = self.t_acc - 2.0 * tj;
-            if t <= tj {
-                (j * t.powi(3) / 6.0, j * t * t / 2.0)
-            } else if t <= tj + tc {
-                let (d1, v1) = (j * tj.powi(3) / 6.0, j * tj * tj / 2.0);
-                let s = t - tj;
-                (d1 + v1 * s + a * s * s / 2.0, v1 + a * s)
-            } else {
-                // Mirror of the start, from the end of the ramp.
-                let s = self.t_acc - t;
-                let d_end = v * self.t_acc / 2.0;
-                (d_end - (v * s - j * s.powi(3) / 6.0), v - j * s * s / 2.0)
-            }
+        let d_end = v * self.t_acc / 2.0;
+        // The ramp is symmetric: its second half mirrors the first about
+        // its middle, counted back from the end (speed v, distance d_end).
+        let (tj, tc) = if v >= a * a / j {
+            (a / j, self.t_acc - 2.0 * a / j)
         } else {
-            let th = self.t_acc / 2.0;
-            if t <= th {
-                (j * t.powi(3) / 6.0, j * t * t / 2.0)
-            } else {
-                let s = self.t_acc - t;
-                let d_end = v * self.t_acc / 2.0;
-                (d_end - (v * s - j * s.powi(3) / 6.0), v - j * s * s / 2.0)
-            }
+            (self.t_acc / 2.0, 0.0)
+        };
+        if t <= tj {
+            (j * t.powi(3) / 6.0, j * t * t / 2.0, j * t)
+        } else if t <= tj + tc {
+            let (d1, v1) = (j * tj.powi(3) / 6.0, j * tj * tj / 2.0);
+            let s = t - tj;
+            (d1 + v1 * s + a * s * s / 2.0, v1 + a * s, a)
+        } else {
+            let s = self.t_acc - t;
+            (d_end - (v * s - j * s.powi(3) / 6.0), v - j * s * s / 2.0, j * s)
         }
     }
 
-    /// (distance still to go, speed) `remaining` seconds before the end.
-    fn before_end(&self, remaining: f64) -> (f64, f64) {
+    /// (distance still to go, speed, deceleration) `remaining` seconds
+    /// before the end.
+    fn before_end(&self, remaining: f64) -> (f64, f64, f64) {
         self.ramp_at(remaining.min(self.t_acc))
     }
 }
@@ -211,15 +206,18 @@ fn unit(a: MapPoint, b: MapPoint) -> [f64; 3] {
     [(b.x - a.x) / d, (b.y - a.y) / d, (b.z - a.z) / d]
 }
 
-/// Seconds the next leg overlaps the end of this one.
-fn overlap(this: &Leg, next: &Leg, wp_radius: f64) -> f64 {
+/// Seconds the next leg overlaps the end of this one. The blend must also
+/// keep the horizontal acceleration within the corner acceleration (twice
+/// the horizontal one, ArduCopter's default when WPNAV_ACCEL_C is 0) and
+/// the vertical one within the vertical limit.
+fn overlap(this: &Leg, next: &Leg, p: &FlightParams) -> f64 {
     let (u1, u2) = (unit(this.from, this.to), unit(next.from, next.to));
     let longest = this.profile.t_acc.min(next.profile.t_acc);
     let speed_min = this.profile.peak.min(next.profile.peak);
     let mut tau = longest;
     while tau > 0.0 {
-        let (rem, v1) = this.profile.before_end(tau / 2.0);
-        let (gone, v2) = next.profile.ramp_at(tau / 2.0);
+        let (rem, v1, a1) = this.profile.before_end(tau / 2.0);
+        let (gone, v2, a2) = next.profile.ramp_at(tau / 2.0);
         let pos: f64 = (0..3)
             .map(|k| (-rem * u1[k] + gone * u2[k]).powi(2))
             .sum::<f64>()
@@ -228,7 +226,14 @@ fn overlap(this: &Leg, next: &Leg, wp_radius: f64) -> f64 {
             .map(|k| (v1 * u1[k] + v2 * u2[k]).powi(2))
             .sum::<f64>()
             .sqrt();
-        if pos < wp_radius && vel <= speed_min + 1e-9 {
+        // Braking along u1, accelerating along u2.
+        let acc: Vec<f64> = (0..3).map(|k| -a1 * u1[k] + a2 * u2[k]).collect();
+        let acc_xy = acc[0].hypot(acc[1]);
+        if pos < p.wp_radius
+            && vel <= speed_min + 1e-9
+            && acc_xy <= 2.0 * p.accel_xy + 1e-9
+            && acc[2].abs() <= p.accel_z + 1e-9
+        {
             return tau;
         }
         tau -= BLEND_STEP_S;
@@ -259,7 +264,7 @@ pub fn estimate(mission: &Mission, p: &FlightParams) -> FlightTime {
             out.legs_s += l.profile.duration();
             if let Some(n) = run.get(k + 1) {
                 if l.blends {
-                    out.legs_s -= overlap(l, n, p.wp_radius);
+                    out.legs_s -= overlap(l, n, p);
                 }
             }
         }
@@ -420,7 +425,10 @@ mod tests {
 
     #[test]
     fn a_long_level_leg_takes_its_length_over_the_speed_plus_the_ramps() {
-        let t = estimate(&mission(&[[0.0, 0.0, 20.0], [1000.0, 0.0, 20.0]], false), &ap());
+        let t = estimate(
+            &mission(&[[0.0, 0.0, 20.0], [1000.0, 0.0, 20.0]], false),
+            &ap(),
+        );
         // 1000 m at 10 m/s; the ramps (2.5 m/s/s, 1 m/s/s/s) cost
         // t_acc - d_acc / v each: (6.5 - 32.5 / 10) s = 3.25 s.
         assert!((t.legs_s - (100.0 + 6.5)).abs() < 1e-6, "{t:?}");
@@ -429,11 +437,17 @@ mod tests {
     #[test]
     fn climbs_are_flown_at_the_climb_rate_not_the_horizontal_speed() {
         // 100 m up over 100 m: the climb rate (2.5 m/s) binds, not 10 m/s.
-        let t = estimate(&mission(&[[0.0, 0.0, 10.0], [100.0, 0.0, 110.0]], false), &ap());
+        let t = estimate(
+            &mission(&[[0.0, 0.0, 10.0], [100.0, 0.0, 110.0]], false),
+            &ap(),
+        );
         assert!(t.legs_s > 100.0 / 2.5, "{t:?}");
         let mut fast = ap();
         fast.speed_up = 5.0;
-        let f = estimate(&mission(&[[0.0, 0.0, 10.0], [100.0, 0.0, 110.0]], false), &fast);
+        let f = estimate(
+            &mission(&[[0.0, 0.0, 10.0], [100.0, 0.0, 110.0]], false),
+            &fast,
+        );
         assert!(f.legs_s < t.legs_s * 0.65, "{f:?} vs {t:?}");
     }
 
@@ -448,7 +462,10 @@ mod tests {
             ),
             &p,
         );
-        assert!((split.legs_s - one.legs_s).abs() < 0.5, "{split:?} vs {one:?}");
+        assert!(
+            (split.legs_s - one.legs_s).abs() < 0.5,
+            "{split:?} vs {one:?}"
+        );
         // A right angle: the legs overlap only while the blend stays within
         // the waypoint radius, so it costs more than a straight line and
         // less than stopping.
@@ -460,7 +477,10 @@ mod tests {
             &p,
         );
         let half = estimate(&mission(&[[0.0, 0.0, 20.0], [200.0, 0.0, 20.0]], false), &p);
-        assert!(corner.legs_s > split.legs_s + 1.0, "{corner:?} vs {split:?}");
+        assert!(
+            corner.legs_s > split.legs_s + 1.0,
+            "{corner:?} vs {split:?}"
+        );
         assert!(corner.legs_s < 2.0 * half.legs_s, "{corner:?} vs {half:?}");
     }
 
@@ -469,14 +489,20 @@ mod tests {
         let m = mission(&[[0.0, 0.0, 20.0], [1000.0, 0.0, 20.0]], true);
         let t = estimate(&m, &ap());
         let mut v = VehicleConfig::default();
-        assert!(endurance_violation(&t, &v, 3).is_none(), "no endurance given");
+        assert!(
+            endurance_violation(&t, &v, 3).is_none(),
+            "no endurance given"
+        );
         v.endurance_s = Some(t.total_s() / (1.0 - ENDURANCE_RESERVE) + 1.0);
         assert!(endurance_violation(&t, &v, 3).is_none());
         v.endurance_s = Some(t.total_s());
         let e = endurance_violation(&t, &v, 3).unwrap();
         assert_eq!((e.item, e.rule), (3, Rule::Endurance));
         let line = e.to_string();
-        assert!(line.contains("estimated flight time") && line.contains("20 % reserve"), "{line}");
+        assert!(
+            line.contains("estimated flight time") && line.contains("20 % reserve"),
+            "{line}"
+        );
     }
 
     #[test]
@@ -484,8 +510,14 @@ mod tests {
         let t = estimate(&mission(&[[0.0, 0.0, 30.0]], true), &ap());
         // 20 m at 1.5 m/s (with its ramps) and 10 m at 0.5 m/s.
         let low = 10.0 / 0.5;
-        assert!(t.landing_s > low + 20.0 / 1.5 + TOUCHDOWN_TO_DISARM_S, "{t:?}");
-        assert!(t.landing_s < low + 20.0 / 1.5 + TOUCHDOWN_TO_DISARM_S + 3.0, "{t:?}");
+        assert!(
+            t.landing_s > low + 20.0 / 1.5 + TOUCHDOWN_TO_DISARM_S,
+            "{t:?}"
+        );
+        assert!(
+            t.landing_s < low + 20.0 / 1.5 + TOUCHDOWN_TO_DISARM_S + 3.0,
+            "{t:?}"
+        );
         // Takeoff: arm, then 30 m at 2.5 m/s.
         assert!(t.takeoff_s > ARM_TO_LIFTOFF_S + 12.0, "{t:?}");
     }

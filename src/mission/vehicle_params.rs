@@ -149,9 +149,7 @@ pub fn parse_param_file(text: &str, file: &str) -> Result<ParamSet, ParamFileErr
         };
         if name.is_empty()
             || name.len() > 16
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
         {
             return Err(bad(format!(
                 "`{name}` is not a parameter name (1 to 16 letters, digits and `_`)"
@@ -331,7 +329,10 @@ impl FlightParams {
 
     /// Apply `params` over the firmware's defaults, converting units.
     /// Values the firmware would not fly with are refused by name.
-    pub fn from_params(firmware: Firmware, params: &ParamSet) -> Result<FlightParams, ParamValueError> {
+    pub fn from_params(
+        firmware: Firmware,
+        params: &ParamSet,
+    ) -> Result<FlightParams, ParamValueError> {
         let table: &[Spec] = match firmware {
             Firmware::Px4 => &PX4,
             _ => &ARDUPILOT,
@@ -351,7 +352,10 @@ impl FlightParams {
         // Every rate and acceleration: positive and within what a
         // multirotor can do (the firmware's own parameter ranges, widened).
         let positive = |name: &'static str, max_si: f64| -> Result<f64, ParamValueError> {
-            let spec = table.iter().find(|s| s.name == name).map_or(1.0, |s| s.scale);
+            let spec = table
+                .iter()
+                .find(|s| s.name == name)
+                .map_or(1.0, |s| s.scale);
             let (v, origin) = raw(name);
             let si = v * spec;
             if !(si > 0.0 && si <= max_si) {
@@ -368,7 +372,10 @@ impl FlightParams {
             Ok(si)
         };
         let at_least_zero = |name: &'static str| -> Result<f64, ParamValueError> {
-            let scale = table.iter().find(|s| s.name == name).map_or(1.0, |s| s.scale);
+            let scale = table
+                .iter()
+                .find(|s| s.name == name)
+                .map_or(1.0, |s| s.scale);
             let (v, origin) = raw(name);
             if v < 0.0 {
                 return Err(ParamValueError {
@@ -382,10 +389,10 @@ impl FlightParams {
         };
         match firmware {
             Firmware::Px4 => {
-                let speed_up = positive("MPC_Z_V_AUTO_UP", 20.0)?
-                    .min(positive("MPC_Z_VEL_MAX_UP", 20.0)?);
-                let speed_down = positive("MPC_Z_V_AUTO_DN", 20.0)?
-                    .min(positive("MPC_Z_VEL_MAX_DN", 20.0)?);
+                let speed_up =
+                    positive("MPC_Z_V_AUTO_UP", 20.0)?.min(positive("MPC_Z_VEL_MAX_UP", 20.0)?);
+                let speed_down =
+                    positive("MPC_Z_V_AUTO_DN", 20.0)?.min(positive("MPC_Z_VEL_MAX_DN", 20.0)?);
                 let hor = at_least_zero("GF_MAX_HOR_DIST")?;
                 let ver = at_least_zero("GF_MAX_VER_DIST")?;
                 let action = params.get("GF_ACTION").unwrap_or(2.0);
@@ -511,7 +518,10 @@ mod tests {
         assert_eq!((ap.land_speed, ap.land_alt_low), (0.5, 10.0));
         assert!(ap.terrain_enabled && !ap.fence.enabled);
         let px4 = FlightParams::defaults(Firmware::Px4);
-        assert_eq!((px4.speed_xy, px4.speed_up, px4.speed_down), (5.0, 3.0, 1.5));
+        assert_eq!(
+            (px4.speed_xy, px4.speed_up, px4.speed_down),
+            (5.0, 3.0, 1.5)
+        );
         assert!(!px4.terrain_enabled);
     }
 

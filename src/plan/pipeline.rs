@@ -7,6 +7,7 @@
 use super::PlanFile;
 use crate::frames::FrameError;
 use crate::mission::check::{check, check_firmware, CheckReport, Rules, Surroundings};
+use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
 use crate::mission::limits::{AltitudeReference, LimitsError, VehicleConfig};
 use crate::mission::lower::{lower, records, LowerError};
 use crate::mission::model::{Anchor, ImportError, MapPoint, Mission};
@@ -14,7 +15,6 @@ use crate::mission::plan_json::{CheckSummary, SlowedLeg, WaypointRecord};
 use crate::mission::raw::{Firmware, RawHome, RawMission};
 use crate::mission::repair::{repair, RepairReport};
 use crate::mission::sampling::{build_mission, sample_curve, Sampled, SamplingError};
-use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
 use crate::mission::speed::slow_steep_legs;
 use crate::mission::vehicle_params::FlightParams;
 use crate::terrain::dem::DemError;
@@ -178,9 +178,11 @@ pub fn plan_mission_with(
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));
     let flight_time = estimate(&mission, params);
-    check
-        .violations
-        .extend(endurance_violation(&flight_time, vehicle, mission.items.len()));
+    check.violations.extend(endurance_violation(
+        &flight_time,
+        vehicle,
+        mission.items.len(),
+    ));
     check.violations.sort_by_key(|v| v.item);
     let records = records(&mission, &raw);
     Ok(PlannedMission {
