@@ -146,7 +146,11 @@ impl Profile {
             (d1 + v1 * s + a * s * s / 2.0, v1 + a * s, a)
         } else {
             let s = self.t_acc - t;
-            (d_end - (v * s - j * s.powi(3) / 6.0), v - j * s * s / 2.0, j * s)
+            (
+                d_end - (v * s - j * s.powi(3) / 6.0),
+                v - j * s * s / 2.0,
+                j * s,
+            )
         }
     }
 
