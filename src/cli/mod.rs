@@ -17,6 +17,7 @@ mod mock_autopilot;
 mod preflight;
 mod terrain_server;
 mod upload;
+mod vehicle_params;
 // Experiments.
 mod benchfn;
 mod compare;

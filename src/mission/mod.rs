@@ -24,6 +24,7 @@ pub(crate) mod fence_geometry;
 pub(crate) mod fence_index;
 pub(crate) mod fence_penalty;
 pub mod fence_upload;
+pub mod flight_time;
 pub mod geodesy;
 pub mod geofence;
 pub mod geojson;
@@ -38,6 +39,7 @@ pub(crate) mod repair;
 pub mod sampling;
 pub(crate) mod speed;
 pub mod validate;
+pub mod vehicle_params;
 pub mod wpl;
 
 use raw::RawMission;
