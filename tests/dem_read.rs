@@ -462,3 +462,97 @@ fn broken_files_are_refused_by_name_and_reason() {
     let e = Dem::load(&d.join("missing.tif")).unwrap_err();
     assert!(matches!(e, DemError::Io { .. }));
 }
+
+/// The fixture's plane with its heights in another unit, as float32.
+fn plane_in(metres_per_unit: f64, unit_key: Option<u16>) -> Spec {
+    let mut s = spec(plane, false);
+    s.sample = SampleType::F32;
+    s.z = s.z.iter().map(|m| m / metres_per_unit).collect();
+    if let Some(u) = unit_key {
+        s.geokeys.as_mut().unwrap().push((4099, u));
+    }
+    s
+}
+
+#[test]
+fn heights_in_feet_read_as_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, per, key) in [
+        ("metre.tif", 1.0, Some(9001)),
+        ("foot.tif", 0.3048, Some(9002)),
+        ("ussft.tif", 1200.0 / 3937.0, Some(9003)),
+    ] {
+        let dem = Dem::load(&write(dir.path(), name, &plane_in(per, key).bytes())).unwrap();
+        for (lat, lon) in points(50) {
+            let h = dem.height(lat, lon).unwrap();
+            let want = expected_bilinear(plane, lat, lon, false);
+            // float32 keeps about 7 digits of the feet.
+            assert!((h - want).abs() < 1e-3, "{name} ({lat}, {lon}): {h} vs {want}");
+        }
+    }
+    // NAVD88 in US survey feet, said only by the vertical system.
+    let mut s = plane_in(1200.0 / 3937.0, None);
+    s.geokeys.as_mut().unwrap().push((4096, 6360));
+    let dem = Dem::load(&write(dir.path(), "navd88ft.tif", &s.bytes())).unwrap();
+    let (lat, lon) = sample_pos(10, 10);
+    assert!((dem.height(lat, lon).unwrap() - plane(lat, lon)).abs() < 1e-3);
+}
+
+#[test]
+fn units_and_places_that_are_not_real_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (e, msg) = refused(d, "km.tif", &plane_in(1000.0, Some(9036)).bytes());
+    assert!(matches!(e, DemError::Georef { .. }), "{msg}");
+    assert!(
+        msg.contains("unsupported unit in VerticalUnitsGeoKey (4099): EPSG unit 9036 (kilometre)"),
+        "{msg}"
+    );
+
+    let mut radians = spec(plane, false);
+    for k in radians.geokeys.as_mut().unwrap() {
+        if k.0 == 2054 {
+            k.1 = 9101;
+        }
+    }
+    let (_, msg) = refused(d, "radians.tif", &radians.bytes());
+    assert!(msg.contains("GeogAngularUnitsGeoKey (2054)") && msg.contains("radian"), "{msg}");
+
+    // A pixel scale in metres where degrees belong.
+    let mut metres = spec(plane, false);
+    metres.step = [90.0, 90.0];
+    let (_, msg) = refused(d, "metre-scale.tif", &metres.bytes());
+    assert!(msg.contains("sample step of 90 deg"), "{msg}");
+
+    // Latitude and longitude swapped in the tiepoint.
+    let mut swapped = spec(plane, false);
+    (swapped.west, swapped.north) = (swapped.north, swapped.west);
+    swapped.north = -swapped.north + 100.0;
+    let (_, msg) = refused(d, "swapped.tif", &swapped.bytes());
+    assert!(msg.contains("beyond +-90"), "{msg}");
+}
+
+#[test]
+fn samples_no_ground_has_are_voids() {
+    let dir = tempfile::tempdir().unwrap();
+    let (vlat, vlon) = sample_pos(20, 20);
+    let near = (vlat + 0.3 * STEP, vlon - 0.6 * STEP);
+    let far = sample_pos(5, 5);
+    for (k, bad) in [f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30, -3.4e38, 12_000.0]
+        .into_iter()
+        .enumerate()
+    {
+        let mut s = spec(plane, false);
+        s.sample = SampleType::F32;
+        s.nodata = None;
+        s.z[20 * COLS + 20] = bad;
+        let dem = Dem::load(&write(dir.path(), &format!("bad{k}.tif"), &s.bytes())).unwrap();
+        assert!(
+            matches!(dem.height(near.0, near.1), Err(LookupError::Void { .. })),
+            "{bad}"
+        );
+        assert!((dem.height(far.0, far.1).unwrap() - plane(far.0, far.1)).abs() < 1e-3);
+        let [lo, hi] = dem.range().unwrap();
+        assert!(lo > 0.0 && hi < 2000.0, "{bad}: range {lo}..{hi}");
+    }
+}

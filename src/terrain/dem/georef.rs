@@ -27,6 +27,24 @@ pub const GEOGRAPHIC_TYPE: u16 = 2048;
 pub const PROJECTED_CS_TYPE: u16 = 3072;
 /// GeoKey: vertical coordinate reference system (EPSG code).
 pub const VERTICAL_CS_TYPE: u16 = 4096;
+/// GeoKey: unit of the heights (EPSG unit code).
+pub const VERTICAL_UNITS: u16 = 4099;
+/// GeoKey: unit of the geographic coordinates (EPSG unit code).
+pub const GEOG_ANGULAR_UNITS: u16 = 2054;
+/// EPSG unit code of the metre.
+pub const UNIT_METRE: u16 = 9001;
+/// EPSG unit code of the international foot (0.3048 m).
+pub const UNIT_FOOT: u16 = 9002;
+/// EPSG unit code of the US survey foot (1200/3937 m).
+pub const UNIT_US_SURVEY_FOOT: u16 = 9003;
+/// EPSG unit code of the degree.
+pub const UNIT_DEGREE: u16 = 9102;
+/// Coarsest sample step read, degrees: a DEM coarser than a degree says
+/// nothing about the ground a few hundred metres from a path.
+pub const MAX_STEP_DEG: f64 = 1.0;
+/// Finest sample step read, degrees (about a millimetre): anything finer
+/// is a scale written in the wrong unit.
+pub const MIN_STEP_DEG: f64 = 1e-8;
 /// GTModelTypeGeoKey value of a geographic (latitude/longitude) model.
 pub const MODEL_GEOGRAPHIC: u16 = 2;
 /// GTRasterTypeGeoKey value: a raster position names a pixel's corner.
@@ -56,6 +74,16 @@ pub enum GeorefError {
     /// A coordinate system other than geographic WGS84.
     #[error("unsupported projection: {0}; only geographic WGS84 (EPSG:4326) is read")]
     UnsupportedProjection(String),
+    /// A unit (of heights or of coordinates) this reader does not convert.
+    #[error("unsupported unit in {key} ({id}): {reason}")]
+    UnsupportedUnit {
+        /// Key name.
+        key: &'static str,
+        /// Key number.
+        id: u16,
+        /// The unit found, and what is read.
+        reason: String,
+    },
     /// Neither tiepoint + pixel scale nor a transformation matrix.
     #[error("missing georeferencing: neither ModelTiepointTag (33922) with ModelPixelScaleTag (33550) nor ModelTransformationTag (34264)")]
     NoTransform,
@@ -82,6 +110,10 @@ pub struct GeoKeys {
     pub projected_type: Option<u16>,
     /// VerticalCSTypeGeoKey.
     pub vertical_type: Option<u16>,
+    /// VerticalUnitsGeoKey.
+    pub vertical_units: Option<u16>,
+    /// GeogAngularUnitsGeoKey.
+    pub angular_units: Option<u16>,
 }
 
 impl GeoKeys {
@@ -121,6 +153,8 @@ impl GeoKeys {
                 GEOGRAPHIC_TYPE => &mut keys.geographic_type,
                 PROJECTED_CS_TYPE => &mut keys.projected_type,
                 VERTICAL_CS_TYPE => &mut keys.vertical_type,
+                VERTICAL_UNITS => &mut keys.vertical_units,
+                GEOG_ANGULAR_UNITS => &mut keys.angular_units,
                 _ => continue,
             };
             *slot = Some(value);
@@ -154,6 +188,16 @@ impl GeoKeys {
                 "geographic coordinates on EPSG:{gcs}"
             )));
         }
+        if let Some(u) = self.angular_units.filter(|&u| u != UNIT_DEGREE) {
+            return Err(GeorefError::UnsupportedUnit {
+                key: "GeogAngularUnitsGeoKey",
+                id: GEOG_ANGULAR_UNITS,
+                reason: format!(
+                    "EPSG unit {u} ({}); only degrees (9102) are read",
+                    unit_name(u)
+                ),
+            });
+        }
         match self.raster_type.unwrap_or(RASTER_PIXEL_IS_AREA) {
             RASTER_PIXEL_IS_AREA => Ok(false),
             RASTER_PIXEL_IS_POINT => Ok(true),
@@ -162,6 +206,91 @@ impl GeoKeys {
             ))),
         }
     }
+}
+
+impl GeoKeys {
+    /// Metres per unit of the samples: from VerticalUnitsGeoKey (metre,
+    /// international foot, US survey foot), else from a vertical system
+    /// known to be in feet, else 1 (metres, as almost every DEM is).
+    /// Another unit is refused rather than read as metres.
+    pub fn metres_per_unit(&self) -> Result<f64, GeorefError> {
+        let unit = match (self.vertical_units, self.vertical_type) {
+            (Some(u), _) => u,
+            // NAVD88 height in US survey feet, and in international feet.
+            (None, Some(6360)) => UNIT_US_SURVEY_FOOT,
+            (None, Some(8228)) => UNIT_FOOT,
+            (None, _) => UNIT_METRE,
+        };
+        match unit {
+            UNIT_METRE => Ok(1.0),
+            UNIT_FOOT => Ok(0.3048),
+            UNIT_US_SURVEY_FOOT => Ok(1200.0 / 3937.0),
+            u => Err(GeorefError::UnsupportedUnit {
+                key: "VerticalUnitsGeoKey",
+                id: VERTICAL_UNITS,
+                reason: format!(
+                    "EPSG unit {u} ({}); heights are read in metres (9001), feet (9002) or US survey feet (9003)",
+                    unit_name(u)
+                ),
+            }),
+        }
+    }
+}
+
+/// A few EPSG unit names, for messages.
+fn unit_name(code: u16) -> &'static str {
+    match code {
+        9001 => "metre",
+        9002 => "foot",
+        9003 => "US survey foot",
+        9030 => "nautical mile",
+        9036 => "kilometre",
+        9101 => "radian",
+        9102 => "degree",
+        9105 => "grad",
+        32767 => "user-defined",
+        _ => "unknown",
+    }
+}
+
+/// Check that a `cols` x `rows` raster on lattice `l` lies on the earth:
+/// every sample's latitude within +-90 degrees, longitudes within
+/// -180..360, and the steps between [`MIN_STEP_DEG`] and [`MAX_STEP_DEG`]
+/// (a step outside that range is a scale in the wrong unit, such as
+/// metres written where degrees belong).
+pub fn check_extent(l: &SampleLattice, cols: usize, rows: usize) -> Result<(), GeorefError> {
+    for (axis, step) in [("east", l.dlon), ("north", l.dlat)] {
+        let s = step.abs();
+        if !(MIN_STEP_DEG..=MAX_STEP_DEG).contains(&s) {
+            return Err(GeorefError::BadTransform {
+                tag: "ModelPixelScaleTag",
+                reason: format!(
+                    "a sample step of {step} deg ({axis}) is not a DEM's: steps from {MIN_STEP_DEG} to {MAX_STEP_DEG} deg are read (are the scales in metres?)"
+                ),
+            });
+        }
+    }
+    let lat_end = l.lat0 + (rows.saturating_sub(1)) as f64 * l.dlat;
+    let lon_end = l.lon0 + (cols.saturating_sub(1)) as f64 * l.dlon;
+    let (lat_lo, lat_hi) = (l.lat0.min(lat_end), l.lat0.max(lat_end));
+    if lat_lo < -90.0 - 1e-9 || lat_hi > 90.0 + 1e-9 {
+        return Err(GeorefError::BadTransform {
+            tag: "ModelTiepointTag",
+            reason: format!(
+                "the samples span latitude {lat_lo:.6}..{lat_hi:.6} deg, beyond +-90 (are latitude and longitude swapped?)"
+            ),
+        });
+    }
+    if l.lon0 < -180.0 - 1e-9 || lon_end > 360.0 + 1e-9 {
+        return Err(GeorefError::BadTransform {
+            tag: "ModelTiepointTag",
+            reason: format!(
+                "the samples span longitude {:.6}..{lon_end:.6} deg, beyond -180..360",
+                l.lon0
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The raster -> model mapping of the transform tags: lon = lon_at_0 + i

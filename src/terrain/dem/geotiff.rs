@@ -2,7 +2,10 @@
 //! samples, in strips or tiles, uncompressed, LZW or Deflate (with or
 //! without a predictor), decoded by the `tiff` crate and placed on the
 //! earth by [`super::georef`]. GDAL's nodata tag (42113, an ASCII number)
-//! marks voids; so does a NaN sample.
+//! marks voids; so does a sample that is not a height on the earth (NaN,
+//! infinite, or outside [`super::LOWEST_M`]..[`super::HIGHEST_M`]).
+//! Heights in feet (VerticalUnitsGeoKey) are converted to metres; another
+//! vertical unit is refused.
 //!
 //! Before any sample is decoded, every strip or tile the header lists is
 //! checked to lie inside the file, so a truncated download is named as
@@ -122,6 +125,14 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
         file: path.to_path_buf(),
         source,
     })?;
+    georef::check_extent(&lattice, cols, rows).map_err(|source| DemError::Georef {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let metres_per_unit = keys.metres_per_unit().map_err(|source| DemError::Georef {
+        file: path.to_path_buf(),
+        source,
+    })?;
     let nodata = nodata(path, &mut dec)?;
 
     let samples = match dec.read_image() {
@@ -135,7 +146,7 @@ pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, Dem
         }
         Err(e) => return Err(err(e, "image data")),
     };
-    let z = to_heights(path, samples, nodata)?;
+    let z = to_heights(path, samples, nodata, metres_per_unit)?;
     if z.len() != cols * rows {
         return Err(DemError::Malformed {
             file: path.to_path_buf(),
@@ -302,26 +313,32 @@ fn nodata<R: Read + Seek>(path: &Path, dec: &mut Decoder<R>) -> Result<Option<f6
     })
 }
 
-/// Samples as f32 heights, NaN for a void (the nodata value or a NaN).
-fn to_heights(path: &Path, d: DecodingResult, nodata: Option<f64>) -> Result<Vec<f32>, DemError> {
-    fn conv<T: Copy>(v: Vec<T>, to: impl Fn(T) -> f64, nodata: Option<f64>) -> Vec<f32> {
-        v.into_iter()
-            .map(|s| {
-                let z = to(s);
-                if Some(z) == nodata || z.is_nan() {
-                    f32::NAN
-                } else {
-                    z as f32
-                }
-            })
-            .collect()
-    }
+/// Samples as f32 heights in metres (each sample times
+/// `metres_per_unit`), NaN for a void: the nodata value, and any sample
+/// that is not a height on the earth ([`super::plausible_height`]).
+fn to_heights(
+    path: &Path,
+    d: DecodingResult,
+    nodata: Option<f64>,
+    metres_per_unit: f64,
+) -> Result<Vec<f32>, DemError> {
+    let conv = |v: &mut dyn Iterator<Item = f64>| -> Vec<f32> {
+        v.map(|z| {
+            let m = z * metres_per_unit;
+            if Some(z) == nodata || !super::plausible_height(m) {
+                f32::NAN
+            } else {
+                m as f32
+            }
+        })
+        .collect()
+    };
     Ok(match d {
-        DecodingResult::I16(v) => conv(v, f64::from, nodata),
-        DecodingResult::U16(v) => conv(v, f64::from, nodata),
-        DecodingResult::I32(v) => conv(v, f64::from, nodata),
-        DecodingResult::F32(v) => conv(v, f64::from, nodata),
-        DecodingResult::F64(v) => conv(v, |z| z, nodata),
+        DecodingResult::I16(v) => conv(&mut v.into_iter().map(f64::from)),
+        DecodingResult::U16(v) => conv(&mut v.into_iter().map(f64::from)),
+        DecodingResult::I32(v) => conv(&mut v.into_iter().map(f64::from)),
+        DecodingResult::F32(v) => conv(&mut v.into_iter().map(f64::from)),
+        DecodingResult::F64(v) => conv(&mut v.into_iter()),
         other => {
             let kind = match other {
                 DecodingResult::U8(_) => "uint8",

@@ -1,5 +1,6 @@
 //! SRTM `.hgt` tiles: a square of big-endian int16 heights (metres above
-//! the EGM96 geoid), north row first, -32768 for a void, with no header.
+//! the EGM96 geoid), north row first, -32768 for a void (and so is any
+//! sample below [`super::LOWEST_M`]), with no header.
 //! The file's size says the resolution (3601 x 3601 samples for 1", 1201 x
 //! 1201 for 3") and its name the south-west corner: `N36W085.hgt` spans
 //! latitude 36..37 N and longitude 85..84 W, its edge samples lying on the
@@ -91,7 +92,7 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
     let z = bytes
         .chunks_exact(2)
         .map(|p| match i16::from_be_bytes([p[0], p[1]]) {
-            VOID => f32::NAN,
+            h if h == VOID || !super::plausible_height(f64::from(h)) => f32::NAN,
             h => f32::from(h),
         })
         .collect();
@@ -141,14 +142,15 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("N36W085.hgt");
         let n = 1201;
-        // z = col - 2 row at sample (col, row); one void at (600, 600).
+        // z = col + 2 row at sample (col, row); one void at (600, 600),
+        // and a sample no ground has (-9999 m) at (0, 1200), read as a void.
         let mut bytes = Vec::with_capacity(2 * n * n);
         for row in 0..n {
             for col in 0..n {
-                let z = if (col, row) == (600, 600) {
-                    VOID
-                } else {
-                    col as i16 - 2 * row as i16
+                let z = match (col, row) {
+                    (600, 600) => VOID,
+                    (0, 1200) => -9999,
+                    _ => col as i16 + 2 * row as i16,
                 };
                 bytes.extend(z.to_be_bytes());
             }
@@ -159,10 +161,11 @@ mod tests {
         // North-west corner: row 0, col 0.
         assert_eq!(d.height(37.0, -85.0).unwrap(), 0.0);
         // South-east corner: col 1200, row 1200.
-        assert_eq!(d.height(36.0, -84.0).unwrap(), 1200.0 - 2400.0);
+        assert_eq!(d.height(36.0, -84.0).unwrap(), 1200.0 + 2400.0);
+        assert!(d.height(36.0, -85.0).is_err());
         // Between samples the plane is interpolated exactly.
         let (lat, lon) = (37.0 - 100.25 / 1200.0, -85.0 + 10.5 / 1200.0);
-        assert!((d.height(lat, lon).unwrap() - (10.5 - 200.5)).abs() < 1e-6);
+        assert!((d.height(lat, lon).unwrap() - (10.5 + 200.5)).abs() < 1e-6);
         assert!(d.height(36.5, -84.5).is_err());
         std::fs::write(&path, &bytes[..bytes.len() - 2]).unwrap();
         let e = read(&path).unwrap_err().to_string();

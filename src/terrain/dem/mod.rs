@@ -31,6 +31,21 @@ pub const MAX_SAMPLES: usize = 100_000_000;
 /// times over; a small compressed file claiming more is refused before
 /// anything is allocated for it.
 pub const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
+/// Lowest height a DEM sample may hold, metres: the shore of the Dead Sea
+/// is at -430 m. A lower sample is a fill value, read as a void.
+pub const LOWEST_M: f64 = -500.0;
+/// Highest height a DEM sample may hold, metres: Everest is 8849 m. A
+/// higher sample is a fill value, read as a void.
+pub const HIGHEST_M: f64 = 9000.0;
+
+/// Whether `z` metres can be a height of the ground: finite and within
+/// [`LOWEST_M`]..=[`HIGHEST_M`]. Samples that are not are voids, so a plan
+/// that needs them is refused where they are, never flown over a made-up
+/// height (fill values such as -3.4e38, -1e30 or inf otherwise enter the
+/// interpolation as heights).
+pub fn plausible_height(z: f64) -> bool {
+    (LOWEST_M..=HIGHEST_M).contains(&z)
+}
 
 /// A DEM file could not be used.
 #[derive(Debug, thiserror::Error)]
