@@ -303,6 +303,16 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
         Some(path) => {
             let geo =
                 obstacle_file::read(path).map_err(|e| bad("terrain.obstacles", e.to_string()))?;
+            let extent = ground.dem().extent();
+            for (k, o) in geo.iter().enumerate() {
+                if obstacle_file::looks_swapped(o, extent) {
+                    warnings.push(format!(
+                        "{}: feature {k} ({:?}) lies outside the DEM, but would lie on it with latitude and longitude swapped: GeoJSON positions are [lon, lat]",
+                        path.display(),
+                        o.name
+                    ));
+                }
+            }
             let to_map = |lat: f64, lon: f64| {
                 let h = ground.dem().height(lat, lon).unwrap_or(home.alt_amsl) + shift;
                 let p = ground.map_point(Geodetic {

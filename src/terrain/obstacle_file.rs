@@ -362,6 +362,26 @@ fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
         .find(|&(i, j)| meet(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]))
 }
 
+/// Whether an obstacle's position looks written in (lat, lon) order: it
+/// lies outside `extent` ([lat_min, lat_max, lon_min, lon_max], degrees),
+/// and the same numbers read the other way round lie inside it. GeoJSON
+/// positions are [lon, lat]; the other order is a common slip that the
+/// range checks cannot catch where both numbers are below 90.
+pub fn looks_swapped(o: &GeoObstacle, extent: [f64; 4]) -> bool {
+    let [lat_min, lat_max, lon_min, lon_max] = extent;
+    let inside = |lat: f64, lon: f64| {
+        (lat_min..=lat_max).contains(&lat) && (lon_min..=lon_max).contains(&lon)
+    };
+    let [lat, lon] = match &o.footprint {
+        GeoFootprint::Polygon(v) => match v.first() {
+            Some(p) => *p,
+            None => return false,
+        },
+        GeoFootprint::Circle { centre, .. } => *centre,
+    };
+    !inside(lat, lon) && inside(lon, lat)
+}
+
 /// Obstacles in the map frame, and how many were skipped.
 ///
 /// `to_map(lat, lon)` gives the map [x, y] of a ground position;
@@ -505,6 +525,23 @@ mod tests {
             &format!(r#"{{"type": "FeatureCollection", "features": [{feature}]}}"#),
             file(),
         )
+    }
+
+    #[test]
+    fn positions_in_lat_lon_order_are_noticed() {
+        let jacksboro = [36.446, 36.733, -84.414, -84.078];
+        let mast = |lon: f64, lat: f64| {
+            one(&format!(
+                r#"{{"type": "Feature", "properties": {{"name": "m", "height_m": 60, "ref": "agl", "radius_m": 15}},
+                  "geometry": {{"type": "Point", "coordinates": [{lon}, {lat}]}}}}"#
+            ))
+            .unwrap()
+            .remove(0)
+        };
+        assert!(!looks_swapped(&mast(-84.2, 36.5), jacksboro));
+        assert!(looks_swapped(&mast(36.5, -84.2), jacksboro));
+        // Elsewhere either way: not a swap, just another place.
+        assert!(!looks_swapped(&mast(10.0, 50.0), jacksboro));
     }
 
     #[test]
