@@ -487,7 +487,10 @@ fn heights_in_feet_read_as_metres() {
             let h = dem.height(lat, lon).unwrap();
             let want = expected_bilinear(plane, lat, lon, false);
             // float32 keeps about 7 digits of the feet.
-            assert!((h - want).abs() < 1e-3, "{name} ({lat}, {lon}): {h} vs {want}");
+            assert!(
+                (h - want).abs() < 1e-3,
+                "{name} ({lat}, {lon}): {h} vs {want}"
+            );
         }
     }
     // NAVD88 in US survey feet, said only by the vertical system.
@@ -516,7 +519,10 @@ fn units_and_places_that_are_not_real_are_refused() {
         }
     }
     let (_, msg) = refused(d, "radians.tif", &radians.bytes());
-    assert!(msg.contains("GeogAngularUnitsGeoKey (2054)") && msg.contains("radian"), "{msg}");
+    assert!(
+        msg.contains("GeogAngularUnitsGeoKey (2054)") && msg.contains("radian"),
+        "{msg}"
+    );
 
     // A pixel scale in metres where degrees belong.
     let mut metres = spec(plane, false);
@@ -538,9 +544,16 @@ fn samples_no_ground_has_are_voids() {
     let (vlat, vlon) = sample_pos(20, 20);
     let near = (vlat + 0.3 * STEP, vlon - 0.6 * STEP);
     let far = sample_pos(5, 5);
-    for (k, bad) in [f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30, -3.4e38, 12_000.0]
-        .into_iter()
-        .enumerate()
+    for (k, bad) in [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e30,
+        -1e30,
+        -3.4e38,
+        12_000.0,
+    ]
+    .into_iter()
+    .enumerate()
     {
         let mut s = spec(plane, false);
         s.sample = SampleType::F32;
