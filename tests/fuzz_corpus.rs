@@ -196,35 +196,42 @@ fn frame_seeds_decode_and_drive_both_sides() {
 }
 
 #[test]
-fn a_vehicle_announcing_65535_items_is_downloaded_one_at_a_time() {
+fn a_vehicle_announcing_more_items_than_a_mission_holds_is_refused_at_once() {
     use dhole::link::MavMessage;
     use mavlink::dialects::ardupilotmega::{MavMissionType, MISSION_COUNT_DATA};
-    let mut d = Download::new(endpoints(), Timing::default());
-    d.start();
-    let actions = d.on_message(
-        1,
-        &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: u16::MAX,
-            target_system: 255,
-            target_component: 190,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            opaque_id: 0,
-        }),
+    let announce = |count: u16| {
+        let mut d = Download::new(endpoints(), Timing::default());
+        d.start();
+        d.on_message(
+            1,
+            &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count,
+                target_system: 255,
+                target_component: 190,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }),
+        )
+    };
+    // 65 535 is above the 65 534 items a mission can hold: refused before
+    // any item is asked for.
+    let actions = announce(u16::MAX);
+    assert!(
+        !actions.iter().any(|a| matches!(a, Action::Send(_))),
+        "{actions:?}"
     );
-    // One request, for item 0: items are asked for one at a time, so
-    // what a vehicle announces costs nothing until it sends it.
+    assert!(
+        actions.iter().any(|a| matches!(a, Action::Done(Err(_)))),
+        "{actions:?}"
+    );
+    // At the limit, items are asked for one at a time, so what a vehicle
+    // announces costs nothing until it sends it.
+    let actions = announce(u16::MAX - 1);
     let sends = actions
         .iter()
         .filter(|a| matches!(a, Action::Send(_)))
         .count();
     assert_eq!(sends, 1, "{actions:?}");
-    assert!(actions.iter().any(|a| matches!(
-        a,
-        Action::Event(dhole::link::transaction::Event::Progress {
-            done: 0,
-            total: 65535
-        })
-    )));
 }
 
 #[test]
