@@ -447,14 +447,14 @@ fn download_refuses_an_unwritable_output_before_the_link_opens() {
 
 #[test]
 fn the_terrain_server_refuses_spacing_0_and_answers_any_corner_at_its_own_points() {
-    use dhole::apterrain::{subgrid_heights, BlockId};
+    use dhole::apterrain::{subgrid_heights, BlockId, Placement};
     use dhole::link::terrain::TerrainServer;
     use dhole::link::MavMessage;
     use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
     let source =
         |lat: f64, lon: f64| Some(600.0 + (lat + 35.0) * 10_000.0 + (lon - 149.0) * 3_000.0);
     let mut s = TerrainServer::new(source, 1000.0);
-    let block = BlockId::containing(-35.36, 149.16, 100);
+    let block = BlockId::containing(-35.36, 149.16, 100, Placement::Current);
     let request = |lat: i32, spacing: u16| {
         MavMessage::TERRAIN_REQUEST(TERRAIN_REQUEST_DATA {
             mask: 1,
