@@ -446,7 +446,7 @@ fn download_refuses_an_unwritable_output_before_the_link_opens() {
 }
 
 #[test]
-fn the_terrain_server_refuses_spacing_0_and_answers_any_corner_at_its_own_points() {
+fn the_terrain_server_refuses_spacing_0_and_corners_off_its_block_layout() {
     use dhole::apterrain::{subgrid_heights, BlockId, Placement};
     use dhole::link::terrain::TerrainServer;
     use dhole::link::MavMessage;
@@ -471,12 +471,15 @@ fn the_terrain_server_refuses_spacing_0_and_answers_any_corner_at_its_own_points
         lat: block.lat + 1234,
         ..block
     };
+    // Refused: a vehicle asking there places its blocks by another
+    // convention, and heights at its own points would be at the wrong place.
     s.handle(&request(odd.lat, 100));
+    assert!(s.poll(0.0).is_none());
+    assert_eq!(s.stats().refused, 2);
+    // The block itself is answered.
+    s.handle(&request(block.lat, 100));
     let Some(MavMessage::TERRAIN_DATA(d)) = s.poll(0.0) else {
-        panic!("no answer for the odd corner")
+        panic!("no answer for the vehicle's own block")
     };
-    assert_eq!((d.lat, d.grid_spacing, d.gridbit), (odd.lat, 100, 0));
-    assert_eq!(Some(d.data), subgrid_heights(&source, &odd, 0));
-    assert_ne!(d.data, subgrid_heights(&source, &block, 0).unwrap());
-    assert_eq!(s.stats().refused, 1);
+    assert_eq!(Some(d.data), subgrid_heights(&source, &block, 0));
 }

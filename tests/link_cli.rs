@@ -5,7 +5,8 @@
 
 mod link_common;
 
-use dhole::link::verify::compare;
+use dhole::link::storage::List;
+use dhole::link::verify::{compare, compare_list};
 use dhole::mission::raw::{Firmware, RawMission};
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use link_common::{mission, Mock};
@@ -233,11 +234,10 @@ fn download_returns_what_was_uploaded_and_clear_empties_it() {
             assert_eq!(code(&out), 0, "{}", text(&out));
             let got = read_raw_mission(&back).expect("downloaded file reads back");
             assert_eq!(got.items.len(), sent.items.len());
-            assert!(
-                compare(&sent, &got).is_empty(),
-                "{name} {ext}: {:?}",
-                compare(&sent, &got)
-            );
+            // A .waypoints file does not say which firmware it came from:
+            // the items are compared as the vehicle under test stores them.
+            let diff = compare_list(fw, List::Mission, &sent.items, &got.items);
+            assert!(diff.is_empty(), "{name} {ext}: {diff:?}");
             assert_eq!(
                 got.items.iter().map(|i| i.command).collect::<Vec<_>>(),
                 sent.items.iter().map(|i| i.command).collect::<Vec<_>>()

@@ -90,10 +90,11 @@ fn plan_writes_no_mission_when_it_fails_its_check() {
     assert!(t.contains("wall"), "names the zone: {t}");
     assert!(!d.join("out/mission.plan").exists(), "{t}");
     assert!(!d.join("out/mission.waypoints").exists(), "{t}");
-    // The curve is kept to look at, with no mission in it.
-    let plan: Value =
-        serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
-    assert!(plan.get("waypoints").is_none_or(Value::is_null), "{plan}");
+    // A wall across the whole map closes the way before any planning: the
+    // earlier run's plan.json goes with its mission, and nothing is left to
+    // upload.
+    assert!(t.contains("no corridor"), "{t}");
+    assert!(!d.join("out/plan.json").exists(), "{t}");
     let up = run(
         &["upload", "out/plan.json", "--connect", "udpout:127.0.0.1:9"],
         d,

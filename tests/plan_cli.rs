@@ -257,7 +257,7 @@ fn bundled_missions_plan() {
 /// A mission whose ceiling leaves no room for the margin over its hills is
 /// refused (exit 1) with a message saying why, and writes nothing.
 #[test]
-fn a_mission_that_cannot_keep_the_margin_is_refused() {
+fn a_low_ceiling_over_the_ridge_is_flown_round_by_the_valley() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/valley-1km.toml"),
@@ -279,9 +279,11 @@ fn a_mission_that_cannot_keep_the_margin_is_refused() {
         ],
         dir.path(),
     );
-    assert_eq!(out.status.code(), Some(1), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no path keeps h_safe = 30 m"), "{err}");
-    assert!(err.contains("map.z_max"), "{err}");
-    assert!(!dir.path().join("out").exists());
+    // Under a 70 m ceiling the ridge cannot be flown over with 30 m of
+    // clearance; the corridor search finds the way round it, and the mission
+    // that is written passes its check.
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let check = dhole(&["check", "out/plan.json"], dir.path());
+    assert_eq!(check.status.code(), Some(0), "{check:?}");
+    assert!(String::from_utf8_lossy(&check.stdout).contains("PASS"));
 }

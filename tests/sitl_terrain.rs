@@ -229,7 +229,7 @@ fn route_points(dir: &Path) -> Vec<(f64, f64)> {
             (f.get(3) == Some(&"16")).then(|| (f[8].parse().unwrap(), f[9].parse().unwrap()))
         })
         .collect();
-    all.iter().step_by(5).copied().collect()
+    all.iter().step_by(2).copied().collect()
 }
 
 fn judge(name: &str, reports: &[Report], last: &serde_json::Value, want: &dyn Fn(&Report) -> f64) {

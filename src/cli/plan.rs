@@ -86,10 +86,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     super::export::check_firmware_limits(&cfg, &world.ground, &args.mission)?;
 
     if profile == Profile::Flight {
-        // No corridor, no plan: exit 1 naming what closes the way, nothing
-        // written.
+        // No corridor, no plan: exit 1 naming what closes the way. An
+        // earlier run's outputs in the same folder go too, so no stale
+        // mission is left to be uploaded in this one's place.
         if let Err(e) = world.guide(&cfg) {
-            eprintln!("error: {}: {e}", args.mission.display());
+            let stale: Vec<PathBuf> = [
+                "plan.json",
+                "mission.plan",
+                "mission.waypoints",
+                "overview.png",
+            ]
+            .iter()
+            .map(|f| args.out.join(f))
+            .collect();
+            write_output_set(&[], &stale).map_err(CliError::bad_input)?;
+            eprintln!(
+                "error: {}: {e}; no mission was written",
+                args.mission.display()
+            );
             return Ok(ExitCode::from(1));
         }
     }

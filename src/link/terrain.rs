@@ -70,10 +70,8 @@ pub struct TerrainStats {
     pub sent: u64,
     /// Sub-grids asked for that the source could not fill.
     pub unavailable: u64,
-    /// Requests refused: those with spacing 0. A corner is not checked
-    /// against the vehicle's block layout: heights are computed at the
-    /// grid points offset from the corner the request names, so they are
-    /// the true heights of the points the vehicle will store them for.
+    /// Requests refused: spacing 0, or a corner that is no block's corner
+    /// under this server's placement (see [`BlockId::with_corner`]).
     pub refused: u64,
 }
 
