@@ -142,10 +142,6 @@ fn upload_serves_the_terrain_the_mock_asks_for_within_10_s() {
         &[
             "upload",
             "out/mission.plan",
-            // What is under test is the terrain served, not the pre-flight
-            // gate: the reloaded terrain-frame mission trips its spacing rule
-            // at the last leg (a known defect of the terrain-frame lowering).
-            "--force",
             "--connect",
             &connect,
             "--wait-ms",
@@ -195,10 +191,6 @@ fn terrain_server_serves_a_vehicle_that_holds_the_mission() {
         &[
             "upload",
             "out/mission.plan",
-            // What is under test is the terrain served, not the pre-flight
-            // gate: the reloaded terrain-frame mission trips its spacing rule
-            // at the last leg (a known defect of the terrain-frame lowering).
-            "--force",
             "--connect",
             &connect,
             "--wait-ms",

@@ -26,14 +26,20 @@ pub(crate) struct FlightPoint {
 /// loiter points, other positioned items, and for a LAND the point above it
 /// at the previous altitude. The vertical takeoff and landing are not
 /// between flight points, so they are never judged as legs.
+/// How far, horizontally, a LAND item may lie from the point before it and
+/// still be the descent straight down from there, metres.
+const LAND_ABOVE_M: f64 = 0.5;
+
 pub(crate) fn flight_points(mission: &Mission) -> Vec<FlightPoint> {
     let mut pts: Vec<FlightPoint> = Vec::new();
     for (index, item) in mission.items.iter().enumerate() {
         let at = match item {
             Item::Land { at } => match pts.last() {
                 // Flown at the current altitude to above the land point,
-                // then straight down; nothing to fly when already above it.
-                Some(prev) if prev.at.horizontal_distance(at.map) > 0.01 => MapPoint {
+                // then straight down; nothing to fly when already above it
+                // (within LAND_ABOVE_M: a position written to a file and read
+                // back moves by centimetres).
+                Some(prev) if prev.at.horizontal_distance(at.map) > LAND_ABOVE_M => MapPoint {
                     z: prev.at.z,
                     ..at.map
                 },
