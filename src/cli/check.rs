@@ -15,7 +15,7 @@ use dhole::frames::Geodetic;
 use dhole::mission::check::{check, check_firmware, CheckReport, Rules};
 use dhole::mission::check_shapes::check_shapes;
 use dhole::mission::fence::{Fence, RallyPoint, Shape, DEFAULT_MARGIN_M};
-use dhole::mission::fence_check::{check_fence, check_rally};
+use dhole::mission::fence_check::{check_fence, check_rally, FenceViolation};
 use dhole::mission::geodesy::{geodesic_legs, track_length};
 use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
@@ -288,60 +288,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         &args.file.display().to_string(),
     )?;
     let ctx = context(&args)?;
-    let home = ctx.home.or(raw.home).ok_or_else(|| {
-        CliError::bad_input(anyhow!(
-            "{}: no home position (the file has none and {} gives none)",
-            args.file.display(),
-            ctx.source
-        ))
-    })?;
-    validate_home(&home).map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
-    let anchor = anchor_for(ctx.start, &ctx.terrain, home)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
-    // The file's own home is what its relative altitudes count from; it
-    // must stand on this terrain, or every clearance is off by the gap.
-    if let Some(h) = raw.home {
-        let at = anchor.to_map(Geodetic {
-            lat_deg: h.lat,
-            lon_deg: h.lon,
-            height_m: h.alt_amsl,
-        });
-        let ground = anchor.to_geodetic(MapPoint {
-            z: ctx.terrain.height(at.x, at.y),
-            ..at
-        });
-        validate_home_on_terrain(&h, ground.height_m).map_err(|e| {
-            CliError::bad_input(anyhow!(
-                "{}: {e} (terrain from {})",
-                args.file.display(),
-                ctx.source
-            ))
-        })?;
-    }
-    let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
-    let mission = Mission::from_raw(&raw, anchor, &ground)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.file.display())))?;
-    let mut report = check(&mission, &surroundings_of(&ctx.terrain), &ctx.rules);
-    report.violations.extend(check_shapes(
-        &mission,
-        ctx.terrain.shapes(),
-        ctx.rules.h_safe,
-    ));
-    report.violations.extend(check_firmware(&raw));
     let params = super::vehicle_params::load(args.params.as_deref(), raw.firmware)?;
-    let flight_time = judge_flight_time(&mission, &ctx.rules.vehicle, &params, &mut report);
-    report.violations.sort_by_key(|v| v.item);
-    let (fence, rally) = fence_of(&args.file, &ctx, &anchor)?;
-    let mut fenced = fence
-        .as_ref()
-        .map(|f| check_fence(&mission, f))
-        .unwrap_or_default();
-    fenced.extend(check_rally(
-        &rally,
-        fence.as_ref(),
-        &ground,
-        ctx.rules.h_safe,
-    ));
+    let Judgment {
+        report,
+        fenced,
+        fence,
+        rally,
+        flight_time,
+    } = judge(&args.file, &raw, &ctx, Some(&params))?;
     let v = &ctx.rules.vehicle;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
@@ -357,12 +311,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         v.max_descent_rate
     );
     let _ = print_track(&mut out, &raw, v.cruise_speed);
-    let _ = super::vehicle_params::print_flight_time(
-        &mut out,
-        &flight_time,
-        &params,
-        args.params.as_deref(),
-    );
+    if let Some(flight_time) = &flight_time {
+        let _ = super::vehicle_params::print_flight_time(
+            &mut out,
+            flight_time,
+            &params,
+            args.params.as_deref(),
+        );
+    }
     if let Some(f) = &fence {
         let _ = writeln!(out, "{}", fence_line(f, rally.len()));
     }
@@ -389,6 +345,38 @@ pub(super) fn judge_against_plan(
 ) -> Result<Vec<(bool, String)>, CliError> {
     let plan = read_plan_file(plan_json)?;
     let ctx = from_plan(&plan, plan_json.display().to_string())?;
+    let Judgment { report, fenced, .. } = judge(file, raw, &ctx, None)?;
+    let mut out: Vec<(bool, String)> = report
+        .violations
+        .iter()
+        .map(|v| (false, v.to_string()))
+        .collect();
+    out.extend(fenced.iter().map(|v| (v.rally, v.to_string())));
+    Ok(out)
+}
+
+/// Everything `dhole check` judges of one mission file.
+struct Judgment {
+    /// The mission's own rules: legs, shapes, firmware, flight time.
+    report: CheckReport,
+    /// Fence and rally violations.
+    fenced: Vec<FenceViolation>,
+    fence: Option<Fence>,
+    rally: Vec<RallyPoint>,
+    /// The estimate, when `judge` was given the vehicle's parameters.
+    flight_time: Option<dhole::mission::flight_time::FlightTime>,
+}
+
+/// Judge `raw`, read from `file`, against `ctx`: home on the terrain, the
+/// legs, shapes and firmware rules, the flight time and endurance when
+/// `params` are given, and the fence and rally points. The one judgment
+/// behind `dhole check` and upload's pre-flight gate.
+fn judge(
+    file: &Path,
+    raw: &RawMission,
+    ctx: &Context,
+    params: Option<&dhole::mission::vehicle_params::FlightParams>,
+) -> Result<Judgment, CliError> {
     let home = ctx.home.or(raw.home).ok_or_else(|| {
         CliError::bad_input(anyhow!(
             "{}: no home position (the file has none and {} gives none)",
@@ -399,6 +387,8 @@ pub(super) fn judge_against_plan(
     validate_home(&home).map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
     let anchor = anchor_for(ctx.start, &ctx.terrain, home)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", ctx.source)))?;
+    // The file's own home is what its relative altitudes count from; it
+    // must stand on this terrain, or every clearance is off by the gap.
     if let Some(h) = raw.home {
         let at = anchor.to_map(Geodetic {
             lat_deg: h.lat,
@@ -427,13 +417,10 @@ pub(super) fn judge_against_plan(
         ctx.rules.h_safe,
     ));
     report.violations.extend(check_firmware(raw));
+    let flight_time =
+        params.map(|p| judge_flight_time(&mission, &ctx.rules.vehicle, p, &mut report));
     report.violations.sort_by_key(|v| v.item);
-    let mut out: Vec<(bool, String)> = report
-        .violations
-        .iter()
-        .map(|v| (false, v.to_string()))
-        .collect();
-    let (fence, rally) = fence_of(file, &ctx, &anchor)?;
+    let (fence, rally) = fence_of(file, ctx, &anchor)?;
     let mut fenced = fence
         .as_ref()
         .map(|f| check_fence(&mission, f))
@@ -444,6 +431,11 @@ pub(super) fn judge_against_plan(
         &ground,
         ctx.rules.h_safe,
     ));
-    out.extend(fenced.iter().map(|v| (v.rally, v.to_string())));
-    Ok(out)
+    Ok(Judgment {
+        report,
+        fenced,
+        fence,
+        rally,
+        flight_time,
+    })
 }
