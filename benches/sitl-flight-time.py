@@ -13,8 +13,8 @@ standard error.
 
     benches/sitl-flight-time.py out/paper/plan.json out/valley/plan.json
 
-Set DHOLE_SITL to your arducopter SITL binary (default: ../shared/sitl/
-arducopter relative to the repository), DHOLE to the dhole binary (default
+Set DHOLE_SITL to your arducopter SITL binary (default: the one our test
+machines keep in a sibling folder of the clone), DHOLE to the dhole binary (default
 target/debug/dhole). --params FILE sets vehicle parameters (a .param file)
 before the flight; plan with the same file (`dhole plan --params FILE`) to
 compare like with like.

@@ -68,7 +68,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--plan", required=True, help="plan.json written by `dhole plan` (its home is SITL's home)")
     ap.add_argument("--tlog", required=True, help="where to write the flight log")
-    ap.add_argument("--sitl", help="arducopter SITL binary (default: $DHOLE_SITL, then ../shared/sitl/arducopter)")
+    ap.add_argument("--sitl", help="arducopter SITL binary (default: $DHOLE_SITL, then the default location beside the clone)")
     ap.add_argument("--defaults", help="parameter defaults file (default: copter.parm beside the binary, if any)")
     ap.add_argument("--dhole", default=os.environ.get("DHOLE", os.path.join(ROOT, "target", "debug", "dhole")))
     ap.add_argument("--instance", type=int, help="SITL instance: ports 5760 + 10 * N (default: the first "

@@ -15,8 +15,8 @@
 //!    ardupilot-terrain` files in its terrain/ folder and nothing served
 //!    answers the same checks with the same heights.
 //!
-//! The SITL binary is `$DHOLE_SITL`, else ../shared/sitl/arducopter beside
-//! the repository. Without it (or without pymavlink) the test reports
+//! The SITL binary is `$DHOLE_SITL`, else the default location
+//! `sitl_common::binary` also looks in. Without it (or without pymavlink) the test reports
 //! itself skipped, and fails when DHOLE_REQUIRE_TOOLS or
 //! DHOLE_REQUIRE_SITL is set. SITL instances 71 and 72 (TCP ports
 //! 6470..6473 and 6480..6483), above the 1..=60 that tests starting a
@@ -24,6 +24,8 @@
 //! second vehicle here must boot with dhole's files already in its
 //! terrain/ folder, because the firmware reads a block from disk once and
 //! then only asks a ground station for it.
+
+mod sitl_common;
 
 use dhole::plan::PlanFile;
 use dhole::terrain::dem::Dem;
@@ -45,14 +47,6 @@ fn skip_or_fail(what: &str) {
         panic!("{what} (DHOLE_REQUIRE_TOOLS / DHOLE_REQUIRE_SITL is set, so this test must run)");
     }
     eprintln!("SKIPPED: {what}");
-}
-
-fn sitl_binary() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("DHOLE_SITL") {
-        return Some(PathBuf::from(p));
-    }
-    let p = root().join("../shared/sitl/arducopter");
-    p.is_file().then_some(p)
 }
 
 fn pymavlink_available() -> bool {
@@ -265,7 +259,7 @@ fn judge(name: &str, reports: &[Report], last: &serde_json::Value, want: &dyn Fn
 
 #[test]
 fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
-    let Some(bin) = sitl_binary() else {
+    let Some(bin) = sitl_common::binary() else {
         skip_or_fail(
             "sitl_terrain: no SITL binary (set DHOLE_SITL to your arducopter SITL binary)",
         );

@@ -11,7 +11,8 @@
 //! ```
 //!
 //! Contract:
-//! - The binary is `$DHOLE_SITL`, else `<repo>/../shared/sitl/arducopter`.
+//! - The binary is `$DHOLE_SITL`, else an `arducopter` in a sibling folder
+//!   of the clone (see [`binary`]).
 //!   Its parameter defaults are `$DHOLE_SITL_DEFAULTS`, else `copter.parm`
 //!   beside the binary when there is one (ArduPilot's own
 //!   `Tools/autotest/default_params/copter.parm`).
@@ -98,7 +99,8 @@ pub fn sitl_missing(what: &str) {
     eprintln!("SKIPPED: {what}");
 }
 
-/// The SITL binary: `$DHOLE_SITL`, else `<repo>/../shared/sitl/arducopter`.
+/// The SITL binary: `$DHOLE_SITL`, else the `arducopter` of the sibling
+/// folder our test machines keep it in.
 pub fn binary() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("DHOLE_SITL") {
         let p = PathBuf::from(p);
