@@ -8,8 +8,14 @@ of 10 000 extra features (DIR/many.geojson): 9 900 squares over the
 country around, outside the map and the DEM, 90 masts in the map's
 north-east corner, 10 no-fly squares across its south edge (the same
 file tests/zone_data.rs generates).
-DIR/jagged.toml: missions/paper.toml with one no-fly polygon of 100 000
-vertices, a wavy ring of radius 9 to 11 m around (50, 50).
+DIR/jagged.toml: missions/paper.toml with one no-fly polygon of 20 000
+vertices, a wavy ring of radius 9 to 11 m around (50, 50) (a mission
+file holds at most 1 MiB, which 100 000 vertices do not fit).
+DIR/jagged-20k.toml, DIR/jagged-100k.toml: missions/jacksboro.toml with
+an obstacle file (DIR/jagged-N.geojson) of its own features plus one
+no-fly polygon of N vertices across the straight line, a wavy ring of
+radius 360 to 440 m around the middle of the route, without a [fence]
+table (no autopilot takes a fence polygon that large).
 DIR/cup.toml: a cup-shaped no-fly polygon around the start, open away
 from the goal, over flat ground.
 """
@@ -58,7 +64,7 @@ with open(os.path.join(root, "jacksboro.toml")) as f:
 with open(os.path.join(out, "many.toml"), "w") as f:
     f.write(text + "\n[fence]\n")
 
-n = 100000
+n = 20000
 ring = []
 for k in range(n):
     a = k / n * 2 * math.pi
@@ -68,6 +74,30 @@ with open(os.path.join(root, "paper.toml")) as f:
     paper = f.read()
 with open(os.path.join(out, "jagged.toml"), "w") as f:
     f.write(paper + '\n[fence]\n\n[[fence.no_fly]]\nname = "jagged"\npolygon = [' + ", ".join(ring) + "]\n")
+
+for n, tag in [(20000, "20k"), (100000, "100k")]:
+    with open(os.path.join(root, "jacksboro-obstacles.geojson")) as f:
+        doc = json.load(f)
+    lat0, lon0 = 36.53875, -84.2175
+    per_lon = 111320.0 * math.cos(math.radians(lat0))
+    ring = []
+    for k in range(n):
+        a = k / n * 2 * math.pi
+        r = 400.0 + 40.0 * math.sin(50 * a)
+        ring.append([round(lon0 + r * math.cos(a) / per_lon, 7),
+                     round(lat0 + r * math.sin(a) / 111320.0, 7)])
+    ring.append(ring[0])
+    doc["features"].append({"type": "Feature", "properties": {"name": f"jagged {tag}", "nofly": True},
+                            "geometry": {"type": "Polygon", "coordinates": [ring]}})
+    with open(os.path.join(out, f"jagged-{tag}.geojson"), "w") as f:
+        json.dump(doc, f)
+    with open(os.path.join(root, "jacksboro.toml")) as f:
+        text = f.read().replace("jacksboro-obstacles.geojson", f"jagged-{tag}.geojson")
+    with open(os.path.join(out, f"jagged-{tag}.toml"), "w") as f:
+        # No [fence]: no autopilot takes a fence polygon of so many vertices
+        # (ArduPilot 255, PX4 64 fence items), so the zone stays an obstacle
+        # the plan goes round and the check judges exactly.
+        f.write(text)
 
 with open(os.path.join(out, "cup.toml"), "w") as f:
     f.write('''name = "cup"

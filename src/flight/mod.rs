@@ -314,12 +314,7 @@ impl<S: Surface> FlightProblem<S> {
             }
             run_start = run_end;
         }
-        let mut fenced = 0.0;
-        if let Some(f) = &self.fence {
-            for k in 0..m - 1 {
-                fenced += f.segment([xs[k], ys[k]], [xs[k + 1], ys[k + 1]]);
-            }
-        }
+        let fenced = self.fence.as_ref().map_or(0.0, |f| f.chords(xs, ys));
         t.safety = safety;
         t.outside = outside;
         t.fence = fenced;

@@ -6,7 +6,8 @@
 
 use super::check::{flight_points, Rule, Violation};
 use super::model::Mission;
-use crate::terrain::obstacles::{leg_clearance, LegVerdict, Obstacle};
+use crate::terrain::obstacle_index::ObstacleIndex;
+use crate::terrain::obstacles::{LegVerdict, Obstacle};
 
 /// Slack on the clearance comparison, metres (what mission files keep of
 /// a position).
@@ -17,11 +18,12 @@ const EPS: f64 = 1e-3;
 pub fn check_shapes(mission: &Mission, shapes: &[Obstacle], h_safe: f64) -> Vec<Violation> {
     let pts = flight_points(mission);
     let mut out = Vec::new();
+    let index = ObstacleIndex::new(shapes);
     for w in pts.windows(2) {
         let (a, b) = (w[0].at, w[1].at);
-        for o in shapes {
+        for (k, o) in shapes.iter().enumerate() {
             let at = |t: f64| (a.x + t * (b.x - a.x), a.y + t * (b.y - a.y));
-            match leg_clearance(o, [a.x, a.y, a.z], [b.x, b.y, b.z]) {
+            match index.leg_clearance(k, [a.x, a.y, a.z], [b.x, b.y, b.z]) {
                 LegVerdict::Clear => {}
                 LegVerdict::EntersNoFly { t } => {
                     let (x, y) = at(t);

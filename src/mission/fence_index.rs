@@ -311,6 +311,40 @@ impl EdgeGrid {
         best
     }
 
+    /// The edges (indices of their first vertex) listed by the cell of
+    /// `p`: every edge within `reach` of p, and maybe more; none when p is
+    /// off the grid (every edge is then farther than `reach`).
+    pub(crate) fn edges_near_point(&self, p: P2) -> &[u32] {
+        let (i, j) = (self.index(p[0], 0), self.index(p[1], 1));
+        if i < 0 || j < 0 || i >= self.nx as isize || j >= self.ny as isize {
+            return &[];
+        }
+        self.cell_list(j as usize * self.nx + i as usize)
+    }
+
+    /// Call `f` with every edge within `reach` of the segment a-b (finite
+    /// ends), and with others, some more than once: the cells of pieces
+    /// of the segment no longer than a cell, so the work grows with the
+    /// segment's length over the cell side, not with its box's area.
+    pub(crate) fn for_each_edge_near_segment(&self, a: P2, b: P2, mut f: impl FnMut(u32)) {
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let pieces = ((len * self.inv_cell).ceil() as usize).clamp(1, 1 << 20);
+        let at = |k: usize| {
+            let t = k as f64 / pieces as f64;
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+        };
+        for k in 0..pieces {
+            let (Some([i0, i1, j0, j1]), _) = self.cells_of(at(k), at(k + 1)) else {
+                continue;
+            };
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    self.cell_list(j * self.nx + i).iter().for_each(|&e| f(e));
+                }
+            }
+        }
+    }
+
     /// The polygon's signed distance ([`super::fence::Shape::signed_distance`]).
     pub(crate) fn signed_distance(&self, poly: &[P2], p: P2) -> f64 {
         let d = self.dist_to_boundary(poly, p);

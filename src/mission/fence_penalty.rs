@@ -17,7 +17,7 @@
 //! told in a few cell look-ups. The penalty is the same, to the bit, as
 //! judging every chord against every edge (tested below).
 
-use super::fence::{Fence, Shape, Side};
+use super::fence::{Fence, Shape, Side, Zone};
 use super::fence_geometry::P2;
 use super::fence_index::EdgeGrid;
 
@@ -31,6 +31,11 @@ const W_FENCE: f64 = 10_000.0;
 /// How far beyond the margin a zone must surely be to be passed over
 /// without its exact clearance, metres: far more than rounding.
 const MARGIN_SLACK_M: f64 = 1e-3;
+
+/// Chords tested against a zone's box at once by [`FencePenalty::chords`]:
+/// the flight objective's samples are a metre or so apart, and a run of
+/// 16 is a box a zone's reach seldom meets.
+const CHORD_RUN: usize = 16;
 
 /// The fence as the fitness sees it.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,45 +83,146 @@ impl FencePenalty {
     /// Penalty of the segment from `a` to `b` (map metres): zero when it
     /// keeps the margin from every zone.
     pub fn segment(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-        // The least clearance over the zones, as Fence::segment_clearance
-        // has it; a zone the grid passes clears the margin and cannot set
-        // a penalty, and the others give their exact clearance when it is
-        // below the margin.
-        let mut least = f64::INFINITY;
-        for ((zone, side), grid) in self.fence.zones().zip(&self.grids) {
-            let c = match (&zone.shape, grid) {
-                (Shape::Polygon(v), Some(g)) => {
-                    let inside = side == Side::Inside;
-                    if g.clear_of(a, b, inside) {
-                        continue;
-                    }
-                    if inside {
-                        inside_clearance(g, v, a, b)
-                    } else {
-                        outside_clearance(g, v, a, b)
-                    }
-                }
-                (Shape::Circle { center, radius }, _)
-                    if side == Side::Outside
-                        && circle_clear(*center, *radius + self.margin, a, b) =>
-                {
-                    continue
-                }
-                (shape, _) => match side {
-                    Side::Inside => shape.inside_clearance(a, b),
-                    Side::Outside => shape.outside_clearance(a, b),
-                },
-            };
-            if c.total_cmp(&least).is_lt() {
-                least = c;
-            }
-        }
+        self.penalty(self.nearest(a, b).map_or(f64::INFINITY, |(_, c)| c))
+    }
+
+    /// The penalty of a least clearance `least`, metres.
+    fn penalty(&self, least: f64) -> f64 {
         if least < self.margin {
             let short = self.margin - least;
             P_FENCE + W_FENCE * short * short
         } else {
             0.0
         }
+    }
+
+    /// The zone (its place in [`Fence::zones`]) nearest to being broken by
+    /// the segment a-b and its clearance, metres, as
+    /// [`Fence::segment_clearance`] has them where the clearance is below
+    /// the margin; zones that surely clear the margin are passed over, so
+    /// a clearance of at least the margin may be some other zone's, or
+    /// `None`.
+    pub fn nearest(&self, a: [f64; 2], b: [f64; 2]) -> Option<(usize, f64)> {
+        let mut least = (usize::MAX, f64::INFINITY);
+        for (k, ((zone, side), grid)) in self.fence.zones().zip(&self.grids).enumerate() {
+            let Some(c) = self.zone_clearance(zone, side, grid.as_ref(), a, b) else {
+                continue;
+            };
+            if c.total_cmp(&least.1).is_lt() {
+                least = (k, c);
+            }
+        }
+        (least.0 != usize::MAX).then_some(least)
+    }
+
+    /// The clearance of a-b from one zone, or `None` when it surely clears
+    /// the margin (a zone the grid passes, a circle far off). Where the
+    /// clearance is below the margin it is the shape's own, to the bit.
+    #[inline]
+    fn zone_clearance(
+        &self,
+        zone: &Zone,
+        side: Side,
+        grid: Option<&EdgeGrid>,
+        a: P2,
+        b: P2,
+    ) -> Option<f64> {
+        Some(match (&zone.shape, grid) {
+            (Shape::Polygon(v), Some(g)) => {
+                let inside = side == Side::Inside;
+                if g.clear_of(a, b, inside) {
+                    return None;
+                }
+                if inside {
+                    inside_clearance(g, v, a, b)
+                } else {
+                    outside_clearance(g, v, a, b)
+                }
+            }
+            (Shape::Circle { center, radius }, _)
+                if side == Side::Outside && circle_clear(*center, *radius + self.margin, a, b) =>
+            {
+                return None
+            }
+            (shape, _) => match side {
+                Side::Inside => shape.inside_clearance(a, b),
+                Side::Outside => shape.outside_clearance(a, b),
+            },
+        })
+    }
+
+    /// Whether every segment within the box lo..hi surely clears the
+    /// margin from the zone (false: it cannot tell at once).
+    #[inline]
+    fn box_clear(&self, zone: &Zone, side: Side, grid: Option<&EdgeGrid>, lo: P2, hi: P2) -> bool {
+        match (&zone.shape, grid) {
+            // The grid looks only at the cells of the segment's box.
+            (Shape::Polygon(_), Some(g)) => g.clear_of(lo, hi, side == Side::Inside),
+            (Shape::Polygon(_), None) => false,
+            (Shape::Circle { center, radius }, _) => {
+                let [cx, cy] = *center;
+                match side {
+                    Side::Outside => {
+                        // The box's nearest point to the centre.
+                        let ex = (lo[0] - cx).max(cx - hi[0]).max(0.0);
+                        let ey = (lo[1] - cy).max(cy - hi[1]).max(0.0);
+                        let r = *radius + self.margin + MARGIN_SLACK_M;
+                        ex * ex + ey * ey > r * r
+                    }
+                    Side::Inside => {
+                        // The box's farthest corner from the centre.
+                        let fx = (cx - lo[0]).abs().max((hi[0] - cx).abs());
+                        let fy = (cy - lo[1]).abs().max((hi[1] - cy).abs());
+                        let r = *radius - self.margin - MARGIN_SLACK_M;
+                        r > 0.0 && fx * fx + fy * fy < r * r
+                    }
+                }
+            }
+        }
+    }
+
+    /// The sum of [`FencePenalty::segment`] over the chords between
+    /// consecutive samples (`xs`, `ys`: map metres, equally long, finite),
+    /// added in chord order, to the bit. Runs of [`CHORD_RUN`] chords are
+    /// tested against each zone by their bounding box first, so a run far
+    /// from a zone costs one test, not one per chord; a zone a run's box
+    /// clears adds nothing to any of its chords. Allocates nothing.
+    pub fn chords(&self, xs: &[f64], ys: &[f64]) -> f64 {
+        let m = xs.len().min(ys.len());
+        let mut total = 0.0;
+        let mut from = 0;
+        while from + 1 < m {
+            let to = (from + CHORD_RUN).min(m - 1);
+            let (mut lo, mut hi) = ([xs[from], ys[from]], [xs[from], ys[from]]);
+            for k in from + 1..=to {
+                lo = [lo[0].min(xs[k]), lo[1].min(ys[k])];
+                hi = [hi[0].max(xs[k]), hi[1].max(ys[k])];
+            }
+            let mut least = [f64::INFINITY; CHORD_RUN];
+            let mut near = false;
+            for ((zone, side), grid) in self.fence.zones().zip(&self.grids) {
+                let grid = grid.as_ref();
+                if self.box_clear(zone, side, grid, lo, hi) {
+                    continue;
+                }
+                near = true;
+                for (k, l) in (from..to).zip(&mut least) {
+                    let (a, b) = ([xs[k], ys[k]], [xs[k + 1], ys[k + 1]]);
+                    if let Some(c) = self.zone_clearance(zone, side, grid, a, b) {
+                        if c.total_cmp(l).is_lt() {
+                            *l = c;
+                        }
+                    }
+                }
+            }
+            if near {
+                for &l in &least[..to - from] {
+                    total += self.penalty(l);
+                }
+            }
+            from = to;
+        }
+        total
     }
 
     /// Add to `pen[i]` the penalty of the segment from sample i - 1 to
@@ -235,5 +341,43 @@ mod tests {
             paid += usize::from(want > 0.0);
         }
         assert!(paid > 1000, "{paid}");
+    }
+
+    #[test]
+    fn runs_of_chords_pay_what_each_chord_pays_to_the_bit() {
+        let zones = "[[no_fly]]\ncircle = { center = [50.0, 50.0], radius = 10.0 }\n\
+             [[no_fly]]\npolygon = [[15,45],[85,45],[85,15],[78,15],[78,40],[22,40],[22,15],[15,15]]";
+        let circle = format!("inclusion_circle = {{ center = [50.0, 50.0], radius = 48.0 }}\n{zones}");
+        let mut s = 7u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut paid = 0;
+        for text in [zones.to_string(), circle] {
+            let cfg: FenceConfig = toml::from_str(&text).unwrap();
+            let p = FencePenalty::new(cfg.fence([100.0, 100.0], 100.0).unwrap(), 2.5);
+            for _ in 0..400 {
+                // A wandering curve of 1 to 120 samples about a metre apart.
+                let m = 1 + (next() * 120.0) as usize;
+                let (mut x, mut y) = (next() * 110.0 - 5.0, next() * 110.0 - 5.0);
+                let (mut xs, mut ys) = (Vec::new(), Vec::new());
+                for _ in 0..m {
+                    xs.push(x);
+                    ys.push(y);
+                    x += next() * 2.0 - 1.0;
+                    y += next() * 2.0 - 1.0;
+                }
+                let mut want = 0.0;
+                for k in 0..m.saturating_sub(1) {
+                    want += p.segment([xs[k], ys[k]], [xs[k + 1], ys[k + 1]]);
+                }
+                assert_eq!(p.chords(&xs, &ys).to_bits(), want.to_bits(), "{xs:?} {ys:?}");
+                paid += usize::from(want > 0.0);
+            }
+        }
+        assert!(paid > 100, "{paid}");
     }
 }

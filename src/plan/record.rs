@@ -230,12 +230,12 @@ pub fn metrics(world: &Site, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metri
         h_safe,
         VERDICT_SPACING_M,
     );
-    let shapes = world.ground.shapes();
-    if !shapes.is_empty() {
+    let shapes = terrain::obstacle_index::ObstacleIndex::new(world.ground.shapes());
+    if !shapes.obstacles().is_empty() {
         let pts = curve::sample(&poly, VERDICT_SPACING_M);
         for w in pts.windows(2) {
-            for o in shapes {
-                match terrain::obstacles::leg_clearance(o, w[0], w[1]) {
+            for k in 0..shapes.obstacles().len() {
+                match shapes.leg_clearance(k, w[0], w[1]) {
                     terrain::obstacles::LegVerdict::Clear => {}
                     terrain::obstacles::LegVerdict::EntersNoFly { .. } => {
                         v.collision_free = false;
@@ -266,11 +266,16 @@ pub fn metrics(world: &Site, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metri
         min_clearance_m: v.min_clearance_m,
         collision_free: v.collision_free,
         margin_ok: v.margin_ok,
-        at_samples: Some(judge_samples(interior, &world.ground, h_safe)),
+        at_samples: Some(judge_samples(interior, &world.ground, &shapes, h_safe)),
     }
 }
 
-fn judge_samples(points: &[[f64; 3]], terrain: &Ground, h_safe: f64) -> SampledVerdicts {
+fn judge_samples(
+    points: &[[f64; 3]],
+    terrain: &Ground,
+    shapes: &terrain::obstacle_index::ObstacleIndex<'_>,
+    h_safe: f64,
+) -> SampledVerdicts {
     let mut min_clearance = f64::INFINITY;
     let mut collision_free = true;
     let mut margin_ok = true;
@@ -285,9 +290,8 @@ fn judge_samples(points: &[[f64; 3]], terrain: &Ground, h_safe: f64) -> SampledV
                 margin_ok &= z >= o.height + h_safe;
             }
         }
-        let shapes = terrain.shapes();
-        collision_free &= terrain::obstacles::shortfall(shapes, [x, y, z], 0.0, z) == 0.0;
-        margin_ok &= terrain::obstacles::shortfall(shapes, [x, y, z], h_safe, z) == 0.0;
+        collision_free &= shapes.shortfall([x, y, z], 0.0, z) == 0.0;
+        margin_ok &= shapes.shortfall([x, y, z], h_safe, z) == 0.0;
     }
     SampledVerdicts {
         min_clearance_m: min_clearance,

@@ -9,6 +9,7 @@ pub mod gaussian;
 pub mod geo_mission;
 pub mod grid;
 pub mod obstacle_file;
+pub mod obstacle_index;
 pub mod obstacles;
 pub mod source;
 

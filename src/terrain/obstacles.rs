@@ -151,7 +151,7 @@ impl Footprint {
 
 /// Parameters t in [0, 1] where a + t d meets the segment p-q: one for a
 /// crossing or touch, the overlap's ends when the two are collinear.
-fn segment_params(a: [f64; 2], d: [f64; 2], p: [f64; 2], q: [f64; 2]) -> Vec<f64> {
+pub(super) fn segment_params(a: [f64; 2], d: [f64; 2], p: [f64; 2], q: [f64; 2]) -> Vec<f64> {
     let e = [q[0] - p[0], q[1] - p[1]];
     let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
     let ap = [p[0] - a[0], p[1] - a[1]];
@@ -179,7 +179,7 @@ fn segment_params(a: [f64; 2], d: [f64; 2], p: [f64; 2], q: [f64; 2]) -> Vec<f64
 }
 
 /// Whether p lies on the segment a-b (within a nanometre).
-fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
+pub(super) fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
     let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
     let len2 = ab[0] * ab[0] + ab[1] * ab[1];
     if len2 == 0.0 {
@@ -194,10 +194,16 @@ fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
 /// metres) against `o`.
 pub fn leg_clearance(o: &Obstacle, a: [f64; 3], b: [f64; 3]) -> LegVerdict {
     let ts = o.footprint.boundary_params([a[0], a[1]], [b[0], b[1]]);
+    verdict(o.top, &ts, a, b)
+}
+
+/// The verdict on the leg a -> b over a footprint whose boundary
+/// parameters (sorted, without repeats) are `ts`.
+pub(super) fn verdict(top: Top, ts: &[f64], a: [f64; 3], b: [f64; 3]) -> LegVerdict {
     let Some(&first) = ts.first() else {
         return LegVerdict::Clear;
     };
-    match o.top {
+    match top {
         Top::NoFly => LegVerdict::EntersNoFly { t: first },
         Top::At(top) => {
             let z = |t: f64| a[2] + t * (b[2] - a[2]);
