@@ -32,6 +32,7 @@
 //! those of the closed cells bordering the cells reachable from the start.
 
 use crate::mission::fence::{Fence, Side};
+use crate::mission::fence_penalty::FencePenalty;
 use crate::terrain::{Cylinder, Surface};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -178,10 +179,19 @@ impl Cells {
     }
 }
 
-/// The state of the plane at `p` and what sets it.
+/// The fence with its zones indexed for [`classify`]: clearances below
+/// the margin plus the slack are exact, and those are all it asks.
+fn zone_index(spec: &CorridorSpec<'_>) -> Option<FencePenalty> {
+    spec.fence
+        .map(|f| FencePenalty::new(f.clone(), f.margin_m + spec.slack.max(0.0)))
+}
+
+/// The state of the plane at `p` and what sets it; `zones` is
+/// [`zone_index`] of the spec.
 fn classify(
     p: [f64; 2],
     spec: &CorridorSpec<'_>,
+    zones: Option<&FencePenalty>,
     ground: &dyn Surface,
     near_end: bool,
 ) -> (u8, Option<Blocker>) {
@@ -191,18 +201,19 @@ fn classify(
     }
     let mut state = OPEN;
     let mut why = None;
-    if let Some(f) = spec.fence {
-        if let Some(n) = f.point_clearance(p) {
-            let blocker = Blocker::Zone {
+    if let Some(f) = zones {
+        let margin = f.fence().margin_m;
+        if let Some(n) = f.nearest(p, p) {
+            let blocker = || Blocker::Zone {
                 name: n.zone.name.clone(),
                 inclusion: n.side == Side::Inside,
             };
-            if n.clearance < f.margin_m {
-                return (CLOSED, Some(blocker));
+            if n.clearance < margin {
+                return (CLOSED, Some(blocker()));
             }
-            if n.clearance < f.margin_m + spec.slack {
+            if n.clearance < margin + spec.slack {
                 state = TIGHT;
-                why = Some(blocker);
+                why = Some(blocker());
             }
         }
     }
@@ -266,10 +277,12 @@ pub fn corridor(spec: &CorridorSpec<'_>, ground: &dyn Surface) -> Result<Guide, 
     // Straight line first: when it is clear of every limit and its slack
     // (looked at every quarter cell), nothing is searched.
     let n = ((dist(s2, g2) / (0.25 * step)).ceil() as usize).max(1);
+    let zones = zone_index(spec);
+    let zones = zones.as_ref();
     let clear = (0..=n).all(|k| {
         let t = k as f64 / n as f64;
         let p = [s2[0] + t * (g2[0] - s2[0]), s2[1] + t * (g2[1] - s2[1])];
-        classify(p, spec, ground, near(p)).0 == OPEN
+        classify(p, spec, zones, ground, near(p)).0 == OPEN
     });
     if clear {
         return Ok(Guide::straight(spec.start, spec.goal));
@@ -284,7 +297,7 @@ pub fn corridor(spec: &CorridorSpec<'_>, ground: &dyn Surface) -> Result<Guide, 
     for j in 0..ny {
         for i in 0..nx {
             let c = cells.centre(i, j);
-            let (st, why) = classify(c, spec, ground, near(c));
+            let (st, why) = classify(c, spec, zones, ground, near(c));
             cells.state[j * nx + i] = st;
             cells.why[j * nx + i] = why;
         }
@@ -614,5 +627,38 @@ mod tests {
         let e = corridor(&spec(None, [10.0, 50.0, 10.0], [90.0, 50.0, 10.0]), &Ridge).unwrap_err();
         assert_eq!(e.closed_by, vec![Blocker::Ceiling]);
         assert!(e.to_string().contains("map.z_max = 60 m"), "{e}");
+    }
+
+    #[test]
+    fn indexed_zones_classify_every_point_as_all_edges_do() {
+        let f = fence(vec![
+            ("cup", cup()),
+            ("wall", vec![[30.0, 60.0], [70.0, 60.0], [70.0, 64.0], [30.0, 64.0]]),
+        ]);
+        let sp = spec(Some(&f), [50.0, 30.0, 10.0], [50.0, 90.0, 10.0]);
+        let zones = zone_index(&sp);
+        let mut closed = 0;
+        for j in 0..300 {
+            for i in 0..300 {
+                let p = [i as f64 / 3.0 + 0.01, j as f64 / 3.0 + 0.02];
+                let got = classify(p, &sp, zones.as_ref(), &Flat(0.0), false);
+                // The same from every edge of every zone.
+                let n = f.point_clearance(p).unwrap();
+                let b = Blocker::Zone {
+                    name: n.zone.name.clone(),
+                    inclusion: n.side == Side::Inside,
+                };
+                let want = if n.clearance < f.margin_m {
+                    (CLOSED, Some(b))
+                } else if n.clearance < f.margin_m + sp.slack {
+                    (TIGHT, Some(b))
+                } else {
+                    (OPEN, None)
+                };
+                assert_eq!(got, want, "{p:?}");
+                closed += usize::from(got.0 == CLOSED);
+            }
+        }
+        assert!(closed > 10_000, "{closed}");
     }
 }

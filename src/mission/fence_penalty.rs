@@ -17,7 +17,7 @@
 //! told in a few cell look-ups. The penalty is the same, to the bit, as
 //! judging every chord against every edge (tested below).
 
-use super::fence::{Fence, Shape, Side, Zone};
+use super::fence::{Fence, Nearest, Shape, Side, Zone};
 use super::fence_geometry::P2;
 use super::fence_index::EdgeGrid;
 
@@ -83,7 +83,7 @@ impl FencePenalty {
     /// Penalty of the segment from `a` to `b` (map metres): zero when it
     /// keeps the margin from every zone.
     pub fn segment(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-        self.penalty(self.nearest(a, b).map_or(f64::INFINITY, |(_, c)| c))
+        self.penalty(self.nearest(a, b).map_or(f64::INFINITY, |n| n.clearance))
     }
 
     /// The penalty of a least clearance `least`, metres.
@@ -96,23 +96,28 @@ impl FencePenalty {
         }
     }
 
-    /// The zone (its place in [`Fence::zones`]) nearest to being broken by
-    /// the segment a-b and its clearance, metres, as
-    /// [`Fence::segment_clearance`] has them where the clearance is below
-    /// the margin; zones that surely clear the margin are passed over, so
-    /// a clearance of at least the margin may be some other zone's, or
-    /// `None`.
-    pub fn nearest(&self, a: [f64; 2], b: [f64; 2]) -> Option<(usize, f64)> {
-        let mut least = (usize::MAX, f64::INFINITY);
-        for (k, ((zone, side), grid)) in self.fence.zones().zip(&self.grids).enumerate() {
+    /// The zone nearest to being broken by the segment a-b, its side and
+    /// its clearance, metres, as [`Fence::segment_clearance`] has them
+    /// where the clearance is below the margin; zones that surely clear
+    /// the margin are passed over, so a clearance of at least the margin
+    /// may be some other zone's, or `None`.
+    pub fn nearest(&self, a: [f64; 2], b: [f64; 2]) -> Option<Nearest<'_>> {
+        let mut least: Option<Nearest<'_>> = None;
+        let mut clearance = f64::INFINITY;
+        for ((zone, side), grid) in self.fence.zones().zip(&self.grids) {
             let Some(c) = self.zone_clearance(zone, side, grid.as_ref(), a, b) else {
                 continue;
             };
-            if c.total_cmp(&least.1).is_lt() {
-                least = (k, c);
+            if c.total_cmp(&clearance).is_lt() {
+                clearance = c;
+                least = Some(Nearest {
+                    zone,
+                    side,
+                    clearance,
+                });
             }
         }
-        (least.0 != usize::MAX).then_some(least)
+        least
     }
 
     /// The clearance of a-b from one zone, or `None` when it surely clears
