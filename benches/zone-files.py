@@ -7,7 +7,8 @@ DIR/many.toml: missions/jacksboro.toml with a fence and an obstacle file
 of 10 000 extra features (DIR/many.geojson): 9 900 squares over the
 country around, outside the map and the DEM, 90 masts in the map's
 north-east corner, 10 no-fly squares across its south edge (the same
-file tests/zone_data.rs generates).
+file tests/zone_data.rs generates). DIR/many-40k.toml: the same with
+39 900 features outside (load time against size).
 DIR/jagged.toml: missions/paper.toml with one no-fly polygon of 20 000
 vertices, a wavy ring of radius 9 to 11 m around (50, 50) (a mission
 file holds at most 1 MiB, which 100 000 vertices do not fit).
@@ -36,33 +37,34 @@ def square(lat, lon, side):
     return [[[lon, lat], [lon + side, lat], [lon + side, lat + side], [lon, lat + side], [lon, lat]]]
 
 
-with open(os.path.join(root, "jacksboro-obstacles.geojson")) as f:
-    doc = json.load(f)
-features = doc["features"]
-own = len(features)
-for k in range(9900):
-    lat, lon = 37.0 + (k // 100) * 0.01, -85.0 + (k % 100) * 0.01
-    props = ({"name": f"far zone {k}", "nofly": True} if k % 3 == 0
-             else {"name": f"far building {k}", "height_m": 20, "ref": "agl"})
-    features.append({"type": "Feature", "properties": props,
-                     "geometry": {"type": "Polygon", "coordinates": square(lat, lon, 0.002)}})
-for k in range(90):
-    lat, lon = 36.5505 + (k // 10) * 0.0006, -84.1795 + (k % 10) * 0.0009
-    features.append({"type": "Feature",
-                     "properties": {"name": f"mast {k}", "height_m": 15, "ref": "agl", "radius_m": 5},
-                     "geometry": {"type": "Point", "coordinates": [lon, lat]}})
-k = 0
-while len(features) < own + 10000:
-    features.append({"type": "Feature", "properties": {"name": f"edge zone {k}", "nofly": True},
-                     "geometry": {"type": "Polygon",
-                                  "coordinates": square(36.5180, -84.2300 + k * 0.004, 0.003)}})
-    k += 1
-with open(os.path.join(out, "many.geojson"), "w") as f:
-    json.dump(doc, f)
-with open(os.path.join(root, "jacksboro.toml")) as f:
-    text = f.read().replace("jacksboro-obstacles.geojson", "many.geojson")
-with open(os.path.join(out, "many.toml"), "w") as f:
-    f.write(text + "\n[fence]\n")
+for far, tag in [(9900, "many"), (39900, "many-40k")]:
+    with open(os.path.join(root, "jacksboro-obstacles.geojson")) as f:
+        doc = json.load(f)
+    features = doc["features"]
+    own = len(features)
+    for k in range(far):
+        lat, lon = 37.0 + (k // 100) * 0.01, -85.0 + (k % 100) * 0.01
+        props = ({"name": f"far zone {k}", "nofly": True} if k % 3 == 0
+                 else {"name": f"far building {k}", "height_m": 20, "ref": "agl"})
+        features.append({"type": "Feature", "properties": props,
+                         "geometry": {"type": "Polygon", "coordinates": square(lat, lon, 0.002)}})
+    for k in range(90):
+        lat, lon = 36.5505 + (k // 10) * 0.0006, -84.1795 + (k % 10) * 0.0009
+        features.append({"type": "Feature",
+                         "properties": {"name": f"mast {k}", "height_m": 15, "ref": "agl", "radius_m": 5},
+                         "geometry": {"type": "Point", "coordinates": [lon, lat]}})
+    k = 0
+    while len(features) < own + far + 100:
+        features.append({"type": "Feature", "properties": {"name": f"edge zone {k}", "nofly": True},
+                         "geometry": {"type": "Polygon",
+                                      "coordinates": square(36.5180, -84.2300 + k * 0.004, 0.003)}})
+        k += 1
+    with open(os.path.join(out, f"{tag}.geojson"), "w") as f:
+        json.dump(doc, f)
+    with open(os.path.join(root, "jacksboro.toml")) as f:
+        text = f.read().replace("jacksboro-obstacles.geojson", f"{tag}.geojson")
+    with open(os.path.join(out, f"{tag}.toml"), "w") as f:
+        f.write(text + "\n[fence]\n")
 
 n = 20000
 ring = []

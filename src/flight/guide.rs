@@ -633,7 +633,10 @@ mod tests {
     fn indexed_zones_classify_every_point_as_all_edges_do() {
         let f = fence(vec![
             ("cup", cup()),
-            ("wall", vec![[30.0, 60.0], [70.0, 60.0], [70.0, 64.0], [30.0, 64.0]]),
+            (
+                "wall",
+                vec![[30.0, 60.0], [70.0, 60.0], [70.0, 64.0], [30.0, 64.0]],
+            ),
         ]);
         let sp = spec(Some(&f), [50.0, 30.0, 10.0], [50.0, 90.0, 10.0]);
         let zones = zone_index(&sp);

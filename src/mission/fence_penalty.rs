@@ -352,7 +352,8 @@ mod tests {
     fn runs_of_chords_pay_what_each_chord_pays_to_the_bit() {
         let zones = "[[no_fly]]\ncircle = { center = [50.0, 50.0], radius = 10.0 }\n\
              [[no_fly]]\npolygon = [[15,45],[85,45],[85,15],[78,15],[78,40],[22,40],[22,15],[15,15]]";
-        let circle = format!("inclusion_circle = {{ center = [50.0, 50.0], radius = 48.0 }}\n{zones}");
+        let circle =
+            format!("inclusion_circle = {{ center = [50.0, 50.0], radius = 48.0 }}\n{zones}");
         let mut s = 7u64;
         let mut next = || {
             s ^= s << 13;
@@ -379,7 +380,11 @@ mod tests {
                 for k in 0..m.saturating_sub(1) {
                     want += p.segment([xs[k], ys[k]], [xs[k + 1], ys[k + 1]]);
                 }
-                assert_eq!(p.chords(&xs, &ys).to_bits(), want.to_bits(), "{xs:?} {ys:?}");
+                assert_eq!(
+                    p.chords(&xs, &ys).to_bits(),
+                    want.to_bits(),
+                    "{xs:?} {ys:?}"
+                );
                 paid += usize::from(want > 0.0);
             }
         }

@@ -66,10 +66,22 @@ impl<'a> ObstacleIndex<'a> {
                             f64::NEG_INFINITY,
                             f64::NEG_INFINITY,
                         ],
-                        |b, p| [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])],
+                        |b, p| {
+                            [
+                                b[0].min(p[0]),
+                                b[1].min(p[1]),
+                                b[2].max(p[0]),
+                                b[3].max(p[1]),
+                            ]
+                        },
                     );
                     Indexed {
-                        bounds: [b[0] - REACH_M, b[1] - REACH_M, b[2] + REACH_M, b[3] + REACH_M],
+                        bounds: [
+                            b[0] - REACH_M,
+                            b[1] - REACH_M,
+                            b[2] + REACH_M,
+                            b[3] + REACH_M,
+                        ],
                         grid: (v.len() >= MIN_INDEXED).then(|| EdgeGrid::new(v, REACH_M)),
                     }
                 }
@@ -218,9 +230,15 @@ mod tests {
                 next() * 60.0,
             ];
             for (k, o) in obstacles.iter().enumerate() {
-                assert_eq!(ix.contains(k, [a[0], a[1]]), o.footprint.contains([a[0], a[1]]));
+                assert_eq!(
+                    ix.contains(k, [a[0], a[1]]),
+                    o.footprint.contains([a[0], a[1]])
+                );
                 let want = leg_clearance(o, a, b);
-                assert_eq!(format!("{:?}", ix.leg_clearance(k, a, b)), format!("{want:?}"));
+                assert_eq!(
+                    format!("{:?}", ix.leg_clearance(k, a, b)),
+                    format!("{want:?}")
+                );
                 met += usize::from(want != LegVerdict::Clear);
             }
             assert_eq!(
