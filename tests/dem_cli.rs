@@ -1,7 +1,7 @@
 //! Bad input on real ground: each case exits 2 with a message naming the
 //! file and the problem, without a panic and without writing any output.
 
-mod dem_support;
+use crate::common::dem as dem_support;
 
 use dem_support::{wgs84_keys, Spec};
 use std::path::Path;

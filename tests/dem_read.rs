@@ -5,7 +5,7 @@
 //! tile; the committed Jacksboro GeoTIFF against its `.hgt` equivalent;
 //! and the broken files each reader must refuse by name.
 
-mod dem_support;
+use crate::common::dem as dem_support;
 
 use dem_support::{hgt_bytes, wgs84_keys, Layout, SampleType, Spec};
 use dhole::terrain::dem::{Dem, DemError, LookupError};

@@ -7,9 +7,9 @@
 //! refusal the case expects). The counts and each failing case are
 //! printed:
 //!
-//!     cargo test --test hostile_corpus -- --nocapture
+//!     cargo test --test tests hostile_corpus:: -- --nocapture
 
-mod link_common;
+use crate::common::link as link_common;
 
 use serde_json::Value;
 use std::path::Path;

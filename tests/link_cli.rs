@@ -3,7 +3,7 @@
 //! both personalities over UDP and TCP, a lossy link, a rejected item, no
 //! vehicle, download, clear, signing, and serial over a socat pty pair.
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::link::storage::List;
 use dhole::link::verify::{compare, compare_list};

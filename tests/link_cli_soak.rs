@@ -10,12 +10,12 @@
 //! no false success, nothing else.
 //!
 //! It takes minutes, so it is ignored by default:
-//! `cargo test --release --test link_cli_soak -- --ignored --nocapture`
+//! `cargo test --release --test tests link_cli_soak:: -- --ignored --nocapture`
 //! (`SOAK_RUNS=N` for another count, `SOAK_JOBS=N` uploads at once,
 //! default 4: the runs wait on the link, not the CPU; `SOAK_BIN=PATH` to
 //! test a copy of the binary).
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::link::verify::compare;
 use dhole::mission::raw::Firmware;

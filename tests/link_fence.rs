@@ -6,7 +6,7 @@
 //! Bad fences and rally points are refused with exit 2 before anything
 //! is sent.
 
-mod link_common;
+use crate::common::link as link_common;
 
 use link_common::Mock;
 

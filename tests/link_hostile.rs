@@ -6,7 +6,7 @@
 //! the ACK that accepts an upload (so a replay after a restart is
 //! refused).
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session};

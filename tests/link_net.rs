@@ -3,7 +3,7 @@
 //! MAVLink 2 signing (unsigned and replayed frames change nothing), and a
 //! second ground station refused mid-upload.
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, Session};

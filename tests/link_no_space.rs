@@ -3,7 +3,7 @@
 //! one that keeps refusing fails the upload (exit 1) after the bounded
 //! wait (`link::driver::NO_SPACE_WINDOW`, 12 s).
 
-mod link_common;
+use crate::common::link as link_common;
 
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};

@@ -5,7 +5,7 @@
 //! store file, not from dhole's download. Skips, loudly, where python3 or
 //! pymavlink is missing (`pip install pymavlink`).
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::link::items::deg_to_e7;
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};

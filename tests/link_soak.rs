@@ -6,8 +6,8 @@
 //! holds something else fails the test. Prints the counts and the 95th
 //! percentile upload time (virtual time: protocol waits, not CPU).
 //!
-//! `cargo test --test link_soak` runs 240 uploads; the `#[ignore]` variant
-//! (`cargo test --test link_soak -- --ignored`) runs 4000. Failed runs are
+//! `cargo test --test tests link_soak::` runs 240 uploads; the `#[ignore]` variant
+//! (`cargo test --test tests link_soak:: -- --ignored`) runs 4000. Failed runs are
 //! printed with their error; `SOAK_DEBUG=N` prints run N's protocol events.
 
 use dhole::link::download::Download;

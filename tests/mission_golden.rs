@@ -2,7 +2,7 @@
 //! the firmware differences, on one fixed mission.
 //!
 //! Regenerate the golden files after an intended format change with
-//! `DHOLE_UPDATE_GOLDEN=1 cargo test --test mission_golden`, and review the diff.
+//! `DHOLE_UPDATE_GOLDEN=1 cargo test --test tests mission_golden::`, and review the diff.
 
 use dhole::frames::Geodetic;
 use dhole::mission::geojson::write_geojson;

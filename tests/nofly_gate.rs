@@ -3,7 +3,7 @@
 //! hand-edited .plan whose leg cuts a zone before any link opens (the mock
 //! autopilot receives nothing), unless `--force` is given.
 
-mod link_common;
+use crate::common::link as link_common;
 
 use serde_json::Value;
 use std::path::Path;

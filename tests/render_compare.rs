@@ -5,7 +5,7 @@
 //! convergence.csv and results.csv in the compare layout) so the renderer is
 //! tested on its own.
 
-mod render_common;
+use crate::common::render as render_common;
 
 use render_common::{dhole, paper_plan, read_png, run_ok};
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! requested size, with content, labels and legends; markers where
 //! plan.json puts them; `dhole plan` writing overview.png.
 
-mod render_common;
+use crate::common::render as render_common;
 
 use render_common::{dhole, paper_mission, paper_plan, read_png, run_ok};
 use serde_json::Value;

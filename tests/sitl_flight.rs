@@ -9,7 +9,7 @@
 //! simulated time). Skipped without a SITL binary unless
 //! `DHOLE_REQUIRE_SITL` is set (see tests/sitl_common).
 
-mod sitl_common;
+use crate::common::sitl as sitl_common;
 
 use dhole::link::MavMessage;
 use mavlink::dialects::ardupilotmega as ap;

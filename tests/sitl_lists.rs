@@ -11,8 +11,8 @@
 //! `sitl_common`); without a SITL binary they report themselves skipped,
 //! and fail under CI (`DHOLE_REQUIRE_SITL`).
 
-mod link_common;
-mod sitl_common;
+use crate::common::link as link_common;
+use crate::common::sitl as sitl_common;
 
 use dhole::link::storage::stored_mission;
 use dhole::link::verify::compare;

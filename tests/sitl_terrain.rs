@@ -25,7 +25,7 @@
 //! terrain/ folder, because the firmware reads a block from disk once and
 //! then only asks a ground station for it.
 
-mod sitl_common;
+use crate::common::sitl as sitl_common;
 
 use dhole::plan::PlanFile;
 use dhole::terrain::dem::Dem;
