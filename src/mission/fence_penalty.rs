@@ -14,8 +14,10 @@
 //!
 //! Each polygon zone has an [`EdgeGrid`]: a chord is tested against the
 //! edges near it only, and one far from every line on the right side is
-//! told in a few cell look-ups. The penalty is the same, to the bit, as
-//! judging every chord against every edge (tested below).
+//! told in a few cell look-ups. [`FencePenalty::chords`] tests a run of
+//! chords against each zone by the run's box first. The penalty is the
+//! same, to the bit, as judging every chord against every edge (tested
+//! below).
 
 use super::fence::{Fence, Nearest, Shape, Side, Zone};
 use super::fence_geometry::P2;
