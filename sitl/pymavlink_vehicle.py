@@ -10,8 +10,11 @@ It listens on UDP (udpin), prints `listening on udpin:HOST:PORT`, sends a
 spoke last, asks for items with MISSION_REQUEST_INT, and after each accepted
 upload or clear writes what it holds to --store as JSON lines
 (command frame x y z), for a check that does not trust dhole's download.
+It answers PARAM_REQUEST_READ by name from ArduCopter's defaults for the
+flight parameters (WPNAV_*, LAND_*, FENCE_*, TERRAIN_ENABLE, ...), with
+`--param NAME=VALUE` over them; a name it does not hold gets no answer.
 
-    sitl/pymavlink_vehicle.py --port 0 --store /tmp/held.jsonl [--mavlink1]
+    sitl/pymavlink_vehicle.py --port 0 --store /tmp/held.jsonl [--mavlink1] [--param FENCE_ENABLE=1]
 """
 import argparse
 import json
@@ -24,7 +27,21 @@ ap.add_argument("--host", default="127.0.0.1")
 ap.add_argument("--port", type=int, default=0)
 ap.add_argument("--store", default=None)
 ap.add_argument("--mavlink1", action="store_true", help="speak MAVLink 1 only")
+ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
 args = ap.parse_args()
+
+# ArduCopter 4.x defaults, in its own units (cm/s, cm/s/s, m).
+params = {
+    "WPNAV_SPEED": 1000, "WPNAV_SPEED_UP": 250, "WPNAV_SPEED_DN": 150, "WPNAV_ACCEL": 250,
+    "WPNAV_ACCEL_Z": 100, "WPNAV_JERK": 1, "WPNAV_RADIUS": 200, "LAND_SPEED": 50,
+    "LAND_SPEED_HIGH": 0, "LAND_ALT_LOW": 1000, "WP_YAW_BEHAVIOR": 2, "FENCE_ENABLE": 0,
+    "FENCE_TYPE": 7, "FENCE_ALT_MAX": 100, "FENCE_RADIUS": 300, "FENCE_MARGIN": 2,
+    "TERRAIN_ENABLE": 1, "PILOT_TKOFF_ALT": 0, "AUTO_OPTIONS": 0,
+}
+for spec in args.param:
+    name, _, value = spec.partition("=")
+    params[name.strip().upper()] = float(value)
+names = list(params)
 
 # pymavlink picks the protocol version at import time.
 if args.mavlink1:
@@ -108,6 +125,14 @@ while True:
             mav.mav.mission_item_int_send(
                 gcs[0], gcs[1], msg.seq, it.frame, it.command, 0, it.autocontinue,
                 it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, 0)
+    elif kind == "PARAM_REQUEST_READ":
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        name = name.rstrip("\x00")
+        if msg.param_index >= 0 and msg.param_index < len(names):
+            name = names[msg.param_index]
+        if name in params:
+            mav.mav.param_value_send(
+                name.encode(), float(params[name]), m.MAV_PARAM_TYPE_REAL32, len(names), names.index(name))
     elif kind == "MISSION_CLEAR_ALL":
         held, upload = [], None
         store()

@@ -377,6 +377,89 @@ fn judge(
     ctx: &Context,
     params: Option<&dhole::mission::vehicle_params::FlightParams>,
 ) -> Result<Judgment, CliError> {
+    let (mission, anchor) = mission_in(file, raw, ctx)?;
+    let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
+    let mut report = check(&mission, &surroundings_of(&ctx.terrain), &ctx.rules);
+    report.violations.extend(check_shapes(
+        &mission,
+        ctx.terrain.shapes(),
+        ctx.rules.h_safe,
+    ));
+    report.violations.extend(check_firmware(raw));
+    let flight_time =
+        params.map(|p| judge_flight_time(&mission, &ctx.rules.vehicle, p, &mut report));
+    if let Some(p) = params {
+        let v = dhole::mission::vehicle_check::judge(raw, &mission, &ctx.rules.vehicle, p, true);
+        report.violations.extend(v.violations);
+        report.notes.extend(v.notes);
+    }
+    report.violations.sort_by_key(|v| v.item);
+    let (fence, rally) = fence_of(file, ctx, &anchor)?;
+    let mut fenced = fence
+        .as_ref()
+        .map(|f| check_fence(&mission, f))
+        .unwrap_or_default();
+    fenced.extend(check_rally(
+        &rally,
+        fence.as_ref(),
+        &ground,
+        ctx.rules.h_safe,
+    ));
+    Ok(Judgment {
+        report,
+        fenced,
+        fence,
+        rally,
+        flight_time,
+    })
+}
+
+/// What `dhole upload` holds a file to once it has read the vehicle's
+/// parameters: the rules of [`dhole::mission::vehicle_check`] and the
+/// endurance at those parameters, against `plan_json`'s terrain and
+/// `[vehicle]`. Broken rules as lines, the notes, and the flight time.
+pub(super) fn judge_params_against_plan(
+    file: &Path,
+    raw: &RawMission,
+    plan_json: &Path,
+    params: &dhole::mission::vehicle_params::FlightParams,
+) -> Result<ParamsJudgment, CliError> {
+    let plan = read_plan_file(plan_json)?;
+    let ctx = from_plan(&plan, plan_json.display().to_string())?;
+    let (mission, _) = mission_in(file, raw, &ctx)?;
+    let mut report = CheckReport {
+        violations: Vec::new(),
+        min_clearance_m: f64::INFINITY,
+        min_clearance_item: 0,
+        legs: 0,
+        samples: 0,
+        notes: Vec::new(),
+    };
+    let time = judge_flight_time(&mission, &ctx.rules.vehicle, params, &mut report);
+    let v = dhole::mission::vehicle_check::judge(raw, &mission, &ctx.rules.vehicle, params, true);
+    report.violations.extend(v.violations);
+    report.violations.sort_by_key(|v| v.item);
+    Ok(ParamsJudgment {
+        failures: report.violations.iter().map(|v| v.to_string()).collect(),
+        notes: v.notes,
+        flight_time: Some(time),
+    })
+}
+
+/// The judgment on a mission at the vehicle's parameters.
+pub(super) struct ParamsJudgment {
+    /// Broken rules, one line each.
+    pub failures: Vec<String>,
+    /// Where the vehicle flies differently from what the file assumes.
+    pub notes: Vec<String>,
+    /// The estimate, when the terrain under the mission is known.
+    pub flight_time: Option<dhole::mission::flight_time::FlightTime>,
+}
+
+/// `raw`, read from `file`, placed on `ctx`'s terrain: home checked (its
+/// own and the file's on this terrain), the mission in map metres and
+/// the anchor that places it.
+fn mission_in(file: &Path, raw: &RawMission, ctx: &Context) -> Result<(Mission, Anchor), CliError> {
     let home = ctx.home.or(raw.home).ok_or_else(|| {
         CliError::bad_input(anyhow!(
             "{}: no home position (the file has none and {} gives none)",
@@ -410,32 +493,5 @@ fn judge(
     let ground = |x: f64, y: f64| ctx.terrain.height(x, y);
     let mission = Mission::from_raw(raw, anchor, &ground)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
-    let mut report = check(&mission, &surroundings_of(&ctx.terrain), &ctx.rules);
-    report.violations.extend(check_shapes(
-        &mission,
-        ctx.terrain.shapes(),
-        ctx.rules.h_safe,
-    ));
-    report.violations.extend(check_firmware(raw));
-    let flight_time =
-        params.map(|p| judge_flight_time(&mission, &ctx.rules.vehicle, p, &mut report));
-    report.violations.sort_by_key(|v| v.item);
-    let (fence, rally) = fence_of(file, ctx, &anchor)?;
-    let mut fenced = fence
-        .as_ref()
-        .map(|f| check_fence(&mission, f))
-        .unwrap_or_default();
-    fenced.extend(check_rally(
-        &rally,
-        fence.as_ref(),
-        &ground,
-        ctx.rules.h_safe,
-    ));
-    Ok(Judgment {
-        report,
-        fenced,
-        fence,
-        rally,
-        flight_time,
-    })
+    Ok((mission, anchor))
 }

@@ -64,6 +64,11 @@ pub struct Args {
     /// start, as ArduPilot does for a moment after it boots.
     #[arg(long, default_value_t = 0, value_name = "MS")]
     pub no_space_ms: u64,
+    /// Answer PARAM_REQUEST_READ for NAME with VALUE (the firmware's
+    /// units, e.g. `WPNAV_SPEED_UP=150`) instead of the firmware's default;
+    /// repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
     /// Seed for the fault injection.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -117,6 +122,23 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             CliError::bad_input(anyhow::anyhow!("--alter-param {spec}: {reason}"))
         })?),
     };
+    let mut params = Vec::new();
+    for spec in &args.params {
+        let parsed = spec.split_once('=').and_then(|(n, v)| {
+            let n = n.trim();
+            let v: f32 = v.trim().parse().ok()?;
+            let ok = !n.is_empty()
+                && n.len() <= 16
+                && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && v.is_finite();
+            ok.then(|| (n.to_ascii_uppercase(), v))
+        });
+        params.push(parsed.ok_or_else(|| {
+            CliError::bad_input(anyhow::anyhow!(
+                "--param {spec}: expected NAME=VALUE (a parameter name of 1 to 16 letters, digits and `_`, and a finite number)"
+            ))
+        })?);
+    }
     if let Some(store) = &args.store {
         let ext = store.extension().and_then(|e| e.to_str()).unwrap_or("");
         if !matches!(ext, "plan" | "waypoints") {
@@ -148,6 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         lose_final_ack: args.lose_final_ack,
         alter_param,
         no_space_until: Duration::from_millis(args.no_space_ms),
+        params,
     };
     let on_store =
         args.store.clone().map(|path| {

@@ -12,13 +12,22 @@
 //!   above it is not judged, and the message says so);
 //! - a .waypoints file without a plan.json carries nothing to judge it
 //!   against: it is sent with a warning that it was not checked.
+//!
+//! Once the link is open, the mission is judged again at the vehicle's own
+//! parameters, read from it ([`params_gate`]): the flight time against
+//! `vehicle.endurance_s`, terrain-frame items against TERRAIN_ENABLE, the
+//! highest and farthest points against the vehicle's fence, and notes
+//! where it climbs, descends or cruises slower than the file assumes.
 
 use super::lists::{plan_json_of, ListKind, Lists};
 use super::CliError;
 use anyhow::anyhow;
 use dhole::mission::fence::DEFAULT_MARGIN_M;
 use dhole::mission::fence_check::{check_fence, check_rally};
+use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
+use dhole::mission::raw::Firmware;
+use dhole::mission::vehicle_params::FlightParams;
 use dhole::mission::MissionFormat;
 use std::path::Path;
 
@@ -146,5 +155,114 @@ pub(super) fn gate(
         file.display(),
         v.against,
         v.failures.len()
+    )))
+}
+
+/// The mission judged at the vehicle's parameters (`params`, read from
+/// `source`, e.g. "the vehicle"): against the plan.json's terrain and
+/// `[vehicle]` when there is one, else over flat ground at home (heights
+/// above terrain then not judged against the ceiling). Only the mission
+/// list is judged.
+fn judge_params(
+    file: &Path,
+    lists: &Lists,
+    params: &FlightParams,
+) -> Result<(String, super::check::ParamsJudgment), CliError> {
+    if let Some(plan) = plan_json_of(file) {
+        let j = super::check::judge_params_against_plan(file, &lists.mission, &plan, params)?;
+        return Ok((format!("the terrain and [vehicle] of {}", plan.display()), j));
+    }
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let Some(home) = lists.mission.home else {
+        // Without home the frames cannot be placed: only TERRAIN_ENABLE.
+        let terrain = lists.mission.items.iter().any(|i| i.frame == 10);
+        let mut failures = Vec::new();
+        if terrain && params.firmware != Firmware::Px4 && !params.terrain_enabled {
+            failures.push(
+                "items above terrain, but the vehicle has TERRAIN_ENABLE 0: it has no terrain to follow and fails the mission in flight".to_string(),
+            );
+        }
+        return Ok((
+            "its own items (no home in the file, no plan.json beside it)".into(),
+            super::check::ParamsJudgment {
+                failures,
+                notes: Vec::new(),
+                flight_time: None,
+            },
+        ));
+    };
+    let anchor = Anchor::new(
+        home,
+        MapPoint {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+    )
+    .map_err(|e| named(&e))?;
+    let flat = |_: f64, _: f64| 0.0;
+    let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
+    let v = dhole::mission::vehicle_check::judge(
+        &lists.mission,
+        &mission,
+        &VehicleConfig::default(),
+        params,
+        false,
+    );
+    Ok((
+        "its own items over flat ground at home (no plan.json beside it: no terrain, no [vehicle])"
+            .into(),
+        super::check::ParamsJudgment {
+            failures: v.violations.iter().map(|v| v.to_string()).collect(),
+            notes: v.notes,
+            flight_time: None,
+        },
+    ))
+}
+
+/// Apply the judgment at the vehicle's parameters: notes on standard
+/// error, the flight time when known; `Ok` when the mission may be sent
+/// (it passed, or `force` overrides, which is said), else exit 1 with
+/// every broken rule. `source` says where the parameters came from.
+pub(super) fn params_gate(
+    file: &Path,
+    lists: &Lists,
+    params: &FlightParams,
+    source: &str,
+    force: bool,
+) -> Result<(), CliError> {
+    let (against, j) = judge_params(file, lists, params)?;
+    eprintln!("vehicle parameters ({source}): {params}");
+    if let Some(t) = &j.flight_time {
+        eprintln!(
+            "flight time at the vehicle's parameters: {:.1} min, takeoff to landing ({:.0} s)",
+            t.total_s() / 60.0,
+            t.total_s()
+        );
+    }
+    for n in &j.notes {
+        eprintln!("note: {n}");
+    }
+    if j.failures.is_empty() {
+        eprintln!("parameter check passed against {against}");
+        return Ok(());
+    }
+    let list = j
+        .failures
+        .iter()
+        .map(|f| format!("\n  {f}"))
+        .collect::<String>();
+    if force {
+        eprintln!(
+            "warning: --force: sending {} although the vehicle's parameters ({source}) cannot fly it as planned ({} broken rule(s)):{list}",
+            file.display(),
+            j.failures.len()
+        );
+        return Ok(());
+    }
+    Err(CliError::failed(anyhow!(
+        "{}: refused: the mission assumes more than the vehicle will do at its parameters ({source}; judged against {against}; {} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
+        file.display(),
+        j.failures.len()
     )))
 }

@@ -13,6 +13,7 @@ use dhole::link::fence_items::{fence_items, rally_items};
 use dhole::link::storage::List;
 use dhole::link::verify::{compare, compare_list};
 use dhole::mission::raw::Firmware;
+use dhole::mission::vehicle_params::{parameter_names, FlightParams};
 use mavlink::dialects::ardupilotmega::MavMissionType;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,7 +50,8 @@ pub struct Args {
     #[arg(long, value_enum, value_delimiter = ',')]
     pub only: Option<Vec<ListKind>>,
     /// Send a mission that fails its pre-flight check (terrain, obstacles,
-    /// limits and fence, as `dhole check` judges them), and say so.
+    /// limits and fence, as `dhole check` judges them, and the vehicle's
+    /// own parameters, read from it before sending), and say so.
     #[arg(long)]
     pub force: bool,
 }
@@ -139,6 +141,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 items,
             ));
         }
+        if send.contains(&ListKind::Mission) {
+            // Judged before anything is sent: a refusal leaves the
+            // vehicle's lists as they were.
+            let (params, source) = vehicle_params(&mut session, firmware, args.force).await?;
+            super::preflight::params_gate(&args.file, &lists, &params, source, args.force)?;
+        }
         let mut code = ExitCode::SUCCESS;
         if send.contains(&ListKind::Mission) {
             code = upload_and_verify(&args, &mission, &mut session).await?;
@@ -156,6 +164,61 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
         Ok(code)
     })
+}
+
+/// The vehicle's flight parameters, read by name (see
+/// [`dhole::link::params`]), and whether they came from the vehicle. A
+/// vehicle that answers no parameter read is a link failure (exit 3),
+/// unless `force`, when the firmware's defaults stand in and a warning
+/// says so. A value the model refuses (a rate of 0) is refused (exit 1)
+/// unless `force`, when the defaults stand in for it. The second value
+/// says where the parameters came from.
+async fn vehicle_params(
+    session: &mut Session,
+    firmware: Firmware,
+    force: bool,
+) -> Result<(FlightParams, &'static str), CliError> {
+    let names = parameter_names(firmware);
+    let progress = Progress::new("parameters");
+    let read = session
+        .read_params(&names, &mut |e| progress.event(e))
+        .await;
+    progress.finish();
+    let read = match read {
+        Ok(r) => r,
+        Err(e @ DriverError::Protocol(ProtocolError::Timeout { .. })) if force => {
+            eprintln!("warning: --force: {e}; judging the mission at the firmware's defaults");
+            return Ok((
+                FlightParams::defaults(firmware),
+                "the firmware's defaults: the vehicle answered no parameter read",
+            ));
+        }
+        Err(e @ DriverError::Protocol(ProtocolError::Timeout { .. })) => {
+            return Err(CliError::link(anyhow::anyhow!(
+                "{e}: the mission cannot be checked against the vehicle's parameters; nothing was sent (--force sends it judged at the firmware's defaults)"
+            )))
+        }
+        Err(e) => return Err(driver_error(e)),
+    };
+    if !read.missing.is_empty() {
+        eprintln!(
+            "note: the vehicle has no value for {} (older firmware lacks some): their firmware defaults are used",
+            read.missing.join(", ")
+        );
+    }
+    match FlightParams::from_params(firmware, &read.values) {
+        Ok(p) => Ok((p, "read from the vehicle")),
+        Err(e) if force => {
+            eprintln!("warning: --force: the vehicle's {e}; judging the mission at the firmware's defaults");
+            Ok((
+                FlightParams::defaults(firmware),
+                "the firmware's defaults: the vehicle's values are refused",
+            ))
+        }
+        Err(e) => Err(CliError::failed(anyhow::anyhow!(
+            "the vehicle's {e}; nothing was sent (--force sends it anyway)"
+        ))),
+    }
 }
 
 /// Upload one fence or rally list and, with `--verify`, read it back and

@@ -583,6 +583,17 @@ impl Session {
         Ok(from_wire(&items, Firmware::Generic).items)
     }
 
+    /// Read the named parameters (see [`super::params`]): their values,
+    /// and the names the vehicle has none for.
+    pub async fn read_params(
+        &mut self,
+        names: &[&str],
+        on_event: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<super::params::ParamsRead, DriverError> {
+        let mut r = super::params::ParamRead::new(self.endpoints(), self.cfg.timing, names);
+        self.run(&mut r, on_event).await
+    }
+
     /// Clear the list of `mission_type` (mission, fence or rally points).
     pub async fn clear_list(
         &mut self,

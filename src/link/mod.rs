@@ -10,6 +10,7 @@
 //! in virtual time ([`sim`]). The tokio code is kept thin and apart:
 //! [`driver`] runs a ground-station transaction over a rust-mavlink
 //! connection, [`mock_runner`] serves the mock vehicle on UDP, TCP or serial.
+//! [`params`] reads the vehicle's parameters by name the same way.
 //! [`items`] converts between the raw mission and MISSION_ITEM_INT,
 //! [`verify`] compares what was sent with what came back, [`signing`] loads
 //! MAVLink 2 signing keys.
@@ -23,6 +24,7 @@ pub mod fence_items;
 pub mod items;
 pub mod mock;
 pub mod mock_runner;
+pub mod params;
 pub mod signing;
 pub mod sim;
 pub mod storage;

@@ -104,6 +104,9 @@ pub enum Rule {
     /// The estimated flight time leaves less than the reserve of the
     /// vehicle's endurance.
     Endurance,
+    /// The vehicle's own parameters (terrain, fence) cannot fly the
+    /// mission (see `vehicle_check`).
+    VehicleParameter,
 }
 
 impl Rule {
@@ -124,6 +127,7 @@ impl Rule {
             Rule::BelowSurface => "clearance below the surface",
             Rule::NoFlyZone => "no-fly zone",
             Rule::Endurance => "estimated flight time",
+            Rule::VehicleParameter => "vehicle parameter",
         }
     }
 
@@ -163,7 +167,10 @@ pub struct Violation {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if matches!(self.rule, Rule::Firmware | Rule::NoFlyZone) {
+        if matches!(
+            self.rule,
+            Rule::Firmware | Rule::NoFlyZone | Rule::VehicleParameter
+        ) {
             return write!(f, "item {}: {}", self.item, self.detail);
         }
         if self.rule == Rule::TakeoffFirst {

@@ -39,6 +39,7 @@ pub(crate) mod repair;
 pub mod sampling;
 pub(crate) mod speed;
 pub mod validate;
+pub mod vehicle_check;
 pub mod vehicle_params;
 pub mod wpl;
 

@@ -319,6 +319,20 @@ pub fn parameter_names(firmware: Firmware) -> Vec<&'static str> {
     names
 }
 
+/// The firmware's default of one parameter `parameter_names` lists, in
+/// the firmware's own units (what a vehicle with default settings
+/// answers); None for a name the model does not read.
+pub fn default_value(firmware: Firmware, name: &str) -> Option<f64> {
+    let table: &[Spec] = match firmware {
+        Firmware::Px4 => &PX4,
+        _ => &ARDUPILOT,
+    };
+    if firmware == Firmware::Px4 && name == "GF_ACTION" {
+        return Some(2.0);
+    }
+    table.iter().find(|s| s.name == name).map(|s| s.default)
+}
+
 impl FlightParams {
     /// The firmware's defaults: ArduCopter's for ArduPilot (and generic)
     /// missions, PX4's for PX4 ones.

@@ -31,6 +31,7 @@
 mod checks;
 mod download;
 mod faults;
+mod params;
 #[cfg(test)]
 mod tests;
 mod upload;
@@ -107,6 +108,9 @@ pub struct MockConfig {
     /// long after the vehicle started, as ArduPilot does for a moment
     /// after it boots.
     pub no_space_until: Duration,
+    /// Parameter values (name, value in the firmware's units) answered
+    /// instead of the firmware's defaults, and names it holds besides.
+    pub params: Vec<(String, f32)>,
 }
 
 impl MockConfig {
@@ -122,6 +126,7 @@ impl MockConfig {
             lose_final_ack: false,
             alter_param: None,
             no_space_until: Duration::ZERO,
+            params: Vec::new(),
         }
     }
 }
@@ -447,6 +452,11 @@ impl MockVehicle {
                 if self.addressed_to_me(m.target_system, m.target_component) =>
             {
                 self.on_download_request(&mut out, peer, from, m.seq, m.mission_type)
+            }
+            MavMessage::PARAM_REQUEST_READ(m)
+                if self.addressed_to_me(m.target_system, m.target_component) =>
+            {
+                self.on_param_request(&mut out, peer, m)
             }
             MavMessage::MISSION_CLEAR_ALL(m)
                 if self.addressed_to_me(m.target_system, m.target_component) =>
