@@ -181,6 +181,13 @@ fn lists_round_trip(name: &str) {
     let up = ok(&["upload", p, "--connect", &connect, "--verify"]);
     let stdout = String::from_utf8_lossy(&up.stdout);
     assert!(stdout.contains("verified: the vehicle holds"), "{stdout}");
+    // ArduCopter holds every flight parameter dhole reads before sending.
+    let stderr = String::from_utf8_lossy(&up.stderr);
+    assert!(
+        stderr.contains("vehicle parameters (read from the vehicle)")
+            && !stderr.contains("has no value for"),
+        "{stderr}"
+    );
 
     let back = dir.path().join("back.plan");
     let b = back.to_str().expect("path");
