@@ -18,6 +18,18 @@ machines keep in a sibling folder of the clone), DHOLE to the dhole binary (defa
 target/debug/dhole). --params FILE sets vehicle parameters (a .param file)
 before the flight; plan with the same file (`dhole plan --params FILE`) to
 compare like with like.
+
+SITL's ground is flat at home's altitude. Where the LAND point's ground
+(the plan's terrain) is above home, the vehicle takes the LAND item's
+altitude for the ground: it descends at the high landing rate
+(LAND_SPEED_HIGH, or WPNAV_SPEED_DN when 0) to LAND_ALT_LOW above it, as
+the estimate has it, then on at LAND_SPEED below that ground down to
+SITL's. `flat_ground_estimate_s` is the estimate plus that extra descent
+(the LAND item's altitude above home at LAND_SPEED), the figure to compare
+with the flown time on such plans; on plans whose LAND point is at home's
+altitude it is the estimate. `to_land_s` and
+`estimate_to_land_s` compare the part before the LAND item, which does not
+depend on the ground.
 """
 
 import argparse
@@ -74,6 +86,17 @@ def set_param(m, name, value):
         if ack is not None and abs(ack.param_value - value) < 1e-3 * max(1.0, abs(value)):
             return
     raise RuntimeError(f"could not set {name}")
+
+
+def flat_ground_extra_s(plan, params):
+    """What SITL's flat ground adds to the landing: the LAND item's
+    altitude above home (the ground the vehicle believes in, and where it
+    touches down over the real terrain) descended at LAND_SPEED on down to
+    SITL's ground at home's altitude (see the module's doc). 0 where the
+    LAND point is not above home."""
+    p = {k: v for k, v in params}
+    slow = p.get("LAND_SPEED", 50) / 100.0
+    return max(0.0, plan["waypoints"][-1]["alt_rel"]) / slow
 
 
 def fly(plan_path, instance, speedup, params, timeout_s):
@@ -162,6 +185,8 @@ def fly(plan_path, instance, speedup, params, timeout_s):
             "estimate_to_land_s": (estimate - plan["mission_check"].get("landing_s", 0.0))
             if estimate is not None else None,
             "max_rel_alt_m": max_alt,
+            "flat_ground_estimate_s": estimate + flat_ground_extra_s(plan, params)
+            if estimate is not None else None,
         }
     finally:
         sitl.terminate()
@@ -204,11 +229,15 @@ def main():
             continue
         print(json.dumps(r), flush=True)
         rows.append(r)
-    print(f"{'plan':40} {'estimate s':>10} {'flown s':>9} {'error':>7}", file=sys.stderr)
+    print(f"{'plan':40} {'estimate s':>10} {'flown s':>9} {'error':>7} {'flat-ground est s':>17} {'error':>7}",
+          file=sys.stderr)
     for r in rows:
-        err = (r["estimate_s"] - r["flown_s"]) / r["flown_s"] * 100 if r["estimate_s"] else float("nan")
+        def err(e):
+            return (e - r["flown_s"]) / r["flown_s"] * 100 if e else float("nan")
         est = r["estimate_s"] if r["estimate_s"] is not None else float("nan")
-        print(f"{r['plan']:40} {est:10.1f} {r['flown_s']:9.1f} {err:+6.1f}%", file=sys.stderr)
+        flat = r["flat_ground_estimate_s"] if r["flat_ground_estimate_s"] is not None else float("nan")
+        print(f"{r['plan']:40} {est:10.1f} {r['flown_s']:9.1f} {err(r['estimate_s']):+6.1f}% "
+              f"{flat:17.1f} {err(r['flat_ground_estimate_s']):+6.1f}%", file=sys.stderr)
     sys.exit(1 if failed else 0)
 
 
