@@ -5,7 +5,7 @@
 //! answers PARAM_REQUEST_READ with ArduCopter's defaults, and `--param`
 //! overrides them.
 
-mod link_common;
+use crate::common::link as link_common;
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use std::path::{Path, PathBuf};
@@ -139,7 +139,10 @@ fn a_mission_above_the_vehicles_enabled_ceiling_is_refused() {
     let (out, sent) = upload(&file, &["--param", "FENCE_ALT_MAX=60"], &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
-    assert!(sent && stderr.contains("the fence is disabled (FENCE_ENABLE 0)"), "{stderr}");
+    assert!(
+        sent && stderr.contains("the fence is disabled (FENCE_ENABLE 0)"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -170,7 +173,8 @@ fn px4_parameters_are_read_by_their_names() {
     // MPC_XY_CRUISE default 5 m/s; the lower of MPC_Z_V_AUTO_UP (3) and
     // MPC_Z_VEL_MAX_UP (1.5).
     assert!(
-        stderr.contains("vehicle parameters (read from the vehicle): 5.0 m/s horizontal, 1.5 m/s up"),
+        stderr
+            .contains("vehicle parameters (read from the vehicle): 5.0 m/s horizontal, 1.5 m/s up"),
         "{stderr}"
     );
 }

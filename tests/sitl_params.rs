@@ -4,8 +4,7 @@
 //! nothing; `--force` sends it and says so. Without a SITL binary the test
 //! reports itself skipped, and fails under CI (`DHOLE_REQUIRE_SITL`).
 
-mod link_common;
-mod sitl_common;
+use crate::common::sitl as sitl_common;
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -81,12 +80,26 @@ fn an_enabled_fence_below_the_mission_refuses_the_upload() {
     );
     // The vehicle holds only its home.
     let back = dir.path().join("back.waypoints");
-    let down = dhole(&["download", "--connect", &connect, "-o", back.to_str().expect("path")]);
+    let down = dhole(&[
+        "download",
+        "--connect",
+        &connect,
+        "-o",
+        back.to_str().expect("path"),
+    ]);
     assert_eq!(down.status.code(), Some(0), "{down:?}");
     let held = dhole::mission::read_raw_mission(&back).expect("read back");
     assert!(held.items.is_empty(), "{:?}", held.items);
 
-    let forced = dhole(&["upload", p, "--connect", &connect, "--only", "mission", "--force"]);
+    let forced = dhole(&[
+        "upload",
+        p,
+        "--connect",
+        &connect,
+        "--only",
+        "mission",
+        "--force",
+    ]);
     let stderr = String::from_utf8_lossy(&forced.stderr);
     assert_eq!(forced.status.code(), Some(0), "{stderr}");
     assert!(stderr.contains("warning: --force"), "{stderr}");

@@ -170,7 +170,10 @@ fn judge_params(
 ) -> Result<(String, super::check::ParamsJudgment), CliError> {
     if let Some(plan) = plan_json_of(file) {
         let j = super::check::judge_params_against_plan(file, &lists.mission, &plan, params)?;
-        return Ok((format!("the terrain and [vehicle] of {}", plan.display()), j));
+        return Ok((
+            format!("the terrain and [vehicle] of {}", plan.display()),
+            j,
+        ));
     }
     let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
     let Some(home) = lists.mission.home else {

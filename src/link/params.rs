@@ -205,8 +205,9 @@ impl Transaction for ParamRead {
             return out;
         }
         // The vehicle answers: a name asked `limit` times is one it lacks.
-        let (gone, keep): (Vec<Asking>, Vec<Asking>) =
-            std::mem::take(&mut self.asking).into_iter().partition(|a| a.asked >= limit);
+        let (gone, keep): (Vec<Asking>, Vec<Asking>) = std::mem::take(&mut self.asking)
+            .into_iter()
+            .partition(|a| a.asked >= limit);
         self.missing.extend(gone.into_iter().map(|a| a.name));
         self.asking = keep;
         let mut out: Vec<_> = self

@@ -173,7 +173,9 @@ pub fn judge(
                     rule: Rule::VehicleParameter,
                     measured: up,
                     limit,
-                    detail: format!("{what}: the vehicle breaches its fence and breaks off the mission"),
+                    detail: format!(
+                        "{what}: the vehicle breaches its fence and breaks off the mission"
+                    ),
                 });
             } else {
                 out.notes.push(format!(
@@ -196,7 +198,9 @@ pub fn judge(
                     rule: Rule::VehicleParameter,
                     measured: d,
                     limit,
-                    detail: format!("{what}: the vehicle breaches its fence and breaks off the mission"),
+                    detail: format!(
+                        "{what}: the vehicle breaches its fence and breaks off the mission"
+                    ),
                 });
             } else {
                 out.notes.push(format!(
@@ -233,11 +237,7 @@ pub fn judge(
             let h = (to.map.x - from.x).hypot(to.map.y - from.y);
             let dz = to.map.z - from.z;
             // At the horizontal speed the mission assumes, the rate the leg needs.
-            let cruise = if changed {
-                speed
-            } else {
-                vehicle.cruise_speed
-            };
+            let cruise = if changed { speed } else { vehicle.cruise_speed };
             if h > 0.0 {
                 let rate = dz / h * cruise;
                 if rate > p.speed_up + 1e-9 {
@@ -354,7 +354,10 @@ mod tests {
         assert_eq!(v.violations.len(), 1, "{v:?}");
         assert_eq!(v.violations[0].item, 2);
         let text = v.violations[0].to_string();
-        assert!(text.contains("TERRAIN_ENABLE 0") && text.contains("items 2, 3"), "{text}");
+        assert!(
+            text.contains("TERRAIN_ENABLE 0") && text.contains("items 2, 3"),
+            "{text}"
+        );
         // A relative-frame mission does not need terrain.
         let rel = raw(&[(100.0, 30.0)], 3);
         assert!(judged(&rel, &set(&[("TERRAIN_ENABLE", 0.0)]))
@@ -386,7 +389,11 @@ mod tests {
         // Circle off in FENCE_TYPE (ceiling and polygons only).
         let v = judged(
             &m,
-            &set(&[("FENCE_ENABLE", 1.0), ("FENCE_RADIUS", 200.0), ("FENCE_TYPE", 5.0)]),
+            &set(&[
+                ("FENCE_ENABLE", 1.0),
+                ("FENCE_RADIUS", 200.0),
+                ("FENCE_TYPE", 5.0),
+            ]),
         );
         assert!(v.violations.is_empty(), "{v:?}");
     }

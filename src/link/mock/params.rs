@@ -17,7 +17,12 @@ impl MockVehicle {
         let firmware = self.cfg.personality.firmware();
         let mut out: Vec<(String, f32)> = parameter_names(firmware)
             .into_iter()
-            .map(|n| (n.to_string(), default_value(firmware, n).unwrap_or(0.0) as f32))
+            .map(|n| {
+                (
+                    n.to_string(),
+                    default_value(firmware, n).unwrap_or(0.0) as f32,
+                )
+            })
             .collect();
         for (name, v) in &self.cfg.params {
             match out.iter_mut().find(|(n, _)| n == name) {
@@ -36,9 +41,13 @@ impl MockVehicle {
     ) {
         let params = self.parameters();
         let found = if m.param_index >= 0 {
-            params.get(m.param_index as usize).map(|p| (m.param_index as usize, p))
+            params
+                .get(m.param_index as usize)
+                .map(|p| (m.param_index as usize, p))
         } else {
-            let Ok(name) = m.param_id.to_str() else { return };
+            let Ok(name) = m.param_id.to_str() else {
+                return;
+            };
             params.iter().enumerate().find(|(_, (n, _))| n == name)
         };
         let Some((index, (name, value))) = found else {
