@@ -251,7 +251,7 @@ pub fn judge(
     }
     if !steep_up.is_empty() {
         out.notes.push(format!(
-            "{} leg(s) (to items {}) climb faster at {:.1} m/s than the vehicle's {:.1} m/s ({}); the mission file allows {:.1} m/s: the vehicle flies them slower, and the flight time counts it",
+            "{} leg(s) (to items {}) need more climb at {:.1} m/s cruise than the vehicle's {:.1} m/s ({}; the mission file allows {:.1} m/s): the vehicle flies them slower, and the flight time counts it",
             steep_up.len(),
             list(&steep_up),
             if changed { speed } else { vehicle.cruise_speed },
@@ -262,7 +262,7 @@ pub fn judge(
     }
     if !steep_down.is_empty() {
         out.notes.push(format!(
-            "{} leg(s) (to items {}) descend faster at {:.1} m/s than the vehicle's {:.1} m/s ({}); the mission file allows {:.1} m/s: the vehicle flies them slower, and the flight time counts it",
+            "{} leg(s) (to items {}) need more descent at {:.1} m/s cruise than the vehicle's {:.1} m/s ({}; the mission file allows {:.1} m/s): the vehicle flies them slower, and the flight time counts it",
             steep_down.len(),
             list(&steep_down),
             if changed { speed } else { vehicle.cruise_speed },
