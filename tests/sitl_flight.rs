@@ -25,8 +25,9 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 /// it sustains about a quarter of this (see docs/sitl-flights.md); a
 /// higher figure buys no more.
 const SPEEDUP: u32 = 20;
-/// Wall-clock bound on one flight, arming to disarming.
-const FLIGHT_WALL: Duration = Duration::from_secs(240);
+/// Wall-clock bound on one flight, arming to disarming: a hang guard, not
+/// a speed target (on a loaded machine SITL runs far below its speed-up).
+const FLIGHT_WALL: Duration = Duration::from_secs(480);
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dhole"))
