@@ -3,18 +3,20 @@
 //! `dhole upload --serve-terrain`, and the mock, asking for the blocks
 //! around every waypoint as ArduPilot does, has every one within 10 s.
 //! In-process, the heights it received match the plan's terrain at the
-//! grid points to a metre.
+//! grid points to a metre, and the mock sends no terrain request before a
+//! ground station asks for the EXTRA3 stream, as ArduPilot sends none.
 
 use dhole::apterrain::{HeightSource, MapHeights};
 use dhole::link::address::Address;
 use dhole::link::driver::{GcsConfig, Session};
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::mock_runner::{serve, ServeOptions};
-use dhole::link::terrain::TerrainServer;
+use dhole::link::terrain::{extra3_request, TerrainServer};
 use dhole::link::terrain_driver::{serve_terrain, ServeUntil};
 use dhole::mission::read_raw_mission;
 use dhole::plan::pipeline::anchor_for;
 use dhole::plan::PlanFile;
+use mavlink::dialects::ardupilotmega::MavMessage;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
@@ -315,5 +317,65 @@ fn heights_received_match_the_plan_terrain_to_a_metre() {
         })
         .await
         .expect("time limit");
+    });
+}
+
+#[test]
+fn the_mock_asks_for_terrain_only_once_extra3_is_requested_as_ardupilot_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan(d);
+    let mission = read_raw_mission(&d.join("out/mission.plan")).unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        tokio::time::timeout(Duration::from_secs(60), async {
+            let server = serve(
+                &"udpin:127.0.0.1:0".parse::<Address>().unwrap(),
+                MockVehicle::new(MockConfig::new(Personality::ArduPilot)),
+                ServeOptions {
+                    terrain: Some(100),
+                    ..Default::default()
+                },
+            )
+            .await
+            .unwrap();
+            let addr = server
+                .address()
+                .to_string()
+                .replacen("udpin:", "udpout:", 1);
+            let mut session = Session::open(&GcsConfig::new(addr.parse().unwrap()))
+                .await
+                .unwrap();
+            session.upload(&mission, &mut |_| {}).await.unwrap();
+            // A terrain-frame mission is stored, but nobody asked for EXTRA3.
+            let quiet = async {
+                loop {
+                    if let (_, MavMessage::TERRAIN_REQUEST(_)) = session.recv().await.unwrap() {
+                        return;
+                    }
+                }
+            };
+            assert!(
+                tokio::time::timeout(Duration::from_millis(1500), quiet)
+                    .await
+                    .is_err(),
+                "TERRAIN_REQUEST sent before EXTRA3 was requested"
+            );
+            let e = session.endpoints();
+            session
+                .send(&extra3_request(e.target_system, e.target_component))
+                .await
+                .unwrap();
+            loop {
+                if let (_, MavMessage::TERRAIN_REQUEST(_)) = session.recv().await.unwrap() {
+                    break;
+                }
+            }
+        })
+        .await
+        .expect("no TERRAIN_REQUEST within 60 s of asking for EXTRA3");
     });
 }

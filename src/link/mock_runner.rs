@@ -59,7 +59,10 @@ pub struct ServeOptions {
     pub on_signing_state: Option<OnSigningState>,
     /// Terrain mode: once a terrain-frame mission is stored, ask for its
     /// terrain with TERRAIN_REQUEST at this grid spacing, metres, as
-    /// ArduPilot does (see [`super::terrain_vehicle`]).
+    /// ArduPilot does (see [`super::terrain_vehicle`]): only after a ground
+    /// station asked for the EXTRA3 stream (REQUEST_DATA_STREAM for EXTRA3
+    /// or all streams, at a non-zero rate), which is what makes ArduPilot
+    /// send its terrain requests on a link.
     pub terrain: Option<u16>,
 }
 
@@ -350,6 +353,7 @@ pub async fn serve(
                 spacing: opts.terrain,
                 requester: terrain.clone(),
                 mission: None,
+                extra3: false,
             },
         },
     ));
@@ -412,6 +416,9 @@ struct TerrainMode {
     requester: Arc<Mutex<Option<TerrainRequester>>>,
     /// The mission whose terrain is wanted.
     mission: Option<RawMission>,
+    /// A ground station asked for the EXTRA3 stream: until then no
+    /// request is sent, as ArduPilot sends none.
+    extra3: bool,
 }
 
 impl TerrainMode {
@@ -433,6 +440,9 @@ impl TerrainMode {
     }
 
     fn on_message(&mut self, msg: &MavMessage, now_ms: f64) {
+        if let Some(on) = extra3_asked(msg) {
+            self.extra3 = on;
+        }
         self.with(|slot| {
             if let Some(r) = slot.as_mut() {
                 r.handle(msg, now_ms);
@@ -441,6 +451,9 @@ impl TerrainMode {
     }
 
     fn poll(&mut self, now_ms: f64) -> Vec<Outgoing> {
+        if !self.extra3 {
+            return Vec::new();
+        }
         self.with(|slot| {
             let Some(r) = slot.as_mut() else {
                 return Vec::new();
@@ -455,6 +468,21 @@ impl TerrainMode {
                 .collect()
         })
     }
+}
+
+/// Whether `msg` starts (`Some(true)`) or stops (`Some(false)`) the EXTRA3
+/// stream, directly or as part of all streams; `None` for anything else.
+#[allow(deprecated)]
+fn extra3_asked(msg: &MavMessage) -> Option<bool> {
+    use mavlink::dialects::ardupilotmega::MavDataStream;
+    let MavMessage::REQUEST_DATA_STREAM(r) = msg else {
+        return None;
+    };
+    matches!(
+        r.req_stream_id,
+        MavDataStream::MAV_DATA_STREAM_EXTRA3 | MavDataStream::MAV_DATA_STREAM_ALL
+    )
+    .then_some(r.start_stop != 0 && r.req_message_rate > 0)
 }
 
 /// Hand the signing state to its hook if it changed since the last time.
