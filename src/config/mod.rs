@@ -36,5 +36,6 @@ pub use profile::{
 };
 pub use schema::{
     HomeConfig, MapConfig, MissionConfig, PlannerConfig, TerrainConfig, TerrainModel,
+    DEM_MAX_AGL_M, MIN_AGL_BAND_M,
 };
 pub use validate::{MAX_BUDGET, MAX_H_SAFE_M, MAX_MAGNITUDE, MAX_TERRAIN_RETRIES};

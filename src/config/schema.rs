@@ -226,6 +226,12 @@ pub struct PlannerConfig {
     pub weights: [f64; 3],
     /// Safety height above terrain and obstacle tops, metres.
     pub h_safe: f64,
+    /// Highest height above the ground the curve and the mission legs may
+    /// fly, metres (a legal ceiling such as 120 m); obstacles do not raise
+    /// it. Absent: 120 m over a DEM ([`DEM_MAX_AGL_M`]), none on the
+    /// analytic map; `inf` asks for none. See [`MissionConfig::max_agl`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_agl: Option<f64>,
     /// Least distance between adjacent control points, metres.
     pub d_min: f64,
     /// Path-length ratio L / D above which a path counts as a loop.
@@ -252,6 +258,7 @@ impl Default for PlannerConfig {
             samples: 100,
             weights: [0.3, 0.4, 0.3],
             h_safe: 10.0,
+            max_agl: None,
             d_min: 5.0,
             r_max: 2.0,
             obstacle_band: 3.0,
@@ -261,7 +268,24 @@ impl Default for PlannerConfig {
     }
 }
 
+/// The height ceiling above the ground a mission over a DEM keeps unless
+/// `planner.max_agl` says otherwise, metres: the EU and UK limit (the US
+/// Part 107 limit, 400 ft, is 121.9 m).
+pub const DEM_MAX_AGL_M: f64 = 120.0;
+
+/// Least room between h_safe and the AGL ceiling, metres: a narrower band
+/// leaves the curve no room for the waypoints' straight legs.
+pub const MIN_AGL_BAND_M: f64 = 10.0;
+
 impl MissionConfig {
+    /// The ceiling above the ground, metres, if the mission has one:
+    /// `planner.max_agl`, else [`DEM_MAX_AGL_M`] over a DEM, else none
+    /// (the paper's map). `max_agl = inf` asks for none.
+    pub fn max_agl(&self) -> Option<f64> {
+        let dem = self.terrain.dem.is_some().then_some(DEM_MAX_AGL_M);
+        self.planner.max_agl.or(dem).filter(|h| h.is_finite())
+    }
+
     /// Straight-line distance start -> goal, metres (D of Eq. 14).
     pub fn straight_line(&self) -> f64 {
         dist(self.start, self.goal)

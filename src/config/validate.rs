@@ -333,6 +333,20 @@ impl MissionConfig {
                 return Err(bad(key, format!("must be >= 0, got {v}")));
             }
         }
+        if let Some(h) = p.max_agl {
+            let least = p.h_safe + super::MIN_AGL_BAND_M;
+            if h.is_nan() || h < least {
+                return Err(bad(
+                    "max_agl",
+                    format!(
+                        "{} m leaves less than {} m above h_safe ({} m); the least is {least} m, or inf for no ceiling",
+                        crate::mission::validate::show(h),
+                        super::MIN_AGL_BAND_M,
+                        p.h_safe
+                    ),
+                ));
+            }
+        }
         if p.r_max <= 1.0 {
             return Err(bad("r_max", format!("must be above 1, got {}", p.r_max)));
         }

@@ -10,7 +10,9 @@
 //! curve there by the shortfall, since the curve point is a fixed weighted
 //! sum of them). Spans that share control points are not moved in the same
 //! round. Raising a control point raises the curve wherever its weight is
-//! non-zero and nowhere lowers it, so every round can only help.
+//! non-zero and nowhere lowers it, so every round can only help the
+//! clearance. Under an AGL ceiling, spans flying above it are lowered the
+//! same way once they have no shortfall.
 
 use super::curve;
 use crate::path::bspline::{cubic_point, SpanPolynomials};
@@ -51,6 +53,12 @@ pub struct Lift {
 /// above the top of every cylinder it passes over, ramped near the
 /// endpoints as [`curve::required`] does, without raising any point above
 /// `z_max`.
+///
+/// With a finite `max_agl`, a span with no shortfall that flies higher
+/// than `max_agl - buffer - BAND_MARGIN` above the terrain (obstacles do
+/// not raise the ceiling) is lowered the same way; a span is never
+/// lowered while it has a shortfall, so clearance always wins, and a band
+/// the curve cannot keep leaves `cleared` false.
 pub fn lift(
     poly: &mut [[f64; 3]],
     surface: &dyn Surface,
@@ -58,7 +66,9 @@ pub fn lift(
     h_safe: f64,
     buffer: f64,
     z_max: f64,
+    max_agl: f64,
 ) -> Lift {
+    let ceiling = max_agl - buffer - super::BAND_MARGIN;
     let n = poly.len();
     let spans = SpanPolynomials::new(n);
     let clear_at = |p: [f64; 3]| p[2] - surface.height(p[0], p[1]);
@@ -89,6 +99,7 @@ pub fn lift(
         }
         for (s, (c, steps)) in pieces.iter().enumerate() {
             let mut w: Option<(f64, f64)> = None;
+            let mut high: Option<(f64, f64)> = None;
             let mut last = cubic_point(c, 0.0);
             for k in 0..=*steps {
                 let t = k as f64 / *steps as f64;
@@ -100,7 +111,12 @@ pub fn lift(
                     last = p;
                     continue;
                 }
-                let mut top = surface.height(p[0], p[1]);
+                let ground = surface.height(p[0], p[1]);
+                let over = p[2] - ground - ceiling;
+                if over > 0.0 && high.is_none_or(|(wo, _)| over > wo) {
+                    high = Some((over, t));
+                }
+                let mut top = ground;
                 // Cylinders on the chord from the last look sample, exactly.
                 for o in cylinders {
                     let wide = Cylinder {
@@ -118,15 +134,19 @@ pub fn lift(
                     w = Some((short, t));
                 }
             }
-            if let Some((short, t)) = w {
-                worst.push((short, s, t));
+            // A negative entry asks for a lowering by its size.
+            match (w, high) {
+                (Some((short, t)), _) => worst.push((short, s, t)),
+                (None, Some((over, t))) => worst.push((-over, s, t)),
+                (None, None) => {}
             }
         }
         if worst.is_empty() {
             out.cleared = true;
             break;
         }
-        worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+        // Largest change first, shortfalls before excesses of the same size.
+        worst.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()).then(b.0.total_cmp(&a.0)));
         let mut moved: Vec<usize> = Vec::new();
         let mut any = false;
         for (short, s, t) in worst {
@@ -143,14 +163,15 @@ pub fn lift(
                 // than this point.
                 continue;
             }
-            let need = short + OVERSHOOT;
+            let need = short + OVERSHOOT.copysign(short);
             for j in (0..4).filter(|&j| free(j)) {
                 let z = &mut poly[first + j][2];
-                let raised = (*z + (need * w[j] / norm).min(MAX_STEP)).min(z_max);
-                if raised > *z + 1e-12 {
+                let step = (need * w[j] / norm).clamp(-MAX_STEP, MAX_STEP);
+                let moved = (*z + step).min(z_max);
+                if (moved - *z).abs() > 1e-12 {
                     any = true;
                 }
-                *z = raised;
+                *z = moved;
             }
         }
         if !any {
@@ -187,7 +208,7 @@ mod tests {
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
         let before = poly.clone();
-        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 100.0);
+        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 100.0, f64::INFINITY);
         assert!(l.cleared, "{l:?}");
         let v = curve::judge(&poly, &Hill, &[], 10.0, 0.05);
         assert!(v.margin_ok, "{v:?}");
@@ -200,6 +221,26 @@ mod tests {
         }
         assert_eq!(poly[0], before[0]);
         assert_eq!(poly[7], before[7]);
+    }
+
+    #[test]
+    fn a_curve_above_the_ceiling_comes_down_into_the_band() {
+        // 60 m over the valley beside the hill, with a 40 m ceiling.
+        let mut poly: Vec<[f64; 3]> = (0..10)
+            .map(|i| [i as f64 * 200.0 / 9.0, 0.0, if i == 0 || i == 9 { 25.0 } else { 60.0 }])
+            .collect();
+        let l = lift(&mut poly, &Hill, &[], 10.0, 0.5, 200.0, 40.0);
+        assert!(l.cleared, "{l:?}");
+        let spans = SpanPolynomials::new(poly.len());
+        for s in 0..spans.len() {
+            let c = spans.coefficients(s, &poly);
+            for k in 0..=200 {
+                let p = cubic_point(&c, k as f64 / 200.0);
+                let agl = p[2] - Hill.height(p[0], p[1]);
+                assert!(agl <= 40.0 - 0.5 - crate::flight::BAND_MARGIN + 1e-6, "{p:?}: {agl}");
+                assert!(agl >= 10.0 - 1e-6 || s == 0 || s + 1 == spans.len(), "{p:?}: {agl}");
+            }
+        }
     }
 
     #[test]
@@ -219,7 +260,7 @@ mod tests {
         let mut poly: Vec<[f64; 3]> = (0..8)
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
-        let l = lift(&mut poly, &Flat, &[c], 10.0, 0.0, 100.0);
+        let l = lift(&mut poly, &Flat, &[c], 10.0, 0.0, 100.0, f64::INFINITY);
         assert!(l.cleared);
         let v = curve::judge(&poly, &Flat, &[c], 10.0, 0.05);
         assert!(v.margin_ok && v.collision_free, "{v:?}");
@@ -230,7 +271,7 @@ mod tests {
         let mut poly: Vec<[f64; 3]> = (0..8)
             .map(|i| [i as f64 * 100.0 / 7.0, 0.0, 12.0])
             .collect();
-        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 30.0);
+        let l = lift(&mut poly, &Hill, &[], 10.0, 0.0, 30.0, f64::INFINITY);
         assert!(!l.cleared);
         assert!(poly.iter().all(|p| p[2] <= 30.0));
     }

@@ -22,6 +22,10 @@
 //! - plus, with a geofence, its penalty on every chord closer to a fence
 //!   line than the margin (see [`crate::mission::fence_penalty`]).
 //!
+//! With an AGL ceiling (`planner.max_agl`), S also holds the integral of
+//! the squared height above `max_agl - buffer - BAND_MARGIN` over the
+//! terrain (obstacles do not raise the ceiling), m^3.
+//!
 //! S also holds, for every chord steeper than the vehicle climbs or
 //! descends, the square of the height it rises or falls beyond that slope
 //! (m^2), so the curve stays within the climb limits.
@@ -83,7 +87,16 @@ pub struct FlightParams {
     pub max_climb_slope: f64,
     /// Steepest descent the vehicle flies, as -dz / horizontal distance.
     pub max_descent_slope: f64,
+    /// Ceiling above the terrain, metres (infinite: none). The objective
+    /// keeps the curve [`BAND_MARGIN`] plus the buffer below it.
+    pub max_agl: f64,
 }
+
+/// How far below the AGL ceiling, beyond the buffer, the objective and the
+/// lift keep the curve, metres: room for the grid's interpolation and its
+/// dilation, which make the ground the objective reads a little higher
+/// than the DEM's in places.
+pub const BAND_MARGIN: f64 = 2.0;
 
 /// The terms of the flight objective for one candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -243,6 +256,7 @@ impl<S: Surface> FlightProblem<S> {
         // chord beside it.
         self.surface.heights(xs, ys, ground);
         let target = self.params.h_safe + self.params.buffer;
+        let ceiling = self.params.max_agl - self.params.buffer - BAND_MARGIN;
         let (start_clear, goal_clear) = (self.start_clear, self.goal_clear);
         let [sx, sy] = self.params.size;
         let mut safety = 0.0;
@@ -259,8 +273,14 @@ impl<S: Surface> FlightProblem<S> {
                 start_clear,
                 goal_clear,
             );
-            let short = (need - (zs[k] - ground[k])).max(0.0);
+            let agl = zs[k] - ground[k];
+            let short = (need - agl).max(0.0);
             safety += ds * short * short;
+            // Without a ceiling `over` is -inf and adds nothing.
+            let over = agl - ceiling;
+            if over > 0.0 {
+                safety += ds * over * over;
+            }
             let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
             let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
             if ox > 0.0 || oy > 0.0 {
@@ -405,6 +425,7 @@ mod tests {
             size: [100.0; 2],
             max_climb_slope: 1.7,
             max_descent_slope: 1.7,
+            max_agl: f64::INFINITY,
         };
         FlightProblem::new(Flat, cyl, enc, params)
     }
@@ -442,6 +463,20 @@ mod tests {
             crowd[k] = -encoding::MAX_SHIFT;
         }
         assert!((p.terms(&crowd).safety - t.safety).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_ceiling_costs_the_height_above_it() {
+        let mut p = problem(&[]);
+        let x = vec![0.0; p.dim()];
+        assert_eq!(p.terms(&x).safety, 0.0);
+        // The line flies 12 m over flat ground; a ceiling of 12.5 m is kept
+        // at 10 m (less the 0.5 m buffer and the margin): 2 m too high
+        // over its 80 m.
+        p.params.max_agl = 10.5 + BAND_MARGIN;
+        let t = p.terms(&x);
+        // (Interior samples only: the end half-chords are not counted.)
+        assert!((t.safety - 80.0 * 2.0 * 2.0).abs() < 5.0, "{t:?}");
     }
 
     #[test]

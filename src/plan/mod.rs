@@ -299,6 +299,7 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
         size: [cfg.map.size_x, cfg.map.size_y],
         max_climb_slope: cfg.vehicle.max_climb_angle_deg.to_radians().tan(),
         max_descent_slope: cfg.vehicle.max_descent_angle_deg.to_radians().tan(),
+        max_agl: cfg.max_agl().unwrap_or(f64::INFINITY),
     }
 }
 
@@ -374,6 +375,7 @@ pub fn plan_run(
                 p.h_safe,
                 p.buffer,
                 cfg.map.z_max,
+                p.max_agl,
             );
             let n = poly.len();
             Planned {
