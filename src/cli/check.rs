@@ -58,6 +58,8 @@ struct Context {
     fence: Option<Fence>,
     /// Rally points, map metres.
     rally: Vec<RallyPoint>,
+    /// The ceiling above the ground, metres, if any.
+    max_agl: Option<f64>,
 }
 
 /// Read a plan.json as the planner's record.
@@ -91,6 +93,7 @@ fn from_plan(plan: &PlanFile, source: String) -> Result<Context, CliError> {
         source,
         fence: plan.fence.clone(),
         rally: plan.rally.clone(),
+        max_agl: plan.settings.max_agl_m,
     })
 }
 
@@ -107,6 +110,7 @@ fn context(args: &Args) -> Result<Context, CliError> {
         return Ok(Context {
             fence,
             rally,
+            max_agl: cfg.max_agl(),
             terrain: world.ground,
             start: cfg.start,
             home: cfg.home.map(|h| RawHome {
@@ -416,6 +420,11 @@ fn judge(
         ctx.terrain.shapes(),
         ctx.rules.h_safe,
     ));
+    if let Some(h) = ctx.max_agl {
+        report
+            .violations
+            .extend(dhole::mission::check::check_band(&mission, &ctx.terrain, h));
+    }
     report.violations.extend(check_firmware(raw));
     let flight_time =
         params.map(|p| judge_flight_time(&mission, &ctx.rules.vehicle, p, &mut report));

@@ -227,7 +227,13 @@ mod tests {
     fn a_curve_above_the_ceiling_comes_down_into_the_band() {
         // 60 m over the valley beside the hill, with a 40 m ceiling.
         let mut poly: Vec<[f64; 3]> = (0..10)
-            .map(|i| [i as f64 * 200.0 / 9.0, 0.0, if i == 0 || i == 9 { 25.0 } else { 60.0 }])
+            .map(|i| {
+                [
+                    i as f64 * 200.0 / 9.0,
+                    0.0,
+                    if i == 0 || i == 9 { 25.0 } else { 60.0 },
+                ]
+            })
             .collect();
         let l = lift(&mut poly, &Hill, &[], 10.0, 0.5, 200.0, 40.0);
         assert!(l.cleared, "{l:?}");
@@ -237,8 +243,14 @@ mod tests {
             for k in 0..=200 {
                 let p = cubic_point(&c, k as f64 / 200.0);
                 let agl = p[2] - Hill.height(p[0], p[1]);
-                assert!(agl <= 40.0 - 0.5 - crate::flight::BAND_MARGIN + 1e-6, "{p:?}: {agl}");
-                assert!(agl >= 10.0 - 1e-6 || s == 0 || s + 1 == spans.len(), "{p:?}: {agl}");
+                assert!(
+                    agl <= 40.0 - 0.5 - crate::flight::BAND_MARGIN + 1e-6,
+                    "{p:?}: {agl}"
+                );
+                assert!(
+                    agl >= 10.0 - 1e-6 || s == 0 || s + 1 == spans.len(),
+                    "{p:?}: {agl}"
+                );
             }
         }
     }

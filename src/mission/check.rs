@@ -20,11 +20,16 @@
 //!   point's own clearance;
 //! - turn angle (change of heading) at each waypoint between legs;
 //! - every flight point inside the map, and no higher above home than the
-//!   vehicle's limit.
+//!   vehicle's limit;
+//! - with an AGL ceiling, each leg no higher above the terrain than it
+//!   ([`check_band`], applied by the callers that know the ceiling).
 
+mod band;
 mod legs;
 #[cfg(test)]
 mod tests;
+
+pub use band::check_band;
 
 pub(crate) use legs::{
     ceiling, clearance, flight_points, heading_change_deg, leg_cylinder_crossings, leg_intervals,
@@ -45,7 +50,7 @@ pub const SAMPLE_STEP_M: f64 = 0.25;
 /// Slack on every comparison (metres, degrees, m/s): what mission files
 /// keep of a position is about a millimetre, so a mission repaired to its
 /// limits still passes after a round trip through a file.
-const EPS: f64 = 1e-3;
+pub(crate) const EPS: f64 = 1e-3;
 
 /// The terrain and obstacles a mission is judged against.
 pub struct Surroundings<'a> {
@@ -99,6 +104,8 @@ pub enum Rule {
     /// A flight point or leg below the terrain or an obstacle top: never
     /// flyable, whatever h_safe or the start/goal allowance say.
     BelowSurface,
+    /// A leg flies higher above the terrain than the AGL ceiling.
+    AglCeiling,
     /// A leg enters a no-fly zone.
     NoFlyZone,
     /// The estimated flight time leaves less than the reserve of the
@@ -124,6 +131,7 @@ impl Rule {
             Rule::BelowSurface => "clearance below the surface",
             Rule::NoFlyZone => "no-fly zone",
             Rule::Endurance => "estimated flight time",
+            Rule::AglCeiling => "height above ground",
         }
     }
 

@@ -63,6 +63,18 @@ pub enum PlanError {
         /// Terrain height there, metres.
         ground: f64,
     },
+    /// Start or goal is higher above the terrain than `planner.max_agl`.
+    #[error(
+        "key `{key}`: {agl:.2} m above the terrain is above planner.max_agl ({max_agl} m); lower it or raise planner.max_agl"
+    )]
+    AboveCeiling {
+        /// `start` or `goal`.
+        key: &'static str,
+        /// Its height above the terrain, metres.
+        agl: f64,
+        /// The ceiling, metres.
+        max_agl: f64,
+    },
 }
 
 /// A mission's site: its terrain, the grids the objectives read and the
@@ -136,6 +148,13 @@ impl Site {
                     y: p[1],
                     z: p[2],
                     ground,
+                });
+            }
+            if let Some(max_agl) = cfg.max_agl().filter(|&h| p[2] - ground > h) {
+                return Err(PlanError::AboveCeiling {
+                    key,
+                    agl: p[2] - ground,
+                    max_agl,
                 });
             }
         }

@@ -174,6 +174,11 @@ pub fn plan_mission_with(
             terrain.shapes(),
             rules.h_safe,
         ));
+    if let Some(h) = plan.settings.max_agl_m {
+        check
+            .violations
+            .extend(crate::mission::check::check_band(&mission, &terrain, h));
+    }
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));

@@ -98,6 +98,10 @@ pub struct FitnessSettings {
     /// Flight profile: clearance asked for above h_safe, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_m: Option<f64>,
+    /// The ceiling above the ground the mission's legs keep to, metres
+    /// (`planner.max_agl`; absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_agl_m: Option<f64>,
 }
 
 /// The contents of plan.json.
@@ -350,6 +354,7 @@ pub fn record(
             z_bounds: [cfg.map.z_min, cfg.map.z_max],
             spacing_m: flight.then_some(fp.spacing),
             buffer_m: flight.then_some(fp.buffer),
+            max_agl_m: cfg.max_agl(),
         },
         metrics: metrics(world, cfg, &planned.control_points),
         convergence: run.convergence.clone(),

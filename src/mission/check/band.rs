@@ -1,0 +1,51 @@
+//! The AGL ceiling rule: every leg of a mission, flown as the autopilot
+//! flies it (see [`super::flight_points`]), stays at most `max_agl` metres
+//! above the terrain. The ceiling is measured above the ground only: an
+//! obstacle does not raise it, so a mast is passed beside, not over.
+//!
+//! Each leg is sampled every [`super::SAMPLE_STEP_M`] metres; a leg that
+//! breaks the ceiling is named with the item it flies to and its highest
+//! point, in map metres and as latitude and longitude. A leg from or to a
+//! point that is itself higher than the ceiling (a start or goal given so)
+//! is held to that point's height instead.
+
+use super::{flight_points, leg_intervals, Rule, Violation, EPS, SAMPLE_STEP_M};
+use crate::mission::model::Mission;
+use crate::terrain::Surface;
+
+/// The legs of `mission` that fly higher than `max_agl` metres above
+/// `surface`, one violation per leg, in item order.
+pub fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64) -> Vec<Violation> {
+    let pts = flight_points(mission);
+    let agl = |p: crate::mission::model::MapPoint| p.z - surface.height(p.x, p.y);
+    let mut out = Vec::new();
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let limit = max_agl.max(agl(a.at)).max(agl(b.at));
+        let n = leg_intervals(a.at, b.at, SAMPLE_STEP_M);
+        let mut worst: Option<(f64, crate::mission::model::MapPoint)> = None;
+        for k in 0..=n {
+            let p = a.at.lerp(b.at, k as f64 / n as f64);
+            let h = agl(p);
+            if worst.is_none_or(|(wh, _)| h > wh) {
+                worst = Some((h, p));
+            }
+        }
+        if let Some((h, p)) = worst {
+            if h > limit + EPS {
+                let g = mission.anchor.to_geodetic(p);
+                out.push(Violation {
+                    item: b.item,
+                    rule: Rule::AglCeiling,
+                    measured: h,
+                    limit,
+                    detail: format!(
+                        "leg from item {}, highest at ({:.1}, {:.1}, {:.1}), lat {:.6}, lon {:.6}",
+                        a.item, p.x, p.y, p.z, g.lat_deg, g.lon_deg
+                    ),
+                });
+            }
+        }
+    }
+    out
+}
