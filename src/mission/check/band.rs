@@ -5,9 +5,9 @@
 //!
 //! Each leg is sampled every [`super::SAMPLE_STEP_M`] metres; a leg that
 //! breaks the ceiling is named with the item it flies to and its highest
-//! point, in map metres and as latitude and longitude. A leg from or to a
-//! point that is itself higher than the ceiling (a start or goal given so)
-//! is held to that point's height instead.
+//! point, in map metres and as latitude and longitude. The first leg and
+//! the last are held to the height of the mission's first and last flight
+//! point where that is above the ceiling (a start or goal given so).
 
 use super::{flight_points, leg_intervals, Rule, Violation, EPS, SAMPLE_STEP_M};
 use crate::mission::model::Mission;
@@ -19,9 +19,16 @@ pub fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64) -> Vec
     let pts = flight_points(mission);
     let agl = |p: crate::mission::model::MapPoint| p.z - surface.height(p.x, p.y);
     let mut out = Vec::new();
-    for w in pts.windows(2) {
+    let last = pts.len().saturating_sub(2);
+    for (leg, w) in pts.windows(2).enumerate() {
         let (a, b) = (w[0], w[1]);
-        let limit = max_agl.max(agl(a.at)).max(agl(b.at));
+        let mut limit = max_agl;
+        if leg == 0 {
+            limit = limit.max(agl(a.at));
+        }
+        if leg == last {
+            limit = limit.max(agl(b.at));
+        }
         let n = leg_intervals(a.at, b.at, SAMPLE_STEP_M);
         let mut worst: Option<(f64, crate::mission::model::MapPoint)> = None;
         for k in 0..=n {

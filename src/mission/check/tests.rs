@@ -352,3 +352,32 @@ fn rtl_is_noted() {
     let r = check(&m, &world(), &rules());
     assert!(r.notes.iter().any(|n| n.contains("RTL")));
 }
+
+#[test]
+fn a_leg_above_the_agl_ceiling_is_named_with_its_highest_point() {
+    // 45 m over the flat ground, then over the 30 m hill: 45 m above the
+    // ground except where the hill rises under the leg.
+    let m = mission(&[
+        [10.0, 10.0, 20.0],
+        [10.0, 50.0, 45.0],
+        [90.0, 50.0, 45.0],
+        [90.0, 90.0, 25.0],
+    ]);
+    assert!(check_band(&m, &Hill, 50.0).is_empty());
+    let v = check_band(&m, &Hill, 40.0);
+    // The climb from the takeoff (20 m) leaves the ceiling near its end;
+    // the level leg is above it except over the hill.
+    assert_eq!(v.iter().map(|v| v.item).collect::<Vec<_>>(), vec![2, 3, 4]);
+    assert!(v.iter().all(|v| v.rule == Rule::AglCeiling));
+    assert!((v[1].measured - 45.0).abs() < 0.01, "{:?}", v[1]);
+    let text = v[1].to_string();
+    assert!(
+        text.starts_with(
+            "item 3: height above ground 45.00 m > max 40.00 m (leg from item 2, highest at ("
+        ) && text.contains("lat -35.36"),
+        "{text}"
+    );
+    // A first leg from a point that is itself above the ceiling is held to it.
+    let high = mission(&[[10.0, 10.0, 60.0], [10.0, 90.0, 60.0]]);
+    assert!(check_band(&high, &Hill, 40.0).is_empty());
+}
