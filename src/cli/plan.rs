@@ -6,6 +6,7 @@ use dhole::config::{self, Algorithm, Profile};
 use dhole::output::write_output_set;
 use dhole::plan::{self, PlanFile, Site};
 use dhole::render::{self, View};
+use dhole::terrain::Surface;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::PathBuf;
@@ -103,6 +104,42 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             eprintln!(
                 "error: {}: {e}; no mission was written",
                 args.mission.display()
+            );
+            return Ok(ExitCode::from(1));
+        }
+    }
+    if profile == Profile::Flight {
+        // A band the climb and descent limits cannot keep: exit 1 naming
+        // the place, with no outputs left behind, as for no corridor.
+        if let Some(b) = world.band_break(&cfg) {
+            let stale: Vec<PathBuf> = [
+                "plan.json",
+                "mission.plan",
+                "mission.waypoints",
+                "overview.png",
+            ]
+            .iter()
+            .map(|f| args.out.join(f))
+            .collect();
+            write_output_set(&[], &stale).map_err(CliError::bad_input)?;
+            let z = world.ground.height(b.at[0], b.at[1]);
+            let place = match &world.ground {
+                dhole::terrain::Ground::Dem(w) => {
+                    let g = w.ground.geodetic_exact([b.at[0], b.at[1], z]);
+                    format!("lat {:.6}, lon {:.6}, ", g.lat_deg, g.lon_deg)
+                }
+                _ => String::new(),
+            };
+            eprintln!(
+                "error: {}: the AGL band cannot be kept at {place}map ({:.1}, {:.1}) m: the vehicle's climb \
+                 and descent limits force {:.1} m above the ground there, above planner.max_agl = {} m; \
+                 raise planner.max_agl or the vehicle's climb and descent rates, or move the route; \
+                 no mission was written",
+                args.mission.display(),
+                b.at[0],
+                b.at[1],
+                b.agl,
+                b.max_agl,
             );
             return Ok(ExitCode::from(1));
         }

@@ -55,6 +55,10 @@ pub struct Encoding {
     distance: f64,
     lower: Vec<f64>,
     upper: Vec<f64>,
+    /// Altitude each free point's `vertical` is measured from, metres:
+    /// the straight line's at its nominal station, or a reference profile
+    /// ([`Encoding::with_reference`]).
+    zref: Vec<f64>,
 }
 
 /// The lateral band of a bent guide, metres: twice the station spacing
@@ -140,10 +144,12 @@ impl Encoding {
         };
         let mut lower = Vec::with_capacity(3 * n_free);
         let mut upper = Vec::with_capacity(3 * n_free);
+        let mut zref = Vec::with_capacity(n_free);
         for i in 1..=n_free {
             let z_line = start[2] + station(i, n_free) * (goal[2] - start[2]);
             lower.extend([-MAX_SHIFT, -lateral, z_bounds[0] - z_line]);
             upper.extend([MAX_SHIFT, lateral, z_bounds[1] - z_line]);
+            zref.push(z_line);
         }
         Encoding {
             start,
@@ -153,7 +159,32 @@ impl Encoding {
             distance,
             lower,
             upper,
+            zref,
         }
+    }
+
+    /// The same encoding with each free point's `vertical` measured from
+    /// `zref[i]` (one altitude per free point, metres) instead of the
+    /// straight line, and bounded to `reach` metres either side of it
+    /// within `z_bounds`; the lateral offsets narrow to [`bent_band`],
+    /// since the reference holds only near the guide. The all-zero vector is then the guide flown at
+    /// the reference altitudes. Used under an AGL band, whose reference
+    /// follows the terrain (see [`crate::flight::band`]). Ignored when
+    /// `zref` does not have one altitude per free point.
+    pub fn with_reference(mut self, zref: &[f64], reach: f64, z_bounds: [f64; 2]) -> Encoding {
+        if zref.len() != self.n_free || !zref.iter().all(|z| z.is_finite()) {
+            return self;
+        }
+        let lateral = bent_band(self.distance, self.n_free, self.upper[1]);
+        for (i, &z) in zref.iter().enumerate() {
+            self.lower[3 * i + 1] = -lateral;
+            self.upper[3 * i + 1] = lateral;
+            let z = z.clamp(z_bounds[0], z_bounds[1]);
+            self.lower[3 * i + 2] = (z - reach).max(z_bounds[0]) - z;
+            self.upper[3 * i + 2] = (z + reach).min(z_bounds[1]) - z;
+            self.zref[i] = z;
+        }
+        self
     }
 
     /// Number of decision variables (3 per free point).
@@ -210,7 +241,7 @@ impl Encoding {
             out[i + 1] = [
                 seg.origin[0] + a * seg.along[0] + l * seg.left[0],
                 seg.origin[1] + a * seg.along[1] + l * seg.left[1],
-                self.start[2] + f * (self.goal[2] - self.start[2]) + v[2],
+                self.zref[i] + v[2],
             ];
         }
     }
@@ -248,7 +279,7 @@ impl Encoding {
             });
             let (s, l) = found?;
             let shift = (s / self.distance - f) / spacing;
-            let v = p[2] - (self.start[2] + f * (self.goal[2] - self.start[2]));
+            let v = p[2] - self.zref[i];
             x.extend([shift, l, v]);
         }
         let inside = x

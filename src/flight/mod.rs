@@ -33,6 +33,7 @@
 //! Each penalty is weighted by the length of curve it covers, so no
 //! distribution of samples can dilute it.
 
+pub mod band;
 pub mod curve;
 pub mod encoding;
 pub mod guide;
@@ -131,6 +132,9 @@ pub struct FlightProblem<S> {
     start_clear: f64,
     goal_clear: f64,
     fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    /// The ground the AGL ceiling is measured over (see
+    /// [`FlightProblem::with_band_ground`]); `surface` when None.
+    band_ground: Option<S>,
 }
 
 impl<S: Surface> FlightProblem<S> {
@@ -155,7 +159,18 @@ impl<S: Surface> FlightProblem<S> {
             start_clear,
             goal_clear,
             fence: None,
+            band_ground: None,
         }
+    }
+
+    /// The problem with the AGL ceiling measured over `ground` rather than
+    /// over `surface`. `surface` is raised to its highest height near each
+    /// point (so the clearance holds beside the curve too), which over a
+    /// slope reads the ground metres too high; a ceiling measured over it
+    /// would let the curve fly that much above the real one.
+    pub fn with_band_ground(mut self, ground: S) -> Self {
+        self.band_ground = Some(ground);
+        self
     }
 
     /// The problem with a geofence the whole curve must keep to: every
@@ -221,11 +236,12 @@ impl<S: Surface> FlightProblem<S> {
                 ..Default::default()
             };
         }
-        let buf = work.scratch(5 * m);
+        let buf = work.scratch(6 * m);
         let (xs, rest) = buf.split_at_mut(m);
         let (ys, rest) = rest.split_at_mut(m);
         let (zs, rest) = rest.split_at_mut(m);
-        let (ground, seg) = rest.split_at_mut(m);
+        let (ground, rest) = rest.split_at_mut(m);
+        let (seg, low_ground) = rest.split_at_mut(m);
         [xs[0], ys[0], zs[0]] = poly[0];
         let mut i = 1;
         for (c, n) in &steps {
@@ -255,8 +271,16 @@ impl<S: Surface> FlightProblem<S> {
         // Terrain and map: each interior sample stands for half of each
         // chord beside it.
         self.surface.heights(xs, ys, ground);
+        let ceiling = band::ceiling(&self.params);
+        // The ground the ceiling is measured over, read only under a band.
+        let low_ground: &[f64] = match &self.band_ground {
+            Some(g) if ceiling.is_finite() => {
+                g.heights(xs, ys, low_ground);
+                low_ground
+            }
+            _ => ground,
+        };
         let target = self.params.h_safe + self.params.buffer;
-        let ceiling = self.params.max_agl - self.params.buffer - BAND_MARGIN;
         let (start_clear, goal_clear) = (self.start_clear, self.goal_clear);
         let [sx, sy] = self.params.size;
         let mut safety = 0.0;
@@ -273,14 +297,10 @@ impl<S: Surface> FlightProblem<S> {
                 start_clear,
                 goal_clear,
             );
-            let agl = zs[k] - ground[k];
-            let short = (need - agl).max(0.0);
+            let short = (need - (zs[k] - ground[k])).max(0.0);
             safety += ds * short * short;
-            // Without a ceiling `over` is -inf and adds nothing.
-            let over = agl - ceiling;
-            if over > 0.0 {
-                safety += ds * over * over;
-            }
+            // Without a ceiling it is -inf and adds nothing.
+            safety += ds * band::over_ceiling(zs[k] - low_ground[k], ceiling);
             let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
             let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
             if ox > 0.0 || oy > 0.0 {

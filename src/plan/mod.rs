@@ -251,15 +251,32 @@ impl Site {
         let guide = self
             .guide(cfg)
             .unwrap_or_else(|_| flight::guide::Guide::straight(cfg.start, cfg.goal));
-        let enc = flight::Encoding::along(
-            &guide.points,
-            cfg.start,
-            cfg.goal,
-            cfg.planner.control_points,
-            [cfg.map.size_x, cfg.map.size_y],
-            [cfg.map.z_min, cfg.map.z_max],
-        );
-        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg)).with_fence(
+        let params = flight_params(cfg);
+        let z_bounds = [cfg.map.z_min, cfg.map.z_max];
+        let along = |n: usize| {
+            flight::Encoding::along(
+                &guide.points,
+                cfg.start,
+                cfg.goal,
+                n,
+                [cfg.map.size_x, cfg.map.size_y],
+                z_bounds,
+            )
+        };
+        let enc = match self.band_profile(cfg, &guide.points) {
+            // Under a band the vertical variables are measured from the
+            // terrain-following profile, and reach the band's width
+            // either side of it.
+            Some(prof) => {
+                let n = band_control_points(&prof, surface, cfg, &params);
+                let reach = params.max_agl;
+                along(n).with_reference(&prof.reference(n), reach, z_bounds)
+            }
+            None => along(cfg.planner.control_points),
+        };
+        FlightProblem::new(surface, &self.cylinders, enc, params)
+            .with_band_ground(&self.grid)
+            .with_fence(
             cfg.fence_penalty().map(|f| {
                 // The same 0.1 m over the chord tolerance as the terrain
                 // buffer: the mission's legs stray from the curve by up to
@@ -269,6 +286,56 @@ impl Site {
             }),
         )
     }
+}
+
+impl Site {
+    /// The AGL band along `guide` over the grid the flight objective
+    /// reads, when the mission has one.
+    pub fn band_profile(
+        &self,
+        cfg: &MissionConfig,
+        guide: &[[f64; 2]],
+    ) -> Option<flight::band::Profile> {
+        let params = flight_params(cfg);
+        params
+            .max_agl
+            .is_finite()
+            .then(|| flight::band::Profile::along(&self.dilated, &self.grid, guide, &params))
+    }
+
+    /// Where the AGL band cannot be kept along the corridor's guide within
+    /// the vehicle's climb and descent limits, if anywhere (map metres).
+    pub fn band_break(&self, cfg: &MissionConfig) -> Option<flight::band::Break> {
+        let guide = self
+            .guide(cfg)
+            .unwrap_or_else(|_| flight::guide::Guide::straight(cfg.start, cfg.goal));
+        let max_agl = cfg.max_agl()?;
+        self.band_profile(cfg, &guide.points)?.first_break(max_agl)
+    }
+}
+
+/// Free control points under an AGL band: the mission's count, or more
+/// where the terrain's detail along the guide needs them for the curve to
+/// follow the band ([`flight::band::control_points`], to within a fifth
+/// of the band's room, the rest left to the optimizer and the lift), at
+/// most what a plan may hold.
+pub fn band_control_points(
+    prof: &flight::band::Profile,
+    surface: &dyn Surface,
+    cfg: &MissionConfig,
+    params: &FlightParams,
+) -> usize {
+    let room = params.max_agl - params.h_safe;
+    flight::band::control_points(
+        prof,
+        surface,
+        cfg.start,
+        cfg.goal,
+        params,
+        cfg.planner.control_points,
+        *PLAN_CONTROL_POINTS.end(),
+        0.2 * room,
+    )
 }
 
 impl Site {
