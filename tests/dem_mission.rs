@@ -206,6 +206,24 @@ fn recompute(dem: &Raw, obstacles: &serde_json::Value, pts: &[Point], step: f64)
     (least, entered)
 }
 
+/// The greatest height above the DEM along every leg, sampled at most
+/// `step` metres apart.
+fn highest_agl(dem: &Raw, pts: &[Point], step: f64) -> f64 {
+    let mut most = f64::NEG_INFINITY;
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let [ky, kx] = metres_per_degree(a[0]);
+        let len = ((b[0] - a[0]) * ky).hypot((b[1] - a[1]) * kx);
+        let k = (len / step).ceil().max(1.0) as usize;
+        for s in 0..=k {
+            let t = s as f64 / k as f64;
+            let (lat, lon) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+            most = most.max(a[2] + t * (b[2] - a[2]) - dem.height(lat, lon));
+        }
+    }
+    most
+}
+
 #[test]
 fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
     let out = tempfile::tempdir().unwrap();
@@ -355,6 +373,13 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
     assert!(
         at_5m >= 30.0 - 0.5,
         "least clearance {at_5m} m sampled every 5 m"
+    );
+    // Every 5 m along every leg: no higher than the default 120 m band
+    // above the GeoTIFF's ground (the mast does not raise the ceiling).
+    let highest = highest_agl(&dem, &pts, 5.0);
+    assert!(
+        highest <= 120.0 + 0.05,
+        "a leg flies {highest} m above the ground"
     );
     // Sampled as densely as the check samples, the least clearance is the
     // check's own to within half a metre.

@@ -292,7 +292,10 @@ mod tests {
         assert!(prof.first_break(120.0).is_none());
         for k in 0..prof.s.len() {
             let agl = prof.z[k] - prof.ground[k];
-            assert!((30.5..=120.0 - 0.5 - BAND_MARGIN).contains(&agl), "{k}: {agl}");
+            assert!(
+                (30.5..=120.0 - 0.5 - BAND_MARGIN).contains(&agl),
+                "{k}: {agl}"
+            );
             if k > 0 {
                 let slope = (prof.z[k] - prof.z[k - 1]) / (prof.s[k] - prof.s[k - 1]);
                 assert!((-1.0 - 1e-9..=1.0 + 1e-9).contains(&slope), "{k}: {slope}");

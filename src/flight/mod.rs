@@ -24,7 +24,9 @@
 //!
 //! With an AGL ceiling (`planner.max_agl`), S also holds the integral of
 //! the squared height above `max_agl - buffer - BAND_MARGIN` over the
-//! terrain (obstacles do not raise the ceiling), m^3.
+//! terrain (obstacles do not raise the ceiling; the ground is the
+//! undilated grid, see [`FlightProblem::with_band_ground`]), m^3
+//! ([`band::over_ceiling`]).
 //!
 //! S also holds, for every chord steeper than the vehicle climbs or
 //! descends, the square of the height it rises or falls beyond that slope
@@ -94,9 +96,10 @@ pub struct FlightParams {
 }
 
 /// How far below the AGL ceiling, beyond the buffer, the objective and the
-/// lift keep the curve, metres: room for the grid's interpolation and its
-/// dilation, which make the ground the objective reads a little higher
-/// than the DEM's in places.
+/// lift keep the curve, metres: room for the grid's interpolation, which
+/// makes the ground the objective reads differ a little from the DEM's,
+/// and for the mission's legs, which stray from the curve by up to the
+/// chord tolerance over sloping ground.
 pub const BAND_MARGIN: f64 = 2.0;
 
 /// The terms of the flight objective for one candidate.

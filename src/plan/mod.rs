@@ -276,15 +276,13 @@ impl Site {
         };
         FlightProblem::new(surface, &self.cylinders, enc, params)
             .with_band_ground(&self.grid)
-            .with_fence(
-            cfg.fence_penalty().map(|f| {
+            .with_fence(cfg.fence_penalty().map(|f| {
                 // The same 0.1 m over the chord tolerance as the terrain
                 // buffer: the mission's legs stray from the curve by up to
                 // the tolerance, and a little more at sharp corners.
                 let margin = f.margin() + FENCE_BUFFER_M;
                 crate::mission::fence_penalty::FencePenalty::new(f.fence().clone(), margin)
-            }),
-        )
+            }))
     }
 }
 
