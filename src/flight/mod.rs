@@ -52,6 +52,9 @@ pub const W_SAFE: f64 = 100.0;
 pub const W_SMOOTH: f64 = 10.0;
 /// Weight of the outside-the-map integral O, 1/m^2.
 pub const W_OUT: f64 = 1000.0;
+/// Added to the rise of the objective's surface over the band's ground,
+/// metres: room for the rounding of two bilinear interpolations.
+const RISE_SLACK_M: f64 = 1e-6;
 /// Samples in a run whose bounding box is tested against each cylinder
 /// before its chords are.
 const RUN: usize = 16;
@@ -136,8 +139,9 @@ pub struct FlightProblem<S> {
     goal_clear: f64,
     fence: Option<crate::mission::fence_penalty::FencePenalty>,
     /// The ground the AGL ceiling is measured over (see
-    /// [`FlightProblem::with_band_ground`]); `surface` when None.
-    band_ground: Option<S>,
+    /// [`FlightProblem::with_band_ground`]) and the most `surface` stands
+    /// above it; `surface` when None.
+    band_ground: Option<(S, f64)>,
 }
 
 impl<S: Surface> FlightProblem<S> {
@@ -170,9 +174,12 @@ impl<S: Surface> FlightProblem<S> {
     /// over `surface`. `surface` is raised to its highest height near each
     /// point (so the clearance holds beside the curve too), which over a
     /// slope reads the ground metres too high; a ceiling measured over it
-    /// would let the curve fly that much above the real one.
-    pub fn with_band_ground(mut self, ground: S) -> Self {
-        self.band_ground = Some(ground);
+    /// would let the curve fly that much above the real one. `rise` is
+    /// the most `surface` stands above `ground` anywhere (metres): only
+    /// samples within it of the ceiling over `surface` read `ground`, the
+    /// others cannot be above the ceiling.
+    pub fn with_band_ground(mut self, ground: S, rise: f64) -> Self {
+        self.band_ground = Some((ground, rise + RISE_SLACK_M));
         self
     }
 
@@ -239,12 +246,11 @@ impl<S: Surface> FlightProblem<S> {
                 ..Default::default()
             };
         }
-        let buf = work.scratch(6 * m);
+        let buf = work.scratch(5 * m);
         let (xs, rest) = buf.split_at_mut(m);
         let (ys, rest) = rest.split_at_mut(m);
         let (zs, rest) = rest.split_at_mut(m);
-        let (ground, rest) = rest.split_at_mut(m);
-        let (seg, low_ground) = rest.split_at_mut(m);
+        let (ground, seg) = rest.split_at_mut(m);
         [xs[0], ys[0], zs[0]] = poly[0];
         let mut i = 1;
         for (c, n) in &steps {
@@ -275,14 +281,7 @@ impl<S: Surface> FlightProblem<S> {
         // chord beside it.
         self.surface.heights(xs, ys, ground);
         let ceiling = band::ceiling(&self.params);
-        // The ground the ceiling is measured over, read only under a band.
-        let low_ground: &[f64] = match &self.band_ground {
-            Some(g) if ceiling.is_finite() => {
-                g.heights(xs, ys, low_ground);
-                low_ground
-            }
-            _ => ground,
-        };
+        let rise = self.band_ground.as_ref().map_or(0.0, |b| b.1);
         let target = self.params.h_safe + self.params.buffer;
         let (start_clear, goal_clear) = (self.start_clear, self.goal_clear);
         let [sx, sy] = self.params.size;
@@ -302,8 +301,17 @@ impl<S: Surface> FlightProblem<S> {
             );
             let short = (need - (zs[k] - ground[k])).max(0.0);
             safety += ds * short * short;
-            // Without a ceiling it is -inf and adds nothing.
-            safety += ds * band::over_ceiling(zs[k] - low_ground[k], ceiling);
+            // Without a ceiling it is -inf and nothing is added; a sample
+            // more than `rise` below it over `surface` is below it over
+            // the band's ground too.
+            let agl = zs[k] - ground[k];
+            if agl + rise > ceiling {
+                let agl = match &self.band_ground {
+                    Some((g, _)) => zs[k] - g.height(xs[k], ys[k]),
+                    None => agl,
+                };
+                safety += ds * band::over_ceiling(agl, ceiling);
+            }
             let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
             let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
             if ox > 0.0 || oy > 0.0 {

@@ -275,7 +275,7 @@ impl Site {
             None => along(cfg.planner.control_points),
         };
         FlightProblem::new(surface, &self.cylinders, enc, params)
-            .with_band_ground(&self.grid)
+            .with_band_ground(&self.grid, self.dilated.max_rise_over(&self.grid))
             .with_fence(cfg.fence_penalty().map(|f| {
                 // The same 0.1 m over the chord tolerance as the terrain
                 // buffer: the mission's legs stray from the curve by up to

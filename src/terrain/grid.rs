@@ -187,6 +187,21 @@ impl Grid {
 
     /// Bilinear interpolation in `cell` at offsets (fx, fy).
     #[inline(always)]
+    /// The most this grid's nodes stand above `base`'s, metres (infinite
+    /// when the two grids do not have the same nodes). A bilinear height is
+    /// a weighted mean of its cell's corners, so no point of this grid
+    /// stands higher above `base` than that (to rounding).
+    pub fn max_rise_over(&self, base: &Grid) -> f64 {
+        if self.row != base.row || self.pairs.len() != base.pairs.len() {
+            return f64::INFINITY;
+        }
+        self.pairs
+            .iter()
+            .zip(&base.pairs)
+            .map(|(a, b)| (a[0] - b[0]).max(a[1] - b[1]))
+            .fold(0.0, f64::max)
+    }
+
     fn interpolate(&self, cell: u64, fx: f64, fy: f64) -> f64 {
         let cell = cell as usize;
         let [[z00, z01], [z10, z11]]: &[[f64; 2]; 2] =
