@@ -22,6 +22,12 @@
 //! - plus, with a geofence, its penalty on every chord closer to a fence
 //!   line than the margin (see [`crate::mission::fence_penalty`]).
 //!
+//! With an AGL ceiling (`planner.max_agl`), S also holds the integral of
+//! the squared height above `max_agl - buffer - BAND_MARGIN` over the
+//! terrain (obstacles do not raise the ceiling; the ground is the
+//! undilated grid, see [`FlightProblem::with_band_ground`]), m^3
+//! ([`band::over_ceiling`]).
+//!
 //! S also holds, for every chord steeper than the vehicle climbs or
 //! descends, the square of the height it rises or falls beyond that slope
 //! (m^2), so the curve stays within the climb limits.
@@ -29,6 +35,7 @@
 //! Each penalty is weighted by the length of curve it covers, so no
 //! distribution of samples can dilute it.
 
+pub mod band;
 pub mod curve;
 pub mod encoding;
 pub mod guide;
@@ -45,6 +52,9 @@ pub const W_SAFE: f64 = 100.0;
 pub const W_SMOOTH: f64 = 10.0;
 /// Weight of the outside-the-map integral O, 1/m^2.
 pub const W_OUT: f64 = 1000.0;
+/// Added to the rise of the objective's surface over the band's ground,
+/// metres: room for the rounding of two bilinear interpolations.
+const RISE_SLACK_M: f64 = 1e-6;
 /// Samples in a run whose bounding box is tested against each cylinder
 /// before its chords are.
 const RUN: usize = 16;
@@ -83,7 +93,17 @@ pub struct FlightParams {
     pub max_climb_slope: f64,
     /// Steepest descent the vehicle flies, as -dz / horizontal distance.
     pub max_descent_slope: f64,
+    /// Ceiling above the terrain, metres (infinite: none). The objective
+    /// keeps the curve [`BAND_MARGIN`] plus the buffer below it.
+    pub max_agl: f64,
 }
+
+/// How far below the AGL ceiling, beyond the buffer, the objective and the
+/// lift keep the curve, metres: room for the grid's interpolation, which
+/// makes the ground the objective reads differ a little from the DEM's,
+/// and for the mission's legs, which stray from the curve by up to the
+/// chord tolerance over sloping ground.
+pub const BAND_MARGIN: f64 = 2.0;
 
 /// The terms of the flight objective for one candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -118,6 +138,10 @@ pub struct FlightProblem<S> {
     start_clear: f64,
     goal_clear: f64,
     fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    /// The ground the AGL ceiling is measured over (see
+    /// [`FlightProblem::with_band_ground`]) and the most `surface` stands
+    /// above it; `surface` when None.
+    band_ground: Option<(S, f64)>,
 }
 
 impl<S: Surface> FlightProblem<S> {
@@ -142,7 +166,21 @@ impl<S: Surface> FlightProblem<S> {
             start_clear,
             goal_clear,
             fence: None,
+            band_ground: None,
         }
+    }
+
+    /// The problem with the AGL ceiling measured over `ground` rather than
+    /// over `surface`. `surface` is raised to its highest height near each
+    /// point (so the clearance holds beside the curve too), which over a
+    /// slope reads the ground metres too high; a ceiling measured over it
+    /// would let the curve fly that much above the real one. `rise` is
+    /// the most `surface` stands above `ground` anywhere (metres): only
+    /// samples within it of the ceiling over `surface` read `ground`, the
+    /// others cannot be above the ceiling.
+    pub fn with_band_ground(mut self, ground: S, rise: f64) -> Self {
+        self.band_ground = Some((ground, rise + RISE_SLACK_M));
+        self
     }
 
     /// The problem with a geofence the whole curve must keep to: every
@@ -242,6 +280,8 @@ impl<S: Surface> FlightProblem<S> {
         // Terrain and map: each interior sample stands for half of each
         // chord beside it.
         self.surface.heights(xs, ys, ground);
+        let ceiling = band::ceiling(&self.params);
+        let rise = self.band_ground.as_ref().map_or(0.0, |b| b.1);
         let target = self.params.h_safe + self.params.buffer;
         let (start_clear, goal_clear) = (self.start_clear, self.goal_clear);
         let [sx, sy] = self.params.size;
@@ -261,6 +301,17 @@ impl<S: Surface> FlightProblem<S> {
             );
             let short = (need - (zs[k] - ground[k])).max(0.0);
             safety += ds * short * short;
+            // Without a ceiling it is -inf and nothing is added; a sample
+            // more than `rise` below it over `surface` is below it over
+            // the band's ground too.
+            let agl = zs[k] - ground[k];
+            if agl + rise > ceiling {
+                let agl = match &self.band_ground {
+                    Some((g, _)) => zs[k] - g.height(xs[k], ys[k]),
+                    None => agl,
+                };
+                safety += ds * band::over_ceiling(agl, ceiling);
+            }
             let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
             let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
             if ox > 0.0 || oy > 0.0 {
@@ -400,6 +451,7 @@ mod tests {
             size: [100.0; 2],
             max_climb_slope: 1.7,
             max_descent_slope: 1.7,
+            max_agl: f64::INFINITY,
         };
         FlightProblem::new(Flat, cyl, enc, params)
     }
@@ -437,6 +489,20 @@ mod tests {
             crowd[k] = -encoding::MAX_SHIFT;
         }
         assert!((p.terms(&crowd).safety - t.safety).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_ceiling_costs_the_height_above_it() {
+        let mut p = problem(&[]);
+        let x = vec![0.0; p.dim()];
+        assert_eq!(p.terms(&x).safety, 0.0);
+        // The line flies 12 m over flat ground; a ceiling of 12.5 m is kept
+        // at 10 m (less the 0.5 m buffer and the margin): 2 m too high
+        // over its 80 m.
+        p.params.max_agl = 10.5 + BAND_MARGIN;
+        let t = p.terms(&x);
+        // (Interior samples only: the end half-chords are not counted.)
+        assert!((t.safety - 80.0 * 2.0 * 2.0).abs() < 5.0, "{t:?}");
     }
 
     #[test]

@@ -63,6 +63,18 @@ pub enum PlanError {
         /// Terrain height there, metres.
         ground: f64,
     },
+    /// Start or goal is higher above the terrain than `planner.max_agl`.
+    #[error(
+        "key `{key}`: {agl:.2} m above the terrain is above planner.max_agl ({max_agl} m); lower it or raise planner.max_agl"
+    )]
+    AboveCeiling {
+        /// `start` or `goal`.
+        key: &'static str,
+        /// Its height above the terrain, metres.
+        agl: f64,
+        /// The ceiling, metres.
+        max_agl: f64,
+    },
 }
 
 /// A mission's site: its terrain, the grids the objectives read and the
@@ -136,6 +148,13 @@ impl Site {
                     y: p[1],
                     z: p[2],
                     ground,
+                });
+            }
+            if let Some(max_agl) = cfg.max_agl().filter(|&h| p[2] - ground > h) {
+                return Err(PlanError::AboveCeiling {
+                    key,
+                    agl: p[2] - ground,
+                    max_agl,
                 });
             }
         }
@@ -232,24 +251,89 @@ impl Site {
         let guide = self
             .guide(cfg)
             .unwrap_or_else(|_| flight::guide::Guide::straight(cfg.start, cfg.goal));
-        let enc = flight::Encoding::along(
-            &guide.points,
-            cfg.start,
-            cfg.goal,
-            cfg.planner.control_points,
-            [cfg.map.size_x, cfg.map.size_y],
-            [cfg.map.z_min, cfg.map.z_max],
-        );
-        FlightProblem::new(surface, &self.cylinders, enc, flight_params(cfg)).with_fence(
-            cfg.fence_penalty().map(|f| {
+        let params = flight_params(cfg);
+        let z_bounds = [cfg.map.z_min, cfg.map.z_max];
+        let along = |n: usize| {
+            flight::Encoding::along(
+                &guide.points,
+                cfg.start,
+                cfg.goal,
+                n,
+                [cfg.map.size_x, cfg.map.size_y],
+                z_bounds,
+            )
+        };
+        let enc = match self.band_profile(cfg, &guide.points) {
+            // Under a band the vertical variables are measured from the
+            // terrain-following profile, and reach the band's width
+            // either side of it.
+            Some(prof) => {
+                let n = band_control_points(&prof, surface, cfg, &params);
+                let reach = params.max_agl;
+                along(n).with_reference(&prof.reference(n), reach, z_bounds)
+            }
+            None => along(cfg.planner.control_points),
+        };
+        FlightProblem::new(surface, &self.cylinders, enc, params)
+            .with_band_ground(&self.grid, self.dilated.max_rise_over(&self.grid))
+            .with_fence(cfg.fence_penalty().map(|f| {
                 // The same 0.1 m over the chord tolerance as the terrain
                 // buffer: the mission's legs stray from the curve by up to
                 // the tolerance, and a little more at sharp corners.
                 let margin = f.margin() + FENCE_BUFFER_M;
                 crate::mission::fence_penalty::FencePenalty::new(f.fence().clone(), margin)
-            }),
-        )
+            }))
     }
+}
+
+impl Site {
+    /// The AGL band along `guide` over the grid the flight objective
+    /// reads, when the mission has one.
+    pub fn band_profile(
+        &self,
+        cfg: &MissionConfig,
+        guide: &[[f64; 2]],
+    ) -> Option<flight::band::Profile> {
+        let params = flight_params(cfg);
+        params
+            .max_agl
+            .is_finite()
+            .then(|| flight::band::Profile::along(&self.dilated, &self.grid, guide, &params))
+    }
+
+    /// Where the AGL band cannot be kept along the corridor's guide within
+    /// the vehicle's climb and descent limits, if anywhere (map metres).
+    pub fn band_break(&self, cfg: &MissionConfig) -> Option<flight::band::Break> {
+        let guide = self
+            .guide(cfg)
+            .unwrap_or_else(|_| flight::guide::Guide::straight(cfg.start, cfg.goal));
+        let max_agl = cfg.max_agl()?;
+        self.band_profile(cfg, &guide.points)?.first_break(max_agl)
+    }
+}
+
+/// Free control points under an AGL band: the mission's count, or more
+/// where the terrain's detail along the guide needs them for the curve to
+/// follow the band ([`flight::band::control_points`], to within a fifth
+/// of the band's room, the rest left to the optimizer and the lift), at
+/// most what a plan may hold.
+pub fn band_control_points(
+    prof: &flight::band::Profile,
+    surface: &dyn Surface,
+    cfg: &MissionConfig,
+    params: &FlightParams,
+) -> usize {
+    let room = params.max_agl - params.h_safe;
+    flight::band::control_points(
+        prof,
+        surface,
+        cfg.start,
+        cfg.goal,
+        params,
+        cfg.planner.control_points,
+        *PLAN_CONTROL_POINTS.end(),
+        0.2 * room,
+    )
 }
 
 impl Site {
@@ -299,6 +383,7 @@ pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
         size: [cfg.map.size_x, cfg.map.size_y],
         max_climb_slope: cfg.vehicle.max_climb_angle_deg.to_radians().tan(),
         max_descent_slope: cfg.vehicle.max_descent_angle_deg.to_radians().tan(),
+        max_agl: cfg.max_agl().unwrap_or(f64::INFINITY),
     }
 }
 
@@ -374,6 +459,7 @@ pub fn plan_run(
                 p.h_safe,
                 p.buffer,
                 cfg.map.z_max,
+                p.max_agl,
             );
             let n = poly.len();
             Planned {
