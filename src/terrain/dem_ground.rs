@@ -18,6 +18,7 @@
 //! then costs a few multiplications instead of an iterated latitude.
 
 use super::dem::{Dem, LookupError, VerticalDatum};
+use super::strip::Strip;
 use super::Surface;
 use crate::frames::{Enu, FrameError, Geodetic, LocalFrame};
 use std::path::{Path, PathBuf};
@@ -38,8 +39,9 @@ pub enum GroundError {
         /// Why the DEM has no height.
         source: LookupError,
     },
-    /// The point is beyond the lattice built around the map.
-    #[error("map ({x:.1}, {y:.1}) m is beyond the map's surroundings")]
+    /// The point is beyond the lattice built around the map (or around
+    /// the strip the ground was built over).
+    #[error("map ({x:.1}, {y:.1}) m is beyond the planned area's surroundings")]
     OffMap {
         /// Map x, metres.
         x: f64,
@@ -57,12 +59,15 @@ pub struct DemGround {
     home_map: [f64; 3],
     shift: f64,
     size: [f64; 2],
+    area: Strip,
     lattice: Lattice,
 }
 
 /// Geodetic (lat, lon, height) of map points on a lattice at two altitudes.
 #[derive(Debug, Clone)]
 struct Lattice {
+    /// The lattice's axes: node (i, j) is at (u, v) = origin + step (i, j).
+    frame: Strip,
     origin: [f64; 2],
     n: [usize; 2],
     z: [f64; 2],
@@ -85,6 +90,27 @@ impl DemGround {
         shift: f64,
         size: [f64; 2],
     ) -> Result<DemGround, FrameError> {
+        let area = Strip {
+            origin: [0.0, 0.0],
+            axis: [1.0, 0.0],
+            size,
+        };
+        DemGround::over(dem, datum, home, home_map_xy, shift, size, area)
+    }
+
+    /// [`DemGround::new`] with ground only over `area` (and
+    /// [`PROJECTION_STEP`]s around it): the transform is built over the
+    /// strip, not the whole map, so its cost follows the strip's area.
+    /// Points farther out have no ground ([`GroundError::OffMap`]).
+    pub fn over(
+        dem: Dem,
+        datum: VerticalDatum,
+        home: Geodetic,
+        home_map_xy: [f64; 2],
+        shift: f64,
+        size: [f64; 2],
+        area: Strip,
+    ) -> Result<DemGround, FrameError> {
         let frame = LocalFrame::new(home)?;
         let home_map = [home_map_xy[0], home_map_xy[1], home.height_m];
         // Two altitudes bracketing any ground or flight altitude over the
@@ -94,14 +120,16 @@ impl DemGround {
         let margin = 2.0 * PROJECTION_STEP;
         let origin = [-margin, -margin];
         let n = [
-            ((size[0] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
-            ((size[1] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
+            ((area.size[0] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
+            ((area.size[1] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
         ];
         let row = n[0] + 1;
         let mut nodes = vec![[[0.0; 3]; 2]; row * (n[1] + 1)];
         crate::terrain::fill_nodes(&mut nodes, |k| {
-            let x = origin[0] + (k % row) as f64 * PROJECTION_STEP;
-            let y = origin[1] + (k / row) as f64 * PROJECTION_STEP;
+            let [x, y] = area.to_map(
+                origin[0] + (k % row) as f64 * PROJECTION_STEP,
+                origin[1] + (k / row) as f64 * PROJECTION_STEP,
+            );
             z.map(|zz| {
                 let g = frame.to_geodetic(Enu {
                     east: x - home_map[0],
@@ -118,7 +146,9 @@ impl DemGround {
             home_map,
             shift,
             size,
+            area,
             lattice: Lattice {
+                frame: area,
                 origin,
                 n,
                 z,
@@ -152,6 +182,12 @@ impl DemGround {
         self.size
     }
 
+    /// The part of the map that has ground (the whole map unless built
+    /// [`DemGround::over`] a strip).
+    pub fn area(&self) -> Strip {
+        self.area
+    }
+
     /// Home as a map point.
     pub fn home_map(&self) -> [f64; 3] {
         self.home_map
@@ -179,8 +215,9 @@ impl DemGround {
     /// [lat, lon, height] of map point (x, y, z) from the lattice.
     fn geodetic(&self, x: f64, y: f64, z: f64) -> Option<[f64; 3]> {
         let l = &self.lattice;
-        let fx = (x - l.origin[0]) / PROJECTION_STEP;
-        let fy = (y - l.origin[1]) / PROJECTION_STEP;
+        let (u, v) = l.frame.to_uv(x, y);
+        let fx = (u - l.origin[0]) / PROJECTION_STEP;
+        let fy = (v - l.origin[1]) / PROJECTION_STEP;
         if !(fx >= 0.0 && fy >= 0.0 && fx <= l.n[0] as f64 && fy <= l.n[1] as f64) {
             return None;
         }
@@ -225,6 +262,22 @@ impl DemGround {
         Ok(z)
     }
 
+    /// [`DemGround::ground`] through the exact transform instead of the
+    /// lattice: slower, but defined over the whole map (where the DEM has
+    /// data), for the rare point beyond the planned area.
+    pub fn ground_exact(&self, x: f64, y: f64) -> Result<f64, GroundError> {
+        let mut z = self.home_map[2];
+        for _ in 0..3 {
+            let g = self.geodetic_exact([x, y, z]);
+            let h = self
+                .dem
+                .height(g.lat_deg, g.lon_deg)
+                .map_err(|source| GroundError::Dem { x, y, source })?;
+            z += h + self.shift - g.height_m;
+        }
+        Ok(z)
+    }
+
     /// Map altitude of AMSL altitude `amsl` above map (x, y).
     pub fn z_of_amsl(&self, x: f64, y: f64, amsl: f64) -> Option<f64> {
         let mut z = amsl;
@@ -247,6 +300,35 @@ impl DemGround {
         });
         let z = z.into_iter().collect::<Result<Vec<f64>, _>>()?;
         Ok(super::Grid::from_nodes(self.size, step, &z))
+    }
+}
+
+impl DemGround {
+    /// The optimizer's grid of this ground over `strip` every `step`
+    /// metres ([`super::Grid::over_strip`]), walled beyond it at `wall`
+    /// metres; refused at the first node without a height.
+    pub fn strip_grid(
+        &self,
+        strip: &Strip,
+        step: f64,
+        wall: f64,
+    ) -> Result<super::Grid, GroundError> {
+        let grid = super::Grid::over_strip(strip, step, wall, |x, y| {
+            self.ground(x, y).unwrap_or(f64::NAN)
+        });
+        // A node without ground is NaN; find the first one again for its
+        // reason (the grid's own order: along u, then across).
+        if grid.has_nan() {
+            let [cu, cv] = super::grid::dims(strip.size, step);
+            let frame = strip.grown(step);
+            for j in 1..=cv + 1 {
+                for i in 1..=cu + 1 {
+                    let p = frame.to_map(i as f64 * step, j as f64 * step);
+                    self.ground(p[0], p[1])?;
+                }
+            }
+        }
+        Ok(grid)
     }
 }
 

@@ -3,7 +3,8 @@
 //! `dhole check` and `dhole export` rebuild the same ground from the
 //! record and the DEM file alone.
 
-use super::dem::{Dem, DemError, VerticalDatum};
+use super::dem::{tiles, Dem, DemError, VerticalDatum};
+use super::strip::Strip;
 use super::dem_ground::DemGround;
 use super::geo_mission::GeoMission;
 use super::obstacles::Obstacle;
@@ -32,6 +33,13 @@ pub struct DemRecord {
     /// The obstacles in the map frame.
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,
+    /// The planning strip the ground was built over (absent: the whole map).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<Strip>,
+    /// When `file` is a tile folder, the tiles read from it (south-west
+    /// corners [lat, lon], whole degrees).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tiles: Vec<[i32; 2]>,
 }
 
 impl DemRecord {
@@ -48,18 +56,30 @@ impl DemRecord {
             shift_m: ground.shift(),
             obstacle_file: g.obstacle_file.as_ref().map(abs),
             obstacles: g.world.obstacles.clone(),
+            area: Some(ground.area()),
+            tiles: g.tiles.clone(),
         }
     }
 
     /// The ground again, from the DEM file, over a map of `size` metres.
     pub fn ground(&self, size: [f64; 2]) -> Result<DemWorld, DemError> {
-        let dem = Dem::load(&self.file)?.with_datum(self.datum);
+        let dem = if self.file.is_dir() {
+            tiles::read(&self.file, &self.tiles)?
+        } else {
+            Dem::load(&self.file)?
+        }
+        .with_datum(self.datum);
         let home = Geodetic {
             lat_deg: self.home[0],
             lon_deg: self.home[1],
             height_m: self.home[2],
         };
-        let ground = DemGround::new(dem, self.datum, home, self.home_map, self.shift_m, size)
+        let area = self.area.unwrap_or(Strip {
+            origin: [0.0, 0.0],
+            axis: [1.0, 0.0],
+            size,
+        });
+        let ground = DemGround::over(dem, self.datum, home, self.home_map, self.shift_m, size, area)
             .map_err(|e| DemError::Name {
                 file: self.file.clone(),
                 reason: format!("cannot place the DEM around the recorded home: {e}"),

@@ -10,8 +10,13 @@
 //!   DEM is then shifted by the difference so that the ground under the
 //!   start is home;
 //! - the map is the box around start and goal in the local east-north
-//!   frame at home, plus `terrain.margin` metres on every side; every
-//!   point of it must have DEM data;
+//!   frame at home, plus `terrain.margin` metres on every side; the
+//!   planning area in it is the strip within `terrain.margin` of the
+//!   start-goal segment ([`super::strip::Strip`]), and every point of the
+//!   strip must have DEM data. The grid, the map projection and the tiles
+//!   read cover the strip only, so their cost follows the route's length
+//!   (the box of a diagonal route grows with its square); beyond the
+//!   strip the grid reads a wall of [`STRIP_WALL_M`] the path keeps out of;
 //! - the optimizer's grid step is a quarter of the DEM's north-south
 //!   sample spacing (23 m for 3" data, 8 m for 1");
 //! - control points and samples grow with the horizontal start-goal
@@ -21,11 +26,12 @@
 //! - the altitude bounds span the map's lowest ground to its highest
 //!   plus [`HEADROOM_M`], and always include start and goal.
 
-use super::dem::Dem;
+use super::dem::{tiles, Dem};
 use super::dem_ground::{resolve, DemGround};
 use super::obstacle_file;
 use super::source::DemWorld;
-use super::{Grid, Surface};
+use super::strip::Strip;
+use super::Grid;
 use crate::config::{ConfigError, HomeConfig, MissionConfig};
 use crate::frames::{Geodetic, LocalFrame};
 use serde::{Deserialize, Serialize};
@@ -40,6 +46,44 @@ pub const CONTROL_POINT_SPACING_M: f64 = 300.0;
 pub const SAMPLE_SPACING_M: f64 = 10.0;
 /// Room above the map's highest ground for the altitude bound, metres.
 pub const HEADROOM_M: f64 = 300.0;
+/// Height of the grid beyond the planning strip, metres: above any
+/// ground ([`super::dem::HIGHEST_M`]) plus any altitude bound, so the
+/// corridor search closes it and the objective pays for entering it.
+pub const STRIP_WALL_M: f64 = 20_000.0;
+
+/// Most free control points a DEM mission gets, whatever its length.
+pub const MAX_CONTROL_POINTS: usize = 100;
+/// Most path samples a DEM mission gets.
+pub const MAX_SAMPLES: usize = 100_000;
+
+/// How finely a route is planned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Resolution {
+    /// Free control points of the spline.
+    pub control_points: usize,
+    /// Path samples the objective reads.
+    pub samples: usize,
+}
+
+/// The resolution of a route `distance` metres long (horizontal,
+/// start to goal): one free control point per
+/// [`CONTROL_POINT_SPACING_M`] and one sample per [`SAMPLE_SPACING_M`],
+/// never fewer than the planner section asks for (`control_points`,
+/// `samples`), never more than [`MAX_CONTROL_POINTS`] and
+/// [`MAX_SAMPLES`]. Beyond 30 km the control points are capped, so they
+/// stand farther apart than [`CONTROL_POINT_SPACING_M`]: the curve
+/// follows the terrain less closely, the lift and the check still keep
+/// h_safe. This is the one place the planning resolution follows from the
+/// route.
+pub fn route_resolution(distance: f64, control_points: usize, samples: usize) -> Resolution {
+    let per = |spacing: f64| (distance.max(0.0) / spacing).ceil() as usize;
+    Resolution {
+        control_points: control_points
+            .max(per(CONTROL_POINT_SPACING_M))
+            .min(MAX_CONTROL_POINTS),
+        samples: samples.max(per(SAMPLE_SPACING_M)).min(MAX_SAMPLES),
+    }
+}
 
 /// A start or goal: local map coordinates, or a geodetic position.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -114,6 +158,9 @@ pub struct GeoMission {
     pub dem_file: PathBuf,
     /// The obstacle file as opened.
     pub obstacle_file: Option<PathBuf>,
+    /// The tiles read when `dem_file` is a tile folder (south-west
+    /// corners, whole degrees); empty for a single file.
+    pub tiles: Vec<[i32; 2]>,
     /// Home (WGS84, AMSL altitude).
     pub home: HomeConfig,
     /// What the user should know (home altitude differing from the DEM).
@@ -202,9 +249,31 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
         ));
     }
     let dem_file = resolve(file, &dem_name);
-    let dem = Dem::load(&dem_file)
-        .map_err(|e| bad("terrain.dem", e.to_string()))?
-        .with_datum(t.datum);
+    let (dem, tiles) = if dem_file.is_dir() {
+        // The tiles under the strip, found from the start's position (the
+        // ground's height there, not yet known, moves the strip by
+        // millimetres per kilometre, well inside the tiles' slack).
+        let at = Geodetic {
+            lat_deg: start.lat,
+            lon_deg: start.lon,
+            height_m: 0.0,
+        };
+        let frame = LocalFrame::new(at).map_err(|e| bad("start", e.to_string()))?;
+        let g = frame.to_enu(Geodetic {
+            lat_deg: goal.lat,
+            lon_deg: goal.lon,
+            height_m: 0.0,
+        });
+        let home_xy = [-(g.east.min(0.0) - t.margin), -(g.north.min(0.0) - t.margin)];
+        let goal_xy = [home_xy[0] + g.east, home_xy[1] + g.north];
+        let need = tiles::needed_tiles(at, home_xy, &Strip::around(home_xy, goal_xy, t.margin));
+        let dem = tiles::read(&dem_file, &need).map_err(|e| bad("terrain.dem", e.to_string()))?;
+        (dem, need)
+    } else {
+        let dem = Dem::load(&dem_file).map_err(|e| bad("terrain.dem", e.to_string()))?;
+        (dem, Vec::new())
+    };
+    let dem = dem.with_datum(t.datum);
     let ground_at = |key: &str, g: &GeoPoint| {
         dem.height(g.lat, g.lon)
             .map_err(|e| bad(key, format!("{}: {e}", dem_file.display())))
@@ -270,18 +339,21 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     let home_xy = [-lo[0], -lo[1]];
     let goal_xy = [g_enu.east - lo[0], g_enu.north - lo[1]];
     let dem_step_m = dem.lattice().dlat.abs() * 111_320.0;
-    let ground = DemGround::new(dem, t.datum, home_geo, home_xy, shift, size)
+    let strip = Strip::around(home_xy, goal_xy, m);
+    let ground = DemGround::over(dem, t.datum, home_geo, home_xy, shift, size, strip)
         .map_err(|e| bad("home", e.to_string()))?;
     let grid_step = (dem_step_m / 4.0).max(1.0);
-    let grid = ground.grid(grid_step).map_err(|e| {
-        bad(
-            "terrain.margin",
-            format!(
-                "the map (the start-goal box plus {m} m) leaves the DEM {}: {e}",
-                dem_file.display()
-            ),
-        )
-    })?;
+    let grid = ground
+        .strip_grid(&strip, grid_step, STRIP_WALL_M)
+        .map_err(|e| {
+            bad(
+                "terrain.margin",
+                format!(
+                    "the planning area (within {m} m of the start-goal line) leaves the DEM {}: {e}",
+                    dem_file.display()
+                ),
+            )
+        })?;
     let z_of = |key: &str, g: &GeoPoint, xy: [f64; 2]| -> Result<f64, ConfigError> {
         let ground_z = ground
             .ground(xy[0], xy[1])
@@ -322,18 +394,32 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
                 });
                 [p[0], p[1]]
             };
-            let ground_h = |x: f64, y: f64| ground.ground(x, y).map_err(|e| e.to_string());
+            // Beyond the strip's projection lattice, the exact transform
+            // (an obstacle reaching out of the strip is topped over its
+            // whole footprint).
+            let ground_h = |x: f64, y: f64| {
+                ground
+                    .ground(x, y)
+                    .or_else(|_| ground.ground_exact(x, y))
+                    .map_err(|e| e.to_string())
+            };
+            // Features wholly outside the strip are skipped like those
+            // outside the map.
+            let (geo, off_strip): (Vec<_>, Vec<_>) = geo.into_iter().partition(|o| {
+                obstacle_file::reaches_strip(o, &to_map, &strip)
+            });
+            let off_strip = off_strip.len();
             let amsl = |x: f64, y: f64, h: f64| ground.z_of_amsl(x, y, h).unwrap_or(h);
             let (kept, skipped) =
                 obstacle_file::to_map(path, &geo, &to_map, &ground_h, &amsl, 1.0, [[0.0; 2], size])
                     .map_err(|e| bad("terrain.obstacles", e.to_string()))?;
+            let skipped = skipped + off_strip;
             if skipped > 0 {
                 warnings.push(format!(
-                    "{}: skipped {skipped} of {} obstacles wholly outside the planning area ({:.0} m x {:.0} m); kept {}",
+                    "{}: skipped {skipped} of {} obstacles wholly outside the planning area (within {m} m of the start-goal line, {:.0} m long); kept {}",
                     path.display(),
-                    geo.len(),
-                    size[0],
-                    size[1],
+                    geo.len() + off_strip,
+                    strip.size[0],
                     kept.len()
                 ));
             }
@@ -342,15 +428,7 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     };
 
     // Bounds and scaled settings.
-    let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let [nx, ny] = super::grid::dims(size, grid_step);
-    for j in 0..=ny {
-        for i in 0..=nx {
-            let z = grid.height(i as f64 * grid_step, j as f64 * grid_step);
-            zmin = zmin.min(z);
-            zmax = zmax.max(z);
-        }
-    }
+    let [zmin, zmax] = grid.range();
     let distance = (goal_xy[0] - home_xy[0]).hypot(goal_xy[1] - home_xy[1]);
     cfg.map.size_x = size[0];
     cfg.map.size_y = size[1];
@@ -361,20 +439,16 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     cfg.goal = [goal_xy[0], goal_xy[1], goal_z];
     cfg.home = Some(home);
     let p = &mut cfg.planner;
-    p.control_points = p
-        .control_points
-        .max((distance / CONTROL_POINT_SPACING_M).ceil() as usize)
-        .min(100);
-    p.samples = p
-        .samples
-        .max((distance / SAMPLE_SPACING_M).ceil() as usize)
-        .min(100_000);
+    let r = route_resolution(distance, p.control_points, p.samples);
+    p.control_points = r.control_points;
+    p.samples = r.samples;
     cfg.geo = Some(Arc::new(GeoMission {
         world: DemWorld::new(ground, obstacles),
         grid,
         grid_step,
         dem_file,
         obstacle_file,
+        tiles,
         home,
         warnings,
     }));

@@ -7,6 +7,7 @@
 //! paper's steepest peak (60 m, r = 8 m) at h = 0.5 m that is about 0.1 m,
 //! which the unit test checks against the analytic sum.
 
+use super::strip::Strip;
 use super::Surface;
 use crate::util::fastmath::{at_least, at_most};
 
@@ -29,6 +30,10 @@ pub struct Grid {
     /// take (the paper's map: 0.64 MB), so a run has fewer cache misses
     /// and start-up touches less memory.
     pairs: Vec<[f64; 2]>,
+    /// For a grid over a strip ([`Grid::over_strip`]), the strip of its
+    /// own coordinates (the wall ring included): lookups turn map points
+    /// into it first. None: the grid's axes are the map's.
+    frame: Option<Strip>,
 }
 
 /// Node counts (cells) along x and y for a map of `size` at `step`.
@@ -82,8 +87,16 @@ impl Grid {
     /// `step` metres: `row(j, out)` writes the nx + 1 heights of node row
     /// j (y = j step) into `out`. Each row is asked for once and held only
     /// until the next one is in (no array of all the nodes).
-    pub fn from_rows(size: [f64; 2], step: f64, mut row: impl FnMut(usize, &mut [f64])) -> Grid {
-        let [nx, ny] = dims(size, step);
+    pub fn from_rows(size: [f64; 2], step: f64, row: impl FnMut(usize, &mut [f64])) -> Grid {
+        Grid::from_rows_n(dims(size, step), step, row)
+    }
+
+    /// [`Grid::from_rows`] with the cell counts given.
+    fn from_rows_n(
+        [nx, ny]: [usize; 2],
+        step: f64,
+        mut row: impl FnMut(usize, &mut [f64]),
+    ) -> Grid {
         let inside = |n: usize| n as f64 * (1.0 - 1e-12);
         let n = nx + 1;
         let (mut lower, mut upper) = (vec![0.0; n], vec![0.0; n]);
@@ -103,6 +116,75 @@ impl Grid {
             gmax: [inside(nx), inside(ny)],
             max,
             pairs,
+            frame: None,
+        }
+    }
+
+    /// A grid over `strip` every `step` metres along and across it, from
+    /// `height(x, y)` at map points: nodes on the strip and one step
+    /// beyond its far edges, ringed by one more node of `wall` metres on
+    /// every side. Lookups beyond the strip read the wall (the nearest
+    /// edge of the ring), so a path leaving the strip meets ground at
+    /// `wall` within one step of it. `height` is asked once per node, on
+    /// all cores; [`Grid::max`] is the highest node off the ring.
+    pub fn over_strip(
+        strip: &Strip,
+        step: f64,
+        wall: f64,
+        height: impl Fn(f64, f64) -> f64 + Sync + Send,
+    ) -> Grid {
+        let [cu, cv] = dims(strip.size, step);
+        let n = [cu + 2, cv + 2];
+        let frame = strip.grown(step);
+        let row = n[0] + 1;
+        let mut z = vec![0.0; row * (n[1] + 1)];
+        crate::terrain::fill_nodes(&mut z, |k| {
+            let (i, j) = (k % row, k / row);
+            if i == 0 || j == 0 || i == n[0] || j == n[1] {
+                wall
+            } else {
+                let p = frame.to_map(i as f64 * step, j as f64 * step);
+                height(p[0], p[1])
+            }
+        });
+        let max = (1..n[1])
+            .flat_map(|j| (1..n[0]).map(move |i| j * row + i))
+            .map(|k| z[k])
+            .fold(f64::MIN, f64::max);
+        let mut g = Grid::from_rows_n(n, step, |j, out| {
+            out.copy_from_slice(&z[j * row..(j + 1) * row])
+        });
+        g.max = max;
+        g.frame = Some(frame);
+        g
+    }
+
+    /// Lowest and highest node, metres (a strip grid's wall ring left out).
+    pub fn range(&self) -> [f64; 2] {
+        let nx = self.row - 1;
+        let ny = self.pairs.len() / self.row;
+        let ring = usize::from(self.frame.is_some());
+        let mut r = [f64::INFINITY, f64::NEG_INFINITY];
+        for j in ring..=ny - ring {
+            for i in ring..=nx - ring {
+                let z = self.node(i, j);
+                r = [r[0].min(z), r[1].max(z)];
+            }
+        }
+        r
+    }
+
+    /// Whether any node is NaN (a height that could not be had).
+    pub fn has_nan(&self) -> bool {
+        self.pairs.iter().any(|p| p[0].is_nan() || p[1].is_nan())
+    }
+
+    /// Map point -> the grid's own coordinates.
+    #[inline(always)]
+    fn own(&self, x: f64, y: f64) -> (f64, f64) {
+        match &self.frame {
+            None => (x, y),
+            Some(s) => s.to_uv(x, y),
         }
     }
 
@@ -162,8 +244,11 @@ impl Grid {
             row: self.row,
             inv_step: self.inv_step,
             gmax: self.gmax,
-            max: z.iter().copied().fold(f64::MIN, f64::max),
+            // The highest of the maxima is the highest node (and a strip's
+            // wall stays out of it).
+            max: self.max,
             pairs,
+            frame: self.frame,
         }
     }
 }
@@ -201,6 +286,7 @@ impl Surface for Grid {
     /// Bilinear height; points outside the map take the nearest edge value.
     #[inline(always)]
     fn height(&self, x: f64, y: f64) -> f64 {
+        let (x, y) = self.own(x, y);
         let (cell, fx, fy) = self.locate(x, y);
         self.interpolate(cell, fx, fy)
     }
@@ -217,8 +303,19 @@ impl Surface for Grid {
         for ((xs, ys), out) in runs {
             // Cells and offsets in arrays of their own, which vectorises.
             let (mut cell, mut fx, mut fy) = ([0; RUN], [0.0; RUN], [0.0; RUN]);
-            for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
-                (cell[k], fx[k], fy[k]) = self.locate(x, y);
+            // The frame is tested once per run, not per point.
+            match &self.frame {
+                None => {
+                    for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+                        (cell[k], fx[k], fy[k]) = self.locate(x, y);
+                    }
+                }
+                Some(s) => {
+                    for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+                        let (u, v) = s.to_uv(x, y);
+                        (cell[k], fx[k], fy[k]) = self.locate(u, v);
+                    }
+                }
             }
             let n = xs.len().min(ys.len());
             for (k, o) in out.iter_mut().take(n).enumerate() {
@@ -352,5 +449,47 @@ mod tests {
         ] {
             assert_eq!(floor(g), g.floor(), "{g}");
         }
+    }
+}
+
+#[cfg(test)]
+mod strip_tests {
+    use super::*;
+
+    #[test]
+    fn a_strip_grid_reads_its_strip_and_a_wall_beyond() {
+        // A plane is bilinear in any rotated frame, so the turned grid
+        // reproduces it; a grid read in the map's axes would not.
+        let f = |x: f64, y: f64| 500.0 + 0.02 * x - 0.03 * y;
+        let strip = Strip::around([100.0, 200.0], [3100.0, 4200.0], 150.0);
+        let g = Grid::over_strip(&strip, 10.0, 9999.0, f);
+        let mut xs = Vec::new();
+        let mut ys = Vec::new();
+        for k in 0..400 {
+            let (u, v) = (k as f64 * 13.7 % strip.size[0], k as f64 * 7.3 % strip.size[1]);
+            let p = strip.to_map(u, v);
+            assert!((g.height(p[0], p[1]) - f(p[0], p[1])).abs() < 1e-9, "{p:?}");
+            xs.push(p[0]);
+            ys.push(p[1]);
+        }
+        // Two steps beyond any edge is the wall; the box's far corner too.
+        for (u, v) in [(-20.0, 50.0), (strip.size[0] + 20.0, 100.0), (500.0, -20.0), (500.0, 320.0)] {
+            let p = strip.to_map(u, v);
+            assert_eq!(g.height(p[0], p[1]), 9999.0, "({u}, {v})");
+            xs.push(p[0]);
+            ys.push(p[1]);
+        }
+        assert_eq!(g.height(3100.0, 200.0), 9999.0);
+        let mut out = vec![0.0; xs.len()];
+        g.heights(&xs, &ys, &mut out);
+        for ((x, y), h) in xs.iter().zip(&ys).zip(&out) {
+            assert_eq!(h.to_bits(), g.height(*x, *y).to_bits(), "({x}, {y})");
+        }
+        // The wall is in no figure of the ground.
+        let [lo, hi] = g.range();
+        assert!(hi < 700.0 && lo > 300.0 && g.max() == hi, "{lo} {hi}");
+        assert_eq!(g.dilated(1.0).max(), g.max());
+        // Nodes follow the strip's area, not its box's.
+        assert!(g.pairs.len() < 20_000, "{}", g.pairs.len());
     }
 }

@@ -11,6 +11,7 @@ pub mod grid;
 pub mod obstacle_file;
 pub mod obstacles;
 pub mod source;
+pub mod strip;
 
 pub use gaussian::{generate, generate_with_grid, Cylinder, Peak, PeakKind, Terrain, TerrainError};
 pub use grid::Grid;

@@ -446,6 +446,34 @@ pub fn to_map(
     Ok((out, skipped))
 }
 
+/// Whether feature `o` may reach into `strip`: its footprint's bounding
+/// box in the strip's own axes meets the strip. `to_map` is the
+/// conversion [`to_map`] is given.
+pub fn reaches_strip(
+    o: &GeoObstacle,
+    to_map: &dyn Fn(f64, f64) -> [f64; 2],
+    strip: &super::strip::Strip,
+) -> bool {
+    let uv = |p: [f64; 2]| {
+        let q = to_map(p[0], p[1]);
+        strip.to_uv(q[0], q[1])
+    };
+    let (lo, hi) = match &o.footprint {
+        GeoFootprint::Polygon(v) => v.iter().fold(
+            ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+            |(l, h), &p| {
+                let (u, w) = uv(p);
+                ([l[0].min(u), l[1].min(w)], [h[0].max(u), h[1].max(w)])
+            },
+        ),
+        GeoFootprint::Circle { centre, radius_m } => {
+            let (u, w) = uv(*centre);
+            ([u - radius_m, w - radius_m], [u + radius_m, w + radius_m])
+        }
+    };
+    hi[0] >= 0.0 && hi[1] >= 0.0 && lo[0] <= strip.size[0] && lo[1] <= strip.size[1]
+}
+
 /// Whether the footprint's bounding box meets the box `area` (closed).
 fn reaches(f: &Footprint, [lo, hi]: [[f64; 2]; 2]) -> bool {
     let (flo, fhi) = match f {

@@ -17,6 +17,7 @@ pub(crate) mod georef;
 pub(crate) mod geotiff;
 pub(crate) mod hgt;
 mod lzw_chunks;
+pub mod tiles;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -94,6 +95,14 @@ pub enum DemError {
         file: PathBuf,
         /// What is wrong with it.
         source: georef::GeorefError,
+    },
+    /// A tile folder lacks a tile the route needs (see [`tiles`]).
+    #[error("{dir}: the route needs the SRTM tile {tile}, which is not in the folder")]
+    MissingTile {
+        /// The tile folder.
+        dir: PathBuf,
+        /// The tile's file name.
+        tile: String,
     },
     /// The file name or extension says nothing this module reads.
     #[error("{file}: {reason}")]

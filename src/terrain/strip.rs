@@ -1,0 +1,130 @@
+//! The strip of ground a long route is planned over: every point within a
+//! half-width of the start–goal segment, squared off at the ends.
+//!
+//! Why: the map of a DEM mission is the start–goal box plus a margin, and
+//! the box of a diagonal route grows with the square of its length (a
+//! 40 km diagonal boxes 800 km², most of it far from any path the planner
+//! may take). The strip grows with the length: what is gridded, projected
+//! and read from the DEM is the strip, so time and memory follow the
+//! route. Along an east–west or north–south route the strip is the box.
+//!
+//! A strip has its own frame: u along the segment from a point
+//! `half_width` behind the start, v across it from its right-hand edge,
+//! both in metres. Map coordinates and (u, v) differ by a rotation and a
+//! shift, so a grid in (u, v) is a plain grid in the map, turned.
+
+/// A rectangle in the map frame along the start–goal segment.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Strip {
+    /// Map (x, y) of the strip's corner at u = 0, v = 0, metres.
+    pub origin: [f64; 2],
+    /// Unit vector of the u axis (start towards goal) in the map.
+    pub axis: [f64; 2],
+    /// Extent along u and across (v), metres.
+    pub size: [f64; 2],
+}
+
+impl Strip {
+    /// The strip of the points within `half_width` metres of the segment
+    /// from `a` to `b` (map x, y) measured across it, and up to
+    /// `half_width` beyond either end along it. A segment shorter than a
+    /// millimetre runs east.
+    pub fn around(a: [f64; 2], b: [f64; 2], half_width: f64) -> Strip {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let len = d[0].hypot(d[1]);
+        let axis = if len > 1e-3 {
+            [d[0] / len, d[1] / len]
+        } else {
+            [1.0, 0.0]
+        };
+        let perp = [-axis[1], axis[0]];
+        Strip {
+            origin: [
+                a[0] - half_width * (axis[0] + perp[0]),
+                a[1] - half_width * (axis[1] + perp[1]),
+            ],
+            axis,
+            size: [len + 2.0 * half_width, 2.0 * half_width],
+        }
+    }
+
+    /// (u, v) of map point (x, y), metres.
+    #[inline(always)]
+    pub fn to_uv(&self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
+        (
+            dx * self.axis[0] + dy * self.axis[1],
+            dy * self.axis[0] - dx * self.axis[1],
+        )
+    }
+
+    /// Map (x, y) of strip point (u, v), metres.
+    pub fn to_map(&self, u: f64, v: f64) -> [f64; 2] {
+        [
+            self.origin[0] + u * self.axis[0] - v * self.axis[1],
+            self.origin[1] + u * self.axis[1] + v * self.axis[0],
+        ]
+    }
+
+    /// Whether map point (x, y) is within the strip, up to `slack` metres
+    /// beyond its edges.
+    pub fn contains(&self, x: f64, y: f64, slack: f64) -> bool {
+        let (u, v) = self.to_uv(x, y);
+        u >= -slack && v >= -slack && u <= self.size[0] + slack && v <= self.size[1] + slack
+    }
+
+    /// This strip grown by `d` metres on every side.
+    pub fn grown(&self, d: f64) -> Strip {
+        let perp = [-self.axis[1], self.axis[0]];
+        Strip {
+            origin: [
+                self.origin[0] - d * (self.axis[0] + perp[0]),
+                self.origin[1] - d * (self.axis[1] + perp[1]),
+            ],
+            axis: self.axis,
+            size: [self.size[0] + 2.0 * d, self.size[1] + 2.0 * d],
+        }
+    }
+
+    /// The four corners in the map, counter-clockwise from the origin.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        [
+            self.to_map(0.0, 0.0),
+            self.to_map(self.size[0], 0.0),
+            self.to_map(self.size[0], self.size[1]),
+            self.to_map(0.0, self.size[1]),
+        ]
+    }
+
+    /// Area, square metres.
+    pub fn area(&self) -> f64 {
+        self.size[0] * self.size[1]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_diagonal_strip_holds_its_segment_and_not_the_far_corners() {
+        let s = Strip::around([1000.0, 1000.0], [31_000.0, 41_000.0], 500.0);
+        assert!((s.size[0] - 51_000.0).abs() < 1e-6 && s.size[1] == 1000.0);
+        for t in [0.0, 0.25, 0.5, 1.0] {
+            let p = [1000.0 + 30_000.0 * t, 1000.0 + 40_000.0 * t];
+            assert!(s.contains(p[0], p[1], 0.0), "{p:?}");
+            let (u, v) = s.to_uv(p[0], p[1]);
+            let q = s.to_map(u, v);
+            assert!((q[0] - p[0]).abs() < 1e-9 && (q[1] - p[1]).abs() < 1e-9);
+            assert!((v - 500.0).abs() < 1e-9);
+        }
+        // 499 m beside the segment is in; 501 m is not; the box's corners are far out.
+        let perp = [-0.8, 0.6];
+        let mid = [16_000.0, 21_000.0];
+        assert!(s.contains(mid[0] + 499.0 * perp[0], mid[1] + 499.0 * perp[1], 0.0));
+        assert!(!s.contains(mid[0] + 501.0 * perp[0], mid[1] + 501.0 * perp[1], 0.0));
+        assert!(!s.contains(31_000.0, 1000.0, 0.0));
+        assert!(s.area() < 0.05 * 31_000.0 * 41_000.0);
+        assert!(s.grown(10.0).contains(mid[0] + 505.0 * perp[0], mid[1] + 505.0 * perp[1], 0.0));
+    }
+}
