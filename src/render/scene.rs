@@ -430,7 +430,11 @@ pub(crate) fn terrain_max(terrain: &Ground) -> f64 {
         for j in 0..=n {
             let x = sx * i as f64 / n as f64;
             let y = sy * j as f64 / n as f64;
-            m = m.max(terrain.height(x, y));
+            // Where a DEM has no data the height is infinite: no top.
+            let h = terrain.height(x, y);
+            if h.is_finite() {
+                m = m.max(h);
+            }
         }
     }
     m

@@ -334,9 +334,14 @@ impl DemGround {
 
 impl Surface for DemGround {
     /// Ground height, or +infinity where there is none: a point without
-    /// ground under it never has clearance.
+    /// ground under it never has clearance. Beyond the planned area's
+    /// lattice (pictures of the whole map) the exact transform gives it.
     fn height(&self, x: f64, y: f64) -> f64 {
-        self.ground(x, y).unwrap_or(f64::INFINITY)
+        match self.ground(x, y) {
+            Ok(z) => z,
+            Err(GroundError::OffMap { .. }) => self.ground_exact(x, y).unwrap_or(f64::INFINITY),
+            Err(_) => f64::INFINITY,
+        }
     }
 }
 
