@@ -10,6 +10,7 @@ mod dem_cli;
 mod dem_fence;
 mod dem_mission;
 mod dem_read;
+mod dem_tiles;
 mod fence_cli;
 mod fence_files;
 mod fence_plan;
