@@ -85,6 +85,9 @@ fn a_route_across_a_tile_edge_reads_only_the_tiles_it_needs() {
     let o = dhole(&["plan", "m.toml", "--quiet", "--out", "out2"], dir.path());
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("N36W084.hgt") && err.contains("terrain.dem"), "{err}");
+    assert!(
+        err.contains("N36W084.hgt") && err.contains("terrain.dem"),
+        "{err}"
+    );
     assert!(!dir.path().join("out2/plan.json").exists());
 }

@@ -4,11 +4,11 @@
 //! record and the DEM file alone.
 
 use super::dem::{tiles, Dem, DemError, VerticalDatum};
-use super::strip::Strip;
 use super::dem_ground::DemGround;
 use super::geo_mission::GeoMission;
 use super::obstacles::Obstacle;
 use super::source::DemWorld;
+use super::strip::Strip;
 use crate::frames::Geodetic;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -79,11 +79,19 @@ impl DemRecord {
             axis: [1.0, 0.0],
             size,
         });
-        let ground = DemGround::over(dem, self.datum, home, self.home_map, self.shift_m, size, area)
-            .map_err(|e| DemError::Name {
-                file: self.file.clone(),
-                reason: format!("cannot place the DEM around the recorded home: {e}"),
-            })?;
+        let ground = DemGround::over(
+            dem,
+            self.datum,
+            home,
+            self.home_map,
+            self.shift_m,
+            size,
+            area,
+        )
+        .map_err(|e| DemError::Name {
+            file: self.file.clone(),
+            reason: format!("cannot place the DEM around the recorded home: {e}"),
+        })?;
         Ok(DemWorld::new(ground, self.obstacles.clone()))
     }
 }

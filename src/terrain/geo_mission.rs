@@ -264,7 +264,10 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             lon_deg: goal.lon,
             height_m: 0.0,
         });
-        let home_xy = [-(g.east.min(0.0) - t.margin), -(g.north.min(0.0) - t.margin)];
+        let home_xy = [
+            -(g.east.min(0.0) - t.margin),
+            -(g.north.min(0.0) - t.margin),
+        ];
         let goal_xy = [home_xy[0] + g.east, home_xy[1] + g.north];
         let need = tiles::needed_tiles(at, home_xy, &Strip::around(home_xy, goal_xy, t.margin));
         let dem = tiles::read(&dem_file, &need).map_err(|e| bad("terrain.dem", e.to_string()))?;
@@ -405,9 +408,9 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             };
             // Features wholly outside the strip are skipped like those
             // outside the map.
-            let (geo, off_strip): (Vec<_>, Vec<_>) = geo.into_iter().partition(|o| {
-                obstacle_file::reaches_strip(o, &to_map, &strip)
-            });
+            let (geo, off_strip): (Vec<_>, Vec<_>) = geo
+                .into_iter()
+                .partition(|o| obstacle_file::reaches_strip(o, &to_map, &strip));
             let off_strip = off_strip.len();
             let amsl = |x: f64, y: f64, h: f64| ground.z_of_amsl(x, y, h).unwrap_or(h);
             let (kept, skipped) =

@@ -466,14 +466,22 @@ mod strip_tests {
         let mut xs = Vec::new();
         let mut ys = Vec::new();
         for k in 0..400 {
-            let (u, v) = (k as f64 * 13.7 % strip.size[0], k as f64 * 7.3 % strip.size[1]);
+            let (u, v) = (
+                k as f64 * 13.7 % strip.size[0],
+                k as f64 * 7.3 % strip.size[1],
+            );
             let p = strip.to_map(u, v);
             assert!((g.height(p[0], p[1]) - f(p[0], p[1])).abs() < 1e-9, "{p:?}");
             xs.push(p[0]);
             ys.push(p[1]);
         }
         // Two steps beyond any edge is the wall; the box's far corner too.
-        for (u, v) in [(-20.0, 50.0), (strip.size[0] + 20.0, 100.0), (500.0, -20.0), (500.0, 320.0)] {
+        for (u, v) in [
+            (-20.0, 50.0),
+            (strip.size[0] + 20.0, 100.0),
+            (500.0, -20.0),
+            (500.0, 320.0),
+        ] {
             let p = strip.to_map(u, v);
             assert_eq!(g.height(p[0], p[1]), 9999.0, "({u}, {v})");
             xs.push(p[0]);

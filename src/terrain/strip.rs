@@ -125,6 +125,8 @@ mod tests {
         assert!(!s.contains(mid[0] + 501.0 * perp[0], mid[1] + 501.0 * perp[1], 0.0));
         assert!(!s.contains(31_000.0, 1000.0, 0.0));
         assert!(s.area() < 0.05 * 31_000.0 * 41_000.0);
-        assert!(s.grown(10.0).contains(mid[0] + 505.0 * perp[0], mid[1] + 505.0 * perp[1], 0.0));
+        assert!(s
+            .grown(10.0)
+            .contains(mid[0] + 505.0 * perp[0], mid[1] + 505.0 * perp[1], 0.0));
     }
 }
