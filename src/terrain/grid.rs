@@ -483,11 +483,12 @@ mod strip_tests {
             (500.0, 320.0),
         ] {
             let p = strip.to_map(u, v);
-            assert_eq!(g.height(p[0], p[1]), 9999.0, "({u}, {v})");
+            // (The far edge is read just inside its last cell.)
+            assert!((g.height(p[0], p[1]) - 9999.0).abs() < 1e-3, "({u}, {v})");
             xs.push(p[0]);
             ys.push(p[1]);
         }
-        assert_eq!(g.height(3100.0, 200.0), 9999.0);
+        assert!((g.height(3100.0, 200.0) - 9999.0).abs() < 1e-3);
         let mut out = vec![0.0; xs.len()];
         g.heights(&xs, &ys, &mut out);
         for ((x, y), h) in xs.iter().zip(&ys).zip(&out) {
