@@ -51,6 +51,20 @@ pub const HEADROOM_M: f64 = 300.0;
 /// corridor search closes it and the objective pays for entering it.
 pub const STRIP_WALL_M: f64 = 20_000.0;
 
+/// Widest the planning strip's room for detours grows, metres (see
+/// [`strip_half_width`]).
+pub const STRIP_DETOUR_MAX_M: f64 = 3000.0;
+
+/// Half-width of the planning strip of a route `distance` metres long:
+/// the margin, or a quarter of the distance up to
+/// [`STRIP_DETOUR_MAX_M`] when that is wider, so a short route has room
+/// to go round a zone across its line as it had in the start-goal box,
+/// and a long one a strip of fixed width (its area grows with its
+/// length).
+pub fn strip_half_width(distance: f64, margin: f64) -> f64 {
+    margin.max((distance / 4.0).min(STRIP_DETOUR_MAX_M))
+}
+
 /// Most free control points a DEM mission gets, whatever its length.
 pub const MAX_CONTROL_POINTS: usize = 100;
 /// Most path samples a DEM mission gets.
@@ -269,7 +283,8 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             -(g.north.min(0.0) - t.margin),
         ];
         let goal_xy = [home_xy[0] + g.east, home_xy[1] + g.north];
-        let need = tiles::needed_tiles(at, home_xy, &Strip::around(home_xy, goal_xy, t.margin));
+        let half = strip_half_width(g.east.hypot(g.north), t.margin);
+        let need = tiles::needed_tiles(at, home_xy, &Strip::around(home_xy, goal_xy, half));
         let dem = tiles::read(&dem_file, &need).map_err(|e| bad("terrain.dem", e.to_string()))?;
         (dem, need)
     } else {
@@ -342,7 +357,8 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     let home_xy = [-lo[0], -lo[1]];
     let goal_xy = [g_enu.east - lo[0], g_enu.north - lo[1]];
     let dem_step_m = dem.lattice().dlat.abs() * 111_320.0;
-    let strip = Strip::around(home_xy, goal_xy, m);
+    let half = strip_half_width((goal_xy[0] - home_xy[0]).hypot(goal_xy[1] - home_xy[1]), m);
+    let strip = Strip::around(home_xy, goal_xy, half);
     let ground = DemGround::over(dem, t.datum, home_geo, home_xy, shift, size, strip)
         .map_err(|e| bad("home", e.to_string()))?;
     let grid_step = (dem_step_m / 4.0).max(1.0);
@@ -352,7 +368,7 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             bad(
                 "terrain.margin",
                 format!(
-                    "the planning area (within {m} m of the start-goal line) leaves the DEM {}: {e}",
+                    "the planning area (within {half:.0} m of the start-goal line) leaves the DEM {}: {e}",
                     dem_file.display()
                 ),
             )
@@ -419,7 +435,7 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             let skipped = skipped + off_strip;
             if skipped > 0 {
                 warnings.push(format!(
-                    "{}: skipped {skipped} of {} obstacles wholly outside the planning area (within {m} m of the start-goal line, {:.0} m long); kept {}",
+                    "{}: skipped {skipped} of {} obstacles wholly outside the planning area (within {half:.0} m of the start-goal line, {:.0} m long); kept {}",
                     path.display(),
                     geo.len() + off_strip,
                     strip.size[0],
