@@ -306,15 +306,22 @@ impl DemGround {
 impl DemGround {
     /// The optimizer's grid of this ground over `strip` every `step`
     /// metres ([`super::Grid::over_strip`]), walled beyond it at `wall`
-    /// metres; refused at the first node without a height.
+    /// metres. Nodes within `needed` (the start-goal line and its margin)
+    /// must have a height: the first without one is refused. Farther out,
+    /// the strip is room for detours only, and a node without ground (the
+    /// DEM ends, or a void) is a wall at `wall` metres like the strip's
+    /// edge, so a route near a DEM's edge plans on the side that has data.
     pub fn strip_grid(
         &self,
         strip: &Strip,
+        needed: &Strip,
         step: f64,
         wall: f64,
     ) -> Result<super::Grid, GroundError> {
-        let grid = super::Grid::over_strip(strip, step, wall, |x, y| {
-            self.ground(x, y).unwrap_or(f64::NAN)
+        let grid = super::Grid::over_strip(strip, step, wall, |x, y| match self.ground(x, y) {
+            Ok(z) => z,
+            Err(_) if needed.contains(x, y, step) => f64::NAN,
+            Err(_) => wall,
         });
         // A node without ground is NaN; find the first one again for its
         // reason (the grid's own order: along u, then across).
@@ -324,7 +331,9 @@ impl DemGround {
             for j in 1..=cv + 1 {
                 for i in 1..=cu + 1 {
                     let p = frame.to_map(i as f64 * step, j as f64 * step);
-                    self.ground(p[0], p[1])?;
+                    if needed.contains(p[0], p[1], step) {
+                        self.ground(p[0], p[1])?;
+                    }
                 }
             }
         }

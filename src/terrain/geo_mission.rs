@@ -359,16 +359,17 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
     let dem_step_m = dem.lattice().dlat.abs() * 111_320.0;
     let half = strip_half_width((goal_xy[0] - home_xy[0]).hypot(goal_xy[1] - home_xy[1]), m);
     let strip = Strip::around(home_xy, goal_xy, half);
+    let needed = Strip::around(home_xy, goal_xy, m);
     let ground = DemGround::over(dem, t.datum, home_geo, home_xy, shift, size, strip)
         .map_err(|e| bad("home", e.to_string()))?;
     let grid_step = (dem_step_m / 4.0).max(1.0);
     let grid = ground
-        .strip_grid(&strip, grid_step, STRIP_WALL_M)
+        .strip_grid(&strip, &needed, grid_step, STRIP_WALL_M)
         .map_err(|e| {
             bad(
                 "terrain.margin",
                 format!(
-                    "the planning area (within {half:.0} m of the start-goal line) leaves the DEM {}: {e}",
+                    "the ground within {m:.0} m of the start-goal line leaves the DEM {}: {e}",
                     dem_file.display()
                 ),
             )

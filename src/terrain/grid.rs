@@ -147,9 +147,12 @@ impl Grid {
                 height(p[0], p[1])
             }
         });
+        // The highest ground, not counting walls inside the strip (where
+        // its caller has no ground).
         let max = (1..n[1])
             .flat_map(|j| (1..n[0]).map(move |i| j * row + i))
             .map(|k| z[k])
+            .filter(|&h| h != wall)
             .fold(f64::MIN, f64::max);
         let mut g = Grid::from_rows_n(n, step, |j, out| {
             out.copy_from_slice(&z[j * row..(j + 1) * row])
