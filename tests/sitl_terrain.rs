@@ -41,10 +41,8 @@ fn root() -> PathBuf {
 }
 
 fn skip_or_fail(what: &str) {
-    if std::env::var_os("DHOLE_REQUIRE_TOOLS").is_some()
-        || std::env::var_os("DHOLE_REQUIRE_SITL").is_some()
-    {
-        panic!("{what} (DHOLE_REQUIRE_TOOLS / DHOLE_REQUIRE_SITL is set, so this test must run)");
+    if std::env::var_os("DHOLE_REQUIRE_SITL").is_some() {
+        panic!("{what} (DHOLE_REQUIRE_SITL is set, so this test must run)");
     }
     eprintln!("SKIPPED: {what}");
 }

@@ -60,7 +60,9 @@ fn ten_thousand_features_most_outside_the_map_load_and_plan() {
         features.push(json!({"type": "Feature", "properties": props,
             "geometry": {"type": "Polygon", "coordinates": square(lat, lon, 0.002)}}));
     }
-    // 90 masts in the map's north-east corner, away from start and goal.
+    // 90 masts in the north-east corner of the start-goal box, more than
+    // the strip's half-width (2.2 km here) from the start-goal line: outside
+    // the planning area, so skipped too.
     for k in 0..90 {
         let (lat, lon) = (
             36.5505 + (k / 10) as f64 * 0.0006,
@@ -96,7 +98,7 @@ fn ten_thousand_features_most_outside_the_map_load_and_plan() {
     assert!(
         warnings
             .iter()
-            .any(|w| w.contains(&format!("skipped 9900 of {} obstacles", own + 10_000))),
+            .any(|w| w.contains(&format!("skipped 9990 of {} obstacles", own + 10_000))),
         "{warnings:?}"
     );
     let fence = cfg.fence().unwrap().expect("a fence");
@@ -120,5 +122,5 @@ fn ten_thousand_features_most_outside_the_map_load_and_plan() {
     // The plan runs (exit 0, or 1 for a mission that fails its check),
     // never refused as bad input.
     assert!(matches!(out.status.code(), Some(0 | 1)), "{t}");
-    assert!(t.contains("skipped 9900"), "{t}");
+    assert!(t.contains("skipped 9990"), "{t}");
 }

@@ -91,16 +91,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         // earlier run's outputs in the same folder go too, so no stale
         // mission is left to be uploaded in this one's place.
         if let Err(e) = world.guide(&cfg) {
-            let stale: Vec<PathBuf> = [
-                "plan.json",
-                "mission.plan",
-                "mission.waypoints",
-                "overview.png",
-            ]
-            .iter()
-            .map(|f| args.out.join(f))
-            .collect();
-            write_output_set(&[], &stale).map_err(CliError::bad_input)?;
+            remove_stale_outputs(&args.out)?;
             eprintln!(
                 "error: {}: {e}; no mission was written",
                 args.mission.display()
@@ -112,32 +103,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         // A band the climb and descent limits cannot keep: exit 1 naming
         // the place, with no outputs left behind, as for no corridor.
         if let Some(b) = world.band_break(&cfg) {
-            let stale: Vec<PathBuf> = [
-                "plan.json",
-                "mission.plan",
-                "mission.waypoints",
-                "overview.png",
-            ]
-            .iter()
-            .map(|f| args.out.join(f))
-            .collect();
-            write_output_set(&[], &stale).map_err(CliError::bad_input)?;
-            let z = world.ground.height(b.at[0], b.at[1]);
-            let place = match &world.ground {
-                dhole::terrain::Ground::Dem(w) => {
-                    let g = w.ground.geodetic_exact([b.at[0], b.at[1], z]);
-                    format!("lat {:.6}, lon {:.6}, ", g.lat_deg, g.lon_deg)
-                }
-                _ => String::new(),
-            };
+            remove_stale_outputs(&args.out)?;
             eprintln!(
-                "error: {}: the AGL band cannot be kept at {place}map ({:.1}, {:.1}) m: the vehicle's climb \
+                "error: {}: the AGL band cannot be kept at {}: the vehicle's climb \
                  and descent limits force {:.1} m above the ground there, above planner.max_agl = {} m; \
                  raise planner.max_agl or the vehicle's climb and descent rates, or move the route; \
                  no mission was written",
                 args.mission.display(),
-                b.at[0],
-                b.at[1],
+                place_of(&world, b.at[0], b.at[1]),
                 b.agl,
                 b.max_agl,
             );
@@ -159,11 +132,31 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         // Nothing is written: a mission that cannot keep the margin is not
         // one to fly. The paper profile keeps its soft verdicts (it
         // reproduces a study, and says so in plan.json).
+        remove_stale_outputs(&args.out)?;
         let m = &record.metrics;
+        // The curve every metre: its own samples are too far apart to
+        // find a dip of centimetres.
+        let mut poly = vec![record.start];
+        poly.extend_from_slice(&record.control_points);
+        poly.push(record.goal);
+        let dense = dhole::flight::curve::sample(&poly, 1.0);
+        let lowest = dense.iter().min_by(|a, b| {
+            let above = |p: &[f64; 3]| p[2] - world.ground.height(p[0], p[1]);
+            above(a).total_cmp(&above(b))
+        });
+        let place = lowest
+            .map(|p| {
+                format!(
+                    "; it comes closest to the ground at {}",
+                    place_of(&world, p[0], p[1])
+                )
+            })
+            .unwrap_or_default();
         eprintln!(
             "error: {}: no path keeps h_safe = {} m along the whole curve within the altitude bounds \
-             [{}, {}] m (best found: least clearance {:.2} m, collision free: {}); \
-             raise map.z_max or lower planner.h_safe, or see the curve with --profile paper",
+             [{:.1}, {:.1}] m (best found: least clearance {:.2} m, collision free: {}{place}); \
+             raise map.z_max or lower planner.h_safe, or see the curve with --profile paper; \
+             no mission was written",
             args.mission.display(),
             cfg.planner.h_safe,
             cfg.map.z_min,
@@ -214,6 +207,34 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 
 /// DIR/overview.png from the plan just written (`dhole plan` draws its
 /// result unless `--no-render`).
+/// Remove an earlier run's outputs from `out`, so a refused plan leaves no
+/// stale mission to be uploaded in its place.
+fn remove_stale_outputs(out: &std::path::Path) -> Result<(), CliError> {
+    let stale: Vec<PathBuf> = [
+        "plan.json",
+        "mission.plan",
+        "mission.waypoints",
+        "overview.png",
+    ]
+    .iter()
+    .map(|f| out.join(f))
+    .collect();
+    write_output_set(&[], &stale).map_err(CliError::bad_input)
+}
+
+/// Map point (x, y) as a refusal names it: over a DEM its latitude and
+/// longitude first, then the map metres.
+fn place_of(world: &Site, x: f64, y: f64) -> String {
+    let map = format!("map ({x:.1}, {y:.1}) m");
+    match &world.ground {
+        dhole::terrain::Ground::Dem(w) => {
+            let g = w.ground.geodetic_exact([x, y, world.ground.height(x, y)]);
+            format!("lat {:.6}, lon {:.6}, {map}", g.lat_deg, g.lon_deg)
+        }
+        _ => map,
+    }
+}
+
 fn render_overview(
     record: &PlanFile,
     plan_json: &std::path::Path,
