@@ -10,9 +10,10 @@ use dhole::apterrain::{HeightSource, MapHeights};
 use dhole::link::address::Address;
 use dhole::link::driver::{GcsConfig, Session};
 use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::mock_runner::{serve, ServeOptions};
+use dhole::link::mock_runner::{serve, MockServer, ServeOptions};
 use dhole::link::terrain::{extra3_request, TerrainServer};
 use dhole::link::terrain_driver::{serve_terrain, ServeUntil};
+use dhole::mission::raw::RawMission;
 use dhole::mission::read_raw_mission;
 use dhole::plan::pipeline::anchor_for;
 use dhole::plan::PlanFile;
@@ -248,6 +249,30 @@ fn terrain_server_serves_a_vehicle_that_holds_the_mission() {
     assert_eq!(bad.status.code(), Some(2));
 }
 
+/// A mock ArduPilot in terrain mode (100 m grid) on a loopback port, and a
+/// session to it that has uploaded `mission`.
+async fn terrain_mock_holding(mission: &RawMission) -> (MockServer, Session) {
+    let server = serve(
+        &"udpin:127.0.0.1:0".parse::<Address>().unwrap(),
+        MockVehicle::new(MockConfig::new(Personality::ArduPilot)),
+        ServeOptions {
+            terrain: Some(100),
+            ..Default::default()
+        },
+    )
+    .await
+    .unwrap();
+    let addr = server
+        .address()
+        .to_string()
+        .replacen("udpin:", "udpout:", 1);
+    let mut session = Session::open(&GcsConfig::new(addr.parse().unwrap()))
+        .await
+        .unwrap();
+    session.upload(mission, &mut |_| {}).await.unwrap();
+    (server, session)
+}
+
 #[test]
 fn heights_received_match_the_plan_terrain_to_a_metre() {
     let dir = tempfile::tempdir().unwrap();
@@ -262,24 +287,7 @@ fn heights_received_match_the_plan_terrain_to_a_metre() {
         .unwrap();
     rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(60), async {
-            let server = serve(
-                &"udpin:127.0.0.1:0".parse::<Address>().unwrap(),
-                MockVehicle::new(MockConfig::new(Personality::ArduPilot)),
-                ServeOptions {
-                    terrain: Some(100),
-                    ..Default::default()
-                },
-            )
-            .await
-            .unwrap();
-            let addr = server
-                .address()
-                .to_string()
-                .replacen("udpin:", "udpout:", 1);
-            let mut session = Session::open(&GcsConfig::new(addr.parse().unwrap()))
-                .await
-                .unwrap();
-            session.upload(&mission, &mut |_| {}).await.unwrap();
+            let (server, mut session) = terrain_mock_holding(&mission).await;
             let terrain = record.terrain();
             let anchor = anchor_for(record.start, &terrain, record.home.unwrap()).unwrap();
             let heights = MapHeights {
@@ -332,24 +340,7 @@ fn the_mock_asks_for_terrain_only_once_extra3_is_requested_as_ardupilot_does() {
         .unwrap();
     rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(60), async {
-            let server = serve(
-                &"udpin:127.0.0.1:0".parse::<Address>().unwrap(),
-                MockVehicle::new(MockConfig::new(Personality::ArduPilot)),
-                ServeOptions {
-                    terrain: Some(100),
-                    ..Default::default()
-                },
-            )
-            .await
-            .unwrap();
-            let addr = server
-                .address()
-                .to_string()
-                .replacen("udpin:", "udpout:", 1);
-            let mut session = Session::open(&GcsConfig::new(addr.parse().unwrap()))
-                .await
-                .unwrap();
-            session.upload(&mission, &mut |_| {}).await.unwrap();
+            let (server, mut session) = terrain_mock_holding(&mission).await;
             // A terrain-frame mission is stored, but nobody asked for EXTRA3.
             let quiet = async {
                 loop {

@@ -160,6 +160,26 @@ pub fn judge(
     }
     let fence = p.fence;
     let margin = fence.margin_m;
+    // Beyond an enabled fence the vehicle breaks off the mission: refused.
+    // Beyond a disabled one it flies on: a note.
+    let mut beyond = |item: usize, measured: f64, limit: f64, what: String| {
+        if fence.enabled {
+            out.violations.push(Violation {
+                item,
+                rule: Rule::VehicleParameter,
+                measured,
+                limit,
+                detail: format!(
+                    "{what}: the vehicle breaches its fence and breaks off the mission"
+                ),
+            });
+        } else {
+            out.notes.push(format!(
+                "item {item}: {what}; the fence is disabled ({} 0), so it is not enforced",
+                n.enable
+            ));
+        }
+    };
     if let Some((item, up)) = highest {
         let limit = fence.alt_max_m - margin;
         if fence.alt_max_enabled && fence.alt_max_m > 0.0 && up > limit {
@@ -167,22 +187,7 @@ pub fn judge(
                 "{up:.1} m above home, higher than the vehicle's altitude fence {} {:.1} m less its margin {margin:.1} m",
                 n.ceiling, fence.alt_max_m
             );
-            if fence.enabled {
-                out.violations.push(Violation {
-                    item,
-                    rule: Rule::VehicleParameter,
-                    measured: up,
-                    limit,
-                    detail: format!(
-                        "{what}: the vehicle breaches its fence and breaks off the mission"
-                    ),
-                });
-            } else {
-                out.notes.push(format!(
-                    "item {item}: {what}; the fence is disabled ({} 0), so it is not enforced",
-                    n.enable
-                ));
-            }
+            beyond(item, up, limit, what);
         }
     }
     if let Some((item, d)) = farthest {
@@ -192,22 +197,7 @@ pub fn judge(
                 "{d:.1} m from home, farther than the vehicle's circle fence {} {:.1} m less its margin {margin:.1} m",
                 n.radius, fence.radius_m
             );
-            if fence.enabled {
-                out.violations.push(Violation {
-                    item,
-                    rule: Rule::VehicleParameter,
-                    measured: d,
-                    limit,
-                    detail: format!(
-                        "{what}: the vehicle breaches its fence and breaks off the mission"
-                    ),
-                });
-            } else {
-                out.notes.push(format!(
-                    "item {item}: {what}; the fence is disabled ({} 0), so it is not enforced",
-                    n.enable
-                ));
-            }
+            beyond(item, d, limit, what);
         }
     }
     if unjudged > 0 && fence.enabled && fence.alt_max_enabled {
