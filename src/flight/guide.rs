@@ -144,7 +144,33 @@ impl Guide {
             .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
             .sum()
     }
+
+    /// Total change of heading along the guide, radians.
+    pub fn turning(&self) -> f64 {
+        self.points
+            .windows(3)
+            .map(|w| {
+                let a = (w[1][1] - w[0][1]).atan2(w[1][0] - w[0][0]);
+                let b = (w[2][1] - w[1][1]).atan2(w[2][0] - w[1][0]);
+                let d = (b - a).rem_euclid(std::f64::consts::TAU);
+                d.min(std::f64::consts::TAU - d)
+            })
+            .sum()
+    }
+
+    /// The fewest control points with which a flight curve can follow this
+    /// guide: one per [`TURN_PER_CONTROL_POINT_DEG`] of its turning. With
+    /// fewer, the spline cuts the corners of a winding corridor (through
+    /// the walls of a maze of zones).
+    pub fn control_points_to_follow(&self) -> usize {
+        (self.turning().to_degrees() / TURN_PER_CONTROL_POINT_DEG).ceil() as usize
+    }
 }
+
+/// Degrees of the guide's turning that one control point of the flight
+/// curve can follow (tuned on the maze of benches/nofly-scenarios.py, whose
+/// guide turns through about 680 degrees; docs/guide.md has the figures).
+pub const TURN_PER_CONTROL_POINT_DEG: f64 = 24.0;
 
 /// Cell state: 0 open, 1 tight (open, dearer), 2 closed.
 const OPEN: u8 = 0;
@@ -506,6 +532,25 @@ mod tests {
         fn height(&self, _x: f64, _y: f64) -> f64 {
             self.0
         }
+    }
+
+    #[test]
+    fn turning_counts_every_change_of_heading_either_way() {
+        let straight = Guide::straight([0.0, 0.0, 0.0], [10.0, 0.0, 0.0]);
+        assert_eq!(straight.turning(), 0.0);
+        assert_eq!(straight.control_points_to_follow(), 0);
+        // Up, across, down round a wall end and on: -90, -90, +90 degrees.
+        let snake = Guide {
+            points: vec![
+                [0.0, 0.0],
+                [0.0, 10.0],
+                [5.0, 10.0],
+                [5.0, 0.0],
+                [10.0, 0.0],
+            ],
+        };
+        assert!((snake.turning().to_degrees() - 270.0).abs() < 1e-9);
+        assert_eq!(snake.control_points_to_follow(), 12);
     }
 
     fn fence(zones: Vec<(&str, Vec<[f64; 2]>)>) -> Fence {

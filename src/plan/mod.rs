@@ -272,7 +272,13 @@ impl Site {
                 let reach = params.max_agl;
                 along(n).with_reference(&prof.reference(n), reach, z_bounds)
             }
-            None => along(cfg.planner.control_points),
+            // Enough control points for the curve to follow every turn of
+            // the corridor.
+            None => along(
+                cfg.planner
+                    .control_points
+                    .max(guide.control_points_to_follow()),
+            ),
         };
         FlightProblem::new(surface, &self.cylinders, enc, params)
             .with_band_ground(&self.grid, self.dilated.max_rise_over(&self.grid))
