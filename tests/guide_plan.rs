@@ -1,9 +1,10 @@
 //! The corridor search in `dhole plan`: a path that must first fly away
-//! from the goal (out of a no-fly cup) and one that must find the gap in a
-//! ridge under a low ceiling are planned, and every leg of the mission
-//! written keeps the fence margin (checked here with plain geometry, not
-//! with dhole's own check); where no corridor exists the plan is refused
-//! with exit 1, naming what closes the way, and nothing is written.
+//! from the goal (out of a no-fly cup), one that must find the gap in a
+//! ridge under a low ceiling and one that snakes through a maze are
+//! planned, and every leg of the mission written keeps the fence margin
+//! (checked here with plain geometry, not with dhole's own check); where no
+//! corridor exists the plan is refused with exit 1, naming what closes the
+//! way, and nothing is written.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -141,6 +142,41 @@ fn through_the_gap_in_a_ridge_under_a_low_ceiling() {
             let x = w[0][0] + f * (w[1][0] - w[0][0]);
             assert!(x > 72.0, "crosses the ridge at x = {x:.1}: {t:?}");
         }
+    }
+}
+
+/// The maze's four walls, as in missions/scenarios/maze.toml.
+const MAZE: [[[f64; 2]; 4]; 4] = [
+    [[18.0, 0.0], [23.0, 0.0], [23.0, 72.0], [18.0, 72.0]],
+    [[38.0, 28.0], [43.0, 28.0], [43.0, 100.0], [38.0, 100.0]],
+    [[58.0, 0.0], [63.0, 0.0], [63.0, 72.0], [58.0, 72.0]],
+    [[78.0, 28.0], [83.0, 28.0], [83.0, 100.0], [78.0, 100.0]],
+];
+
+#[test]
+fn a_winding_corridor_gets_the_control_points_to_follow_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("maze");
+    // The maze file leaves control_points at its default of 10; its
+    // corridor turns through about 680 degrees.
+    let o = plan(&scenario("maze"), &out, "20000");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("plan.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let n = v["control_points"].as_array().unwrap().len();
+    assert!(n >= 25, "{n} control points for eight turns");
+    let t = track(&out);
+    for wall in &MAZE {
+        let worst = t
+            .windows(2)
+            .map(|w| leg_clearance(w[0], w[1], wall))
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 2.0 - 1e-6, "a leg comes {worst:.3} m from a wall");
     }
 }
 
