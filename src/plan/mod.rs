@@ -263,22 +263,21 @@ impl Site {
                 z_bounds,
             )
         };
+        // Enough control points for the curve to follow every turn of the
+        // corridor, within what a plan record may hold.
+        let to_follow = guide
+            .control_points_to_follow()
+            .min(*PLAN_CONTROL_POINTS.end());
         let enc = match self.band_profile(cfg, &guide.points) {
             // Under a band the vertical variables are measured from the
             // terrain-following profile, and reach the band's width
             // either side of it.
             Some(prof) => {
-                let n = band_control_points(&prof, surface, cfg, &params);
+                let n = band_control_points(&prof, surface, cfg, &params).max(to_follow);
                 let reach = params.max_agl;
                 along(n).with_reference(&prof.reference(n), reach, z_bounds)
             }
-            // Enough control points for the curve to follow every turn of
-            // the corridor.
-            None => along(
-                cfg.planner
-                    .control_points
-                    .max(guide.control_points_to_follow()),
-            ),
+            None => along(cfg.planner.control_points.max(to_follow)),
         };
         FlightProblem::new(surface, &self.cylinders, enc, params)
             .with_band_ground(&self.grid, self.dilated.max_rise_over(&self.grid))
