@@ -62,9 +62,14 @@ alt_ref = "terrain"
 "#;
 
 fn plan(dir: &Path) {
-    std::fs::write(dir.join("m.toml"), MISSION).unwrap();
+    plan_with(dir, "", "out");
+}
+
+/// MISSION with `vehicle` appended to its `[vehicle]` table, planned into `out`.
+fn plan_with(dir: &Path, vehicle: &str, out: &str) {
+    std::fs::write(dir.join("m.toml"), format!("{MISSION}{vehicle}\n")).unwrap();
     let out = Command::new(BIN)
-        .args(["plan", "m.toml", "--quiet", "--no-render", "--out", "out"])
+        .args(["plan", "m.toml", "--quiet", "--no-render", "--out", out])
         .current_dir(dir)
         .output()
         .unwrap();
@@ -369,4 +374,123 @@ fn the_mock_asks_for_terrain_only_once_extra3_is_requested_as_ardupilot_does() {
         .await
         .expect("no TERRAIN_REQUEST within 60 s of asking for EXTRA3");
     });
+}
+
+/// The `.DAT` files of a folder, by name.
+fn dat_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn the_mission_files_terrain_placement_places_exports_and_served_blocks_and_the_option_overrides_it(
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan_with(d, "", "default");
+    plan_with(d, "terrain_placement = \"pre-4.1\"", "out");
+    let export = |plan: &str, out: &str, extra: &[&str]| {
+        let mut args = vec!["export", plan, "--format", "ardupilot-terrain", "-o", out];
+        args.extend_from_slice(extra);
+        let o = run_limited(&args, d, Duration::from_secs(30));
+        let shown = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(o.status.success(), "{shown}");
+        shown
+    };
+    // Export: the file's placement, unless the option says otherwise.
+    let shown = export("out/plan.json", "from-file", &[]);
+    assert!(shown.contains("placed as ArduPilot pre-4.1"), "{shown}");
+    let shown = export(
+        "out/plan.json",
+        "overridden",
+        &["--terrain-placement", "4.1"],
+    );
+    assert!(shown.contains("placed as ArduPilot 4.1,"), "{shown}");
+    export(
+        "default/plan.json",
+        "by-option",
+        &["--terrain-placement", "pre-4.1"],
+    );
+    let shown = export("default/plan.json", "by-default", &[]);
+    assert!(shown.contains("placed as ArduPilot 4.1,"), "{shown}");
+    let from_file = dat_files(&d.join("from-file"));
+    assert_eq!(from_file, dat_files(&d.join("by-option")));
+    assert_eq!(
+        dat_files(&d.join("overridden")),
+        dat_files(&d.join("by-default"))
+    );
+    assert_ne!(from_file, dat_files(&d.join("by-default")));
+
+    // Served: the mock asks for blocks where ArduPilot 4.1 places them, so
+    // a plan saying pre-4.1 refuses them, and the option serves them.
+    let (mut mock, rx, connect) = terrain_mock();
+    let up = run_limited(
+        &[
+            "upload",
+            "out/plan.json",
+            "--connect",
+            &connect,
+            "--wait-ms",
+            "3000",
+            "--serve-terrain",
+            "--terrain-idle",
+            "3",
+        ],
+        d,
+        Duration::from_secs(60),
+    );
+    let shown = String::from_utf8_lossy(&up.stdout).to_string();
+    assert!(up.status.success(), "{shown}");
+    assert!(
+        shown.contains("grid placed as ArduPilot pre-4.1"),
+        "{shown}"
+    );
+    assert!(
+        shown.contains("terrain refused: ") && shown.contains("pass --terrain-placement 4.1"),
+        "{shown}"
+    );
+    let out = run_limited(
+        &[
+            "terrain-server",
+            "--plan",
+            "out/plan.json",
+            "--connect",
+            &connect,
+            "--wait-ms",
+            "3000",
+            "--idle-exit",
+            "3",
+            "--terrain-placement",
+            "4.1",
+        ],
+        d,
+        Duration::from_secs(60),
+    );
+    let mut complete = None;
+    while let Ok(line) = rx.recv_timeout(Duration::from_secs(5)) {
+        if line.starts_with("terrain complete: ") {
+            complete = Some(line);
+            break;
+        }
+    }
+    let _ = mock.kill();
+    let _ = mock.wait();
+    let shown = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{shown}");
+    assert!(shown.contains("grid placed as ArduPilot 4.1 "), "{shown}");
+    assert!(!shown.contains("terrain refused: "), "{shown}");
+    assert!(
+        complete.is_some(),
+        "the mock never had its terrain complete"
+    );
 }

@@ -73,8 +73,9 @@ pub struct Args {
     /// How the vehicle places its terrain grid, for ardupilot-terrain:
     /// "4.1" for ArduPilot 4.1 and later, "pre-4.1" for older firmware
     /// (a block placed the other way is not found by the vehicle).
-    #[arg(long, value_enum, default_value_t = dhole::apterrain::Placement::Current)]
-    pub terrain_placement: dhole::apterrain::Placement,
+    /// Default: the plan's `vehicle.terrain_placement`, else 4.1.
+    #[arg(long, value_enum)]
+    pub terrain_placement: Option<dhole::apterrain::Placement>,
 }
 
 fn format_of(path: &Path) -> Option<ExportFormat> {
@@ -234,11 +235,11 @@ fn write_terrain_files(
         .ground()
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.plan.display())))?;
     let source = PlanHeights::of_ground(ground, mission.anchor);
-    let blocks: Vec<dat::GridBlock> =
-        dat::blocks_for(&positions, args.grid_spacing, args.terrain_placement)
-            .into_iter()
-            .map(|id| dat::GridBlock::fill(id, &source))
-            .collect();
+    let placement = super::terrain_server::placement_for(args.terrain_placement, plan);
+    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, args.grid_spacing, placement)
+        .into_iter()
+        .map(|id| dat::GridBlock::fill(id, &source))
+        .collect();
     let missing: u32 = blocks
         .iter()
         .map(|b| dhole::apterrain::SUBGRIDS - b.bitmap.count_ones())
@@ -260,7 +261,7 @@ fn write_terrain_files(
         blocks.len(),
         args.grid_spacing,
         full,
-        args.terrain_placement,
+        placement,
         source.describe()
     );
     if missing > 0 {

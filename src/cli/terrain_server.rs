@@ -42,17 +42,40 @@ pub struct TerrainArgs {
     pub terrain_rate: f64,
     /// How the vehicle places its terrain grid: "4.1" for ArduPilot 4.1
     /// and later, "pre-4.1" for older firmware (requests placed the other
-    /// way are refused and counted).
-    #[arg(long, value_enum, default_value_t = Placement::Current)]
-    pub terrain_placement: Placement,
+    /// way are refused and counted). Default: the plan's
+    /// `vehicle.terrain_placement`, else 4.1.
+    #[arg(long, value_enum)]
+    pub terrain_placement: Option<Placement>,
 }
 
-/// The heights AMSL of the ground `plan` (a plan.json) was made over: its
-/// DEM when it has one, else its Gaussian terrain.
-pub(super) fn heights_of(plan: &Path) -> Result<PlanHeights, CliError> {
+/// What a terrain server answers from: the heights AMSL of the ground a
+/// plan.json was made over (its DEM when it has one, else its Gaussian
+/// terrain), placed as the command line or else the plan says.
+pub(super) struct Terrain {
+    heights: PlanHeights,
+    placement: Placement,
+}
+
+/// The terrain of `plan` (a plan.json), placed by `cli` when given, else
+/// by the plan's `vehicle.terrain_placement`.
+pub(super) fn terrain_of(plan: &Path, cli: Option<Placement>) -> Result<Terrain, CliError> {
     let record = super::check::read_plan_file(plan)?;
-    PlanHeights::of_plan(&record)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))
+    let heights = PlanHeights::of_plan(&record)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))?;
+    Ok(Terrain {
+        heights,
+        placement: placement_for(cli, &record),
+    })
+}
+
+/// The grid placement in force: `cli`, else the plan's
+/// `vehicle.terrain_placement` (4.1 when the plan has no `[vehicle]`).
+pub(super) fn placement_for(cli: Option<Placement>, plan: &dhole::plan::PlanFile) -> Placement {
+    cli.unwrap_or_else(|| {
+        plan.vehicle
+            .as_ref()
+            .map_or(Placement::Current, |v| v.terrain_placement)
+    })
 }
 
 fn check_rate(rate: f64) -> Result<(), CliError> {
@@ -68,18 +91,17 @@ fn check_rate(rate: f64) -> Result<(), CliError> {
 /// and a summary.
 pub(super) async fn serve(
     session: &mut Session,
-    heights: PlanHeights,
+    terrain: Terrain,
     args: &TerrainArgs,
     until: ServeUntil,
 ) -> Result<(), CliError> {
     check_rate(args.terrain_rate)?;
+    let Terrain { heights, placement } = terrain;
     println!(
-        "terrain: heights from {}, grid placed as ArduPilot {} places it",
+        "terrain: heights from {}, grid placed as ArduPilot {placement} places it",
         heights.describe(),
-        args.terrain_placement
     );
-    let mut server =
-        TerrainServer::new(heights, args.terrain_rate).with_placement(args.terrain_placement);
+    let mut server = TerrainServer::new(heights, args.terrain_rate).with_placement(placement);
     let started = std::time::Instant::now();
     let stats = serve_terrain(session, &mut server, until, &mut |e| match e {
         TerrainEvent::Request {
@@ -107,12 +129,12 @@ pub(super) async fn serve(
             "terrain refused: {} request(s) for blocks that ArduPilot {} does not place there; \
              if the vehicle runs firmware {}, pass --terrain-placement {}",
             stats.refused,
-            args.terrain_placement,
-            match args.terrain_placement {
+            placement,
+            match placement {
                 Placement::Current => "older than 4.1",
                 Placement::Pre41 => "4.1 or later",
             },
-            match args.terrain_placement {
+            match placement {
                 Placement::Current => Placement::Pre41,
                 Placement::Pre41 => Placement::Current,
             }
@@ -133,12 +155,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         Some(s) => Some(Duration::from_secs_f64(s)),
         None => None,
     };
-    let heights = heights_of(&args.plan)?;
+    let terrain = terrain_of(&args.plan, args.terrain.terrain_placement)?;
     let rt = runtime()?;
     rt.block_on(async {
         let mut session = Session::open(&cfg).await.map_err(driver_error)?;
         describe(&session.vehicle());
-        serve(&mut session, heights, &args.terrain, ServeUntil { idle }).await?;
+        serve(&mut session, terrain, &args.terrain, ServeUntil { idle }).await?;
         Ok(ExitCode::SUCCESS)
     })
 }

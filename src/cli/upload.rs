@@ -90,14 +90,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     super::preflight::gate(&args.file, &lists, &send, args.force)?;
     let mission = lists.mission.clone();
     // Everything the terrain step needs is checked before anything is sent.
-    let heights = if args.serve_terrain {
+    let terrain = if args.serve_terrain {
         if !(args.terrain_idle.is_finite() && args.terrain_idle > 0.0) {
             return Err(CliError::bad_input(anyhow::anyhow!(
                 "--terrain-idle {}: expected a positive number of seconds",
                 args.terrain_idle
             )));
         }
-        Some(super::terrain_server::heights_of(&terrain_plan(&args))?)
+        Some(super::terrain_server::terrain_of(
+            &terrain_plan(&args),
+            args.terrain.terrain_placement,
+        )?)
     } else {
         None
     };
@@ -156,11 +159,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         for (kind, t, items) in others {
             upload_list(&args, kind, t, &items, explicit, &mut session).await?;
         }
-        if let Some(heights) = heights {
+        if let Some(terrain) = terrain {
             let until = dhole::link::terrain_driver::ServeUntil {
                 idle: Some(Duration::from_secs_f64(args.terrain_idle)),
             };
-            super::terrain_server::serve(&mut session, heights, &args.terrain, until).await?;
+            super::terrain_server::serve(&mut session, terrain, &args.terrain, until).await?;
         }
         Ok(code)
     })

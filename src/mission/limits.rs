@@ -96,6 +96,11 @@ pub struct VehicleConfig {
     pub firmware: Firmware,
     /// Altitude reference of the exported position items.
     pub alt_ref: AltitudeReference,
+    /// How the vehicle's firmware places its terrain grid (ArduPilot 4.1
+    /// and later, or older): where the blocks of `dhole export --format
+    /// ardupilot-terrain`, `dhole terrain-server` and `dhole upload
+    /// --serve-terrain` lie; their `--terrain-placement` overrides it.
+    pub terrain_placement: crate::apterrain::Placement,
     /// Flight time the vehicle has, seconds (battery to landing); a
     /// mission whose estimate leaves less than the reserve
     /// (`mission::flight_time::ENDURANCE_RESERVE`) is refused. Unset = not
@@ -123,6 +128,7 @@ impl Default for VehicleConfig {
             acceptance_radius: 1.0,
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
+            terrain_placement: crate::apterrain::Placement::Current,
             endurance_s: None,
         }
     }
@@ -223,6 +229,14 @@ impl VehicleConfig {
                     ),
                 );
             }
+        }
+        if self.firmware == Firmware::Px4
+            && self.terrain_placement != crate::apterrain::Placement::Current
+        {
+            return bad(
+                "terrain_placement",
+                "PX4 has no ArduPilot terrain grid to place; remove the key or set firmware = \"ardupilot\"".into(),
+            );
         }
         if self.firmware == Firmware::Px4 && self.alt_ref == AltitudeReference::Terrain {
             return bad(
