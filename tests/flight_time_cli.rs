@@ -151,3 +151,57 @@ fn bad_parameter_files_are_bad_input_naming_the_line() {
         assert!(!d.join("x").exists(), "{file}: nothing is written");
     }
 }
+
+#[test]
+fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let m = mission(d, "");
+    let m = m.to_str().unwrap();
+    // An altitude fence at 15 m above home: the paper mission climbs higher.
+    std::fs::write(
+        d.join("fenced.param"),
+        "FENCE_ENABLE,1\nFENCE_TYPE,1\nFENCE_ALT_MAX,15\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("off.param"),
+        "FENCE_ENABLE,0\nFENCE_TYPE,1\nFENCE_ALT_MAX,15\n",
+    )
+    .unwrap();
+    let plan = |out: &str, params: &str| {
+        dhole(
+            &["plan", m, "--out", out, "--no-render", "--params", params],
+            d,
+        )
+    };
+    let o = plan("fenced", "fenced.param");
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("FENCE_ALT_MAX 15.0 m"), "{t}");
+    assert!(t.contains("`dhole upload` would refuse it"), "{t}");
+    assert!(t.contains("no mission was written"), "{t}");
+    assert!(!d.join("fenced/mission.plan").exists(), "{t}");
+    assert!(!d.join("fenced/mission.waypoints").exists(), "{t}");
+
+    // The same fence disabled: a note, and the mission is written.
+    let o = plan("off", "off.param");
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.lines()
+            .any(|l| l.starts_with("params note") && l.contains("FENCE_ENABLE 0")),
+        "{t}"
+    );
+    assert!(t.contains("params           passed"), "{t}");
+    assert!(
+        t.contains("off.param)"),
+        "the flight time names the file: {t}"
+    );
+    assert!(d.join("off/mission.plan").is_file(), "{t}");
+
+    // Without --params no parameter judgment is made or printed.
+    let o = dhole(&["plan", m, "--out", "none", "--no-render"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!text(&o).contains("params "), "{}", text(&o));
+}

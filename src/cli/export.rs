@@ -378,18 +378,28 @@ pub(super) struct PlanMission {
     pub(super) files: Vec<(PathBuf, Vec<u8>)>,
     cruise_speed: f64,
     params: dhole::mission::vehicle_params::FlightParams,
+    /// The judgment at `params` (the rules `dhole upload` refuses a
+    /// mission by, [`dhole::mission::vehicle_check`]), when they came from
+    /// a parameter file.
+    params_verdict: Option<dhole::mission::vehicle_check::ParamsVerdict>,
+    /// The parameter file, for messages.
+    params_file: Option<PathBuf>,
 }
 
 /// The mission step of `dhole plan`: when the mission file has a home,
 /// make the mission from the optimised spline, record it in `record`
 /// (plan.json), judge its rally points over `terrain` (the exact ground),
-/// and give mission.plan and mission.waypoints for `out`.
+/// and give mission.plan and mission.waypoints for `out`. With
+/// `params_file` (where `params` were read from), the mission is also
+/// judged at those parameters as `dhole upload` judges it at the
+/// vehicle's: its broken rules fail the mission like the check's.
 pub(super) fn mission_for_plan(
     cfg: &MissionConfig,
     record: &mut PlanFile,
     terrain: &dyn Surface,
     out: &Path,
     params: &dhole::mission::vehicle_params::FlightParams,
+    params_file: Option<&Path>,
 ) -> Result<Option<PlanMission>, CliError> {
     let Some(h) = cfg.home else { return Ok(None) };
     let home = RawHome {
@@ -433,6 +443,9 @@ pub(super) fn mission_for_plan(
         &ground,
         record.settings.h_safe,
     ));
+    let params_verdict = params_file.map(|_| {
+        dhole::mission::vehicle_check::judge(&planned.raw, &planned.mission, v, params, true)
+    });
     Ok(Some(PlanMission {
         fenced,
         fence: record.fence.clone(),
@@ -441,21 +454,41 @@ pub(super) fn mission_for_plan(
         files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
         cruise_speed: v.cruise_speed,
         params: params.clone(),
+        params_verdict,
+        params_file: params_file.map(Path::to_path_buf),
     }))
 }
 
 impl PlanMission {
     /// Whether the mission as written passes the check.
     pub(super) fn passed(&self) -> bool {
-        self.planned.check.passed() && self.fenced.is_empty()
+        self.planned.check.passed() && self.fenced.is_empty() && self.params_broken().is_empty()
+    }
+
+    /// The rules broken at the parameter file's values.
+    fn params_broken(&self) -> &[dhole::mission::check::Violation] {
+        self.params_verdict
+            .as_ref()
+            .map_or(&[], |v| v.violations.as_slice())
     }
 
     /// Every rule the mission as written breaks, one line each: the
-    /// check's violations, then the fence and rally ones.
+    /// check's violations, the fence and rally ones, then those at the
+    /// parameter file's values.
     pub(super) fn failures(&self) -> Vec<String> {
         let check = self.planned.check.violations.iter().map(|v| v.to_string());
+        let file = self
+            .params_file
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
         check
             .chain(self.fenced.iter().map(|v| v.to_string()))
+            .chain(
+                self.params_broken().iter().map(|v| {
+                    format!("{v} (parameters from {file}: `dhole upload` would refuse it)")
+                }),
+            )
             .collect()
     }
 
@@ -491,7 +524,27 @@ impl PlanMission {
             writeln!(out, "repair failed    {u}")?;
         }
         super::check::print_track(out, &p.raw, self.cruise_speed)?;
-        super::vehicle_params::print_flight_time(out, &p.flight_time, &self.params, None)?;
+        super::vehicle_params::print_flight_time(
+            out,
+            &p.flight_time,
+            &self.params,
+            self.params_file.as_deref(),
+        )?;
+        if let (Some(v), Some(file)) = (&self.params_verdict, &self.params_file) {
+            for n in &v.notes {
+                writeln!(out, "params note      {n}")?;
+            }
+            for b in &v.violations {
+                writeln!(out, "params refused   {b}")?;
+            }
+            if v.violations.is_empty() {
+                writeln!(
+                    out,
+                    "params           passed at {}: `dhole upload` would send it to a vehicle with these parameters",
+                    file.display()
+                )?;
+            }
+        }
         if let Some(f) = &self.fence {
             writeln!(out, "{}", super::check::fence_line(f, self.rally))?;
         }

@@ -45,7 +45,10 @@ pub struct Args {
     pub quiet: bool,
     /// Autopilot parameter file (Mission Planner / MAVProxy `.param` or
     /// QGC `.params`): the flight time is estimated at these parameters
-    /// (default: the firmware's defaults).
+    /// (default: the firmware's defaults), and the mission is judged at
+    /// them as `dhole upload` judges it at the vehicle's (fence, terrain,
+    /// climb and speed limits). A rule upload would refuse the mission by
+    /// fails the plan: exit 1, no mission written.
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
     /// Do not render overview.png.
@@ -169,8 +172,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
     let curve_only = record.clone();
-    let mission =
-        super::export::mission_for_plan(&cfg, &mut record, &world.ground, &args.out, &params)?;
+    let mission = super::export::mission_for_plan(
+        &cfg,
+        &mut record,
+        &world.ground,
+        &args.out,
+        &params,
+        args.params.as_deref(),
+    )?;
     if let Some(m) = mission.as_ref().filter(|m| !m.passed()) {
         return refuse_mission(&args, m, curve_only);
     }
