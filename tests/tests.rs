@@ -24,6 +24,7 @@ mod link_cli;
 mod link_cli_soak;
 mod link_fence;
 mod link_hostile;
+mod link_mavsdk;
 mod link_net;
 mod link_no_space;
 mod link_params;
