@@ -12,6 +12,15 @@ The vehicle is asked for GLOBAL_POSITION_INT at --rate-hz of simulated
 time (MAV_CMD_SET_MESSAGE_INTERVAL), and for HEARTBEAT and
 EXTENDED_SYS_STATE at 1 Hz.
 
+With --serve-terrain (for a plan flown in the terrain frame) the upload
+is `dhole upload --serve-terrain`, which answers the vehicle's
+TERRAIN_REQUEST from the plan's terrain once the mission is in, and
+`dhole terrain-server` then holds SERIAL1 for the flight, answering what
+the vehicle asks for on the way; POSITION_TARGET_GLOBAL_INT (the
+waypoint the vehicle flies to, AMSL through its terrain database) and
+TERRAIN_REPORT are recorded at 1 Hz as well (sitl/terrain_targets.py
+judges them).
+
 Exit status: 0 flown and landed, 1 the vehicle refused or did not land in
 time, 2 bad input, 3 SITL did not start or answer.
 
@@ -40,6 +49,8 @@ COPTER_MODE_AUTO = 3
 MSG_GLOBAL_POSITION_INT = 33
 MSG_EXTENDED_SYS_STATE = 245
 MSG_HEARTBEAT = 0
+MSG_POSITION_TARGET_GLOBAL_INT = 87
+MSG_TERRAIN_REPORT = 136
 
 
 def log(*a):
@@ -78,6 +89,8 @@ def main():
     ap.add_argument("--timeout-s", type=float, default=600.0, help="wall-clock limit for the whole flight")
     ap.add_argument("--no-verify", action="store_true",
                     help="upload without --verify (for a dhole whose verify does not know this firmware's stored form)")
+    ap.add_argument("--serve-terrain", action="store_true",
+                    help="serve the plan's terrain to the vehicle on SERIAL1 (upload, then for the flight)")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="extra vehicle parameter to set before flying (repeatable)")
     args = ap.parse_args()
@@ -164,8 +177,11 @@ def fly(args, mavutil, proc, work, deadline):
         m.mav.command_long_send(tsys, tcomp, cmd, 0, *p)
 
     interval_us = int(1e6 / args.rate_hz)
-    for msg_id, us in ((MSG_GLOBAL_POSITION_INT, interval_us), (MSG_EXTENDED_SYS_STATE, 1_000_000),
-                       (MSG_HEARTBEAT, 1_000_000)):
+    intervals = [(MSG_GLOBAL_POSITION_INT, interval_us), (MSG_EXTENDED_SYS_STATE, 1_000_000),
+                 (MSG_HEARTBEAT, 1_000_000)]
+    if args.serve_terrain:
+        intervals += [(MSG_POSITION_TARGET_GLOBAL_INT, 1_000_000), (MSG_TERRAIN_REPORT, 1_000_000)]
+    for msg_id, us in intervals:
         command(MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, us)
 
     def pump(seconds):
@@ -209,6 +225,8 @@ def fly(args, mavutil, proc, work, deadline):
     upload = [args.dhole, "upload", args.plan, "--connect", f"tcpout:127.0.0.1:{port + 2}", "--wait-ms", "20000"]
     if not args.no_verify:
         upload.append("--verify")
+    if args.serve_terrain:
+        upload += ["--serve-terrain", "--terrain-idle", "5"]
     for attempt in range(5):
         log("running:", " ".join(upload))
         child = subprocess.Popen(upload)
@@ -224,6 +242,22 @@ def fly(args, mavutil, proc, work, deadline):
         log("upload failed")
         return 1
 
+    server = None
+    if args.serve_terrain:
+        serve = [args.dhole, "terrain-server", "--plan", args.plan, "--connect",
+                 f"tcpout:127.0.0.1:{port + 2}"]
+        log("running:", " ".join(serve))
+        server = subprocess.Popen(serve, stdout=open(os.path.join(os.path.dirname(os.path.abspath(args.tlog)),
+                                                                  "terrain-server.log"), "w"))
+    try:
+        return fly_mission(args, m, tsys, command, pump, deadline)
+    finally:
+        if server is not None:
+            server.terminate()
+            server.wait()
+
+
+def fly_mission(args, m, tsys, command, pump, deadline):
     armed_at = None
     while True:
         if time.monotonic() > deadline:

@@ -166,7 +166,7 @@ fn terrain_check(
 /// Location::get_distance_NE, single-precision scaling constants and
 /// cosine), so that
 /// the test does not check dhole's grid with itself.
-mod reference {
+pub(crate) mod reference {
     fn f32r(v: f64) -> f64 {
         v as f32 as f64
     }

@@ -44,6 +44,7 @@ mod sitl_flight;
 mod sitl_lists;
 mod sitl_params;
 mod sitl_terrain;
+mod sitl_terrain_flight;
 mod terrain_cli;
 mod terrain_dem;
 mod terrain_sources;
