@@ -16,7 +16,7 @@
 //! the MAVLink mission protocol (and holds the mock autopilot);
 //! [`apterrain`] writes ArduPilot's terrain files. [`render`] draws plans
 //! and [`experiment`] runs the paper's comparisons; [`track`] judges a
-//! flown track (read from a telemetry log by [`link::tlog`]) against its plan.
+//! flown track (read from a telemetry log by [`link::gcs::tlog`]) against its plan.
 
 pub mod apterrain;
 pub mod config;

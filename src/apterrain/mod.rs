@@ -1,7 +1,7 @@
 //! ArduPilot's terrain grid: how AP_Terrain cuts the earth into blocks of
 //! heights, so that dhole can hand a vehicle the terrain it planned over,
 //! either as the per-degree `.DAT` files of its SD card ([`dat`]) or in
-//! answer to TERRAIN_REQUEST over MAVLink (`link::terrain`).
+//! answer to TERRAIN_REQUEST over MAVLink (`link::gcs::terrain`).
 //!
 //! Why: a mission flown in the terrain frame makes ArduPilot look up the
 //! ground under every waypoint before it arms; without the data it waits

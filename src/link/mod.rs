@@ -1,41 +1,40 @@
 //! The MAVLink link: getting a [`RawMission`](crate::mission::raw::RawMission)
 //! onto a vehicle, reading it back, clearing it, and proving it got there.
 //!
-//! The layer is split the way the protocol is: the ground-station side of the
-//! mission protocol ([`upload`], [`download`] and [`clear`], on the common
-//! ground of [`transaction`], failing with an [`error`]) and the vehicle side
-//! ([`mock`]) are pure state machines (a message or a timer expiry in,
-//! messages to send and a verdict out) that touch no sockets and no clocks,
-//! so every retry and every fault can be scripted in a unit test or simulated
-//! in virtual time ([`sim`]). The tokio code is kept thin and apart:
-//! [`driver`] runs a ground-station transaction over a rust-mavlink
-//! connection, [`mock_runner`] serves the mock vehicle on UDP, TCP or serial.
-//! [`params`] reads the vehicle's parameters by name the same way.
-//! [`items`] converts between the raw mission and MISSION_ITEM_INT,
-//! [`verify`] compares what was sent with what came back, [`signing`] loads
-//! MAVLink 2 signing keys.
+//! The layer is split the way the protocol is: the ground-station side
+//! ([`gcs`]: upload, download, clear, parameter reads, verify, the terrain
+//! server) and the vehicle side ([`vehicle`]: the mock autopilot) are pure
+//! state machines (a message or a timer expiry in, messages to send and a
+//! verdict out) that touch no sockets and no clocks, so every retry and
+//! every fault can be scripted in a unit test or simulated in virtual time
+//! ([`sim`], which runs the one against the other). The tokio code is kept
+//! thin and apart: [`gcs::driver`] runs a ground-station transaction over a
+//! rust-mavlink connection, [`vehicle::mock_runner`] serves the mock
+//! vehicle on UDP, TCP or serial.
+//!
+//! What both sides share stays here: [`address`] parses link addresses,
+//! [`error`] names why a transaction failed, [`items`] converts between the
+//! raw mission and MISSION_ITEM_INT, [`storage`] is what a firmware keeps
+//! of an item, [`fence_items`] turns a fence into its items, [`signing`]
+//! loads MAVLink 2 signing keys and [`wire`] frames messages.
 
 pub mod address;
-pub mod clear;
-pub mod download;
-pub mod driver;
 pub mod error;
 pub mod fence_items;
+pub mod gcs;
 pub mod items;
-pub mod mock;
-pub mod mock_runner;
-pub mod params;
 pub mod signing;
 pub mod sim;
 pub mod storage;
-pub mod terrain;
-pub mod terrain_driver;
-pub(crate) mod terrain_vehicle;
-pub mod tlog;
-pub mod transaction;
-pub mod upload;
-pub mod verify;
+pub mod vehicle;
 pub mod wire;
+
+// The command line, the integration tests and the fuzz targets name these
+// modules at the link's root.
+pub use gcs::{
+    clear, download, driver, params, terrain, terrain_driver, tlog, transaction, upload, verify,
+};
+pub use vehicle::{mock, mock_runner};
 
 pub use mavlink::dialects::ardupilotmega::MavMessage;
 

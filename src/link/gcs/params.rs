@@ -12,9 +12,9 @@
 //! taken as lacking the others (older firmware does not have every name),
 //! which the caller reports.
 
-use super::error::ProtocolError;
 use super::transaction::{Action, Endpoints, Event, Retries, Timing, Transaction};
-use super::MavMessage;
+use crate::link::error::ProtocolError;
+use crate::link::MavMessage;
 use crate::mission::vehicle_params::ParamSet;
 use mavlink::dialects::ardupilotmega::PARAM_REQUEST_READ_DATA;
 use std::collections::VecDeque;
@@ -241,7 +241,7 @@ impl Transaction for ParamRead {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::transaction::tests::{done, sent, EP, T};
+    use crate::link::gcs::transaction::tests::{done, sent, EP, T};
     use mavlink::dialects::ardupilotmega::{MavParamType, PARAM_ERROR_DATA, PARAM_VALUE_DATA};
 
     fn value(name: &str, v: f32) -> MavMessage {

@@ -21,8 +21,8 @@
 //! [`TerrainServer::poll`] returns and calls it again by
 //! [`TerrainServer::next_due`].
 
-use super::MavMessage;
 use crate::apterrain::{subgrid_heights, BlockId, HeightSource, Placement, FULL_MASK};
+use crate::link::MavMessage;
 use mavlink::dialects::ardupilotmega::TERRAIN_DATA_DATA;
 #[allow(deprecated)] // REQUEST_DATA_STREAM: see extra3_request
 use mavlink::dialects::ardupilotmega::{MavDataStream, REQUEST_DATA_STREAM_DATA};

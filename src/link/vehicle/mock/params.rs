@@ -68,9 +68,9 @@ impl MockVehicle {
 mod tests {
     use super::super::{Faults, MockConfig, Personality};
     use super::*;
-    use crate::link::params::ParamRead;
+    use crate::link::gcs::params::ParamRead;
+    use crate::link::gcs::transaction::{Endpoints, Timing};
     use crate::link::sim::Sim;
-    use crate::link::transaction::{Endpoints, Timing};
     use crate::mission::vehicle_params::FlightParams;
     use std::time::Duration;
 
@@ -81,7 +81,7 @@ mod tests {
         target_component: 1,
     };
 
-    fn read(cfg: MockConfig, names: &[&str]) -> crate::link::params::ParamsRead {
+    fn read(cfg: MockConfig, names: &[&str]) -> crate::link::gcs::params::ParamsRead {
         let mut sim = Sim::new(MockVehicle::new(cfg));
         let timing = Timing {
             timeout: Duration::from_millis(300),

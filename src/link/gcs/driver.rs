@@ -5,15 +5,15 @@
 //! turning their timer requests into real timeouts. All protocol decisions
 //! stay in the state machines.
 
-use super::address::Address;
 use super::clear::Clear;
 use super::download::{Download, Downloaded};
-use super::error::ProtocolError;
-use super::items::{from_wire, to_wire, ItemError};
-use super::signing::{Signer, SignerState, SigningKey};
 use super::transaction::{Action, Endpoints, Event, Timing, Transaction};
 use super::upload::{Upload, Uploaded};
-use super::MavMessage;
+use crate::link::address::Address;
+use crate::link::error::ProtocolError;
+use crate::link::items::{from_wire, to_wire, ItemError};
+use crate::link::signing::{Signer, SignerState, SigningKey};
+use crate::link::MavMessage;
 use crate::mission::raw::{Firmware, RawItem, RawMission};
 use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMissionResult, MavMissionType, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
@@ -56,8 +56,8 @@ impl GcsConfig {
     pub fn new(address: Address) -> Self {
         GcsConfig {
             address,
-            own_system: super::GCS_SYSTEM,
-            own_component: super::GCS_COMPONENT,
+            own_system: crate::link::GCS_SYSTEM,
+            own_component: crate::link::GCS_COMPONENT,
             target_system: None,
             firmware: None,
             wait: Duration::from_secs(5),
@@ -547,7 +547,7 @@ impl Session {
     }
 
     /// Upload a fence or rally list (raw items as
-    /// [`super::fence_items`] makes them) to the list of `mission_type`.
+    /// [`crate::link::fence_items`] makes them) to the list of `mission_type`.
     /// These lists have no home slot on any firmware.
     pub async fn upload_list(
         &mut self,

@@ -38,8 +38,8 @@ mod upload;
 
 pub use faults::Faults;
 
-use super::items::from_wire;
-use super::MavMessage;
+use crate::link::items::from_wire;
+use crate::link::MavMessage;
 use crate::mission::raw::{Firmware, RawMission};
 use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavCmd, MavFrame, MavMissionResult, MavMissionType, MavModeFlag, MavState,
@@ -400,7 +400,7 @@ impl MockVehicle {
         let comp_ok = target_component == self.cfg.component
             || target_component == 0
             || (self.cfg.personality == Personality::Px4
-                && target_component == super::GCS_COMPONENT);
+                && target_component == crate::link::GCS_COMPONENT);
         target_system == self.cfg.system && comp_ok
     }
 

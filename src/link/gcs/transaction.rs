@@ -4,20 +4,20 @@
 //! ([`Timing`], [`ALIVE_RETRY_FACTOR`]), what a step returns ([`Action`],
 //! [`Event`]) and the [`Transaction`] contract itself. The transactions are
 //! [`super::upload`], [`super::download`] and [`super::clear`]; why one
-//! fails is [`super::error`].
+//! fails is [`crate::link::error`].
 //!
 //! A transaction takes a message (or a timer expiry) and returns what to
 //! do: messages to send, (re)arm the one timer, report an event, or finish.
 //! No sockets, no clocks: the tokio driver ([`super::driver`]) and the
-//! virtual-time simulator ([`super::sim`]) run them the same way, and the
+//! virtual-time simulator ([`crate::link::sim`]) run them the same way, and the
 //! unit tests script every retry. Every transaction takes only messages from
 //! its vehicle that are addressed to us (or broadcast) and about its own list
 //! (mission, fence or rally points), and gives up after a bounded number of
 //! re-sends without progress. The protocol is the MAVLink Mission Protocol
 //! with the autopilots' habits from ArduPilot's and PX4's sources.
 
-use super::error::ProtocolError;
-use super::MavMessage;
+use crate::link::error::ProtocolError;
+use crate::link::MavMessage;
 use mavlink::dialects::ardupilotmega::MavMissionType;
 use std::time::Duration;
 
@@ -126,7 +126,7 @@ pub trait Transaction {
     /// How long the whole transaction may run from its start, if that is
     /// bounded beyond the per-answer retries, and the error it ends with
     /// when it runs out. Asked again after every step.
-    fn deadline(&self) -> Option<(std::time::Duration, super::error::ProtocolError)> {
+    fn deadline(&self) -> Option<(std::time::Duration, crate::link::error::ProtocolError)> {
         None
     }
 }
@@ -228,7 +228,7 @@ pub(crate) mod tests {
     //! Scripting helpers for the transactions' unit tests, and the retry
     //! policy's own tests.
     use super::*;
-    use crate::link::download::Download;
+    use crate::link::gcs::download::Download;
     use mavlink::dialects::ardupilotmega::{
         MavCmd, MavMissionResult, MISSION_ACK_DATA, MISSION_ITEM_INT_DATA,
     };

@@ -2,7 +2,7 @@
 //! mission with the one downloaded back, every field of every item.
 //!
 //! The sent item is first put through the storage rules of the vehicle's
-//! firmware ([`storage`](super::storage)): what an ArduPilot vehicle does
+//! firmware ([`storage`](crate::link::storage)): what an ArduPilot vehicle does
 //! not keep (a waypoint's acceptance radius, a takeoff's NaN yaw) is
 //! expected back as the firmware gives it. Everything else must match:
 //! - command and autocontinue, exactly;
@@ -22,8 +22,8 @@
 //!
 //! Items are numbered as `dhole check` numbers them: 1 is the first item.
 
-use super::items::{deg_to_e7, has_position, normalise_frame};
-use super::storage::{stored_item, List};
+use crate::link::items::{deg_to_e7, has_position, normalise_frame};
+use crate::link::storage::{stored_item, List};
 use crate::mission::raw::{Firmware, RawItem, RawMission};
 use std::fmt;
 

@@ -8,9 +8,9 @@
 //! to an earlier transfer, so it ends the download only when it keeps
 //! coming.
 
-use super::error::{result_name, ProtocolError};
 use super::transaction::{for_us, Action, Endpoints, Event, Retries, Timing, Transaction, MISSION};
-use super::MavMessage;
+use crate::link::error::{result_name, ProtocolError};
+use crate::link::MavMessage;
 use mavlink::dialects::ardupilotmega::{
     MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_ITEM_INT_DATA,
     MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
@@ -167,11 +167,11 @@ impl Transaction for Download {
                 if m.count == 0 {
                     return self.finish();
                 }
-                if usize::from(m.count) > super::super::mission::MAX_ITEMS {
+                if usize::from(m.count) > crate::mission::MAX_ITEMS {
                     self.phase = DownPhase::Finished;
                     return vec![Action::Done(Err(ProtocolError::TooManyItems {
                         count: m.count,
-                        limit: super::super::mission::MAX_ITEMS,
+                        limit: crate::mission::MAX_ITEMS,
                     }))];
                 }
                 self.phase = DownPhase::Receiving { count: m.count };
@@ -199,7 +199,7 @@ impl Transaction for Download {
                 let global = matches!(m.frame as u8, 0 | 3 | 5 | 6 | 10 | 11);
                 let scale = |v: f32| {
                     if global {
-                        super::items::deg_to_e7(f64::from(v))
+                        crate::link::items::deg_to_e7(f64::from(v))
                     } else {
                         v as i32
                     }
@@ -305,7 +305,7 @@ impl Transaction for Download {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::transaction::tests::{done, items, sent, vehicle_ack, EP, T};
+    use crate::link::gcs::transaction::tests::{done, items, sent, vehicle_ack, EP, T};
     use mavlink::dialects::ardupilotmega::{MavCmd, MISSION_COUNT_DATA};
 
     fn count_msg(n: u16) -> MavMessage {

@@ -4,9 +4,9 @@
 //! a stale answer to an earlier transfer, so the clear is sent again and
 //! the refusal believed only when it keeps coming.
 
-use super::error::{result_name, ProtocolError};
 use super::transaction::{for_us, Action, Endpoints, Event, Retries, Timing, Transaction, MISSION};
-use super::MavMessage;
+use crate::link::error::{result_name, ProtocolError};
+use crate::link::MavMessage;
 use mavlink::dialects::ardupilotmega::{MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA};
 
 /// MISSION_CLEAR_ALL until the vehicle ACKs.
@@ -122,7 +122,7 @@ impl Transaction for Clear {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::transaction::tests::{done, sent, vehicle_ack, EP, T};
+    use crate::link::gcs::transaction::tests::{done, sent, vehicle_ack, EP, T};
 
     #[test]
     fn clear_retries_then_reports_the_ack() {

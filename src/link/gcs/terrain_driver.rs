@@ -5,8 +5,8 @@
 
 use super::driver::{DriverError, Session};
 use super::terrain::{TerrainServer, TerrainStats};
-use super::MavMessage;
 use crate::apterrain::HeightSource;
+use crate::link::MavMessage;
 use std::time::Duration;
 use tokio::time::Instant;
 

@@ -12,9 +12,9 @@
 //! never in success; a vehicle that keeps requesting without accepting is
 //! given up on ([`Runaway`](ProtocolError::Runaway)).
 
-use super::error::ProtocolError;
 use super::transaction::{for_us, Action, Endpoints, Event, Retries, Timing, Transaction, MISSION};
-use super::MavMessage;
+use crate::link::error::ProtocolError;
+use crate::link::MavMessage;
 use mavlink::dialects::ardupilotmega::{
     MavMissionResult, MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
 };
@@ -60,7 +60,7 @@ impl Upload {
         self
     }
 
-    /// An upload of `items` (seq must be 0..n; use [`super::items::to_wire`]).
+    /// An upload of `items` (seq must be 0..n; use [`crate::link::items::to_wire`]).
     pub fn new(ep: Endpoints, items: Vec<MISSION_ITEM_INT_DATA>, timing: Timing) -> Self {
         Upload {
             ep,
@@ -287,8 +287,8 @@ impl Transaction for Upload {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::transaction::tests::{done, items, sent, vehicle_ack, EP, T};
-    use crate::link::transaction::ALIVE_RETRY_FACTOR;
+    use crate::link::gcs::transaction::tests::{done, items, sent, vehicle_ack, EP, T};
+    use crate::link::gcs::transaction::ALIVE_RETRY_FACTOR;
     #[allow(deprecated)]
     use mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA;
     use mavlink::dialects::ardupilotmega::MISSION_REQUEST_INT_DATA;

@@ -6,12 +6,12 @@
 //! injection are honoured with a timer queue; the state machine is ticked
 //! every 50 ms.
 
-use super::address::Address;
 use super::mock::{Dest, MockStats, MockVehicle, Outgoing, PeerId};
-use super::signing::{Signer, SignerState, SigningKey};
-use super::terrain_vehicle::{TerrainProgress, TerrainRequester};
-use super::wire::{accept, decode_datagram, encode};
-use super::MavMessage;
+use super::terrain::{TerrainProgress, TerrainRequester};
+use crate::link::address::Address;
+use crate::link::signing::{Signer, SignerState, SigningKey};
+use crate::link::wire::{accept, decode_datagram, encode};
+use crate::link::MavMessage;
 use crate::mission::raw::RawMission;
 use mavlink::{AsyncMavConnection, AsyncMavlinkReader, MavHeader};
 use std::cmp::Reverse;
@@ -59,7 +59,7 @@ pub struct ServeOptions {
     pub on_signing_state: Option<OnSigningState>,
     /// Terrain mode: once a terrain-frame mission is stored, ask for its
     /// terrain with TERRAIN_REQUEST at this grid spacing, metres, as
-    /// ArduPilot does (see [`super::terrain_vehicle`]): only after a ground
+    /// ArduPilot does (see [`super::terrain`]): only after a ground
     /// station asked for the EXTRA3 stream (REQUEST_DATA_STREAM for EXTRA3
     /// or all streams, at a non-zero rate), which is what makes ArduPilot
     /// send its terrain requests on a link.

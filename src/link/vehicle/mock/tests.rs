@@ -2,16 +2,16 @@
 //! message, and whole transactions through it in virtual time ([`Sim`]).
 
 use super::*;
-use crate::link::clear::Clear;
-use crate::link::download::Download;
 use crate::link::error::ProtocolError;
+use crate::link::gcs::clear::Clear;
+use crate::link::gcs::download::Download;
+use crate::link::gcs::transaction::{Action, Endpoints, Timing, Transaction};
+use crate::link::gcs::upload::Upload;
+use crate::link::gcs::verify::{compare, compare_list};
 use crate::link::items::tests::sample;
 use crate::link::items::to_wire;
 use crate::link::sim::{Sim, SimError};
 use crate::link::storage::List;
-use crate::link::transaction::{Action, Endpoints, Timing, Transaction};
-use crate::link::upload::Upload;
-use crate::link::verify::{compare, compare_list};
 use mavlink::dialects::ardupilotmega::{MISSION_COUNT_DATA, MISSION_REQUEST_LIST_DATA};
 
 const GCS: (u8, u8) = (255, 190);

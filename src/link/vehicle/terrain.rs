@@ -14,8 +14,8 @@
 //! ground station's rate limit, not the mock's pacing, sets how long the
 //! terrain takes.
 
-use super::MavMessage;
 use crate::apterrain::{e7, BlockId, Placement, FULL_MASK, MUL_Y, SIZE_X, SIZE_Y, SUBGRID};
+use crate::link::MavMessage;
 use crate::mission::raw::{RawHome, RawMission};
 use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
 
@@ -200,7 +200,7 @@ impl TerrainRequester {
 mod tests {
     use super::*;
     use crate::apterrain::HeightSource;
-    use crate::link::terrain::TerrainServer;
+    use crate::link::gcs::terrain::TerrainServer;
     use crate::mission::raw::{Firmware, RawItem};
 
     fn mission(frame: u8) -> RawMission {
