@@ -130,10 +130,10 @@ impl MissionConfig {
     /// mission's straight legs may stray from the curve), so that the legs
     /// flown keep the margin too. A fence the file cannot give is left to
     /// the file's validation to refuse.
-    pub(crate) fn fence_penalty(&self) -> Option<crate::mission::fence_penalty::FencePenalty> {
+    pub(crate) fn fence_penalty(&self) -> Option<crate::mission::fence::penalty::FencePenalty> {
         let fence = self.fence().ok().flatten()?;
         let margin = fence.margin_m + self.vehicle.chord_tolerance;
-        Some(crate::mission::fence_penalty::FencePenalty::new(
+        Some(crate::mission::fence::penalty::FencePenalty::new(
             fence, margin,
         ))
     }

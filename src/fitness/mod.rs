@@ -155,7 +155,7 @@ pub struct PathProblem<S> {
     lower: Vec<f64>,
     upper: Vec<f64>,
     /// The mission's geofence, when it has one.
-    fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    fence: Option<crate::mission::fence::penalty::FencePenalty>,
 }
 
 impl<S: Surface> PathProblem<S> {
@@ -200,7 +200,7 @@ impl<S: Surface> PathProblem<S> {
     /// The problem with a geofence the whole curve must keep to.
     pub fn with_fence(
         mut self,
-        fence: Option<crate::mission::fence_penalty::FencePenalty>,
+        fence: Option<crate::mission::fence::penalty::FencePenalty>,
     ) -> Self {
         self.fence = fence;
         self

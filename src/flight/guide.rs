@@ -31,8 +31,8 @@
 //! When no cell path exists the search says which limits close the way:
 //! those of the closed cells bordering the cells reachable from the start.
 
+use crate::mission::fence::penalty::FencePenalty;
 use crate::mission::fence::{Fence, Side};
-use crate::mission::fence_penalty::FencePenalty;
 use crate::terrain::{Cylinder, Surface};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

@@ -20,7 +20,7 @@
 //!   of unit direction between chords over the arc they span, 1/m;
 //! - O: integral of (1 + squared distance outside the map), m^3;
 //! - plus, with a geofence, its penalty on every chord closer to a fence
-//!   line than the margin (see [`crate::mission::fence_penalty`]).
+//!   line than the margin (see [`crate::mission::fence::penalty`]).
 //!
 //! With an AGL ceiling (`planner.max_agl`), S also holds the integral of
 //! the squared height above `max_agl - buffer - BAND_MARGIN` over the
@@ -137,7 +137,7 @@ pub struct FlightProblem<S> {
     params: FlightParams,
     start_clear: f64,
     goal_clear: f64,
-    fence: Option<crate::mission::fence_penalty::FencePenalty>,
+    fence: Option<crate::mission::fence::penalty::FencePenalty>,
     /// The ground the AGL ceiling is measured over (see
     /// [`FlightProblem::with_band_ground`]) and the most `surface` stands
     /// above it; `surface` when None.
@@ -187,7 +187,7 @@ impl<S: Surface> FlightProblem<S> {
     /// chord between samples is judged against every fence line exactly.
     pub fn with_fence(
         mut self,
-        fence: Option<crate::mission::fence_penalty::FencePenalty>,
+        fence: Option<crate::mission::fence::penalty::FencePenalty>,
     ) -> Self {
         self.fence = fence;
         self

@@ -15,12 +15,11 @@
 //! What both sides share stays here: [`address`] parses link addresses,
 //! [`error`] names why a transaction failed, [`items`] converts between the
 //! raw mission and MISSION_ITEM_INT, [`storage`] is what a firmware keeps
-//! of an item, [`fence_items`] turns a fence into its items, [`signing`]
-//! loads MAVLink 2 signing keys and [`wire`] frames messages.
+//! of an item, [`signing`] loads MAVLink 2 signing keys and [`wire`] frames
+//! messages.
 
 pub mod address;
 pub mod error;
-pub mod fence_items;
 pub mod gcs;
 pub mod items;
 pub mod signing;
@@ -31,6 +30,7 @@ pub mod wire;
 
 // The command line, the integration tests and the fuzz targets name these
 // modules at the link's root.
+pub use crate::mission::fence::items as fence_items;
 pub use gcs::{
     clear, download, driver, params, terrain, terrain_driver, tlog, transaction, upload, verify,
 };

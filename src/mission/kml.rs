@@ -3,7 +3,7 @@
 //! altitudes so that the track floats where the vehicle will fly, not
 //! clamped to Google's own terrain.
 
-use super::geofence::{RawFence, RawRally};
+use super::fence::raw::{RawFence, RawRally};
 use super::geojson::command_name;
 use super::plan_json::WaypointRecord;
 use super::raw::RawHome;
@@ -103,7 +103,7 @@ pub fn write_kml_with(
             coord(lon, lat, amsl),
         )?;
     }
-    super::fence_export::write_kml_placemarks(w, fence, rally, home)?;
+    super::fence::export::write_kml_placemarks(w, fence, rally, home)?;
     writeln!(w, "  </Document>")?;
     writeln!(w, "</kml>")
 }

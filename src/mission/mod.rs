@@ -18,15 +18,8 @@
 pub mod check;
 pub mod check_shapes;
 pub mod fence;
-pub mod fence_check;
-pub mod fence_export;
-pub(crate) mod fence_geometry;
-pub(crate) mod fence_index;
-pub(crate) mod fence_penalty;
-pub mod fence_upload;
 pub mod flight_time;
 pub mod geodesy;
-pub mod geofence;
 pub mod geojson;
 pub mod kml;
 pub mod limits;
@@ -42,6 +35,12 @@ pub mod validate;
 pub mod vehicle_check;
 pub mod vehicle_params;
 pub mod wpl;
+
+// The command line and the integration tests name these fence modules at
+// the mission's root.
+pub use fence::{
+    check as fence_check, export as fence_export, raw as geofence, upload as fence_upload,
+};
 
 use raw::RawMission;
 use std::io::{self, Read};

@@ -281,7 +281,7 @@ impl Site {
                 // buffer: the mission's legs stray from the curve by up to
                 // the tolerance, and a little more at sharp corners.
                 let margin = f.margin() + FENCE_BUFFER_M;
-                crate::mission::fence_penalty::FencePenalty::new(f.fence().clone(), margin)
+                crate::mission::fence::penalty::FencePenalty::new(f.fence().clone(), margin)
             }))
     }
 }

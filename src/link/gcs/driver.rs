@@ -547,7 +547,7 @@ impl Session {
     }
 
     /// Upload a fence or rally list (raw items as
-    /// [`crate::link::fence_items`] makes them) to the list of `mission_type`.
+    /// [`crate::mission::fence::items`] makes them) to the list of `mission_type`.
     /// These lists have no home slot on any firmware.
     pub async fn upload_list(
         &mut self,

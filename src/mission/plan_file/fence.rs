@@ -22,7 +22,7 @@
 
 use super::{round_deg, PlanFileError};
 use crate::mission::check_lat_lon;
-use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
+use crate::mission::fence::raw::{RawCircle, RawFence, RawPolygon, RawRally};
 use serde_json::{json, Map, Value};
 
 /// Version of the `geoFence` object QGroundControl writes and reads.

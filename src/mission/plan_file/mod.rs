@@ -57,7 +57,7 @@ pub mod fence;
 
 pub use fence::read_plan_fence;
 
-use super::geofence::{RawFence, RawRally};
+use super::fence::raw::{RawFence, RawRally};
 use super::raw::{Firmware, RawHome, RawItem, RawMission};
 use super::{check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
 use serde_json::{json, Map, Value};

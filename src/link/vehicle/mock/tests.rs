@@ -348,8 +348,8 @@ fn list_wire(
 
 #[test]
 fn three_lists_are_kept_apart_through_a_lossy_link() {
-    use crate::link::fence_items::{fence_items, rally_items};
-    use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
+    use crate::mission::fence::items::{fence_items, rally_items};
+    use crate::mission::fence::raw::{RawCircle, RawFence, RawPolygon, RawRally};
     let fence = RawFence {
         polygons: vec![RawPolygon {
             inclusion: true,

@@ -24,7 +24,7 @@
 //! - PX4 (dataman): at most 64 fence items (DM_KEY_FENCE_POINTS_MAX) and
 //!   32 rally points (DM_KEY_SAFE_POINTS_MAX).
 
-use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
+use crate::mission::fence::raw::{RawCircle, RawFence, RawPolygon, RawRally};
 use crate::mission::raw::{Firmware, RawItem};
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.

@@ -7,9 +7,9 @@
 //! radius in the properties, since neither GeoJSON nor KML has circles.
 //! Rally points carry their altitude AMSL.
 
-use super::geofence::{RawFence, RawRally};
-use super::raw::RawHome;
 use crate::frames::{Enu, Geodetic, LocalFrame};
+use crate::mission::fence::raw::{RawFence, RawRally};
+use crate::mission::raw::RawHome;
 use geojson::{Feature, Geometry, JsonObject, Value};
 use serde_json::json;
 use std::io::{self, Write};
@@ -180,7 +180,7 @@ pub fn write_kml_placemarks(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::geofence::RawCircle;
+    use crate::mission::fence::raw::RawCircle;
 
     #[test]
     fn circles_are_drawn_closed_at_their_radius() {

@@ -7,9 +7,9 @@
 //! `check` flies them (the vertical take-off and landing stand on their
 //! flight point's position, which is judged as a point).
 
-use super::check::flight_points;
-use super::fence::{Fence, RallyPoint, Side};
-use super::model::Mission;
+use crate::mission::check::flight_points;
+use crate::mission::fence::{Fence, RallyPoint, Side};
+use crate::mission::model::Mission;
 use std::fmt;
 
 /// A fence rule broken by a mission.

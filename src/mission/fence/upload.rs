@@ -8,11 +8,11 @@
 //! the tangent plane at home (the shapes a vehicle flies are small enough
 //! that the plane is exact to millimetres over them).
 
-use super::fence::{Fence, Side};
-use super::geofence::{RawFence, RawFenceError, RawRally};
-use super::model::{Anchor, MapPoint};
-use super::raw::RawMission;
 use crate::frames::Geodetic;
+use crate::mission::fence::raw::{RawFence, RawFenceError, RawRally};
+use crate::mission::fence::{Fence, Side};
+use crate::mission::model::{Anchor, MapPoint};
+use crate::mission::raw::RawMission;
 
 /// Why a mission's fence or rally points must not be uploaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -182,7 +182,7 @@ fn check_inside(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::geofence::{RawCircle, RawPolygon};
+    use crate::mission::fence::raw::{RawCircle, RawPolygon};
     use crate::mission::raw::{Firmware, RawHome, RawItem};
 
     fn mission() -> RawMission {

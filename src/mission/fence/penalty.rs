@@ -19,9 +19,9 @@
 //! same, to the bit, as judging every chord against every edge (tested
 //! below).
 
-use super::fence::{Fence, Nearest, Shape, Side, Zone};
-use super::fence_geometry::P2;
-use super::fence_index::EdgeGrid;
+use crate::mission::fence::geometry::P2;
+use crate::mission::fence::index::EdgeGrid;
+use crate::mission::fence::{Fence, Nearest, Shape, Side, Zone};
 
 /// Step added for a segment closer to a fence line than the margin: ten
 /// times a sample outside the map (Eq. 10's boundary penalty).

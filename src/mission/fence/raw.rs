@@ -4,9 +4,9 @@
 //! hold them. The map-side model is `mission::fence`; the two meet here
 //! through the mission's [`Anchor`].
 
-use super::fence::{Fence, RallyPoint, Shape, Zone};
-use super::model::{Anchor, MapPoint};
 use crate::frames::Geodetic;
+use crate::mission::fence::{Fence, RallyPoint, Shape, Zone};
+use crate::mission::model::{Anchor, MapPoint};
 use serde::{Deserialize, Serialize};
 
 /// A fence polygon, WGS84.
@@ -70,16 +70,18 @@ impl RawFence {
     /// crossings crossings.
     pub fn validate(&self) -> Result<(), RawFenceError> {
         for (i, p) in self.polygons.iter().enumerate() {
-            super::fence_geometry::check_simple(&p.vertices).map_err(|e| RawFenceError {
-                what: format!(
-                    "geoFence.polygons[{i}] ({} polygon)",
-                    if p.inclusion {
-                        "inclusion"
-                    } else {
-                        "exclusion"
-                    }
-                ),
-                reason: e.to_string(),
+            crate::mission::fence::geometry::check_simple(&p.vertices).map_err(|e| {
+                RawFenceError {
+                    what: format!(
+                        "geoFence.polygons[{i}] ({} polygon)",
+                        if p.inclusion {
+                            "inclusion"
+                        } else {
+                            "exclusion"
+                        }
+                    ),
+                    reason: e.to_string(),
+                }
             })?;
         }
         for (i, c) in self.circles.iter().enumerate() {
@@ -110,7 +112,7 @@ impl RawFence {
         };
         let mut out = RawFence::default();
         for (zone, side) in fence.zones() {
-            let inclusion = side == super::fence::Side::Inside;
+            let inclusion = side == crate::mission::fence::Side::Inside;
             match &zone.shape {
                 Shape::Polygon(v) => out.polygons.push(RawPolygon {
                     inclusion,
