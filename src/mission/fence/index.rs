@@ -16,7 +16,7 @@
 //! looked at, the answer is exact when it is below `reach` and at least
 //! `reach` otherwise, which is all a margin test needs.
 
-use crate::mission::fence::geometry::{self as geo, P2};
+use super::geometry::{self as plane, P2};
 
 /// Cells of a grid per edge, and at least this many cells in all.
 const CELLS_PER_EDGE: usize = 2;
@@ -97,7 +97,7 @@ impl EdgeGrid {
         let clamp_i = |v: f64, n: usize| (v.max(0.0) as usize).min(n - 1);
         let mut pairs = Vec::new();
         let mut rows = Vec::new();
-        for (k, (a, b)) in geo::edges(poly).enumerate() {
+        for (k, (a, b)) in plane::edges(poly).enumerate() {
             let (elo, ehi) = bounds([a, b].into_iter());
             let i0 = clamp_i((elo[0] - reach - lo[0]) / cell, nx);
             let i1 = clamp_i((ehi[0] + reach - lo[0]) / cell, nx);
@@ -214,12 +214,12 @@ impl EdgeGrid {
         true
     }
 
-    /// [`geo::point_in_polygon`], over the edges of p's row.
+    /// [`plane::point_in_polygon`], over the edges of p's row.
     pub(crate) fn point_in_polygon(&self, poly: &[P2], p: P2) -> bool {
         let j = self.index(p[1], 1);
         if j < 0 || j >= self.ny as isize || p[1].is_nan() {
             // No edge reaches this height (or the point is not a point).
-            return p[1].is_nan() && geo::point_in_polygon(p, poly);
+            return p[1].is_nan() && plane::point_in_polygon(p, poly);
         }
         let n = poly.len();
         let mut inside = false;
@@ -235,20 +235,20 @@ impl EdgeGrid {
         inside
     }
 
-    /// [`geo::dist_to_boundary`], exactly: rings of cells around p until
+    /// [`plane::dist_to_boundary`], exactly: rings of cells around p until
     /// no unseen edge can be nearer.
     pub(crate) fn dist_to_boundary(&self, poly: &[P2], p: P2) -> f64 {
         let (i, j) = (self.index(p[0], 0), self.index(p[1], 1));
         let (nx, ny) = (self.nx as isize, self.ny as isize);
         if i < 0 || j < 0 || i >= nx || j >= ny || !p[0].is_finite() || !p[1].is_finite() {
-            return geo::dist_to_boundary(p, poly);
+            return plane::dist_to_boundary(p, poly);
         }
         let n = poly.len();
         let mut best = f64::INFINITY;
         let visit = |c: usize, best: &mut f64| {
             for &k in self.cell_list(c) {
                 let (a, b) = (poly[k as usize], poly[(k as usize + 1) % n]);
-                *best = best.min(geo::dist_point_segment(p, a, b));
+                *best = best.min(plane::dist_point_segment(p, a, b));
             }
         };
         let last = nx.max(ny);
@@ -276,7 +276,7 @@ impl EdgeGrid {
     }
 
     /// Whether the segment a-b touches or crosses an edge
-    /// ([`geo::segment_crosses_boundary`]).
+    /// ([`plane::segment_crosses_boundary`]).
     pub(crate) fn crosses(&self, poly: &[P2], a: P2, b: P2) -> bool {
         let (Some([i0, i1, j0, j1]), _) = self.cells_of(a, b) else {
             return false;
@@ -286,13 +286,13 @@ impl EdgeGrid {
             (i0..=i1).any(|i| {
                 self.cell_list(j * self.nx + i).iter().any(|&k| {
                     let (c, d) = (poly[k as usize], poly[(k as usize + 1) % n]);
-                    geo::segments_intersect(a, b, c, d)
+                    plane::segments_intersect(a, b, c, d)
                 })
             })
         })
     }
 
-    /// [`geo::segment_dist_to_boundary`] when that is below `reach`;
+    /// [`plane::segment_dist_to_boundary`] when that is below `reach`;
     /// otherwise some distance of at least `reach` (or infinity).
     pub(crate) fn segment_dist_below_reach(&self, poly: &[P2], a: P2, b: P2) -> f64 {
         let (Some([i0, i1, j0, j1]), _) = self.cells_of(a, b) else {
@@ -304,7 +304,7 @@ impl EdgeGrid {
             for i in i0..=i1 {
                 for &k in self.cell_list(j * self.nx + i) {
                     let (c, d) = (poly[k as usize], poly[(k as usize + 1) % n]);
-                    best = best.min(geo::dist_segment_segment(a, b, c, d));
+                    best = best.min(plane::dist_segment_segment(a, b, c, d));
                 }
             }
         }
@@ -420,20 +420,20 @@ mod tests {
                 let b = [a[0] + (next() - 0.5) * step, a[1] + (next() - 0.5) * step];
                 assert_eq!(
                     g.point_in_polygon(&poly, a),
-                    geo::point_in_polygon(a, &poly),
+                    plane::point_in_polygon(a, &poly),
                     "{a:?}"
                 );
                 assert_eq!(
                     g.dist_to_boundary(&poly, a).to_bits(),
-                    geo::dist_to_boundary(a, &poly).to_bits(),
+                    plane::dist_to_boundary(a, &poly).to_bits(),
                     "{a:?}"
                 );
                 assert_eq!(
                     g.crosses(&poly, a, b),
-                    geo::segment_crosses_boundary(a, b, &poly),
+                    plane::segment_crosses_boundary(a, b, &poly),
                     "{a:?} {b:?}"
                 );
-                let all = geo::segment_dist_to_boundary(a, b, &poly);
+                let all = plane::segment_dist_to_boundary(a, b, &poly);
                 let near = g.segment_dist_below_reach(&poly, a, b);
                 if all < g.reach() {
                     assert_eq!(near.to_bits(), all.to_bits(), "{a:?} {b:?}");
@@ -443,8 +443,8 @@ mod tests {
                 for inside in [true, false] {
                     if g.clear_of(a, b, inside) {
                         assert!(all > 3.0, "{a:?} {b:?}: {all}");
-                        assert!(!geo::segment_crosses_boundary(a, b, &poly));
-                        assert_eq!(geo::point_in_polygon(a, &poly), inside, "{a:?}");
+                        assert!(!plane::segment_crosses_boundary(a, b, &poly));
+                        assert_eq!(plane::point_in_polygon(a, &poly), inside, "{a:?}");
                     }
                 }
             }

@@ -39,7 +39,7 @@ pub(crate) mod penalty;
 pub mod raw;
 pub mod upload;
 
-use geometry::{self as geo, P2};
+use geometry::{self as plane, P2};
 use serde::{Deserialize, Serialize};
 
 /// ArduPilot's FENCE_MARGIN default, metres: the default `fence.margin`.
@@ -129,8 +129,8 @@ impl Shape {
     /// Whether `p` is inside (strictly, for polygons up to rounding).
     pub fn contains(&self, p: P2) -> bool {
         match self {
-            Shape::Polygon(v) => geo::point_in_polygon(p, v),
-            Shape::Circle { center, radius } => geo::dist(p, *center) < *radius,
+            Shape::Polygon(v) => plane::point_in_polygon(p, v),
+            Shape::Circle { center, radius } => plane::dist(p, *center) < *radius,
         }
     }
 
@@ -139,14 +139,14 @@ impl Shape {
     pub fn signed_distance(&self, p: P2) -> f64 {
         match self {
             Shape::Polygon(v) => {
-                let d = geo::dist_to_boundary(p, v);
-                if geo::point_in_polygon(p, v) {
+                let d = plane::dist_to_boundary(p, v);
+                if plane::point_in_polygon(p, v) {
                     -d
                 } else {
                     d
                 }
             }
-            Shape::Circle { center, radius } => geo::dist(p, *center) - radius,
+            Shape::Circle { center, radius } => plane::dist(p, *center) - radius,
         }
     }
 
@@ -157,16 +157,16 @@ impl Shape {
         match self {
             // The point of a segment farthest from a centre is an end.
             Shape::Circle { center, radius } => {
-                radius - geo::dist(a, *center).max(geo::dist(b, *center))
+                radius - plane::dist(a, *center).max(plane::dist(b, *center))
             }
             Shape::Polygon(v) => {
                 let out = self.signed_distance(a).max(self.signed_distance(b));
                 if out >= 0.0 {
                     -out
-                } else if geo::segment_crosses_boundary(a, b, v) {
+                } else if plane::segment_crosses_boundary(a, b, v) {
                     0.0
                 } else {
-                    geo::segment_dist_to_boundary(a, b, v)
+                    plane::segment_dist_to_boundary(a, b, v)
                 }
             }
         }
@@ -177,15 +177,15 @@ impl Shape {
     /// deeper end is inside).
     pub fn outside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
-            Shape::Circle { center, radius } => geo::dist_point_segment(*center, a, b) - radius,
+            Shape::Circle { center, radius } => plane::dist_point_segment(*center, a, b) - radius,
             Shape::Polygon(v) => {
                 let deepest = self.signed_distance(a).min(self.signed_distance(b));
                 if deepest <= 0.0 {
                     deepest
-                } else if geo::segment_crosses_boundary(a, b, v) {
+                } else if plane::segment_crosses_boundary(a, b, v) {
                     0.0
                 } else {
-                    geo::segment_dist_to_boundary(a, b, v)
+                    plane::segment_dist_to_boundary(a, b, v)
                 }
             }
         }
@@ -320,7 +320,7 @@ fn finite(key: &str, vs: impl IntoIterator<Item = f64>) -> Result<(), FenceError
 
 fn polygon(key: &str, v: &[[f64; 2]]) -> Result<Shape, FenceError> {
     finite(key, v.iter().flatten().copied())?;
-    geo::check_simple(v).map_err(|e| bad(key, e.to_string()))?;
+    plane::check_simple(v).map_err(|e| bad(key, e.to_string()))?;
     Ok(Shape::Polygon(v.to_vec()))
 }
 
