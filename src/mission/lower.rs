@@ -14,9 +14,9 @@
 //!   a clear error instead.
 //! - Generic: like PX4 for frames, terrain allowed.
 
+use super::formats::plan_json::WaypointRecord;
 use super::limits::AltitudeReference;
 use super::model::{Item, Mission, Position};
-use super::plan_json::WaypointRecord;
 use super::raw::{Firmware, RawItem, RawMission};
 
 /// Why a mission cannot be written for a firmware.

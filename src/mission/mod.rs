@@ -4,12 +4,12 @@
 //! turns the spline into waypoints and builds the `model::Mission` around
 //! them, `repair` raises waypoints to the clearance asked for within the
 //! `limits`, `check` judges the result, `lower` writes it as a `raw`
-//! mission for one firmware, and the formats write that: `plan_file`
-//! (QGroundControl .plan), `wpl` (QGC WPL 110 .waypoints), `plan_json`
-//! (the records plan.json keeps), `geojson` and `kml`. `geodesy` measures
-//! imported files on the ellipsoid.
+//! mission for one firmware, and the file formats under `formats` write
+//! that: `qgc_plan` (QGroundControl .plan), `wpl` (QGC WPL 110
+//! .waypoints), `plan_json` (the records plan.json keeps), `geojson` and
+//! `kml`. `geodesy` measures imported files on the ellipsoid.
 //!
-//! Every format file (`plan_file`, `wpl`, `plan_json`) reads from a `&str`
+//! Every format file (`qgc_plan`, `wpl`, `plan_json`) reads from a `&str`
 //! and writes to an `impl Write`, and knows nothing of paths. This module
 //! is the one place that maps a path to a format by its extension, bounds
 //! what is read from disk, and writes through a temporary file so that a
@@ -19,14 +19,11 @@ pub mod check;
 pub mod check_shapes;
 pub mod fence;
 pub mod flight_time;
+pub mod formats;
 pub mod geodesy;
-pub mod geojson;
-pub mod kml;
 pub mod limits;
 pub mod lower;
 pub mod model;
-pub mod plan_file;
-pub mod plan_json;
 pub mod raw;
 pub(crate) mod repair;
 pub mod sampling;
@@ -34,13 +31,13 @@ pub(crate) mod speed;
 pub mod validate;
 pub mod vehicle_check;
 pub mod vehicle_params;
-pub mod wpl;
 
-// The command line and the integration tests name these fence modules at
-// the mission's root.
+// The command line, the integration tests and the fuzz targets name these
+// fence and format modules at the mission's root.
 pub use fence::{
     check as fence_check, export as fence_export, raw as geofence, upload as fence_upload,
 };
+pub use formats::{geojson, kml, plan_json, qgc_plan as plan_file, wpl};
 
 use raw::RawMission;
 use std::io::{self, Read};

@@ -172,10 +172,10 @@ pub struct PlanFile {
     pub vehicle: Option<crate::mission::limits::VehicleConfig>,
     /// The mission items, each traced back to its map point and lift.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub waypoints: Option<Vec<crate::mission::plan_json::WaypointRecord>>,
+    pub waypoints: Option<Vec<crate::mission::formats::plan_json::WaypointRecord>>,
     /// Result of `dhole check` on the mission as written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mission_check: Option<crate::mission::plan_json::CheckSummary>,
+    pub mission_check: Option<crate::mission::formats::plan_json::CheckSummary>,
     /// The geofence the path was planned inside, map metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fence: Option<crate::mission::fence::Fence>,

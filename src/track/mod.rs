@@ -33,8 +33,8 @@
 //! the goal, where the vehicle came to its final rest.
 
 use crate::mission::fence::{Fence, Side};
+use crate::mission::formats::plan_json::WaypointRecord;
 use crate::mission::model::{Anchor, MapPoint};
-use crate::mission::plan_json::WaypointRecord;
 use crate::terrain::obstacles::Top;
 use crate::terrain::{Ground, Surface};
 use std::fmt::Write as _;

@@ -3,11 +3,11 @@
 //! altitudes so that the track floats where the vehicle will fly, not
 //! clamped to Google's own terrain.
 
-use super::fence::raw::{RawFence, RawRally};
-use super::geojson::command_name;
-use super::plan_json::WaypointRecord;
-use super::raw::RawHome;
 use crate::frames::Geodetic;
+use crate::mission::fence::raw::{RawFence, RawRally};
+use crate::mission::formats::geojson::command_name;
+use crate::mission::formats::plan_json::WaypointRecord;
+use crate::mission::raw::RawHome;
 use std::io::{self, Write};
 
 /// Escape text for XML element content.
@@ -103,7 +103,7 @@ pub fn write_kml_with(
             coord(lon, lat, amsl),
         )?;
     }
-    super::fence::export::write_kml_placemarks(w, fence, rally, home)?;
+    crate::mission::fence::export::write_kml_placemarks(w, fence, rally, home)?;
     writeln!(w, "  </Document>")?;
     writeln!(w, "</kml>")
 }

@@ -24,7 +24,7 @@
 //! use dhole::mission::limits::AltitudeReference;
 //! use dhole::mission::lower::lower;
 //! use dhole::mission::model::{Anchor, Item, MapPoint, Mission, Position};
-//! use dhole::mission::plan_file::{read_plan, write_plan, PlanOptions};
+//! use dhole::mission::formats::qgc_plan::{read_plan, write_plan, PlanOptions};
 //! use dhole::mission::raw::{Firmware, RawHome};
 //!
 //! let home = RawHome { lat: -35.363262, lon: 149.165237, alt_amsl: 584.0 };
@@ -57,9 +57,11 @@ pub mod fence;
 
 pub use fence::read_plan_fence;
 
-use super::fence::raw::{RawFence, RawRally};
-use super::raw::{Firmware, RawHome, RawItem, RawMission};
-use super::{check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
+use crate::mission::fence::raw::{RawFence, RawRally};
+use crate::mission::raw::{Firmware, RawHome, RawItem, RawMission};
+use crate::mission::{
+    check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS,
+};
 use serde_json::{json, Map, Value};
 use std::io::Write;
 
@@ -390,7 +392,7 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
             lon: hlon,
             alt_amsl: halt,
         };
-        super::validate::validate_home(&home).map_err(|e| key_err(hk, e.to_string()))?;
+        crate::mission::validate::validate_home(&home).map_err(|e| key_err(hk, e.to_string()))?;
         Some(home)
     };
 
@@ -503,7 +505,7 @@ fn read_item(v: &Value, key: &str) -> Result<RawItem, PlanFileError> {
     }
     // Only the unused x/y/z of an item without a position (RTL, DO_*) read
     // null as 0; a position with a null in it is refused.
-    let positioned = super::validate::has_position(command);
+    let positioned = crate::mission::validate::has_position(command);
     let zero_nan = |v: f64| if v.is_nan() && !positioned { 0.0 } else { v };
     let (lat, lon, alt) = (zero_nan(p[4]), zero_nan(p[5]), zero_nan(p[6]));
     check_lat_lon(lat, lon).map_err(|r| key_err(&pk, r))?;

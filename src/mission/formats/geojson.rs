@@ -7,9 +7,9 @@
 //! treated alike over a mission-sized area). Built with the `geojson`
 //! crate's types, so the output is valid GeoJSON by construction.
 
-use super::plan_json::WaypointRecord;
-use super::raw::RawHome;
 use crate::frames::Geodetic;
+use crate::mission::formats::plan_json::WaypointRecord;
+use crate::mission::raw::RawHome;
 use geojson::{Feature, FeatureCollection, Geometry, JsonObject, Value};
 use serde_json::json;
 use std::io::{self, Write};

@@ -13,9 +13,11 @@
 //! comment lines are skipped. The old `QGC WPL 120` header (no home row) is
 //! read as well.
 
-use super::raw::{Firmware, RawHome, RawItem, RawMission};
-use super::validate::has_position;
-use super::{check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS};
+use crate::mission::raw::{Firmware, RawHome, RawItem, RawMission};
+use crate::mission::validate::has_position;
+use crate::mission::{
+    check_alt, check_lat_lon, frame_name, frame_supported, normalise_frame, MAX_ITEMS,
+};
 use std::io::{self, Write};
 
 /// What is wrong in a .waypoints text, with the 1-based line and field.
@@ -152,7 +154,7 @@ pub fn read_wpl(text: &str) -> Result<RawMission, WplError> {
                     lon: item.lon,
                     alt_amsl: f64::from(item.alt),
                 };
-                super::validate::validate_home(&h)
+                crate::mission::validate::validate_home(&h)
                     .map_err(|e| field_err(line, 10, e.to_string()))?;
                 home = Some(h);
             }

@@ -7,8 +7,8 @@
 //! back from a plan.json (for `dhole check`, `dhole export` and upload)
 //! without knowing anything else in the file.
 
-use super::raw::{Firmware, RawHome, RawItem, RawMission};
-use super::{check_lat_lon, frame_name, frame_supported, MAX_ITEMS};
+use crate::mission::raw::{Firmware, RawHome, RawItem, RawMission};
+use crate::mission::{check_lat_lon, frame_name, frame_supported, MAX_ITEMS};
 use serde::{Deserialize, Serialize};
 
 /// One mission item as plan.json records it: the raw item plus where it
@@ -103,7 +103,8 @@ impl WaypointRecord {
             10 => self.alt_terrain,
             _ => Some(0.0),
         };
-        let has_position = self.frame != 2 && super::model::command_has_position(self.command);
+        let has_position =
+            self.frame != 2 && crate::mission::model::command_has_position(self.command);
         let (lat, lon, alt) = match (self.lat, self.lon, alt) {
             (Some(lat), Some(lon), Some(alt)) => (lat, lon, alt),
             _ if !has_position => (0.0, 0.0, 0.0),
@@ -168,7 +169,7 @@ pub struct CheckSummary {
     /// What repair could not fix.
     pub unresolved: Vec<String>,
     /// Altitude reference of the exported items.
-    pub alt_ref: super::limits::AltitudeReference,
+    pub alt_ref: crate::mission::limits::AltitudeReference,
     /// Estimated flight time, takeoff (arming) to landing (disarm),
     /// seconds, at the vehicle's parameters (see `mission::flight_time`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
