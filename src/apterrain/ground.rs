@@ -14,7 +14,7 @@
 use super::{HeightSource, MapHeights};
 use crate::mission::model::Anchor;
 use crate::plan::PlanFile;
-use crate::terrain::dem_ground::DemGround;
+use crate::terrain::dem::ground::DemGround;
 use crate::terrain::{Ground, Terrain};
 
 /// Why a plan's ground cannot be given to a vehicle.

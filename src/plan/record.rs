@@ -72,7 +72,7 @@ pub struct TerrainRecord {
     /// The DEM the ground came from, when it came from one (then `peaks`
     /// is empty).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dem: Option<crate::terrain::dem_record::DemRecord>,
+    pub dem: Option<crate::terrain::dem::record::DemRecord>,
 }
 
 /// Everything needed to recompute the fitness from the file alone.
@@ -374,7 +374,7 @@ pub fn record(
             dem: cfg
                 .geo
                 .as_ref()
-                .map(|g| crate::terrain::dem_record::DemRecord::of(g)),
+                .map(|g| crate::terrain::dem::record::DemRecord::of(g)),
         },
         home: None,
         firmware: None,

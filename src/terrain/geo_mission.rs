@@ -26,8 +26,8 @@
 //! - the altitude bounds span the map's lowest ground to its highest
 //!   plus [`HEADROOM_M`], and always include start and goal.
 
+use super::dem::ground::{resolve, DemGround};
 use super::dem::{tiles, Dem};
-use super::dem_ground::{resolve, DemGround};
 use super::obstacle_file;
 use super::source::DemWorld;
 use super::strip::Strip;

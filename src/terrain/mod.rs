@@ -3,8 +3,6 @@
 //! a bilinear grid the optimizer reads heights from whatever the source.
 
 pub mod dem;
-pub mod dem_ground;
-pub mod dem_record;
 pub mod gaussian;
 pub mod geo_mission;
 pub mod grid;

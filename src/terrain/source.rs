@@ -7,7 +7,7 @@
 //! gives the exact surface (Eq. 1 summed, or the DEM interpolated at each
 //! point's own latitude and longitude).
 
-use super::dem_ground::DemGround;
+use super::dem::ground::DemGround;
 use super::obstacles::{Footprint, Obstacle, Top};
 use super::{Cylinder, Surface, Terrain};
 

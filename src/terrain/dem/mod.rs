@@ -12,11 +12,16 @@
 //! and refuse ([`LookupError`]) a point outside the sampled extent or one
 //! whose interpolation would use a void sample: no height is ever made up
 //! across a gap in the data.
+//!
+//! [`ground`] puts a DEM under a mission's map frame; [`record`] is how
+//! plan.json records that ground so that it can be rebuilt.
 
 pub(crate) mod georef;
 pub(crate) mod geotiff;
+pub mod ground;
 pub(crate) mod hgt;
 mod lzw_chunks;
+pub mod record;
 pub mod tiles;
 
 use std::fmt;

@@ -17,10 +17,10 @@
 //! off by about step^2 / (8 R) = 0.2 mm in position; each height lookup
 //! then costs a few multiplications instead of an iterated latitude.
 
-use super::dem::{Dem, LookupError, VerticalDatum};
-use super::strip::Strip;
-use super::Surface;
+use super::{Dem, LookupError, VerticalDatum};
 use crate::frames::{Enu, FrameError, Geodetic, LocalFrame};
+use crate::terrain::strip::Strip;
+use crate::terrain::Surface;
 use std::path::{Path, PathBuf};
 
 /// Spacing of the exactly transformed lattice, metres.
@@ -291,21 +291,21 @@ impl DemGround {
     /// The optimizer's grid of this ground every `step` metres over the
     /// map; refused at the first node without a height (the map leaves the
     /// DEM or crosses a void).
-    pub fn grid(&self, step: f64) -> Result<super::Grid, GroundError> {
-        let [nx, ny] = super::grid::dims(self.size, step);
+    pub fn grid(&self, step: f64) -> Result<crate::terrain::Grid, GroundError> {
+        let [nx, ny] = crate::terrain::grid::dims(self.size, step);
         let row = nx + 1;
         let mut z = vec![Ok(0.0); row * (ny + 1)];
         crate::terrain::fill_nodes(&mut z, |k| {
             self.ground((k % row) as f64 * step, (k / row) as f64 * step)
         });
         let z = z.into_iter().collect::<Result<Vec<f64>, _>>()?;
-        Ok(super::Grid::from_nodes(self.size, step, &z))
+        Ok(crate::terrain::Grid::from_nodes(self.size, step, &z))
     }
 }
 
 impl DemGround {
     /// The optimizer's grid of this ground over `strip` every `step`
-    /// metres ([`super::Grid::over_strip`]), walled beyond it at `wall`
+    /// metres ([`crate::terrain::Grid::over_strip`]), walled beyond it at `wall`
     /// metres. Nodes within `needed` (the start-goal line and its margin)
     /// must have a height: the first without one is refused. Farther out,
     /// the strip is room for detours only, and a node without ground (the
@@ -317,16 +317,17 @@ impl DemGround {
         needed: &Strip,
         step: f64,
         wall: f64,
-    ) -> Result<super::Grid, GroundError> {
-        let grid = super::Grid::over_strip(strip, step, wall, |x, y| match self.ground(x, y) {
-            Ok(z) => z,
-            Err(_) if needed.contains(x, y, step) => f64::NAN,
-            Err(_) => wall,
-        });
+    ) -> Result<crate::terrain::Grid, GroundError> {
+        let grid =
+            crate::terrain::Grid::over_strip(strip, step, wall, |x, y| match self.ground(x, y) {
+                Ok(z) => z,
+                Err(_) if needed.contains(x, y, step) => f64::NAN,
+                Err(_) => wall,
+            });
         // A node without ground is NaN; find the first one again for its
         // reason (the grid's own order: along u, then across).
         if grid.has_nan() {
-            let [cu, cv] = super::grid::dims(strip.size, step);
+            let [cu, cv] = crate::terrain::grid::dims(strip.size, step);
             let frame = strip.grown(step);
             for j in 1..=cv + 1 {
                 for i in 1..=cu + 1 {

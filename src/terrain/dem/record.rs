@@ -3,13 +3,13 @@
 //! `dhole check` and `dhole export` rebuild the same ground from the
 //! record and the DEM file alone.
 
-use super::dem::{tiles, Dem, DemError, VerticalDatum};
-use super::dem_ground::DemGround;
-use super::geo_mission::GeoMission;
-use super::obstacles::Obstacle;
-use super::source::DemWorld;
-use super::strip::Strip;
+use super::ground::DemGround;
+use super::{tiles, Dem, DemError, VerticalDatum};
 use crate::frames::Geodetic;
+use crate::terrain::geo_mission::GeoMission;
+use crate::terrain::obstacles::Obstacle;
+use crate::terrain::source::DemWorld;
+use crate::terrain::strip::Strip;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
