@@ -136,7 +136,7 @@ pub enum MissionFileError {
         /// The file.
         path: PathBuf,
         /// Key or line/column and reason.
-        source: plan_file::PlanFileError,
+        source: formats::qgc_plan::PlanFileError,
     },
     /// A QGC WPL 110 .waypoints file is malformed.
     #[error("{}: {source}", path.display())]
@@ -178,7 +178,7 @@ pub fn read_raw_mission(path: &Path) -> Result<RawMission, MissionFileError> {
     let text = read_bounded_text(path)?;
     let mission = match format {
         MissionFormat::Plan => {
-            plan_file::read_plan(&text).map_err(|source| MissionFileError::Plan {
+            formats::qgc_plan::read_plan(&text).map_err(|source| MissionFileError::Plan {
                 path: path.to_path_buf(),
                 source,
             })
@@ -219,8 +219,8 @@ pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, Missio
     let mut bytes = Vec::new();
     match MissionFormat::from_path(path) {
         Some(MissionFormat::Plan) => {
-            let options = plan_file::PlanOptions::for_mission(m);
-            plan_file::write_plan(&mut bytes, m, &options)
+            let options = formats::qgc_plan::PlanOptions::for_mission(m);
+            formats::qgc_plan::write_plan(&mut bytes, m, &options)
                 .map_err(|e| write_err(path, io::Error::other(e)))?;
         }
         Some(MissionFormat::Waypoints) => {
