@@ -356,7 +356,7 @@ fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
     };
     // Only edges that may share a point, in the order of a scan over every
     // pair: a ring of many vertices is checked in about linear time.
-    crate::mission::fence::geometry::near_edge_pairs(v)
+    crate::util::plane::near_edge_pairs(v)
         .into_iter()
         .filter(|&(i, j)| !(j == i + 1 || (i == 0 && j == n - 1)))
         .find(|&(i, j)| meet(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]))

@@ -17,7 +17,7 @@
 //! of cells, which hold every edge that can cross its ray.
 
 use super::obstacles::{self, leg_clearance, Footprint, LegVerdict, Obstacle, Top};
-use crate::mission::fence::index::EdgeGrid;
+use crate::util::plane::edge_grid::EdgeGrid;
 
 /// How near an edge must come to a cell to be listed by it, metres: far
 /// beyond every tolerance of the exact tests.

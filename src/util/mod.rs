@@ -5,3 +5,4 @@ pub mod atomic_write;
 pub(crate) mod cpu;
 pub(crate) mod fastmath;
 pub(crate) mod input;
+pub(crate) mod plane;

@@ -27,19 +27,17 @@
 //! The rooms of the fence: [`raw`] is the fence as files and links carry
 //! it (WGS84), [`items`] its MAVLink mission items, [`export`] its GeoJSON
 //! and KML features, [`check`] `dhole check`'s rules, [`upload`] the rules
-//! it passes before it goes to a vehicle, `geometry` the exact plane tests,
-//! `index` the edge grid over a polygon, `penalty` the fitness term.
+//! it passes before it goes to a vehicle, `penalty` the fitness term. The
+//! exact plane tests it stands on are `util::plane`.
 
 pub mod check;
 pub mod export;
-pub(crate) mod geometry;
-pub(crate) mod index;
 pub mod items;
 pub(crate) mod penalty;
 pub mod raw;
 pub mod upload;
 
-use geometry::{self as plane, P2};
+use crate::util::plane::{self, P2};
 use serde::{Deserialize, Serialize};
 
 /// ArduPilot's FENCE_MARGIN default, metres: the default `fence.margin`.

@@ -19,9 +19,9 @@
 //! same, to the bit, as judging every chord against every edge (tested
 //! below).
 
-use crate::mission::fence::geometry::P2;
-use crate::mission::fence::index::EdgeGrid;
 use crate::mission::fence::{Fence, Nearest, Shape, Side, Zone};
+use crate::util::plane::edge_grid::EdgeGrid;
+use crate::util::plane::P2;
 
 /// Step added for a segment closer to a fence line than the margin: ten
 /// times a sample outside the map (Eq. 10's boundary penalty).

@@ -70,18 +70,16 @@ impl RawFence {
     /// crossings crossings.
     pub fn validate(&self) -> Result<(), RawFenceError> {
         for (i, p) in self.polygons.iter().enumerate() {
-            crate::mission::fence::geometry::check_simple(&p.vertices).map_err(|e| {
-                RawFenceError {
-                    what: format!(
-                        "geoFence.polygons[{i}] ({} polygon)",
-                        if p.inclusion {
-                            "inclusion"
-                        } else {
-                            "exclusion"
-                        }
-                    ),
-                    reason: e.to_string(),
-                }
+            crate::util::plane::check_simple(&p.vertices).map_err(|e| RawFenceError {
+                what: format!(
+                    "geoFence.polygons[{i}] ({} polygon)",
+                    if p.inclusion {
+                        "inclusion"
+                    } else {
+                        "exclusion"
+                    }
+                ),
+                reason: e.to_string(),
             })?;
         }
         for (i, c) in self.circles.iter().enumerate() {

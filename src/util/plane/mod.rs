@@ -8,6 +8,8 @@
 //! Geometry in C", 2nd ed., section 1.5); point-in-polygon is the crossing
 //! number test (same book, section 7.4).
 
+pub(crate) mod edge_grid;
+
 /// A point of the plane, metres: `[x east, y north]`.
 pub type P2 = [f64; 2];
 

@@ -9,14 +9,14 @@
 //! are all the edges the crossing-number test can count for a point of
 //! that row.
 //!
-//! Every answer is the one [`crate::mission::fence::geometry`] gives over all edges,
+//! Every answer is the one [`crate::util::plane`] gives over all edges,
 //! to the bit: a minimum over a set of distances that contains the least
 //! one is that least one, and a parity over a set of edges that contains
 //! every crossing edge is that parity. Where only the nearby edges are
 //! looked at, the answer is exact when it is below `reach` and at least
 //! `reach` otherwise, which is all a margin test needs.
 
-use super::geometry::{self as plane, P2};
+use super::{self as plane, P2};
 
 /// Cells of a grid per edge, and at least this many cells in all.
 const CELLS_PER_EDGE: usize = 2;
