@@ -17,6 +17,7 @@
 //! of cells, which hold every edge that can cross its ray.
 
 use super::obstacles::{self, leg_clearance, Footprint, LegVerdict, Obstacle, Top};
+use crate::util::plane;
 use crate::util::plane::edge_grid::EdgeGrid;
 
 /// How near an edge must come to a cell to be listed by it, metres: far
@@ -109,7 +110,7 @@ impl<'a> ObstacleIndex<'a> {
                 let n = v.len();
                 let on_edge = g.edges_near_point(p).iter().any(|&e| {
                     let e = e as usize;
-                    obstacles::on_segment(p, v[e], v[(e + 1) % n])
+                    plane::on_segment(p, v[e], v[(e + 1) % n])
                 });
                 on_edge || g.point_in_polygon(v, p)
             }
@@ -146,7 +147,7 @@ impl<'a> ObstacleIndex<'a> {
         let n = v.len();
         g.for_each_edge_near_segment(a2, b2, |e| {
             let e = e as usize;
-            ts.extend(obstacles::segment_params(a2, d, v[e], v[(e + 1) % n]));
+            ts.extend(plane::segment_params(a2, d, v[e], v[(e + 1) % n]));
         });
         ts.sort_by(f64::total_cmp);
         ts.dedup();

@@ -13,6 +13,7 @@
 //! that only touches an edge or a corner is over the obstacle there.
 
 use super::Cylinder;
+use crate::util::plane;
 use serde::{Deserialize, Serialize};
 
 /// Where an obstacle stands: its ground footprint in the map frame.
@@ -84,22 +85,8 @@ impl Footprint {
                 (p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) <= radius * radius
             }
             Footprint::Polygon(v) => {
-                let n = v.len();
-                if (0..n).any(|i| on_segment(p, v[i], v[(i + 1) % n])) {
-                    return true;
-                }
-                // Even-odd rule with a horizontal ray to +x.
-                let mut inside = false;
-                for i in 0..n {
-                    let (a, b) = (v[i], v[(i + 1) % n]);
-                    if (a[1] > p[1]) != (b[1] > p[1]) {
-                        let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-                        if p[0] < x {
-                            inside = !inside;
-                        }
-                    }
-                }
-                inside
+                plane::edges(v).any(|(a, b)| plane::on_segment(p, a, b))
+                    || plane::point_in_polygon(p, v)
             }
         }
     }
@@ -136,10 +123,8 @@ impl Footprint {
                 }
             }
             Footprint::Polygon(v) => {
-                let n = v.len();
-                for i in 0..n {
-                    let (p, q) = (v[i], v[(i + 1) % n]);
-                    ts.extend(segment_params(a, d, p, q));
+                for (p, q) in plane::edges(v) {
+                    ts.extend(plane::segment_params(a, d, p, q));
                 }
             }
         }
@@ -147,47 +132,6 @@ impl Footprint {
         ts.dedup();
         ts
     }
-}
-
-/// Parameters t in [0, 1] where a + t d meets the segment p-q: one for a
-/// crossing or touch, the overlap's ends when the two are collinear.
-pub(super) fn segment_params(a: [f64; 2], d: [f64; 2], p: [f64; 2], q: [f64; 2]) -> Vec<f64> {
-    let e = [q[0] - p[0], q[1] - p[1]];
-    let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let denom = cross(d, e);
-    let dd = d[0] * d[0] + d[1] * d[1];
-    let scale = (dd * (e[0] * e[0] + e[1] * e[1])).sqrt();
-    if denom.abs() > 1e-12 * scale {
-        let t = cross(ap, e) / denom;
-        let s = cross(ap, d) / denom;
-        const SLACK: f64 = 1e-12;
-        if (-SLACK..=1.0 + SLACK).contains(&t) && (-SLACK..=1.0 + SLACK).contains(&s) {
-            return vec![t.clamp(0.0, 1.0)];
-        }
-        return Vec::new();
-    }
-    // Parallel: only a collinear overlap meets.
-    if dd == 0.0 || cross(ap, d).abs() > 1e-9 * dd.sqrt().max(1.0) {
-        return Vec::new();
-    }
-    [p, q]
-        .iter()
-        .map(|v| ((v[0] - a[0]) * d[0] + (v[1] - a[1]) * d[1]) / dd)
-        .filter(|t| (0.0..=1.0).contains(t))
-        .collect()
-}
-
-/// Whether p lies on the segment a-b (within a nanometre).
-pub(super) fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
-    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    if len2 == 0.0 {
-        return ap[0].hypot(ap[1]) < 1e-9;
-    }
-    let cross = ab[0] * ap[1] - ab[1] * ap[0];
-    let t = (ap[0] * ab[0] + ap[1] * ab[1]) / len2;
-    cross.abs() / len2.sqrt() < 1e-9 && (0.0..=1.0).contains(&t)
 }
 
 /// The exact verdict on the straight leg a -> b (map points [x, y, z],

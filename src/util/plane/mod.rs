@@ -1,7 +1,9 @@
-//! Plane geometry of fence zones: exact tests of a straight segment
-//! against polygon edges and circles, in map metres (x east, y north).
+//! Plane geometry of fence zones and obstacle footprints: exact tests of
+//! a straight segment against polygon edges and circles, in map metres
+//! (x east, y north).
 //!
-//! A fence is a vertical column, so only the horizontal position matters.
+//! A fence and an obstacle are vertical columns, so only the horizontal
+//! position matters.
 //! Every function here is exact up to floating-point rounding: a segment
 //! is judged over its whole length, not at sample points. Orientation
 //! tests follow the usual cross-product form (O'Rourke, "Computational
@@ -44,6 +46,47 @@ pub fn dist_point_segment(p: P2, a: P2, b: P2) -> f64 {
     }
     let t = (dot(sub(p, a), ab) / len2).clamp(0.0, 1.0);
     dist(p, [a[0] + ab[0] * t, a[1] + ab[1] * t])
+}
+
+/// Parameters t in [0, 1] where a + t d meets the segment p-q: one for a
+/// crossing or touch, the overlap's ends when the two are collinear.
+pub fn segment_params(a: [f64; 2], d: [f64; 2], p: [f64; 2], q: [f64; 2]) -> Vec<f64> {
+    let e = [q[0] - p[0], q[1] - p[1]];
+    let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let denom = cross(d, e);
+    let dd = d[0] * d[0] + d[1] * d[1];
+    let scale = (dd * (e[0] * e[0] + e[1] * e[1])).sqrt();
+    if denom.abs() > 1e-12 * scale {
+        let t = cross(ap, e) / denom;
+        let s = cross(ap, d) / denom;
+        const SLACK: f64 = 1e-12;
+        if (-SLACK..=1.0 + SLACK).contains(&t) && (-SLACK..=1.0 + SLACK).contains(&s) {
+            return vec![t.clamp(0.0, 1.0)];
+        }
+        return Vec::new();
+    }
+    // Parallel: only a collinear overlap meets.
+    if dd == 0.0 || cross(ap, d).abs() > 1e-9 * dd.sqrt().max(1.0) {
+        return Vec::new();
+    }
+    [p, q]
+        .iter()
+        .map(|v| ((v[0] - a[0]) * d[0] + (v[1] - a[1]) * d[1]) / dd)
+        .filter(|t| (0.0..=1.0).contains(t))
+        .collect()
+}
+
+/// Whether p lies on the segment a-b (within a nanometre).
+pub fn on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
+    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    if len2 == 0.0 {
+        return ap[0].hypot(ap[1]) < 1e-9;
+    }
+    let cross = ab[0] * ap[1] - ab[1] * ap[0];
+    let t = (ap[0] * ab[0] + ap[1] * ab[1]) / len2;
+    cross.abs() / len2.sqrt() < 1e-9 && (0.0..=1.0).contains(&t)
 }
 
 /// Whether `c` lies within the bounding box of `a`-`b` (for collinear points).
