@@ -4,12 +4,12 @@
 //! turns the spline into waypoints and builds the `model::Mission` around
 //! them, `repair` raises waypoints to the clearance asked for within the
 //! `limits`, `check` judges the result, `lower` writes it as a `raw`
-//! mission for one firmware, and the formats write that: `plan_file`
-//! (QGroundControl .plan), `wpl` (QGC WPL 110 .waypoints), `plan_json`
-//! (the records plan.json keeps), `geojson` and `kml`. `geodesy` measures
-//! imported files on the ellipsoid.
+//! mission for one firmware, and the file formats under `formats` write
+//! that: `qgc_plan` (QGroundControl .plan), `wpl` (QGC WPL 110
+//! .waypoints), `plan_json` (the records plan.json keeps), `geojson` and
+//! `kml`. `geodesy` measures imported files on the ellipsoid.
 //!
-//! Every format file (`plan_file`, `wpl`, `plan_json`) reads from a `&str`
+//! Every format file (`qgc_plan`, `wpl`, `plan_json`) reads from a `&str`
 //! and writes to an `impl Write`, and knows nothing of paths. This module
 //! is the one place that maps a path to a format by its extension, bounds
 //! what is read from disk, and writes through a temporary file so that a
@@ -18,22 +18,12 @@
 pub mod check;
 pub mod check_shapes;
 pub mod fence;
-pub mod fence_check;
-pub mod fence_export;
-pub(crate) mod fence_geometry;
-pub(crate) mod fence_index;
-pub(crate) mod fence_penalty;
-pub mod fence_upload;
 pub mod flight_time;
+pub mod formats;
 pub mod geodesy;
-pub mod geofence;
-pub mod geojson;
-pub mod kml;
 pub mod limits;
 pub mod lower;
 pub mod model;
-pub mod plan_file;
-pub mod plan_json;
 pub mod raw;
 pub(crate) mod repair;
 pub mod sampling;
@@ -41,7 +31,13 @@ pub(crate) mod speed;
 pub mod validate;
 pub mod vehicle_check;
 pub mod vehicle_params;
-pub mod wpl;
+
+// The command line, the integration tests and the fuzz targets name these
+// fence and format modules at the mission's root.
+pub use fence::{
+    check as fence_check, export as fence_export, raw as geofence, upload as fence_upload,
+};
+pub use formats::{geojson, kml, plan_json, qgc_plan as plan_file, wpl};
 
 use raw::RawMission;
 use std::io::{self, Read};
@@ -140,7 +136,7 @@ pub enum MissionFileError {
         /// The file.
         path: PathBuf,
         /// Key or line/column and reason.
-        source: plan_file::PlanFileError,
+        source: formats::qgc_plan::PlanFileError,
     },
     /// A QGC WPL 110 .waypoints file is malformed.
     #[error("{}: {source}", path.display())]
@@ -182,7 +178,7 @@ pub fn read_raw_mission(path: &Path) -> Result<RawMission, MissionFileError> {
     let text = read_bounded_text(path)?;
     let mission = match format {
         MissionFormat::Plan => {
-            plan_file::read_plan(&text).map_err(|source| MissionFileError::Plan {
+            formats::qgc_plan::read_plan(&text).map_err(|source| MissionFileError::Plan {
                 path: path.to_path_buf(),
                 source,
             })
@@ -223,8 +219,8 @@ pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, Missio
     let mut bytes = Vec::new();
     match MissionFormat::from_path(path) {
         Some(MissionFormat::Plan) => {
-            let options = plan_file::PlanOptions::for_mission(m);
-            plan_file::write_plan(&mut bytes, m, &options)
+            let options = formats::qgc_plan::PlanOptions::for_mission(m);
+            formats::qgc_plan::write_plan(&mut bytes, m, &options)
                 .map_err(|e| write_err(path, io::Error::other(e)))?;
         }
         Some(MissionFormat::Waypoints) => {
