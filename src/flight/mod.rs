@@ -42,7 +42,7 @@ pub mod guide;
 pub mod lift;
 
 use crate::optim::{Problem, Workspace};
-use crate::path::bspline::{cubic_point, cubic_speed_bound, SpanPolynomials};
+use crate::path::bspline::{cubic_speed_bound, SpanPolynomials};
 use crate::terrain::{Cylinder, Surface};
 pub use encoding::Encoding;
 
@@ -58,6 +58,66 @@ const RISE_SLACK_M: f64 = 1e-6;
 /// Samples in a run whose bounding box is tested against each cylinder
 /// before its chords are.
 const RUN: usize = 16;
+/// Samples whose ground is read, and whose safety is summed, before the
+/// objective looks again whether the candidate can still beat its bound:
+/// a multiple of the grid's runs of 32, so the heights are the same.
+const GROUND_BLOCK: usize = 256;
+
+/// K of the samples: the squared change of unit direction between chords
+/// over the arc each spans (`seg[k]` the chord from sample k to k + 1,
+/// the last one unused; chords of 1e-9 m or less are skipped). `work`
+/// holds 4 x the samples: without a skipped chord the directions and
+/// terms are computed in straight loops, which vectorise, and summed in
+/// order, the same sum as chord by chord.
+fn bending(xs: &[f64], ys: &[f64], zs: &[f64], seg: &[f64], work: &mut [f64]) -> f64 {
+    let m = seg.len();
+    let chords = m.saturating_sub(1);
+    if chords == 0 || seg[..chords].iter().any(|&s| s <= 1e-9) {
+        return bending_skipping(xs, ys, zs, seg);
+    }
+    let (dx, rest) = work.split_at_mut(m);
+    let (dy, rest) = rest.split_at_mut(m);
+    let (dz, term) = rest.split_at_mut(m);
+    for k in 0..chords {
+        let inv = 1.0 / seg[k];
+        dx[k] = (xs[k + 1] - xs[k]) * inv;
+        dy[k] = (ys[k + 1] - ys[k]) * inv;
+        dz[k] = (zs[k + 1] - zs[k]) * inv;
+    }
+    for k in 1..chords {
+        let dd =
+            (dx[k] - dx[k - 1]).powi(2) + (dy[k] - dy[k - 1]).powi(2) + (dz[k] - dz[k - 1]).powi(2);
+        term[k] = dd / seg[k];
+    }
+    let mut bend = 0.0;
+    for &b in &term[1..chords] {
+        bend += b;
+    }
+    bend
+}
+
+/// [`bending`] chord by chord, skipping chords of 1e-9 m or less.
+fn bending_skipping(xs: &[f64], ys: &[f64], zs: &[f64], seg: &[f64]) -> f64 {
+    let mut bend = 0.0;
+    let mut prev: Option<[f64; 3]> = None;
+    for k in 0..seg.len().saturating_sub(1) {
+        if seg[k] <= 1e-9 {
+            continue;
+        }
+        let inv = 1.0 / seg[k];
+        let d = [
+            (xs[k + 1] - xs[k]) * inv,
+            (ys[k + 1] - ys[k]) * inv,
+            (zs[k + 1] - zs[k]) * inv,
+        ];
+        if let Some(p) = prev {
+            let dd = (d[0] - p[0]).powi(2) + (d[1] - p[1]).powi(2) + (d[2] - p[2]).powi(2);
+            bend += dd / seg[k];
+        }
+        prev = Some(d);
+    }
+    bend
+}
 
 /// The sample spacing of the flight objective for a map, metres: twice the
 /// terrain grid step, but no coarser than h_safe / 3 and no finer than
@@ -246,27 +306,43 @@ impl<S: Surface> FlightProblem<S> {
                 ..Default::default()
             };
         }
-        let buf = work.scratch(5 * m);
+        let buf = work.scratch(10 * m);
         let (xs, rest) = buf.split_at_mut(m);
         let (ys, rest) = rest.split_at_mut(m);
         let (zs, rest) = rest.split_at_mut(m);
-        let (ground, seg) = rest.split_at_mut(m);
+        let (ground, rest) = rest.split_at_mut(m);
+        let (band_ground, rest) = rest.split_at_mut(m);
+        let (seg, dirs) = rest.split_at_mut(m);
         [xs[0], ys[0], zs[0]] = poly[0];
+        // Each coordinate of a span in a loop of its own over the span's
+        // parameters (kept in `ground` until the heights are read), which
+        // vectorises; every sample is the same sum as
+        // `crate::path::bspline::cubic_point`'s.
         let mut i = 1;
         for (c, n) in &steps {
             let dt = 1.0 / *n as f64;
-            for k in 1..=*n {
-                [xs[i], ys[i], zs[i]] = cubic_point(c, k as f64 * dt);
-                i += 1;
+            let ts = &mut ground[i..i + n];
+            for (k, t) in ts.iter_mut().enumerate() {
+                *t = (k + 1) as f64 * dt;
             }
+            for (a, out) in [&mut *xs, &mut *ys, &mut *zs].into_iter().enumerate() {
+                let (c0, c1, c2, c3) = (c[0][a], c[1][a], c[2][a], c[3][a]);
+                for (o, &t) in out[i..i + n].iter_mut().zip(ts.iter()) {
+                    *o = c0 + t * (c1 + t * (c2 + t * c3));
+                }
+            }
+            i += n;
         }
-        let mut length = 0.0;
+        // Chords first (vectorises), then their sum in order.
         for k in 0..m - 1 {
             let (dx, dy, dz) = (xs[k + 1] - xs[k], ys[k + 1] - ys[k], zs[k + 1] - zs[k]);
             seg[k] = (dx * dx + dy * dy + dz * dz).sqrt();
-            length += seg[k];
         }
         seg[m - 1] = 0.0;
+        let mut length = 0.0;
+        for &d in &seg[..m - 1] {
+            length += d;
+        }
         let mut t = FlightTerms {
             length,
             total: length,
@@ -277,9 +353,24 @@ impl<S: Surface> FlightProblem<S> {
             return t;
         }
 
+        // Bending first: it needs no terrain, and a candidate whose length
+        // and bending already reach the bound is not costed over the
+        // ground. The total below still adds the terms in the order
+        // L, S, O, fence, K.
+        let bend = bending(xs, ys, zs, seg, dirs);
+        let smooth = W_SMOOTH * bend;
+        t.smoothness = bend;
+        // Each term is >= 0 and rounding is monotone, so every partial sum
+        // below is a lower bound of the total.
+        let lower = length + smooth;
+        if lower.is_nan() || lower >= bound {
+            t.total = lower;
+            return t;
+        }
+
         // Terrain and map: each interior sample stands for half of each
-        // chord beside it.
-        self.surface.heights(xs, ys, ground);
+        // chord beside it. The ground is read a block at a time, and the
+        // candidate is abandoned once its safety so far reaches the bound.
         let ceiling = band::ceiling(&self.params);
         let rise = self.band_ground.as_ref().map_or(0.0, |b| b.1);
         let target = self.params.h_safe + self.params.buffer;
@@ -288,35 +379,56 @@ impl<S: Surface> FlightProblem<S> {
         let mut safety = 0.0;
         let mut outside = 0.0;
         let mut s = 0.0;
-        for k in 1..m - 1 {
-            s += seg[k - 1];
-            let ds = 0.5 * (seg[k - 1] + seg[k]);
-            let need = curve::required(
-                s,
-                length,
-                self.params.h_safe,
-                self.params.buffer,
-                start_clear,
-                goal_clear,
-            );
-            let short = (need - (zs[k] - ground[k])).max(0.0);
-            safety += ds * short * short;
-            // Without a ceiling it is -inf and nothing is added; a sample
-            // more than `rise` below it over `surface` is below it over
-            // the band's ground too.
-            let agl = zs[k] - ground[k];
-            if agl + rise > ceiling {
-                let agl = match &self.band_ground {
-                    Some((g, _)) => zs[k] - g.height(xs[k], ys[k]),
-                    None => agl,
-                };
-                safety += ds * band::over_ceiling(agl, ceiling);
+        let mut block = 1;
+        while block < m - 1 {
+            let end = (block + GROUND_BLOCK).min(m - 1);
+            self.surface
+                .heights(&xs[block..end], &ys[block..end], &mut ground[block..end]);
+            // The band's ground, for the whole block at once when any of
+            // its samples may be above the ceiling (a sample more than
+            // `rise` below it over `surface` is below it over the band's
+            // ground too; without a ceiling none is).
+            let near_ceiling = (block..end).any(|k| zs[k] - ground[k] + rise > ceiling);
+            if near_ceiling {
+                match &self.band_ground {
+                    Some((g, _)) => g.heights(
+                        &xs[block..end],
+                        &ys[block..end],
+                        &mut band_ground[block..end],
+                    ),
+                    None => band_ground[block..end].copy_from_slice(&ground[block..end]),
+                }
             }
-            let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
-            let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
-            if ox > 0.0 || oy > 0.0 {
-                outside += ds * (1.0 + ox * ox + oy * oy);
+            for k in block..end {
+                s += seg[k - 1];
+                let ds = 0.5 * (seg[k - 1] + seg[k]);
+                let need = curve::required(
+                    s,
+                    length,
+                    self.params.h_safe,
+                    self.params.buffer,
+                    start_clear,
+                    goal_clear,
+                );
+                let short = (need - (zs[k] - ground[k])).max(0.0);
+                safety += ds * short * short;
+                if zs[k] - ground[k] + rise > ceiling {
+                    let agl = zs[k] - band_ground[k];
+                    safety += ds * band::over_ceiling(agl, ceiling);
+                }
+                let ox = (-xs[k]).max(xs[k] - sx).max(0.0);
+                let oy = (-ys[k]).max(ys[k] - sy).max(0.0);
+                if ox > 0.0 || oy > 0.0 {
+                    outside += ds * (1.0 + ox * ox + oy * oy);
+                }
             }
+            let lower = (length + W_SAFE * safety) + smooth;
+            if lower >= bound {
+                t.safety = safety;
+                t.total = lower;
+                return t;
+            }
+            block = end;
         }
         // Climb and descent limits, per chord.
         let (up, down) = (self.params.max_climb_slope, self.params.max_descent_slope);
@@ -369,32 +481,8 @@ impl<S: Surface> FlightProblem<S> {
         t.safety = safety;
         t.outside = outside;
         t.fence = fenced;
-        t.total = length + W_SAFE * safety + W_OUT * outside + fenced;
-        if t.total.is_nan() || t.total >= bound {
-            return t;
-        }
+        t.total = length + W_SAFE * safety + W_OUT * outside + fenced + smooth;
 
-        // Bending: squared change of unit direction over the arc it spans.
-        let mut bend = 0.0;
-        let mut prev: Option<[f64; 3]> = None;
-        for k in 0..m - 1 {
-            if seg[k] <= 1e-9 {
-                continue;
-            }
-            let inv = 1.0 / seg[k];
-            let d = [
-                (xs[k + 1] - xs[k]) * inv,
-                (ys[k + 1] - ys[k]) * inv,
-                (zs[k + 1] - zs[k]) * inv,
-            ];
-            if let Some(p) = prev {
-                let dd = (d[0] - p[0]).powi(2) + (d[1] - p[1]).powi(2) + (d[2] - p[2]).powi(2);
-                bend += dd / seg[k];
-            }
-            prev = Some(d);
-        }
-        t.smoothness = bend;
-        t.total += W_SMOOTH * bend;
         t
     }
 }
@@ -503,6 +591,85 @@ mod tests {
         let t = p.terms(&x);
         // (Interior samples only: the end half-chords are not counted.)
         assert!((t.safety - 80.0 * 2.0 * 2.0).abs() < 5.0, "{t:?}");
+    }
+
+    #[test]
+    fn bending_in_straight_loops_is_the_chord_by_chord_sum_to_the_bit() {
+        use rand::Rng as _;
+        let mut rng = crate::optim::rng(7);
+        for m in [2usize, 3, 17, 300] {
+            let pts: Vec<[f64; 3]> = (0..m)
+                .map(|k| {
+                    let k = k as f64;
+                    [
+                        10.0 * k + rng.random::<f64>(),
+                        3.0 * rng.random::<f64>(),
+                        50.0 + rng.random::<f64>(),
+                    ]
+                })
+                .collect();
+            let xs: Vec<f64> = pts.iter().map(|p| p[0]).collect();
+            let ys: Vec<f64> = pts.iter().map(|p| p[1]).collect();
+            let zs: Vec<f64> = pts.iter().map(|p| p[2]).collect();
+            let mut seg: Vec<f64> = (0..m - 1)
+                .map(|k| {
+                    ((xs[k + 1] - xs[k]).powi(2)
+                        + (ys[k + 1] - ys[k]).powi(2)
+                        + (zs[k + 1] - zs[k]).powi(2))
+                    .sqrt()
+                })
+                .collect();
+            seg.push(0.0);
+            let mut work = vec![0.0; 4 * m];
+            let fast = bending(&xs, &ys, &zs, &seg, &mut work);
+            let slow = bending_skipping(&xs, &ys, &zs, &seg);
+            assert_eq!(fast.to_bits(), slow.to_bits(), "m = {m}");
+            assert!(m < 17 || fast > 0.0);
+        }
+    }
+
+    #[test]
+    fn early_stops_over_rough_ground_return_the_full_total_or_a_bound_reached() {
+        // Ground that the straight line cuts, and a ceiling it breaks:
+        // every stage of the objective has something to add.
+        struct Bumps;
+        impl Surface for Bumps {
+            fn height(&self, x: f64, y: f64) -> f64 {
+                8.0 * (x / 7.0).sin() + 3.0 * (y / 5.0).cos()
+            }
+        }
+        let enc = Encoding::new(
+            [10.0, 50.0, 12.0],
+            [90.0, 50.0, 12.0],
+            5,
+            [100.0; 2],
+            [0.0, 100.0],
+        );
+        let params = FlightParams {
+            h_safe: 10.0,
+            buffer: 0.5,
+            spacing: 0.25,
+            size: [100.0; 2],
+            max_climb_slope: 1.0,
+            max_descent_slope: 1.0,
+            max_agl: 14.0,
+        };
+        let p = FlightProblem::new(Bumps, &[], enc, params);
+        let mut rng = crate::optim::rng(3);
+        let mut w = Workspace::default();
+        for _ in 0..50 {
+            let x = crate::optim::uniform_point(&mut rng, p.lower(), p.upper());
+            let full = p.terms(&x).total;
+            for f in [0.0, 0.5, 0.9, 0.999, 1.0, 1.001, 2.0] {
+                let bound = full * f;
+                let got = p.terms_below(&x, bound, &mut w).total;
+                if full < bound {
+                    assert_eq!(got.to_bits(), full.to_bits());
+                } else {
+                    assert!(got >= bound && got <= full, "{got} {bound} {full}");
+                }
+            }
+        }
     }
 
     #[test]
