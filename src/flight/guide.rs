@@ -78,6 +78,11 @@ pub enum Blocker {
     },
     /// The terrain: h_safe above it is over `z_max`.
     Ceiling,
+    /// The edge of the ground the planner may read: beyond a DEM
+    /// mission's planning strip, or where its DEM has no data, the grid
+    /// stands higher than any ground (a wall, see
+    /// [`crate::terrain::geo_mission::STRIP_WALL_M`]).
+    GroundEdge,
     /// Obstacle cylinder i, too tall to overfly under `z_max`.
     Cylinder(usize),
 }
@@ -109,6 +114,11 @@ fn describe(closed_by: &[Blocker], z_max: f64, h_safe: f64) -> String {
                 inclusion: true,
             } => format!("the inclusion fence `{name}`"),
             Blocker::Zone { name, .. } => format!("no-fly zone `{name}`"),
+            Blocker::GroundEdge => "the edge of the DEM or of its planning strip (the strip \
+                 along the start-goal line, as wide as the larger of terrain.margin and a \
+                 quarter of the route, at most 3 km; the ground beyond it, or where the DEM \
+                 has no data, is not planned over)"
+                .into(),
             Blocker::Ceiling => format!(
                 "the ceiling map.z_max = {z_max} m (terrain higher than z_max - h_safe = {} m)",
                 z_max - h_safe
@@ -220,12 +230,18 @@ fn classify(
     let room = spec.z_max - spec.h_safe;
     if !near_end {
         let g = ground.height(p[0], p[1]);
+        // Higher than any ground: the wall beyond the strip or a void.
+        let blocker = if g > crate::terrain::dem::HIGHEST_M {
+            Blocker::GroundEdge
+        } else {
+            Blocker::Ceiling
+        };
         if g > room {
-            return (CLOSED, Some(Blocker::Ceiling));
+            return (CLOSED, Some(blocker));
         }
         if g > room - spec.slack {
             state = TIGHT;
-            why = why.or(Some(Blocker::Ceiling));
+            why = why.or(Some(blocker));
         }
     }
     for (k, c) in spec.cylinders.iter().enumerate() {
@@ -627,6 +643,29 @@ mod tests {
         let e = corridor(&spec(None, [10.0, 50.0, 10.0], [90.0, 50.0, 10.0]), &Ridge).unwrap_err();
         assert_eq!(e.closed_by, vec![Blocker::Ceiling]);
         assert!(e.to_string().contains("map.z_max = 60 m"), "{e}");
+    }
+
+    #[test]
+    fn a_wall_beyond_the_ground_is_named_as_its_edge_not_a_ceiling() {
+        // A strip grid's wall across the map, as where the DEM ends.
+        struct Wall;
+        impl Surface for Wall {
+            fn height(&self, x: f64, _y: f64) -> f64 {
+                if (45.0..55.0).contains(&x) {
+                    crate::terrain::geo_mission::STRIP_WALL_M
+                } else {
+                    0.0
+                }
+            }
+        }
+        let e = corridor(&spec(None, [10.0, 50.0, 10.0], [90.0, 50.0, 10.0]), &Wall).unwrap_err();
+        assert_eq!(e.closed_by, vec![Blocker::GroundEdge]);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("the edge of the DEM or of its planning strip"),
+            "{msg}"
+        );
+        assert!(!msg.contains("ceiling"), "{msg}");
     }
 
     #[test]
