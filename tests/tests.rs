@@ -30,6 +30,7 @@ mod link_params;
 mod link_props;
 mod link_pymavlink;
 mod link_soak;
+mod mission_capacity;
 mod mission_cli;
 mod mission_golden;
 mod nofly_gate;

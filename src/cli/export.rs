@@ -444,6 +444,15 @@ pub(super) fn mission_for_plan(
 }
 
 impl PlanMission {
+    /// The warning for a mission above the firmware's usual room when
+    /// the vehicle's own is not given (see `dhole::mission::capacity`).
+    pub(super) fn capacity_warning(
+        &self,
+        vehicle: &dhole::mission::limits::VehicleConfig,
+    ) -> Option<String> {
+        dhole::mission::capacity::capacity_warning(&self.planned.raw, vehicle)
+    }
+
     /// Whether the mission as written passes the check.
     pub(super) fn passed(&self) -> bool {
         self.planned.check.passed() && self.fenced.is_empty()

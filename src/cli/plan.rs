@@ -174,6 +174,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(m) = mission.as_ref().filter(|m| !m.passed()) {
         return refuse_mission(&args, m, curve_only);
     }
+    // Above the firmware's usual room, and the vehicle's own not given:
+    // planned, with a warning (a given room that is too small is one of
+    // the check's violations, refused above).
+    if let Some(w) = mission
+        .as_ref()
+        .and_then(|m| m.capacity_warning(&cfg.vehicle))
+    {
+        eprintln!("warning: {w}");
+    }
     let path = args.out.join("plan.json");
     let json =
         serde_json::to_vec_pretty(&record).map_err(|e| CliError::failed(anyhow::Error::new(e)))?;

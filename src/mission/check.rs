@@ -114,6 +114,9 @@ pub enum Rule {
     /// The vehicle's own parameters (terrain, fence) cannot fly the
     /// mission (see `vehicle_check`).
     VehicleParameter,
+    /// The mission needs more items than the vehicle's storage holds
+    /// (`vehicle.mission_capacity`, see `capacity`).
+    MissionCapacity,
 }
 
 impl Rule {
@@ -136,6 +139,7 @@ impl Rule {
             Rule::Endurance => "estimated flight time",
             Rule::VehicleParameter => "vehicle parameter",
             Rule::AglCeiling => "height above ground",
+            Rule::MissionCapacity => "mission items",
         }
     }
 
@@ -177,7 +181,7 @@ impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if matches!(
             self.rule,
-            Rule::Firmware | Rule::NoFlyZone | Rule::VehicleParameter
+            Rule::Firmware | Rule::NoFlyZone | Rule::VehicleParameter | Rule::MissionCapacity
         ) {
             return write!(f, "item {}: {}", self.item, self.detail);
         }

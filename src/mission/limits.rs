@@ -102,6 +102,13 @@ pub struct VehicleConfig {
     /// judged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub endurance_s: Option<f64>,
+    /// Mission items the vehicle's storage holds, counted as the upload
+    /// counts them (MISSION_COUNT: on ArduPilot home at seq 0 included);
+    /// a mission needing more is refused at plan time (see
+    /// [`crate::mission::capacity`]). Unset = a warning above the
+    /// firmware's usual room.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mission_capacity: Option<u32>,
 }
 
 impl Default for VehicleConfig {
@@ -124,6 +131,7 @@ impl Default for VehicleConfig {
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
             endurance_s: None,
+            mission_capacity: None,
         }
     }
 }
@@ -220,6 +228,17 @@ impl VehicleConfig {
                     format!(
                         "must be a number in (0, 86400] s, got {}",
                         crate::mission::validate::show(e)
+                    ),
+                );
+            }
+        }
+        if let Some(c) = self.mission_capacity {
+            if !(2..=u32::from(crate::mission::capacity::MAVLINK_MAX_COUNT)).contains(&c) {
+                return bad(
+                    "mission_capacity",
+                    format!(
+                        "must be a whole number of items in [2, {}], got {c}",
+                        crate::mission::capacity::MAVLINK_MAX_COUNT
                     ),
                 );
             }

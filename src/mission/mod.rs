@@ -15,6 +15,7 @@
 //! what is read from disk, and writes through a temporary file so that a
 //! failed export never leaves half a mission behind.
 
+pub mod capacity;
 pub mod check;
 pub mod check_shapes;
 pub mod fence;

@@ -182,6 +182,9 @@ pub fn plan_mission_with(
     let raw = lower(&mission, firmware, alt_ref)?;
     // The same firmware rules `dhole check` applies to a file.
     check.violations.extend(check_firmware(&raw));
+    check
+        .violations
+        .extend(crate::mission::capacity::capacity_violation(&raw, vehicle));
     let flight_time = estimate(&mission, params);
     check.violations.extend(endurance_violation(
         &flight_time,

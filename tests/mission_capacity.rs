@@ -1,0 +1,129 @@
+//! Mission capacity at plan time through the real binary: with
+//! `vehicle.mission_capacity` smaller than the mission, `dhole plan`
+//! refuses it (exit 1, no mission written) naming the count and the
+//! capacity; with room enough it plans; a capacity that is no count is bad
+//! input (exit 2) naming the key.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dhole(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dhole"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run dhole")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// missions/paper.toml with a small budget and `extra` in `[vehicle]`.
+fn mission(dir: &Path, name: &str, extra: &str) -> PathBuf {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let paper = std::fs::read_to_string(repo.join("missions/paper.toml")).unwrap();
+    let mut doc: toml::Table = toml::from_str(&paper).unwrap();
+    doc["planner"]
+        .as_table_mut()
+        .unwrap()
+        .insert("iterations".into(), toml::Value::Integer(60));
+    let more: toml::Table = toml::from_str(extra).unwrap();
+    doc["vehicle"].as_table_mut().unwrap().extend(more);
+    let path = dir.join(name);
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+fn items(dir: &Path, out: &str) -> usize {
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join(out).join("mission.plan")).unwrap())
+            .unwrap();
+    plan["mission"]["items"].as_array().unwrap().len()
+}
+
+#[test]
+fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let m = mission(d, "free.toml", "");
+    let o = dhole(
+        &[
+            "plan",
+            m.to_str().unwrap(),
+            "--out",
+            "a",
+            "--quiet",
+            "--no-render",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // ArduPilot's upload counts home at seq 0 too.
+    let count = items(d, "a") + 1;
+
+    let fits = mission(d, "fits.toml", &format!("mission_capacity = {count}"));
+    let o = dhole(
+        &[
+            "plan",
+            fits.to_str().unwrap(),
+            "--out",
+            "b",
+            "--quiet",
+            "--no-render",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(items(d, "b") + 1, count);
+
+    let small = mission(
+        d,
+        "small.toml",
+        &format!("mission_capacity = {}", count - 1),
+    );
+    let o = dhole(
+        &[
+            "plan",
+            small.to_str().unwrap(),
+            "--out",
+            "c",
+            "--quiet",
+            "--no-render",
+        ],
+        d,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains(&format!(
+            "the mission needs {count} items (home at seq 0 included), more than vehicle.mission_capacity = {}",
+            count - 1
+        )),
+        "{t}"
+    );
+    assert!(t.contains("MAV_MISSION_NO_SPACE"), "{t}");
+    assert!(!d.join("c/mission.plan").exists());
+    assert!(!d.join("c/mission.waypoints").exists());
+
+    let bad = mission(d, "bad.toml", "mission_capacity = 0");
+    let o = dhole(
+        &[
+            "plan",
+            bad.to_str().unwrap(),
+            "--out",
+            "e",
+            "--quiet",
+            "--no-render",
+        ],
+        d,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("mission_capacity"), "{t}");
+    assert!(!d.join("e/plan.json").exists());
+}
