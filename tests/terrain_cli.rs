@@ -340,7 +340,7 @@ fn the_mock_asks_for_terrain_only_once_extra3_is_requested_as_ardupilot_does() {
         .unwrap();
     rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(60), async {
-            let (server, mut session) = terrain_mock_holding(&mission).await;
+            let (_server, mut session) = terrain_mock_holding(&mission).await;
             // A terrain-frame mission is stored, but nobody asked for EXTRA3.
             let quiet = async {
                 loop {
