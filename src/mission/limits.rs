@@ -107,6 +107,13 @@ pub struct VehicleConfig {
     /// judged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub endurance_s: Option<f64>,
+    /// Mission items the vehicle's storage holds, counted as the upload
+    /// counts them (MISSION_COUNT: on ArduPilot home at seq 0 included);
+    /// a mission needing more is refused at plan time (see
+    /// [`crate::mission::capacity`]). Unset = a warning above the
+    /// firmware's usual room.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mission_capacity: Option<u32>,
 }
 
 impl Default for VehicleConfig {
@@ -130,6 +137,7 @@ impl Default for VehicleConfig {
             alt_ref: AltitudeReference::Relative,
             terrain_placement: crate::apterrain::Placement::Current,
             endurance_s: None,
+            mission_capacity: None,
         }
     }
 }
@@ -237,6 +245,17 @@ impl VehicleConfig {
                 "terrain_placement",
                 "PX4 has no ArduPilot terrain grid to place; remove the key or set firmware = \"ardupilot\"".into(),
             );
+        }
+        if let Some(c) = self.mission_capacity {
+            if !(2..=u32::from(crate::mission::capacity::MAVLINK_MAX_COUNT)).contains(&c) {
+                return bad(
+                    "mission_capacity",
+                    format!(
+                        "must be a whole number of items in [2, {}], got {c}",
+                        crate::mission::capacity::MAVLINK_MAX_COUNT
+                    ),
+                );
+            }
         }
         if self.firmware == Firmware::Px4 && self.alt_ref == AltitudeReference::Terrain {
             return bad(
