@@ -2,7 +2,8 @@
 //! benchmark functions, unshifted and shifted; prints the table and writes
 //! DIR/benchfn.md, DIR/benchfn.json and DIR/convergence/FUNCTION.csv.
 
-use super::compare::{to_json, write};
+use super::shared::files::{to_json, write};
+use super::shared::limits;
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::config::Algorithm;
@@ -61,14 +62,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             "--runs and --iterations must be at least 1, --population at least 2".into(),
         ));
     }
-    super::limits::jobs(args.jobs, args.force_jobs)?;
+    limits::jobs(args.jobs, args.force_jobs)?;
     let budget = (args.population as u64).saturating_mul(args.iterations as u64);
-    if budget > super::limits::MAX_BUDGET {
+    if budget > limits::MAX_BUDGET {
         return Err(bad(format!(
             "--population {} x --iterations {}: {budget} evaluations per run; at most {}",
             args.population,
             args.iterations,
-            super::limits::MAX_BUDGET
+            limits::MAX_BUDGET
         )));
     }
     let mut spec = BenchSpec::paper(args.algos.clone());
@@ -85,7 +86,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             return Err(bad(format!("--only {only}: no function label contains it")));
         }
     }
-    super::limits::runs(args.runs, spec.functions.len() * spec.algorithms.len())?;
+    limits::runs(args.runs, spec.functions.len() * spec.algorithms.len())?;
     let total = (spec.functions.len() * spec.algorithms.len() * spec.runs) as u64;
     let bar = if args.quiet {
         ProgressBar::hidden()

@@ -1,8 +1,8 @@
 //! `dhole clear --connect ADDR`: MISSION_CLEAR_ALL, for a vehicle left with
 //! a partial mission or one that must not fly the old one.
 
-use super::link::{describe, driver_error, runtime, LinkArgs};
-use super::lists::ListKind;
+use super::shared::link::{describe, driver_error, runtime, LinkArgs};
+use super::shared::lists::ListKind;
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::link::driver::Session;
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             if kind == ListKind::Mission {
                 session.clear(&mut |_| {}).await.map_err(driver_error)?;
             } else {
-                let t = super::lists::mission_type(kind);
+                let t = super::shared::lists::mission_type(kind);
                 if session.mavlink1() {
                     eprintln!(
                         "note: the vehicle speaks MAVLink 1: its {} list cannot be addressed",
@@ -46,7 +46,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     continue;
                 }
                 match session.clear_list(t, &mut |_| {}).await {
-                    Err(e) if super::lists::unsupported(&e) && args.only.is_none() => {
+                    Err(e) if super::shared::lists::unsupported(&e) && args.only.is_none() => {
                         eprintln!(
                             "note: the vehicle keeps no {} list (MAV_MISSION_UNSUPPORTED)",
                             kind.name()

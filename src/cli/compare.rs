@@ -2,13 +2,15 @@
 //! run seeds at the same evaluation budget; writes results.csv,
 //! summary.json, summary.md, convergence.csv and best/ALGO.plan.json.
 
+use super::shared::files::to_json;
+use super::shared::limits;
+use super::shared::progress::progress_bar;
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::config::{self, Algorithm, Profile};
 use dhole::experiment::compare::{self, CompareSpec};
 use dhole::experiment::tables;
-use dhole::output::{write_atomic, OutputSet};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use dhole::output::OutputSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -99,11 +101,11 @@ pub fn parse_seeds(s: &str) -> Result<SeedList, String> {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut cfg = config::load(&args.mission).map_err(CliError::bad_input)?;
-    super::limits::jobs(args.jobs, args.force_jobs)?;
+    limits::jobs(args.jobs, args.force_jobs)?;
     let per_seed = args.algos.len() * args.terrain_seeds.as_ref().map_or(1, |s| s.0.len());
-    super::limits::runs(args.runs, per_seed)?;
+    limits::runs(args.runs, per_seed)?;
     if let Some(b) = args.budget {
-        cfg.planner.budget = super::limits::budget(b)?;
+        cfg.planner.budget = limits::budget(b)?;
     }
     if args.runs == 0 {
         return Err(CliError::bad_input(anyhow::anyhow!(
@@ -125,7 +127,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         profile: args.profile,
     };
     let total = (spec.algorithms.len() * spec.terrain_seeds.len() * spec.seeds.len()) as u64;
-    let bar = progress_bar(args.quiet, total);
+    let bar = progress_bar(
+        args.quiet,
+        total,
+        "{spinner} run {pos}/{len} {wide_bar} {eta} {msg}",
+    );
     let outcome = compare::compare(&cfg, &spec, &|r| {
         bar.inc(1);
         bar.set_message(format!("{} seed {}", r.algorithm(), r.plan.seed));
@@ -182,29 +188,6 @@ fn render_pictures(dir: &Path) -> Result<(), CliError> {
             .map_err(CliError::failed)?;
     }
     Ok(())
-}
-
-/// Write a file atomically; a failure names the path.
-pub fn write(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    write_atomic(path, bytes).map_err(CliError::bad_input)
-}
-
-/// Pretty JSON; serialising our own structs fails only on a bug, which is
-/// still reported rather than unwrapped.
-pub fn to_json<T: serde::Serialize>(v: &T) -> Result<Vec<u8>, CliError> {
-    serde_json::to_vec_pretty(v).map_err(|e| CliError::failed(anyhow::Error::new(e)))
-}
-
-fn progress_bar(quiet: bool, total: u64) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} run {pos}/{len} {wide_bar} {eta} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 #[cfg(test)]

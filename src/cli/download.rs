@@ -3,8 +3,8 @@
 //! vehicle's fence and rally points too (QGroundControl's `geoFence` and
 //! `rallyPoints`); `--only` chooses which lists are read.
 
-use super::link::{describe, driver_error, runtime, LinkArgs, Progress};
-use super::lists::ListKind;
+use super::shared::link::{describe, driver_error, runtime, LinkArgs, Progress};
+use super::shared::lists::ListKind;
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::link::driver::Session;
@@ -92,12 +92,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 eprintln!("note: the vehicle speaks MAVLink 1: its {} list cannot be read", kind.name());
                 continue;
             }
-            let t = super::lists::mission_type(kind);
+            let t = super::shared::lists::mission_type(kind);
             let progress = Progress::new(kind.name());
             let got = session.download_list(t, &mut |e| progress.event(e)).await;
             progress.finish();
             let items = match got {
-                Err(e) if super::lists::unsupported(&e) && !explicit => {
+                Err(e) if super::shared::lists::unsupported(&e) && !explicit => {
                     eprintln!("note: the vehicle keeps no {} list (MAV_MISSION_UNSUPPORTED)", kind.name());
                     continue;
                 }

@@ -1,26 +1,27 @@
 //! `dhole export PLAN.json --format plan|waypoints|geojson|kml
-//! [--firmware ardupilot|px4] [--alt-ref relative|amsl|terrain] -o FILE`,
-//! and the mission step of `dhole plan` (sample, repair, check, write
-//! mission.plan and mission.waypoints next to plan.json).
+//! [--firmware ardupilot|px4] [--alt-ref relative|amsl|terrain] -o FILE`.
+//! The mission as exported (for its firmware and altitude reference) is
+//! judged by the one verdict of `dhole check` first; one that fails it is
+//! refused (exit 1) and nothing is written.
 
+use super::shared::judge::{firmware_limits, from_plan};
+use super::shared::mission_files::plan_options;
 use super::CliError;
 use anyhow::anyhow;
 use clap::{Args as ClapArgs, ValueEnum};
-use dhole::config::MissionConfig;
 use dhole::frames::Geodetic;
 use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
-use dhole::mission::model::{Anchor, MapPoint, Mission};
+use dhole::mission::model::{MapPoint, Mission};
 use dhole::mission::plan_json::read_plan_json_mission;
-use dhole::mission::raw::{Firmware, RawHome};
+use dhole::mission::raw::Firmware;
 use dhole::mission::validate::validate_mission;
 use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
-use dhole::plan::pipeline::{anchor_for, plan_mission, recorded_mission, PlannedMission};
+use dhole::plan::pipeline::{geo_of, plan_mission, recorded_mission};
 use dhole::plan::validate_plan_record;
+use dhole::plan::verdict::{self, Against};
 use dhole::plan::PlanFile;
-use dhole::terrain::Surface;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -153,6 +154,31 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if format == ExportFormat::ArdupilotTerrain {
         return write_terrain_files(&args, &plan, &mission, &rally, &fence);
     }
+    // The mission as it is written, for this firmware and altitude
+    // reference, is held to the rules `dhole plan` and `dhole check` hold
+    // it to (the vehicle's parameters are judged at check and upload).
+    let ctx = from_plan(&plan, args.plan.display().to_string())?;
+    let against = Against {
+        ground: &ctx.terrain,
+        rules: &ctx.rules,
+        max_agl: ctx.max_agl,
+        fence: ctx.fence.as_ref(),
+        rally: &ctx.rally,
+    };
+    let verdict = verdict::judge(&mission, &raw, &against, None);
+    if !verdict.passed() {
+        let failures = verdict.failures();
+        eprintln!(
+            "error: {}: the mission for {firmware:?} with altitudes {} fails its check ({} broken rule(s)); nothing was written:",
+            args.plan.display(),
+            alt_ref.name(),
+            failures.len()
+        );
+        for f in &failures {
+            eprintln!("  {f}");
+        }
+        return Ok(ExitCode::from(1));
+    }
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
@@ -270,239 +296,4 @@ fn write_terrain_files(
         );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The plan's fence and rally points in WGS84 through `anchor` (an empty
-/// fence and no rally points when the plan has none).
-pub(super) fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
-    let fence = plan
-        .fence
-        .as_ref()
-        .map(|f| RawFence::from_fence(f, anchor))
-        .unwrap_or_default();
-    let rally = plan
-        .rally
-        .iter()
-        .map(|r| RawRally::from_point(r, anchor))
-        .collect();
-    (fence, rally)
-}
-
-/// Refuse (exit 2) a fence or rally list the mission's firmware would
-/// refuse at upload; `what` (the file) is what the message names.
-pub(super) fn firmware_limits(
-    fence: &RawFence,
-    rally: &[RawRally],
-    firmware: Firmware,
-    what: &str,
-) -> Result<(), CliError> {
-    dhole::link::fence_items::check_firmware_limits(fence, rally, firmware).map_err(|e| {
-        CliError::bad_input(anyhow!(
-            "{what}: {e} (mission firmware {firmware:?}: an upload would be refused)"
-        ))
-    })
-}
-
-/// Refuse (exit 2), before planning, a mission file whose fence or rally
-/// points its firmware (`vehicle.firmware`) would refuse at upload.
-pub(super) fn check_firmware_limits(
-    cfg: &MissionConfig,
-    terrain: &dyn Surface,
-    file: &Path,
-) -> Result<(), CliError> {
-    let Some(h) = cfg.home else {
-        // No home, no mission: nothing is written for a vehicle.
-        return Ok(());
-    };
-    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
-    let home = RawHome {
-        lat: h.lat,
-        lon: h.lon,
-        alt_amsl: h.alt_amsl,
-    };
-    let anchor = anchor_for(cfg.start, terrain, home).map_err(|e| named(&e))?;
-    let fence = cfg
-        .fence()
-        .map_err(|e| named(&e))?
-        .map(|f| RawFence::from_fence(&f, &anchor))
-        .unwrap_or_default();
-    let rally: Vec<RawRally> = dhole::mission::fence::rally_points(&cfg.rally, None)
-        .map_err(|e| named(&e))?
-        .iter()
-        .map(|r| RawRally::from_point(r, &anchor))
-        .collect();
-    firmware_limits(
-        &fence,
-        &rally,
-        cfg.vehicle.firmware,
-        &file.display().to_string(),
-    )
-}
-
-/// Refuse a mission file whose rally points sit less than h_safe above
-/// the ground (the exact ground, DEM or Gaussian: it exists only once the
-/// world is made).
-pub(super) fn check_rally(
-    cfg: &MissionConfig,
-    terrain: &dyn Surface,
-    file: &Path,
-) -> Result<(), CliError> {
-    let rally = dhole::mission::fence::rally_points(&cfg.rally, None)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
-    let ground = |x: f64, y: f64| terrain.height(x, y);
-    dhole::mission::fence::check_rally_clearance(&rally, &ground, cfg.planner.h_safe)
-        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))
-}
-
-/// .plan settings for a vehicle cruising at `speed` m/s: QGroundControl
-/// estimates a multirotor's flight time from hoverSpeed.
-fn plan_options(speed: f64) -> plan_file::PlanOptions {
-    plan_file::PlanOptions {
-        cruise_speed: speed,
-        hover_speed: speed,
-        ground_station: "dhole".to_string(),
-    }
-}
-
-/// What the mission step of `dhole plan` produced.
-pub(super) struct PlanMission {
-    planned: PlannedMission,
-    /// Fence and rally rules the mission breaks.
-    fenced: Vec<dhole::mission::fence_check::FenceViolation>,
-    /// The fence it was held to.
-    fence: Option<dhole::mission::fence::Fence>,
-    /// Rally points.
-    rally: usize,
-    /// mission.plan and mission.waypoints, for the caller to write.
-    pub(super) files: Vec<(PathBuf, Vec<u8>)>,
-    cruise_speed: f64,
-    params: dhole::mission::vehicle_params::FlightParams,
-}
-
-/// The mission step of `dhole plan`: when the mission file has a home,
-/// make the mission from the optimised spline, record it in `record`
-/// (plan.json), judge its rally points over `terrain` (the exact ground),
-/// and give mission.plan and mission.waypoints for `out`.
-pub(super) fn mission_for_plan(
-    cfg: &MissionConfig,
-    record: &mut PlanFile,
-    terrain: &dyn Surface,
-    out: &Path,
-    params: &dhole::mission::vehicle_params::FlightParams,
-) -> Result<Option<PlanMission>, CliError> {
-    let Some(h) = cfg.home else { return Ok(None) };
-    let home = RawHome {
-        lat: h.lat,
-        lon: h.lon,
-        alt_amsl: h.alt_amsl,
-    };
-    let v = &cfg.vehicle;
-    let planned =
-        dhole::plan::pipeline::plan_mission_with(record, home, v, v.firmware, v.alt_ref, params)
-            .map_err(CliError::bad_input)?;
-    // The planner's own items pass the same gate as a file's.
-    validate_mission(&planned.raw).map_err(|e| {
-        CliError::bad_input(anyhow!("the planned mission for {}: {e}", out.display()))
-    })?;
-    planned.record_in(record, v);
-    let plan_path = out.join("mission.plan");
-    let mut plan_bytes = Vec::new();
-    let (fence, rally) = geo_of(record, &planned.mission.anchor);
-    plan_file::write_plan_with(
-        &mut plan_bytes,
-        &planned.raw,
-        &plan_options(v.cruise_speed),
-        &fence,
-        &rally,
-    )
-    .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
-    let wpl_path = out.join("mission.waypoints");
-    let mut wpl_bytes = Vec::new();
-    wpl::write_wpl(&mut wpl_bytes, &planned.raw)
-        .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
-    let ground = |x: f64, y: f64| terrain.height(x, y);
-    let mut fenced = record
-        .fence
-        .as_ref()
-        .map(|f| dhole::mission::fence_check::check_fence(&planned.mission, f))
-        .unwrap_or_default();
-    fenced.extend(dhole::mission::fence_check::check_rally(
-        &record.rally,
-        record.fence.as_ref(),
-        &ground,
-        record.settings.h_safe,
-    ));
-    Ok(Some(PlanMission {
-        fenced,
-        fence: record.fence.clone(),
-        rally: record.rally.len(),
-        planned,
-        files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
-        cruise_speed: v.cruise_speed,
-        params: params.clone(),
-    }))
-}
-
-impl PlanMission {
-    /// Whether the mission as written passes the check.
-    pub(super) fn passed(&self) -> bool {
-        self.planned.check.passed() && self.fenced.is_empty()
-    }
-
-    /// Every rule the mission as written breaks, one line each: the
-    /// check's violations, then the fence and rally ones.
-    pub(super) fn failures(&self) -> Vec<String> {
-        let check = self.planned.check.violations.iter().map(|v| v.to_string());
-        check
-            .chain(self.fenced.iter().map(|v| v.to_string()))
-            .collect()
-    }
-
-    /// The mission lines of `dhole plan`'s summary.
-    pub(super) fn print(&self, out: &mut dyn Write) -> std::io::Result<()> {
-        let p = &self.planned;
-        let waypoints = p.sampled.points.len();
-        writeln!(
-            out,
-            "mission          {} items, {} waypoints from start to goal, chord error <= {:.2} m, lift {:.2} m max ({:.2} m total)",
-            p.raw.items.len(),
-            waypoints,
-            p.sampled.max_chord_error,
-            p.repair.max_lift(),
-            p.repair.total_lift()
-        )?;
-        if p.sampled.cut > 0 {
-            writeln!(
-                out,
-                "turn-backs       {} waypoint(s) cut where the path turned by more than the turn limit",
-                p.sampled.cut
-            )?;
-        }
-        if let Some(slowest) = p.slowed.iter().map(|s| s.1).reduce(f64::min) {
-            writeln!(
-                out,
-                "steep legs       {} flown below cruise speed (DO_CHANGE_SPEED, slowest {:.1} m/s)",
-                p.slowed.len(),
-                slowest
-            )?;
-        }
-        for u in &p.repair.unresolved {
-            writeln!(out, "repair failed    {u}")?;
-        }
-        super::check::print_track(out, &p.raw, self.cruise_speed)?;
-        super::vehicle_params::print_flight_time(out, &p.flight_time, &self.params, None)?;
-        if let Some(f) = &self.fence {
-            writeln!(out, "{}", super::check::fence_line(f, self.rally))?;
-        }
-        for v in &self.fenced {
-            writeln!(out, "{v}")?;
-        }
-        super::check::print_report(out, &p.check, self.fenced.len())?;
-        let names: Vec<String> = self
-            .files
-            .iter()
-            .map(|(f, _)| f.display().to_string())
-            .collect();
-        writeln!(out, "wrote            {}", names.join(", "))
-    }
 }

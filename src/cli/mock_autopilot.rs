@@ -202,7 +202,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             }
         }) as dhole::link::mock_runner::OnSigningState
     });
-    let rt = super::link::runtime()?;
+    let rt = super::shared::link::runtime()?;
     rt.block_on(async {
         let server = serve(
             &address,

@@ -1,28 +1,28 @@
 //! Subcommand wiring: one file per subcommand, each with an `Args` struct
-//! (clap) and a `run(args) -> Result<ExitCode, CliError>`.
+//! (clap) and a `run(args) -> Result<ExitCode, CliError>`; the pieces they
+//! share are in [`shared`].
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-mod plan;
-// Mission check and export.
+// One file per subcommand; no subcommand file uses another. What they
+// share (argument types, plan.json loading, the judgment of a file, report
+// lines, the link) lives in `shared`.
+mod shared;
+// Planning, mission check and export.
 mod check;
 mod export;
-mod link;
-mod lists;
-// MAVLink link commands
+mod plan;
+// MAVLink link commands.
 mod clear;
 mod download;
 mod mock_autopilot;
-mod preflight;
 mod terrain_server;
 mod upload;
-mod vehicle_params;
 // Experiments.
 mod benchfn;
 mod compare;
 mod dem;
-mod limits;
 mod render;
 mod track;
 

@@ -1,15 +1,24 @@
 //! `dhole plan`: optimise a path for a mission file and write plan.json.
 
+use super::shared::judge::firmware_limits;
+use super::shared::mission_files::plan_options;
+use super::shared::progress::progress_bar;
+use super::shared::report::{fence_line, print_report, print_track};
+use super::shared::vehicle_params;
 use super::CliError;
+use anyhow::anyhow;
 use clap::Args as ClapArgs;
-use dhole::config::{self, Algorithm, Profile};
+use dhole::config::{self, Algorithm, MissionConfig, Profile};
+use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::raw::RawHome;
+use dhole::mission::validate::validate_mission;
 use dhole::output::write_output_set;
+use dhole::plan::pipeline::{anchor_for, geo_of, PlannedMission};
 use dhole::plan::{self, PlanFile, Site};
 use dhole::render::{self, View};
 use dhole::terrain::Surface;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -80,11 +89,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .unwrap_or(Profile::Flight);
     let algo = args.algo.unwrap_or(cfg.planner.algorithm_for(profile));
     let seed = args.seed.unwrap_or(cfg.planner.seed);
-    let params = super::vehicle_params::load(args.params.as_deref(), cfg.vehicle.firmware)?;
+    let params = vehicle_params::load(args.params.as_deref(), cfg.vehicle.firmware)?;
     let world = Site::new(&cfg)
         .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.mission.display())))?;
-    super::export::check_rally(&cfg, &world.ground, &args.mission)?;
-    super::export::check_firmware_limits(&cfg, &world.ground, &args.mission)?;
+    check_rally(&cfg, &world.ground, &args.mission)?;
+    check_firmware_limits(&cfg, &world.ground, &args.mission)?;
 
     if profile == Profile::Flight {
         // No corridor, no plan: exit 1 naming what closes the way. An
@@ -117,7 +126,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             return Ok(ExitCode::from(1));
         }
     }
-    let bar = progress_bar(args.quiet, cfg.planner.budget_for(profile));
+    let bar = progress_bar(
+        args.quiet,
+        cfg.planner.budget_for(profile),
+        "{spinner} evaluations {pos}/{len} {wide_bar} {msg}",
+    );
     let mut observe = |_t: usize, evals: u64, best: f64| {
         bar.set_position(evals);
         bar.set_message(format!("best {best:.3}"));
@@ -169,8 +182,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // Waypoints from the spline, margin repair, the check, mission.plan
     // and mission.waypoints; recorded in plan.json.
     let curve_only = record.clone();
-    let mission =
-        super::export::mission_for_plan(&cfg, &mut record, &world.ground, &args.out, &params)?;
+    let mission = mission_for_plan(&cfg, &mut record, &args.out, &params)?;
     if let Some(m) = mission.as_ref().filter(|m| !m.passed()) {
         return refuse_mission(&args, m, curve_only);
     }
@@ -245,18 +257,6 @@ fn render_overview(
     render::render_to_file(&scene, View::Overview, &out, View::Overview.default_size())
         .map_err(CliError::failed)?;
     Ok(out)
-}
-
-fn progress_bar(quiet: bool, evaluations: u64) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(Some(evaluations), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} evaluations {pos}/{len} {wide_bar} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 fn print_summary(r: &PlanFile, path: &std::path::Path) {
@@ -334,7 +334,7 @@ fn write_summary(
 /// for one to fly) and, unless `--no-render`, overview.png.
 fn refuse_mission(
     args: &Args,
-    mission: &super::export::PlanMission,
+    mission: &PlanMission,
     mut curve: PlanFile,
 ) -> Result<ExitCode, CliError> {
     curve.home = None;
@@ -374,4 +374,177 @@ fn refuse_mission(
     };
     eprintln!("the curve (no mission) is in {curve_files}");
     Ok(ExitCode::from(1))
+}
+
+/// Refuse (exit 2), before planning, a mission file whose fence or rally
+/// points its firmware (`vehicle.firmware`) would refuse at upload.
+fn check_firmware_limits(
+    cfg: &MissionConfig,
+    terrain: &dyn Surface,
+    file: &Path,
+) -> Result<(), CliError> {
+    let Some(h) = cfg.home else {
+        // No home, no mission: nothing is written for a vehicle.
+        return Ok(());
+    };
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let home = RawHome {
+        lat: h.lat,
+        lon: h.lon,
+        alt_amsl: h.alt_amsl,
+    };
+    let anchor = anchor_for(cfg.start, terrain, home).map_err(|e| named(&e))?;
+    let fence = cfg
+        .fence()
+        .map_err(|e| named(&e))?
+        .map(|f| RawFence::from_fence(&f, &anchor))
+        .unwrap_or_default();
+    let rally: Vec<RawRally> = dhole::mission::fence::rally_points(&cfg.rally, None)
+        .map_err(|e| named(&e))?
+        .iter()
+        .map(|r| RawRally::from_point(r, &anchor))
+        .collect();
+    firmware_limits(
+        &fence,
+        &rally,
+        cfg.vehicle.firmware,
+        &file.display().to_string(),
+    )
+}
+
+/// Refuse a mission file whose rally points sit less than h_safe above
+/// the ground (the exact ground, DEM or Gaussian: it exists only once the
+/// world is made).
+fn check_rally(cfg: &MissionConfig, terrain: &dyn Surface, file: &Path) -> Result<(), CliError> {
+    let rally = dhole::mission::fence::rally_points(&cfg.rally, None)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))?;
+    let ground = |x: f64, y: f64| terrain.height(x, y);
+    dhole::mission::fence::check_rally_clearance(&rally, &ground, cfg.planner.h_safe)
+        .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", file.display())))
+}
+
+/// What the mission step of `dhole plan` produced.
+struct PlanMission {
+    planned: PlannedMission,
+    /// The fence it was held to.
+    fence: Option<dhole::mission::fence::Fence>,
+    /// Rally points.
+    rally: usize,
+    /// mission.plan and mission.waypoints, for the caller to write.
+    files: Vec<(PathBuf, Vec<u8>)>,
+    cruise_speed: f64,
+    params: dhole::mission::vehicle_params::FlightParams,
+}
+
+/// The mission step of `dhole plan`: when the mission file has a home,
+/// make the mission from the optimised spline, record it in `record`
+/// (plan.json) with its verdict (fence and rally points included), and
+/// give mission.plan and mission.waypoints for `out`.
+fn mission_for_plan(
+    cfg: &MissionConfig,
+    record: &mut PlanFile,
+    out: &Path,
+    params: &dhole::mission::vehicle_params::FlightParams,
+) -> Result<Option<PlanMission>, CliError> {
+    let Some(h) = cfg.home else { return Ok(None) };
+    let home = RawHome {
+        lat: h.lat,
+        lon: h.lon,
+        alt_amsl: h.alt_amsl,
+    };
+    let v = &cfg.vehicle;
+    let planned =
+        dhole::plan::pipeline::plan_mission_with(record, home, v, v.firmware, v.alt_ref, params)
+            .map_err(CliError::bad_input)?;
+    // The planner's own items pass the same gate as a file's.
+    validate_mission(&planned.raw).map_err(|e| {
+        CliError::bad_input(anyhow!("the planned mission for {}: {e}", out.display()))
+    })?;
+    planned.record_in(record, v);
+    let plan_path = out.join("mission.plan");
+    let mut plan_bytes = Vec::new();
+    let (fence, rally) = geo_of(record, &planned.mission.anchor);
+    dhole::mission::plan_file::write_plan_with(
+        &mut plan_bytes,
+        &planned.raw,
+        &plan_options(v.cruise_speed),
+        &fence,
+        &rally,
+    )
+    .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
+    let wpl_path = out.join("mission.waypoints");
+    let mut wpl_bytes = Vec::new();
+    dhole::mission::wpl::write_wpl(&mut wpl_bytes, &planned.raw)
+        .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
+    Ok(Some(PlanMission {
+        fence: record.fence.clone(),
+        rally: record.rally.len(),
+        planned,
+        files: vec![(plan_path, plan_bytes), (wpl_path, wpl_bytes)],
+        cruise_speed: v.cruise_speed,
+        params: params.clone(),
+    }))
+}
+
+impl PlanMission {
+    /// Whether the mission as written passes the check.
+    fn passed(&self) -> bool {
+        self.planned.verdict.passed()
+    }
+
+    /// Every rule the mission as written breaks, one line each: the
+    /// check's violations, then the fence and rally ones.
+    fn failures(&self) -> Vec<String> {
+        self.planned.verdict.failures()
+    }
+
+    /// The mission lines of `dhole plan`'s summary.
+    fn print(&self, out: &mut dyn Write) -> std::io::Result<()> {
+        let p = &self.planned;
+        let waypoints = p.sampled.points.len();
+        writeln!(
+            out,
+            "mission          {} items, {} waypoints from start to goal, chord error <= {:.2} m, lift {:.2} m max ({:.2} m total)",
+            p.raw.items.len(),
+            waypoints,
+            p.sampled.max_chord_error,
+            p.repair.max_lift(),
+            p.repair.total_lift()
+        )?;
+        if p.sampled.cut > 0 {
+            writeln!(
+                out,
+                "turn-backs       {} waypoint(s) cut where the path turned by more than the turn limit",
+                p.sampled.cut
+            )?;
+        }
+        if let Some(slowest) = p.slowed.iter().map(|s| s.1).reduce(f64::min) {
+            writeln!(
+                out,
+                "steep legs       {} flown below cruise speed (DO_CHANGE_SPEED, slowest {:.1} m/s)",
+                p.slowed.len(),
+                slowest
+            )?;
+        }
+        for u in &p.repair.unresolved {
+            writeln!(out, "repair failed    {u}")?;
+        }
+        print_track(out, &p.raw, self.cruise_speed)?;
+        if let Some(t) = &p.verdict.flight_time {
+            vehicle_params::print_flight_time(out, t, &self.params, None)?;
+        }
+        if let Some(f) = &self.fence {
+            writeln!(out, "{}", fence_line(f, self.rally))?;
+        }
+        for v in &p.verdict.fenced {
+            writeln!(out, "{v}")?;
+        }
+        print_report(out, &p.verdict.report, p.verdict.fenced.len())?;
+        let names: Vec<String> = self
+            .files
+            .iter()
+            .map(|(f, _)| f.display().to_string())
+            .collect();
+        writeln!(out, "wrote            {}", names.join(", "))
+    }
 }

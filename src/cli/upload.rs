@@ -3,8 +3,8 @@
 //! it back and compare. Also holds the link options that `download` and
 //! `clear` share.
 
-use super::link::{describe, driver_error, runtime, LinkArgs, Progress};
-use super::lists::{check_lists, read_lists, ListKind};
+use super::shared::link::{describe, driver_error, runtime, LinkArgs, Progress};
+use super::shared::lists::{check_lists, read_lists, ListKind};
 use super::CliError;
 use clap::Args as ClapArgs;
 use dhole::link::driver::{DriverError, Session};
@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5.0, requires = "serve_terrain")]
     pub terrain_idle: f64,
     #[command(flatten)]
-    pub terrain: super::terrain_server::TerrainArgs,
+    pub terrain: super::shared::terrain::TerrainArgs,
     /// Which lists to send, comma-separated (default: every list the file
     /// carries: mission, fence and rally for .plan and plan.json, the
     /// mission for .waypoints). An empty fence or rally list is sent too,
@@ -87,7 +87,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     check_lists(&args.file, &lists, &send)?;
     // Judged before any link opens: a refused mission sends nothing.
-    super::preflight::gate(&args.file, &lists, &send, args.force)?;
+    super::shared::preflight::gate(&args.file, &lists, &send, args.force)?;
     let mission = lists.mission.clone();
     // Everything the terrain step needs is checked before anything is sent.
     let heights = if args.serve_terrain {
@@ -97,7 +97,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.terrain_idle
             )));
         }
-        Some(super::terrain_server::heights_of(&terrain_plan(&args))?)
+        Some(super::shared::plan_json::heights_of(&terrain_plan(&args))?)
     } else {
         None
     };
@@ -145,7 +145,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             // Judged before anything is sent: a refusal leaves the
             // vehicle's lists as they were.
             let (params, source) = vehicle_params(&mut session, firmware, args.force).await?;
-            super::preflight::params_gate(&args.file, &lists, &params, source, args.force)?;
+            super::shared::preflight::params_gate(&args.file, &lists, &params, source, args.force)?;
         }
         let mut code = ExitCode::SUCCESS;
         if send.contains(&ListKind::Mission) {
@@ -160,7 +160,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             let until = dhole::link::terrain_driver::ServeUntil {
                 idle: Some(Duration::from_secs_f64(args.terrain_idle)),
             };
-            super::terrain_server::serve(&mut session, heights, &args.terrain, until).await?;
+            super::shared::terrain::serve(&mut session, heights, &args.terrain, until).await?;
         }
         Ok(code)
     })
@@ -248,7 +248,7 @@ async fn upload_list(
             false
         }
         // An empty list for a vehicle that keeps none: nothing to do.
-        Err(e) if super::lists::unsupported(&e) && items.is_empty() && !explicit => {
+        Err(e) if super::shared::lists::unsupported(&e) && items.is_empty() && !explicit => {
             eprintln!("note: the vehicle keeps no {name} list (MAV_MISSION_UNSUPPORTED); the file has none");
             return Ok(());
         }

@@ -32,6 +32,7 @@ use crate::terrain::{self, Cylinder, Grid, Ground, Surface, Terrain, TerrainErro
 pub mod pipeline;
 mod record;
 mod validate;
+pub mod verdict;
 
 pub use record::{
     metrics, record, FitnessSettings, Metrics, PlanFile, SampledVerdicts, TerrainRecord,

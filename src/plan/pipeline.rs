@@ -1,13 +1,15 @@
 //! From an optimised plan to a flyable mission, in one place: sample the
 //! spline into waypoints (cutting out turn-backs), build the mission around
-//! them, repair the clearance margins, slow down for steep legs, check the
-//! result, and lower it for a firmware. `dhole plan` and `dhole export`
+//! them, repair the clearance margins, slow down for steep legs, lower it
+//! for a firmware and judge the result (the one verdict of
+//! [`super::verdict`], fence and rally points included). `dhole plan` and `dhole export`
 //! both go through here, so what is written is always what was checked.
 
+use super::verdict::{judge, Against, Verdict};
 use super::PlanFile;
 use crate::frames::FrameError;
-use crate::mission::check::{check, check_firmware, CheckReport, Rules, Surroundings};
-use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
+use crate::mission::check::{Rules, Surroundings};
+use crate::mission::geofence::{RawFence, RawRally};
 use crate::mission::limits::{AltitudeReference, LimitsError, VehicleConfig};
 use crate::mission::lower::{lower, records, LowerError};
 use crate::mission::model::{Anchor, ImportError, MapPoint, Mission};
@@ -58,12 +60,11 @@ pub struct PlannedMission {
     pub repair: RepairReport,
     /// (item, speed m/s) of the legs flown below cruise speed.
     pub slowed: Vec<(usize, f64)>,
-    /// The check of the repaired mission.
-    pub check: CheckReport,
+    /// The verdict on the repaired mission (see [`super::verdict`]): its
+    /// flight time is always there, the parameters being given.
+    pub verdict: Verdict,
     /// Altitude reference of `raw`.
     pub alt_ref: AltitudeReference,
-    /// The estimated flight time, takeoff to landing.
-    pub flight_time: FlightTime,
 }
 
 /// The anchor of a plan's map: `home` is the ground point below the start.
@@ -142,7 +143,6 @@ pub fn plan_mission_with(
     )?;
     let ground = |x: f64, y: f64| terrain.height(x, y);
     let mut mission = build_mission(&sampled.points, vehicle, anchor, &ground);
-    let world = surroundings_of(&terrain);
     // Repair lifts over the data obstacles too, each seen as the cylinder
     // around it (the check then judges their exact shapes).
     let mut lift_over = terrain.cylinders().to_vec();
@@ -166,29 +166,15 @@ pub fn plan_mission_with(
         repair.unresolved = again.unresolved;
         repair.lifted.extend(again.lifted);
     }
-    let mut check = check(&mission, &world, &rules);
-    check
-        .violations
-        .extend(crate::mission::check_shapes::check_shapes(
-            &mission,
-            terrain.shapes(),
-            rules.h_safe,
-        ));
-    if let Some(h) = plan.settings.max_agl_m {
-        check
-            .violations
-            .extend(crate::mission::check::check_band(&mission, &terrain, h));
-    }
     let raw = lower(&mission, firmware, alt_ref)?;
-    // The same firmware rules `dhole check` applies to a file.
-    check.violations.extend(check_firmware(&raw));
-    let flight_time = estimate(&mission, params);
-    check.violations.extend(endurance_violation(
-        &flight_time,
-        vehicle,
-        mission.items.len(),
-    ));
-    check.violations.sort_by_key(|v| v.item);
+    let against = Against {
+        ground: &terrain,
+        rules: &rules,
+        max_agl: plan.settings.max_agl_m,
+        fence: plan.fence.as_ref(),
+        rally: &plan.rally,
+    };
+    let verdict = judge(&mission, &raw, &against, Some(params));
     let records = records(&mission, &raw);
     Ok(PlannedMission {
         mission,
@@ -197,26 +183,21 @@ pub fn plan_mission_with(
         sampled,
         repair,
         slowed,
-        check,
+        verdict,
         alt_ref,
-        flight_time,
     })
 }
 
 impl PlannedMission {
     /// plan.json's `mission_check`.
     pub fn summary(&self) -> CheckSummary {
+        let check = &self.verdict.report;
         CheckSummary {
-            passed: self.check.passed(),
-            violations: self
-                .check
-                .violations
-                .iter()
-                .map(|v| v.to_string())
-                .collect(),
-            min_clearance_m: Some(self.check.min_clearance_m).filter(|c| c.is_finite()),
-            min_clearance_item: self.check.min_clearance_item,
-            legs: self.check.legs,
+            passed: self.verdict.passed(),
+            violations: self.verdict.failures(),
+            min_clearance_m: Some(check.min_clearance_m).filter(|c| c.is_finite()),
+            min_clearance_item: check.min_clearance_item,
+            legs: check.legs,
             max_chord_error_m: self.sampled.max_chord_error,
             turnbacks_cut: self.sampled.cut,
             slowed_legs: self
@@ -228,8 +209,8 @@ impl PlannedMission {
             max_lift_m: self.repair.max_lift(),
             unresolved: self.repair.unresolved.clone(),
             alt_ref: self.alt_ref,
-            flight_time_s: Some(self.flight_time.total_s()),
-            landing_s: Some(self.flight_time.landing_s),
+            flight_time_s: self.verdict.flight_time.as_ref().map(|t| t.total_s()),
+            landing_s: self.verdict.flight_time.as_ref().map(|t| t.landing_s),
         }
     }
 
@@ -267,4 +248,21 @@ pub fn recorded_mission(
         }
     }
     Ok(m)
+}
+
+/// The plan's fence and rally points in WGS84 through `anchor`, as they
+/// are written to a mission file and uploaded (an empty fence and no rally
+/// points when the plan has none).
+pub fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
+    let fence = plan
+        .fence
+        .as_ref()
+        .map(|f| RawFence::from_fence(f, anchor))
+        .unwrap_or_default();
+    let rally = plan
+        .rally
+        .iter()
+        .map(|r| RawRally::from_point(r, anchor))
+        .collect();
+    (fence, rally)
 }

@@ -7,16 +7,16 @@
 //! mission only. By default every list the file can carry is sent, an
 //! empty one too (as QGroundControl does: it clears what the vehicle held).
 
-use super::CliError;
+use super::plan_json::{heights_of, plan_json_of, read_plan_file};
+use crate::cli::CliError;
 use anyhow::anyhow;
 use clap::ValueEnum;
-use dhole::apterrain::ground::PlanHeights;
 use dhole::apterrain::HeightSource;
 use dhole::mission::geofence::{RawFence, RawRally};
 use dhole::mission::raw::RawMission;
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
-use dhole::plan::pipeline::anchor_for;
-use std::path::{Path, PathBuf};
+use dhole::plan::pipeline::{anchor_for, geo_of};
+use std::path::Path;
 
 /// One of the vehicle's lists (MAVLink mission_type 0, 1, 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -92,23 +92,6 @@ impl Lists {
     }
 }
 
-/// The plan.json holding the terrain of `file`: the file itself, or the
-/// plan.json `dhole plan` wrote beside it.
-pub fn plan_json_of(file: &Path) -> Option<PathBuf> {
-    if MissionFormat::from_path(file) == Some(MissionFormat::PlanJson) {
-        return Some(file.to_path_buf());
-    }
-    let beside = file.parent().unwrap_or(Path::new(".")).join("plan.json");
-    beside.is_file().then_some(beside)
-}
-
-/// The ground heights AMSL of a plan.json (its DEM when it has one), if
-/// it can be read and has a home.
-pub fn heights_of(plan: &Path) -> Option<PlanHeights> {
-    let record = super::check::read_plan_file(plan).ok()?;
-    PlanHeights::of_plan(&record).ok()
-}
-
 /// Read the lists of a mission file (.plan, .waypoints or plan.json).
 pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
     let mission = read_raw_mission(file).map_err(CliError::bad_input)?;
@@ -126,7 +109,7 @@ pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
             })
         }
         Some(MissionFormat::PlanJson) => {
-            let record = super::check::read_plan_file(file)?;
+            let record = read_plan_file(file)?;
             let (fence, rally) = match (
                 record.home,
                 record.fence.is_some() || !record.rally.is_empty(),
@@ -136,7 +119,7 @@ pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
                     // the earth (over a DEM, map z is near AMSL).
                     let ground = record.ground().map_err(|e| named(&e))?;
                     let anchor = anchor_for(record.start, &ground, home).map_err(|e| named(&e))?;
-                    super::export::geo_of(&record, &anchor)
+                    geo_of(&record, &anchor)
                 }
                 _ => (RawFence::default(), Vec::new()),
             };
@@ -170,7 +153,7 @@ pub fn check_lists(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<(), 
     } else {
         &[]
     };
-    let heights = plan_json_of(file).and_then(|p| heights_of(&p));
+    let heights = plan_json_of(file).and_then(|p| heights_of(&p).ok());
     let ground = heights
         .as_ref()
         .map(|h| move |lat: f64, lon: f64| h.height_amsl(lat, lon));

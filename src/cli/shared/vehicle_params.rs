@@ -2,7 +2,7 @@
 //! flight parameters (Mission Planner / MAVProxy `.param`, QGC `.params`)
 //! for the flight-time estimate, and the lines that report it.
 
-use super::CliError;
+use crate::cli::CliError;
 use anyhow::anyhow;
 use dhole::mission::flight_time::FlightTime;
 use dhole::mission::raw::Firmware;
@@ -15,7 +15,7 @@ use std::path::Path;
 /// firmware's defaults), else the defaults. A file without a single
 /// parameter of this firmware is bad input (most likely the other
 /// firmware's file).
-pub(super) fn load(path: Option<&Path>, firmware: Firmware) -> Result<FlightParams, CliError> {
+pub(crate) fn load(path: Option<&Path>, firmware: Firmware) -> Result<FlightParams, CliError> {
     let Some(path) = path else {
         return Ok(FlightParams::defaults(firmware));
     };
@@ -40,7 +40,7 @@ fn firmware_name(firmware: Firmware) -> &'static str {
 }
 
 /// The `flight time` line of a report.
-pub(super) fn print_flight_time(
+pub(crate) fn print_flight_time(
     out: &mut dyn Write,
     time: &FlightTime,
     params: &FlightParams,

@@ -2,7 +2,7 @@
 //! the options for reaching a vehicle, the tokio runtime, the progress
 //! display, and how a driver error becomes an exit code.
 
-use super::CliError;
+use crate::cli::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
 use dhole::link::driver::{DriverError, GcsConfig, VehicleInfo};

@@ -2,7 +2,7 @@
 //! past one is refused with exit 2 and a message naming the option and the
 //! limit, instead of an allocation failure or a thousand threads later.
 
-use super::CliError;
+use crate::cli::CliError;
 
 /// Most fitness evaluations per run (`--budget`), the mission file's
 /// `planner.budget` cap too: about 8 minutes of one core at the paper's

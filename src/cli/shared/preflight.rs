@@ -19,8 +19,10 @@
 //! highest and farthest points against the vehicle's fence, and notes
 //! where it climbs, descends or cruises slower than the file assumes.
 
-use super::lists::{plan_json_of, ListKind, Lists};
-use super::CliError;
+use super::judge::{judge_against_plan, judge_params_against_plan, ParamsJudgment};
+use super::lists::{ListKind, Lists};
+use super::plan_json::plan_json_of;
+use crate::cli::CliError;
 use anyhow::anyhow;
 use dhole::mission::fence::DEFAULT_MARGIN_M;
 use dhole::mission::fence_check::{check_fence, check_rally};
@@ -32,7 +34,7 @@ use dhole::mission::MissionFormat;
 use std::path::Path;
 
 /// The gate's verdict on a file.
-pub(super) struct Verdict {
+pub(crate) struct Verdict {
     /// What the file was judged against, in words.
     pub against: String,
     /// Every broken rule of the lists being sent, one line each.
@@ -42,7 +44,7 @@ pub(super) struct Verdict {
 /// Judge what `dhole upload` is about to send of `file` (`send`: the
 /// lists chosen). Bad input (a plan.json that cannot be read, a home
 /// that does not stand on its terrain) is exit 2 as for `dhole check`.
-pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Verdict, CliError> {
+pub(crate) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Verdict, CliError> {
     let keep = |rally: bool| {
         if rally {
             send.contains(&ListKind::Rally)
@@ -51,7 +53,7 @@ pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Ver
         }
     };
     if let Some(plan) = plan_json_of(file) {
-        let lines = super::check::judge_against_plan(file, &lists.mission, &plan)?;
+        let lines = judge_against_plan(file, &lists.mission, &plan)?;
         return Ok(Verdict {
             against: format!(
                 "the terrain, obstacles, limits and fence of {}",
@@ -117,7 +119,7 @@ pub(super) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Ver
 /// Apply the gate: `Ok(())` when the file may be sent (it passed, or
 /// `force` overrides, which is said on standard error), else exit 1 with
 /// every broken rule.
-pub(super) fn gate(
+pub(crate) fn gate(
     file: &Path,
     lists: &Lists,
     send: &[ListKind],
@@ -167,9 +169,9 @@ fn judge_params(
     file: &Path,
     lists: &Lists,
     params: &FlightParams,
-) -> Result<(String, super::check::ParamsJudgment), CliError> {
+) -> Result<(String, ParamsJudgment), CliError> {
     if let Some(plan) = plan_json_of(file) {
-        let j = super::check::judge_params_against_plan(file, &lists.mission, &plan, params)?;
+        let j = judge_params_against_plan(file, &lists.mission, &plan, params)?;
         return Ok((
             format!("the terrain and [vehicle] of {}", plan.display()),
             j,
@@ -187,7 +189,7 @@ fn judge_params(
         }
         return Ok((
             "its own items (no home in the file, no plan.json beside it)".into(),
-            super::check::ParamsJudgment {
+            ParamsJudgment {
                 failures,
                 notes: Vec::new(),
                 flight_time: None,
@@ -215,7 +217,7 @@ fn judge_params(
     Ok((
         "its own items over flat ground at home (no plan.json beside it: no terrain, no [vehicle])"
             .into(),
-        super::check::ParamsJudgment {
+        ParamsJudgment {
             failures: v.violations.iter().map(|v| v.to_string()).collect(),
             notes: v.notes,
             flight_time: None,
@@ -227,7 +229,7 @@ fn judge_params(
 /// error, the flight time when known; `Ok` when the mission may be sent
 /// (it passed, or `force` overrides, which is said), else exit 1 with
 /// every broken rule. `source` says where the parameters came from.
-pub(super) fn params_gate(
+pub(crate) fn params_gate(
     file: &Path,
     lists: &Lists,
     params: &FlightParams,

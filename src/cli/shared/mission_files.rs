@@ -1,0 +1,13 @@
+//! Settings of the mission files dhole writes.
+
+use dhole::mission::plan_file;
+
+/// .plan settings for a vehicle cruising at `speed` m/s: QGroundControl
+/// estimates a multirotor's flight time from hoverSpeed.
+pub(crate) fn plan_options(speed: f64) -> plan_file::PlanOptions {
+    plan_file::PlanOptions {
+        cruise_speed: speed,
+        hover_speed: speed,
+        ground_station: "dhole".to_string(),
+    }
+}

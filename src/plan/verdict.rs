@@ -1,0 +1,148 @@
+//! The one verdict on a mission: every rule it is held to, in one place.
+//! `dhole plan` (through [`super::pipeline`]), `dhole check`, `dhole
+//! export` and upload's pre-flight gate all judge through [`judge`], so a
+//! mission one of them passes the others pass too.
+//!
+//! What a mission is judged against ([`Against`]): the exact ground and
+//! obstacles it flies over (cylinders and data shapes), the clearance,
+//! spacing and vehicle rules, the AGL ceiling when there is one, the
+//! fence and the rally points; and, when the vehicle's parameters are
+//! known, the flight time and endurance at them and the rules of
+//! [`crate::mission::vehicle_check`].
+
+use crate::mission::check::{check, check_band, check_firmware, CheckReport, Rules, Violation};
+use crate::mission::check_shapes::check_shapes;
+use crate::mission::fence::{Fence, RallyPoint};
+use crate::mission::fence_check::{check_fence, check_rally, FenceViolation};
+use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
+use crate::mission::limits::VehicleConfig;
+use crate::mission::model::Mission;
+use crate::mission::raw::RawMission;
+use crate::mission::vehicle_params::FlightParams;
+use crate::terrain::{Ground, Surface};
+
+/// What a mission is judged against.
+#[derive(Debug, Clone, Copy)]
+pub struct Against<'a> {
+    /// The exact ground and obstacles (not the planner's grid).
+    pub ground: &'a Ground,
+    /// Clearance, spacing and the vehicle's limits.
+    pub rules: &'a Rules,
+    /// The ceiling above the ground, metres, if the mission has one.
+    pub max_agl: Option<f64>,
+    /// The fence, map metres.
+    pub fence: Option<&'a Fence>,
+    /// The rally points, map metres.
+    pub rally: &'a [RallyPoint],
+}
+
+/// The whole verdict on a mission.
+#[derive(Debug, Clone)]
+pub struct Verdict {
+    /// The mission's own rules: legs over the ground, obstacle shapes,
+    /// the AGL band, firmware, endurance and the vehicle's parameters,
+    /// ordered by item; with the notes and the clearance figures.
+    pub report: CheckReport,
+    /// Fence and rally rules broken.
+    pub fenced: Vec<FenceViolation>,
+    /// The flight time, when the vehicle's parameters were given.
+    pub flight_time: Option<FlightTime>,
+}
+
+impl Verdict {
+    /// Whether every rule holds.
+    pub fn passed(&self) -> bool {
+        self.report.passed() && self.fenced.is_empty()
+    }
+
+    /// Every broken rule, one line each: the mission's own, then the
+    /// fence and rally ones.
+    pub fn failures(&self) -> Vec<String> {
+        self.report
+            .violations
+            .iter()
+            .map(|v| v.to_string())
+            .chain(self.fenced.iter().map(|v| v.to_string()))
+            .collect()
+    }
+}
+
+/// The rules that depend on the vehicle's parameters.
+#[derive(Debug, Clone)]
+pub struct AtParams {
+    /// Endurance and [`crate::mission::vehicle_check`] rules broken,
+    /// ordered by item.
+    pub violations: Vec<Violation>,
+    /// Where the vehicle flies differently from what the mission assumes.
+    pub notes: Vec<String>,
+    /// The estimated flight time, takeoff to landing.
+    pub flight_time: FlightTime,
+}
+
+/// Judge `mission` (and `raw`, it as written for its firmware) against
+/// `against`; at `params` too when the vehicle's parameters are known.
+pub fn judge(
+    mission: &Mission,
+    raw: &RawMission,
+    against: &Against<'_>,
+    params: Option<&FlightParams>,
+) -> Verdict {
+    let ground = against.ground;
+    let world = super::pipeline::surroundings_of(ground);
+    let mut report = check(mission, &world, against.rules);
+    report
+        .violations
+        .extend(check_shapes(mission, ground.shapes(), against.rules.h_safe));
+    if let Some(h) = against.max_agl {
+        report.violations.extend(check_band(mission, ground, h));
+    }
+    report.violations.extend(check_firmware(raw));
+    let flight_time = params.map(|p| {
+        let at = judge_at_params(mission, raw, &against.rules.vehicle, p);
+        report.violations.extend(at.violations);
+        report.notes.extend(at.notes);
+        at.flight_time
+    });
+    report.violations.sort_by_key(|v| v.item);
+    let mut fenced = against
+        .fence
+        .map(|f| check_fence(mission, f))
+        .unwrap_or_default();
+    let height = |x: f64, y: f64| ground.height(x, y);
+    fenced.extend(check_rally(
+        against.rally,
+        against.fence,
+        &height,
+        against.rules.h_safe,
+    ));
+    Verdict {
+        report,
+        fenced,
+        flight_time,
+    }
+}
+
+/// The rules of a mission at the vehicle's parameters alone: the flight
+/// time and `vehicle.endurance_s` on it, and the rules of
+/// [`crate::mission::vehicle_check`] (heights above terrain known).
+/// What upload judges once it has read the vehicle's parameters.
+pub fn judge_at_params(
+    mission: &Mission,
+    raw: &RawMission,
+    vehicle: &VehicleConfig,
+    params: &FlightParams,
+) -> AtParams {
+    let flight_time = estimate(mission, params);
+    let mut violations: Vec<Violation> =
+        endurance_violation(&flight_time, vehicle, mission.items.len())
+            .into_iter()
+            .collect();
+    let v = crate::mission::vehicle_check::judge(raw, mission, vehicle, params, true);
+    violations.extend(v.violations);
+    violations.sort_by_key(|v| v.item);
+    AtParams {
+        violations,
+        notes: v.notes,
+        flight_time,
+    }
+}
