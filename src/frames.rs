@@ -65,6 +65,7 @@ pub struct Enu {
 
 /// Why a frame cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FrameError {
     /// The origin is not a usable position.
     #[error("frame origin lat {lat}, lon {lon}, height {height} m is not a valid WGS84 position")]

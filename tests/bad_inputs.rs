@@ -27,7 +27,7 @@ fn root() -> PathBuf {
 }
 
 fn dhole() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
 }
 
 /// A corpus file and what its error must say.

@@ -9,13 +9,12 @@
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
 
 const ALGOS: [&str; 5] = ["idoa", "doa", "ga", "aco", "pso"];
 const BUDGET: u64 = 2000;
 
 fn dhole(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let out = crate::common::dhole()
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
@@ -229,7 +228,7 @@ fn compare_writes_every_file_and_the_summary_matches_the_rows() {
 
 #[test]
 fn compare_rejects_bad_seed_lists_with_exit_2() {
-    let out = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let out = crate::common::dhole()
         .args([
             "compare",
             "missions/paper.toml",

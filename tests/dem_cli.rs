@@ -5,7 +5,6 @@ use crate::common::dem as dem_support;
 
 use dem_support::{wgs84_keys, Spec};
 use std::path::Path;
-use std::process::Command;
 
 const STEP: f64 = 1.0 / 1200.0;
 
@@ -52,7 +51,7 @@ fn refused(mission: &str, files: &[(&str, Vec<u8>)]) -> String {
         std::fs::write(dir.path().join(name), bytes).unwrap();
     }
     let out = dir.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan", "m.toml", "--out", "out", "--quiet"])
         .current_dir(dir.path())
         .output()
@@ -80,7 +79,7 @@ fn a_good_synthetic_mission_plans() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("m.toml"), MISSION).unwrap();
     std::fs::write(dir.path().join("dem.tif"), plane(&[]).bytes()).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan", "m.toml", "--out", "out", "--quiet", "--no-render"])
         .current_dir(dir.path())
         .output()
@@ -99,7 +98,7 @@ fn a_home_altitude_off_the_dem_is_warned_about() {
     );
     std::fs::write(dir.path().join("m.toml"), mission).unwrap();
     std::fs::write(dir.path().join("dem.tif"), plane(&[]).bytes()).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan", "m.toml", "--out", "out", "--quiet", "--no-render"])
         .current_dir(dir.path())
         .output()
@@ -211,7 +210,7 @@ fn a_bad_obstacle_file_is_refused() {
 #[test]
 fn dem_command_reads_and_refuses() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args([
             "dem",
             "missions/dem/jacksboro.tif",
@@ -227,7 +226,7 @@ fn dem_command_reads_and_refuses() {
         text.contains("403 x 344") && text.contains("1076.00 m"),
         "{text}"
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["dem", "missions/dem/jacksboro.tif", "--at", "37.0,-84.2"])
         .current_dir(root)
         .output()

@@ -4,10 +4,9 @@
 //! is absent is refused by name with exit 2 and no outputs.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn dhole(args: &[&str], dir: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()

@@ -7,13 +7,13 @@
 
 use dhole::apterrain::{BlockId, HeightSource, MapHeights};
 use dhole::plan::pipeline::anchor_for;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()
@@ -70,14 +70,14 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
     assert!(text(&out).contains("1 no-fly zone(s)"), "{}", text(&out));
 
     // Move a waypoint in the middle of the mission into the circle.
-    let center = doc["geoFence"]["circles"][0]["circle"]["center"].clone();
+    let centre = doc["geoFence"]["circles"][0]["circle"]["center"].clone();
     let items = doc["mission"]["items"].as_array_mut().unwrap();
     let waypoints: Vec<usize> = (0..items.len())
         .filter(|&i| items[i]["command"] == 16)
         .collect();
     let k = waypoints[waypoints.len() / 2];
-    items[k]["params"][4] = center[0].clone();
-    items[k]["params"][5] = center[1].clone();
+    items[k]["params"][4] = centre[0].clone();
+    items[k]["params"][5] = centre[1].clone();
     std::fs::write(&plan_path, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
     let out = dhole(&["check", "out/mission.plan"], dir.path());
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
@@ -217,7 +217,7 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
     let bytes =
         std::fs::read(&file).unwrap_or_else(|e| panic!("{}: {e}\n{}", file.display(), text(&out)));
     assert_eq!(bytes.len() % 2048, 0);
-    let record: PlanFile =
+    let record: PlanRecord =
         serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
     let terrain = record.terrain();
     let anchor = anchor_for(record.start, &terrain, record.home.unwrap()).unwrap();
@@ -288,4 +288,90 @@ fn crc_xmodem(data: &[u8]) -> u16 {
         crc &= 0xFFFF;
     }
     crc as u16
+}
+
+/// A plan.json of paper-nofly.toml with a second no-fly circle put over
+/// the middle of its planned path (as a hand edit would), and the map
+/// point it is centred on.
+fn plan_with_zone_on_the_path(dir: &Path) -> [f64; 2] {
+    plan(dir);
+    let path = dir.join("out/plan.json");
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let samples = doc["path"].as_array().unwrap();
+    let mid = &samples[samples.len() / 2];
+    let at = [mid[0].as_f64().unwrap(), mid[1].as_f64().unwrap()];
+    doc["fence"]["exclusion"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({
+            "name": "pond",
+            "shape": { "circle": { "center": at, "radius": 4.0 } }
+        }));
+    std::fs::write(&path, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
+    at
+}
+
+#[test]
+fn export_refuses_a_mission_that_breaks_the_fence_and_writes_nothing() {
+    // export judges the mission it writes with the verdict of `dhole
+    // check`: a plan.json whose fence the recorded mission now crosses is
+    // refused (exit 1) in every format, and no file is left.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan_with_zone_on_the_path(d);
+    let check = dhole(&["check", "out/plan.json"], d);
+    assert_eq!(check.status.code(), Some(1), "{}", text(&check));
+    assert!(text(&check).contains("pond"), "{}", text(&check));
+    for out in ["x.plan", "x.waypoints", "x.geojson", "x.kml"] {
+        let o = dhole(&["export", "out/plan.json", "-o", out], d);
+        assert_eq!(o.status.code(), Some(1), "{out}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("fails its check") && err.contains("nothing was written"),
+            "{out}: {err}"
+        );
+        assert!(err.contains("pond"), "{out}: {err}");
+        assert!(!d.join(out).exists(), "{out} was written");
+    }
+}
+
+#[test]
+fn the_library_mission_step_judges_the_fence() {
+    // plan::pipeline's verdict holds the mission to the plan's fence: the
+    // same edited plan.json, its mission made afresh, fails with the zone
+    // named in plan.json's mission_check.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    plan_with_zone_on_the_path(d);
+    let mut record: PlanRecord =
+        serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
+    let home = record.home.unwrap();
+    let vehicle = record.vehicle.clone().unwrap();
+    record.waypoints = None;
+    record.mission_check = None;
+    let planned = dhole::plan::pipeline::plan_mission(
+        &record,
+        home,
+        &vehicle,
+        vehicle.firmware,
+        vehicle.alt_ref,
+    )
+    .unwrap();
+    assert!(!planned.verdict.passed());
+    assert!(
+        planned
+            .verdict
+            .fenced
+            .iter()
+            .any(|v| v.to_string().contains("pond")),
+        "{:?}",
+        planned.verdict.failures()
+    );
+    let summary = planned.summary();
+    assert!(!summary.passed);
+    assert!(
+        summary.violations.iter().any(|v| v.contains("pond")),
+        "{:?}",
+        summary.violations
+    );
 }

@@ -6,7 +6,7 @@
 //! key and number for number.
 
 use dhole::mission::plan_file::read_plan_fence;
-use dhole::mission::plan_file::{read_plan, write_plan_with, PlanOptions};
+use dhole::mission::plan_file::{read_plan, write_plan_with, QgcPlanOptions};
 use serde_json::Value;
 use std::path::Path;
 
@@ -65,7 +65,7 @@ fn a_qgc_plan_with_fence_and_rally_round_trips() {
     write_plan_with(
         &mut out,
         &mission,
-        &PlanOptions::for_mission(&mission),
+        &QgcPlanOptions::for_mission(&mission),
         &fence,
         &rally,
     )

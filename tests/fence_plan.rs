@@ -23,7 +23,7 @@ fn mission() -> config::MissionConfig {
 
 /// The plan.json record of what `dhole plan` does by default (the flight
 /// profile, seed 1).
-fn default_plan(cfg: &config::MissionConfig) -> plan::PlanFile {
+fn default_plan(cfg: &config::MissionConfig) -> plan::PlanRecord {
     let world = Site::new(cfg).unwrap();
     let profile = config::Profile::Flight;
     let algo = cfg.planner.algorithm_for(profile);

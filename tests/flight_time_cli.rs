@@ -6,10 +6,10 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()

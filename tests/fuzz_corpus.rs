@@ -71,7 +71,8 @@ fn plan_and_wpl_seeds_read_and_round_trip() {
                 path.display()
             );
             let mut out = Vec::new();
-            plan_file::write_plan(&mut out, &m, &plan_file::PlanOptions::for_mission(&m)).unwrap();
+            plan_file::write_plan(&mut out, &m, &plan_file::QgcPlanOptions::for_mission(&m))
+                .unwrap();
             let back = plan_file::read_plan(std::str::from_utf8(&out).unwrap())
                 .unwrap_or_else(|e| panic!("{path:?}: {e}"));
             assert_eq!(back.items.len(), m.items.len());
@@ -95,7 +96,7 @@ fn plan_and_wpl_seeds_read_and_round_trip() {
     for (_, bytes) in inputs("plan_json") {
         if let Some(t) = text(&bytes) {
             let _ = plan_json::read_plan_json_mission(t);
-            let _ = serde_json::from_str::<dhole::plan::PlanFile>(t);
+            let _ = serde_json::from_str::<dhole::plan::PlanRecord>(t);
         }
     }
 }

@@ -6,14 +6,14 @@
 //! with exit 1, naming what closes the way, and nothing is written.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn scenario(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("missions/scenarios/{name}.toml"))
 }
 
 fn plan(mission: &Path, out: &Path, budget: &str) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .arg("plan")
         .arg(mission)
         .arg("--out")

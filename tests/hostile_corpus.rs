@@ -59,7 +59,7 @@ fn the_hostile_corpus_gives_no_panic_no_hang_and_no_false_success() {
             .map(|e| e.as_i64().unwrap())
             .collect();
         let err_path = dir.path().join(".stderr");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_dhole"))
+        let mut child = crate::common::dhole()
             .args(&args)
             .current_dir(dir.path())
             .stdin(Stdio::null())

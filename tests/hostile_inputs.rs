@@ -25,7 +25,7 @@ fn dhole_within(args: &[&str], dir: &Path, limit: Duration) -> Ran {
     let t0 = Instant::now();
     let out_path = dir.join(format!(".out-{}", std::process::id()));
     let err_path = dir.join(format!(".err-{}", std::process::id()));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let mut child = crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .stdin(Stdio::null())

@@ -2,10 +2,8 @@
 //! message naming the option and its limit (not an allocation failure, a
 //! thousand threads, or minutes of work), each within 2 s.
 
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 fn mission() -> String {
     format!("{}/missions/paper.toml", env!("CARGO_MANIFEST_DIR"))
@@ -110,7 +108,7 @@ fn absurd_option_values_exit_2_naming_the_option_and_the_limit() {
     ];
     for (args, want) in cases {
         let t = Instant::now();
-        let mut child = Command::new(BIN)
+        let mut child = crate::common::dhole()
             .args(&args)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())

@@ -14,16 +14,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 const LIMIT: Duration = Duration::from_secs(30);
 
 fn mock(args: &[&str]) -> Mock {
-    link_common::mock(BIN, args)
+    link_common::mock(args)
 }
 
 /// Run `dhole ARGS` to completion within LIMIT.
 fn dhole(args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

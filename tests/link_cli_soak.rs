@@ -22,7 +22,7 @@ use dhole::mission::raw::Firmware;
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use link_common::mission;
 use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 /// The binary under test: `SOAK_BIN` (a copy, so that rebuilding the tree
 /// during a long soak does not change it), or the one cargo built.
 fn bin() -> String {
-    std::env::var("SOAK_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_dhole").to_string())
+    std::env::var("SOAK_BIN").unwrap_or_else(|_| crate::common::DHOLE.to_string())
 }
 
 #[derive(Debug, Default)]
@@ -52,7 +52,7 @@ fn one(run: u32, dir: &std::path::Path) -> (&'static str, String, Duration) {
     write_raw_mission(&file, &sent).unwrap();
     let store = dir.join(format!("store{run}.plan"));
     let seed = run.to_string();
-    let mut child = Command::new(bin())
+    let mut child = crate::common::dhole_at(&bin())
         .args([
             "mock-autopilot",
             "--listen",
@@ -75,7 +75,7 @@ fn one(run: u32, dir: &std::path::Path) -> (&'static str, String, Duration) {
         .trim_start_matches("listening on ")
         .replacen("udpin:", "udpout:", 1);
     let t = Instant::now();
-    let out = Command::new(bin())
+    let out = crate::common::dhole_at(&bin())
         .args([
             "upload",
             file.to_str().unwrap(),

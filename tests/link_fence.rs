@@ -15,16 +15,24 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 fn mock(args: &[&str]) -> Mock {
     let listen = ["--listen", "udpin:127.0.0.1:0"];
-    link_common::mock(BIN, &[&listen[..], args].concat())
+    link_common::mock(&[&listen[..], args].concat())
 }
 
+/// `dhole ARGS` in `dir`, killed after `limit`.
 fn run(args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = Command::new(args[0])
-        .args(&args[1..])
+    run_command(crate::common::dhole(), args, dir, limit)
+}
+
+/// ARGS[0] ARGS[1..] (another program) in `dir`, killed after `limit`.
+fn run_program(args: &[&str], dir: &Path, limit: Duration) -> Output {
+    run_command(Command::new(args[0]), &args[1..], dir, limit)
+}
+
+fn run_command(mut cmd: Command, args: &[&str], dir: &Path, limit: Duration) -> Output {
+    let mut child = cmd
+        .args(args)
         .current_dir(dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -53,7 +61,6 @@ fn plan(dir: &Path) {
     let mission = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper-nofly.toml");
     let out = run(
         &[
-            BIN,
             "plan",
             mission.to_str().unwrap(),
             "--quiet",
@@ -94,7 +101,7 @@ fn near(wire: f64, deg: &Value) -> bool {
 /// The lists pymavlink reads from the vehicle, by mission_type.
 fn read_with_pymavlink(connect: &str, dir: &Path) -> Vec<Vec<Vec<f64>>> {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/sitl/pymavlink_lists.py");
-    let out = run(
+    let out = run_program(
         &["python3", script, "--connect", connect],
         dir,
         Duration::from_secs(90),
@@ -143,7 +150,6 @@ fn plan_then_upload_verify_sends_mission_fence_and_rally_through_a_lossy_link() 
         ]);
         let out = run(
             &[
-                BIN,
                 "upload",
                 "out/mission.plan",
                 "--connect",
@@ -244,7 +250,6 @@ fn bad_fences_and_rally_points_are_refused_before_anything_is_sent() {
         std::fs::write(&file, serde_json::to_vec_pretty(&bad).unwrap()).unwrap();
         let out = run(
             &[
-                BIN,
                 "upload",
                 file.to_str().unwrap(),
                 "--connect",
@@ -328,13 +333,13 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
     let m = mock(&["--firmware", "px4"]);
     let link = ["--connect", m.connect.as_str(), "--wait-ms", "3000"];
     let up = run(
-        &[&[BIN, "upload", "out/mission.plan"][..], &link[..]].concat(),
+        &[&["upload", "out/mission.plan"][..], &link[..]].concat(),
         d,
         Duration::from_secs(60),
     );
     assert!(up.status.success(), "{}", text(&up));
     let down = run(
-        &[&[BIN, "download", "-o", "back.plan"][..], &link[..]].concat(),
+        &[&["download", "-o", "back.plan"][..], &link[..]].concat(),
         d,
         Duration::from_secs(60),
     );
@@ -369,7 +374,7 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
     assert_eq!(back["geoFence"]["circles"][0]["inclusion"], false);
     // Clear the fence only: the rally points and the mission stay.
     let clear = run(
-        &[&[BIN, "clear", "--only", "fence"][..], &link[..]].concat(),
+        &[&["clear", "--only", "fence"][..], &link[..]].concat(),
         d,
         Duration::from_secs(60),
     );
@@ -378,7 +383,7 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
         text(&clear).contains("cleared the fence") && !text(&clear).contains("cleared the mission")
     );
     let down = run(
-        &[&[BIN, "download", "-o", "after.plan"][..], &link[..]].concat(),
+        &[&["download", "-o", "after.plan"][..], &link[..]].concat(),
         d,
         Duration::from_secs(60),
     );
@@ -391,7 +396,7 @@ fn download_writes_all_three_and_clear_takes_only_what_it_is_told() {
     // A .waypoints file cannot take a fence.
     let bad = run(
         &[
-            &[BIN, "download", "-o", "x.waypoints", "--only", "fence"][..],
+            &["download", "-o", "x.waypoints", "--only", "fence"][..],
             &link[..],
         ]
         .concat(),

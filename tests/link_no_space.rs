@@ -5,13 +5,11 @@
 
 use crate::common::link as link_common;
 
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 fn run(args: &[&str], limit: Duration) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -44,17 +42,14 @@ fn mission_file(dir: &std::path::Path) -> std::path::PathBuf {
 fn no_space_right_after_boot_is_waited_out() {
     let dir = tempfile::tempdir().expect("temp dir");
     let file = mission_file(dir.path());
-    let mock = link_common::mock(
-        BIN,
-        &[
-            "--listen",
-            "tcpin:127.0.0.1:0",
-            "--firmware",
-            "ardupilot",
-            "--no-space-ms",
-            "2500",
-        ],
-    );
+    let mock = link_common::mock(&[
+        "--listen",
+        "tcpin:127.0.0.1:0",
+        "--firmware",
+        "ardupilot",
+        "--no-space-ms",
+        "2500",
+    ]);
     let t = Instant::now();
     let out = run(
         &[
@@ -80,17 +75,14 @@ fn no_space_right_after_boot_is_waited_out() {
 fn a_vehicle_that_keeps_refusing_fails_after_the_bounded_wait() {
     let dir = tempfile::tempdir().expect("temp dir");
     let file = mission_file(dir.path());
-    let mock = link_common::mock(
-        BIN,
-        &[
-            "--listen",
-            "tcpin:127.0.0.1:0",
-            "--firmware",
-            "ardupilot",
-            "--no-space-ms",
-            "600000",
-        ],
-    );
+    let mock = link_common::mock(&[
+        "--listen",
+        "tcpin:127.0.0.1:0",
+        "--firmware",
+        "ardupilot",
+        "--no-space-ms",
+        "600000",
+    ]);
     let t = Instant::now();
     let out = run(
         &[

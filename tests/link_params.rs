@@ -9,14 +9,12 @@ use crate::common::link as link_common;
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 fn run(args: &[&str]) -> Output {
     let limit = Duration::from_secs(60);
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -79,7 +77,7 @@ fn upload(file: &Path, mock_args: &[&str], extra: &[&str]) -> (Output, bool) {
         store.to_str().expect("path"),
     ];
     args.extend_from_slice(mock_args);
-    let mock = link_common::mock(BIN, &args);
+    let mock = link_common::mock(&args);
     let mut up = vec![
         "upload",
         file.to_str().expect("path"),

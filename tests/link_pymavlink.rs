@@ -14,8 +14,6 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 struct Vehicle(Child);
 impl Drop for Vehicle {
     fn drop(&mut self) {
@@ -35,7 +33,7 @@ fn pymavlink_available() -> bool {
 }
 
 fn dhole(args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

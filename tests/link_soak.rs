@@ -185,6 +185,12 @@ fn soak(runs: u32) {
                             "soak: run {run} ({p:?}, loss {loss:.2}): verify download failed: {e}"
                         );
                     }
+                    // SimError is non-exhaustive: a failure of a kind not
+                    // named above still counts, as a failed verify.
+                    Err(e) => {
+                        counts.verify_failed += 1;
+                        println!("soak: run {run} ({p:?}, loss {loss:.2}): download failed: {e:?}");
+                    }
                 }
             }
         }

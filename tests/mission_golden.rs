@@ -10,7 +10,7 @@ use dhole::mission::kml::write_kml;
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records, LowerError};
 use dhole::mission::model::{Anchor, Item, MapPoint, Mission, Position};
-use dhole::mission::plan_file::{write_plan, PlanOptions};
+use dhole::mission::plan_file::{write_plan, QgcPlanOptions};
 use dhole::mission::raw::{Firmware, RawHome, RawMission};
 use dhole::mission::wpl::write_wpl;
 use dhole::mission::{read_raw_mission, write_raw_mission};
@@ -107,8 +107,8 @@ fn golden(name: &str, bytes: &[u8]) {
     }
 }
 
-fn options() -> PlanOptions {
-    PlanOptions {
+fn options() -> QgcPlanOptions {
+    QgcPlanOptions {
         cruise_speed: 3.0,
         hover_speed: 3.0,
         ground_station: "dhole".into(),

@@ -7,13 +7,11 @@ use crate::common::link as link_common;
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 fn run(args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .stdout(Stdio::piped())
@@ -161,15 +159,12 @@ fn upload_refuses_a_plan_whose_leg_cuts_a_zone_and_force_sends_it() {
         ("alone/edited.plan", "the fence in"),
     ] {
         let held = d.join(format!("held-{}.plan", against.len()));
-        let m = link_common::mock(
-            BIN,
-            &[
-                "--listen",
-                "udpin:127.0.0.1:0",
-                "--store",
-                held.to_str().unwrap(),
-            ],
-        );
+        let m = link_common::mock(&[
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--store",
+            held.to_str().unwrap(),
+        ]);
         let out = upload(d, file, &m.connect, false);
         let t = text(&out);
         assert_eq!(out.status.code(), Some(1), "{file}: {t}");
@@ -194,15 +189,12 @@ fn upload_refuses_a_plan_whose_leg_cuts_a_zone_and_force_sends_it() {
     }
     // The planned .plan itself passes and is sent.
     let held = d.join("held-ok.plan");
-    let m = link_common::mock(
-        BIN,
-        &[
-            "--listen",
-            "udpin:127.0.0.1:0",
-            "--store",
-            held.to_str().unwrap(),
-        ],
-    );
+    let m = link_common::mock(&[
+        "--listen",
+        "udpin:127.0.0.1:0",
+        "--store",
+        held.to_str().unwrap(),
+    ]);
     let out = upload(d, "out/mission.plan", &m.connect, false);
     let t = text(&out);
     assert!(out.status.success(), "{t}");

@@ -8,10 +8,9 @@
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 const SET: [&str; 3] = ["mission.plan", "mission.waypoints", "plan.json"];
 
 const MISSION: &str = r#"
@@ -30,7 +29,7 @@ iterations = 40
 "#;
 
 fn plan(mission: &Path, out: &Path, seed: u64, env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(BIN);
+    let mut cmd = crate::common::dhole();
     cmd.args([
         "plan",
         mission.to_str().unwrap(),
@@ -171,7 +170,7 @@ fn sigint_or_sigterm_at_50_random_moments_never_leaves_a_mixed_set() {
         } else {
             libc::SIGTERM
         };
-        let mut child = Command::new(BIN)
+        let mut child = crate::common::dhole()
             .args([
                 "plan",
                 mission.to_str().unwrap(),
@@ -209,7 +208,7 @@ fn compare_and_export_leave_the_old_outputs_when_a_write_fails() {
     let (dir, mission) = setup();
     let out = dir.path().join("cmp");
     let compare = |seed: &str, env: &[(&str, &str)]| {
-        let mut cmd = Command::new(BIN);
+        let mut cmd = crate::common::dhole();
         cmd.args([
             "compare",
             mission.to_str().unwrap(),
@@ -235,7 +234,7 @@ fn compare_and_export_leave_the_old_outputs_when_a_write_fails() {
     assert_eq!(plan(&mission, &p, 1, &[]).status.code(), Some(0));
     let target = dir.path().join("x.geojson");
     fs::write(&target, "old").unwrap();
-    let o = Command::new(BIN)
+    let o = crate::common::dhole()
         .args(["export", p.join("plan.json").to_str().unwrap(), "-o"])
         .arg(&target)
         .env("DHOLE_FAULT_WRITE", "x.geojson")

@@ -2,10 +2,10 @@
 //! determinism, and exit code 2 with the key named for broken mission files.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()

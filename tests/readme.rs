@@ -38,7 +38,7 @@ fn readme_walkthrough_runs_as_written() {
     let code = walkthrough();
     assert!(code.contains("plan missions/paper.toml"));
     assert!(code.contains("--verify"));
-    let dhole = env!("CARGO_BIN_EXE_dhole");
+    let dhole = crate::common::DHOLE;
     let script = code
         .replace("cargo run --release --", dhole)
         .replace("target/release/dhole", dhole)

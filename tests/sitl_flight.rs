@@ -16,7 +16,7 @@ use mavlink::dialects::ardupilotmega as ap;
 use mavlink::{MavConnection, MavHeader, MavlinkVersion};
 use sitl_common::{Home, Options, Sitl};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -30,7 +30,7 @@ const SPEEDUP: u32 = 20;
 const FLIGHT_WALL: Duration = Duration::from_secs(480);
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()

@@ -19,14 +19,12 @@ use dhole::link::verify::compare;
 use dhole::mission::raw::Firmware;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 /// Run `dhole ARGS` under a bound (a link command that hangs is a failure).
 fn dhole(args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -263,10 +261,7 @@ fn mock_ardupilot_stores_what_arducopter_stores() {
         };
         let real = upload_and_download(&plan_file, &sitl.connect(), &d.join("sitl.plan"));
         drop(sitl);
-        let mock = link_common::mock(
-            BIN,
-            &["--listen", "tcpin:127.0.0.1:0", "--firmware", "ardupilot"],
-        );
+        let mock = link_common::mock(&["--listen", "tcpin:127.0.0.1:0", "--firmware", "ardupilot"]);
         let imitation = upload_and_download(&plan_file, &mock.connect, &d.join("mock.plan"));
         for key in [&["mission", "items"][..], &["geoFence"], &["rallyPoints"]] {
             let get = |v: &Value| {

@@ -7,13 +7,11 @@
 use crate::common::sitl as sitl_common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 fn dhole(args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

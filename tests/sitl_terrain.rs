@@ -27,14 +27,12 @@
 
 use crate::common::sitl as sitl_common;
 
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use dhole::terrain::dem::Dem;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -67,7 +65,7 @@ impl Drop for Killed {
 }
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(BIN)
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()
@@ -279,7 +277,7 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     );
     let plan_dir = d.join("plan");
     let plan_json = plan_dir.join("plan.json");
-    let record: PlanFile = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
+    let record: PlanRecord = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let home = record.home.unwrap();
     let dem_rec = record
         .terrain
@@ -316,7 +314,7 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     std::fs::create_dir(&served).unwrap();
     let sitl = start_sitl(&bin, &served, 71, [home.lat, home.lon, home.alt_amsl]);
     let server = Killed(
-        Command::new(BIN)
+        crate::common::dhole()
             .args(["terrain-server", "--plan"])
             .arg(&plan_json)
             .args(["--connect", "tcpout:127.0.0.1:6470"])

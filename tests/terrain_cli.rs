@@ -16,14 +16,12 @@ use dhole::link::terrain_driver::{serve_terrain, ServeUntil};
 use dhole::mission::raw::RawMission;
 use dhole::mission::read_raw_mission;
 use dhole::plan::pipeline::anchor_for;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use mavlink::dialects::ardupilotmega::MavMessage;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 /// A 5 km terrain-frame mission over scaled-up paper terrain, with a small
 /// planning budget (the terrain, not the path, is under test).
@@ -63,7 +61,7 @@ alt_ref = "terrain"
 
 fn plan(dir: &Path) {
     std::fs::write(dir.join("m.toml"), MISSION).unwrap();
-    let out = Command::new(BIN)
+    let out = crate::common::dhole()
         .args(["plan", "m.toml", "--quiet", "--no-render", "--out", "out"])
         .current_dir(dir)
         .output()
@@ -76,7 +74,7 @@ fn plan(dir: &Path) {
 }
 
 fn run_limited(args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .stdout(Stdio::piped())
@@ -102,7 +100,7 @@ fn terrain_mock() -> (
     std::sync::mpsc::Receiver<String>,
     String,
 ) {
-    let mut mock = Command::new(BIN)
+    let mut mock = crate::common::dhole()
         .args([
             "mock-autopilot",
             "--listen",
@@ -278,7 +276,7 @@ fn heights_received_match_the_plan_terrain_to_a_metre() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     plan(d);
-    let record: PlanFile =
+    let record: PlanRecord =
         serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
     let mission = read_raw_mission(&d.join("out/mission.plan")).unwrap();
     let rt = tokio::runtime::Builder::new_current_thread()
@@ -340,7 +338,7 @@ fn the_mock_asks_for_terrain_only_once_extra3_is_requested_as_ardupilot_does() {
         .unwrap();
     rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(60), async {
-            let (server, mut session) = terrain_mock_holding(&mission).await;
+            let (_server, mut session) = terrain_mock_holding(&mission).await;
             // A terrain-frame mission is stored, but nobody asked for EXTRA3.
             let quiet = async {
                 loop {

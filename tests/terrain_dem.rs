@@ -9,20 +9,17 @@ use dhole::apterrain::ground::PlanHeights;
 use dhole::apterrain::{stored_height, BlockId, HeightSource, Placement, MUL_Y, SUBGRID};
 use dhole::link::terrain::TerrainServer;
 use dhole::link::MavMessage;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use dhole::terrain::dem::Dem;
 use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn dhole(args: &[&str], dir: &Path) -> std::process::Output {
-    Command::new(BIN)
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()
@@ -41,7 +38,7 @@ fn jacksboro_terrain_for_the_vehicle_is_the_dem() {
         String::from_utf8_lossy(&out.stdout)
     );
     let plan_json = d.join("plan/plan.json");
-    let record: PlanFile = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
+    let record: PlanRecord = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let dem_rec = record.terrain.dem.clone().unwrap();
     let dem = Dem::load(&dem_rec.file).unwrap();
     let truth = |lat: f64, lon: f64| dem.height(lat, lon).unwrap() + dem_rec.shift_m;

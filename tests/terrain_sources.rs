@@ -2,10 +2,9 @@
 //! fields plan.json writes) is the same scenario as the generated one.
 
 use std::path::Path;
-use std::process::Command;
 
 fn plan(dir: &Path, mission: &Path, out: &str) -> serde_json::Value {
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan"])
         .arg(mission)
         .args(["--out", out, "--quiet", "--no-render"])
@@ -44,7 +43,7 @@ fn listed_peaks_give_the_generated_terrain() {
         .unwrap()
         .replacen("sigma_x = ", "sigma_x = -", 1);
     std::fs::write(&listed, bad).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan", "listed.toml", "--out", "c", "--quiet"])
         .current_dir(dir.path())
         .output()

@@ -6,15 +6,15 @@
 
 use dhole::mission::model::{Anchor, MapPoint};
 use dhole::plan::pipeline::anchor_for;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use dhole::terrain::Surface;
 use mavlink::dialects::ardupilotmega as ap;
 use mavlink::{MavHeader, MavlinkVersion};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dhole(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .output()
@@ -58,13 +58,13 @@ fn plan(dir: &Path, mission: &str) -> PathBuf {
     path
 }
 
-fn read_plan(path: &Path) -> PlanFile {
+fn read_plan(path: &Path) -> PlanRecord {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 /// The planned legs, as `dhole track` reads them: the ground below the
 /// take-off, every positioned item, above the landing point, the landing.
-fn legs(plan: &PlanFile, ground: &dyn Surface) -> Vec<MapPoint> {
+fn legs(plan: &PlanRecord, ground: &dyn Surface) -> Vec<MapPoint> {
     let mut pts: Vec<MapPoint> = Vec::new();
     for w in plan.waypoints.as_ref().unwrap() {
         let Some(p) = w.local else { continue };
@@ -169,7 +169,7 @@ fn tlog(anchor: &Anchor, track: &[MapPoint]) -> Vec<u8> {
 }
 
 struct Flight {
-    plan: PlanFile,
+    plan: PlanRecord,
     anchor: Anchor,
     ground: dhole::terrain::Ground,
 }

@@ -5,10 +5,8 @@
 
 use serde_json::{json, Value};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::Instant;
-
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
 
 fn missions() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("missions")
@@ -113,7 +111,7 @@ fn ten_thousand_features_most_outside_the_map_load_and_plan() {
     // Linear in the file: well under the time of the plan itself.
     assert!(load_s < 10.0, "loading took {load_s} s");
 
-    let out = Command::new(BIN)
+    let out = crate::common::dhole()
         .args(["plan", "many.toml", "--quiet", "--no-render"])
         .current_dir(d)
         .output()

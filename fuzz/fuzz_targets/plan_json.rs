@@ -4,7 +4,7 @@
 #![no_main]
 
 use dhole::mission::plan_json::read_plan_json_mission;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -12,5 +12,5 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let _ = read_plan_json_mission(text);
-    let _ = serde_json::from_str::<PlanFile>(text);
+    let _ = serde_json::from_str::<PlanRecord>(text);
 });

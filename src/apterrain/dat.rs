@@ -193,6 +193,7 @@ impl GridBlock {
 
 /// A .DAT file that cannot be read back.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DatError {
     /// Fewer bytes than a block.
     #[error("block of {len} bytes, shorter than the {BLOCK_DATA}-byte grid_block")]

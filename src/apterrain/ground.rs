@@ -6,19 +6,20 @@
 //! interpolated at each position's own latitude and longitude, plus the
 //! plan's recorded shift (home's altitude minus the DEM under the start),
 //! exactly the ground the planner judged clearance against. A plan over a
-//! DEM carries an empty Gaussian terrain, so taking [`PlanFile::terrain`]
+//! DEM carries an empty Gaussian terrain, so taking [`PlanRecord::terrain`]
 //! there would give the vehicle the map datum instead of the ground.
 //! Positions where the DEM has no data (outside it, or a void) have no
 //! height: nothing is sent or written for them.
 
 use super::{HeightSource, MapHeights};
 use crate::mission::model::Anchor;
-use crate::plan::PlanFile;
+use crate::plan::PlanRecord;
 use crate::terrain::dem_ground::DemGround;
 use crate::terrain::{Ground, Terrain};
 
 /// Why a plan's ground cannot be given to a vehicle.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanHeightsError {
     /// The plan has no home, so its map cannot be placed on the earth.
     #[error("key `home`: missing; the terrain cannot be placed on the earth without it")]
@@ -71,7 +72,7 @@ impl PlanHeights {
 
     /// The heights of the ground `plan` was made over (its DEM is read
     /// again from the file it names).
-    pub fn of_plan(plan: &PlanFile) -> Result<PlanHeights, PlanHeightsError> {
+    pub fn of_plan(plan: &PlanRecord) -> Result<PlanHeights, PlanHeightsError> {
         let home = plan.home.ok_or(PlanHeightsError::NoHome)?;
         let ground = plan.ground()?;
         let anchor = crate::plan::pipeline::anchor_for(plan.start, &ground, home)?;

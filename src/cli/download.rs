@@ -127,7 +127,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     if is_plan {
         let mut bytes = Vec::new();
-        let options = dhole::mission::plan_file::PlanOptions::for_mission(&mission);
+        let options = dhole::mission::plan_file::QgcPlanOptions::for_mission(&mission);
         dhole::mission::plan_file::write_plan_with(&mut bytes, &mission, &options, &fence, &rally)
             .map_err(|e| CliError::failed(anyhow::anyhow!("{}: {e}", args.output.display())))?;
         dhole::mission::write_file(&args.output, &bytes).map_err(CliError::bad_input)?;

@@ -21,7 +21,7 @@ use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, w
 use dhole::plan::pipeline::{geo_of, plan_mission, recorded_mission};
 use dhole::plan::validate_plan_record;
 use dhole::plan::verdict::{self, Against};
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -89,7 +89,7 @@ fn format_of(path: &Path) -> Option<ExportFormat> {
 }
 
 /// The plan's spline samples as WGS84 positions.
-fn path_geodetic(plan: &PlanFile, mission: &Mission) -> Vec<Geodetic> {
+fn path_geodetic(plan: &PlanRecord, mission: &Mission) -> Vec<Geodetic> {
     plan.path
         .iter()
         .map(|&p| mission.anchor.to_geodetic(MapPoint::from_array(p)))
@@ -107,7 +107,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             ))
         })?;
     let text = read_bounded_text(&args.plan).map_err(CliError::bad_input)?;
-    let plan: PlanFile = serde_json::from_str(&text).map_err(|e| {
+    let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| {
         CliError::bad_input(anyhow!(
             "{}: line {}, column {}: {e}",
             args.plan.display(),
@@ -228,7 +228,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 /// output directory.
 fn write_terrain_files(
     args: &Args,
-    plan: &PlanFile,
+    plan: &PlanRecord,
     mission: &Mission,
     rally: &[RawRally],
     fence: &RawFence,
@@ -253,7 +253,7 @@ fn write_terrain_files(
             .iter()
             .flat_map(|p| p.vertices.iter().map(|v| (v[0], v[1]))),
     );
-    positions.extend(fence.circles.iter().map(|c| (c.center[0], c.center[1])));
+    positions.extend(fence.circles.iter().map(|c| (c.centre[0], c.centre[1])));
     // The ground the plan was made over: over a DEM the DEM itself, whose
     // gaps and edges leave sub-grids out rather than invent heights.
     let ground = plan

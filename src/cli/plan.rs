@@ -14,7 +14,7 @@ use dhole::mission::raw::RawHome;
 use dhole::mission::validate::validate_mission;
 use dhole::output::write_output_set;
 use dhole::plan::pipeline::{anchor_for, geo_of, PlannedMission};
-use dhole::plan::{self, PlanFile, Site};
+use dhole::plan::{self, PlanRecord, Site};
 use dhole::render::{self, View};
 use dhole::terrain::Surface;
 use std::io::Write;
@@ -248,7 +248,7 @@ fn place_of(world: &Site, x: f64, y: f64) -> String {
 }
 
 fn render_overview(
-    record: &PlanFile,
+    record: &PlanRecord,
     plan_json: &std::path::Path,
     dir: &std::path::Path,
 ) -> Result<PathBuf, CliError> {
@@ -259,14 +259,14 @@ fn render_overview(
     Ok(out)
 }
 
-fn print_summary(r: &PlanFile, path: &std::path::Path) {
+fn print_summary(r: &PlanRecord, path: &std::path::Path) {
     // A closed pipe (`dhole plan ... | head`) is not an error worth a panic.
     let _ = write_summary(&mut std::io::stdout().lock(), r, path);
 }
 
 fn write_summary(
     out: &mut impl Write,
-    r: &PlanFile,
+    r: &PlanRecord,
     path: &std::path::Path,
 ) -> std::io::Result<()> {
     let m = &r.metrics;
@@ -335,7 +335,7 @@ fn write_summary(
 fn refuse_mission(
     args: &Args,
     mission: &PlanMission,
-    mut curve: PlanFile,
+    mut curve: PlanRecord,
 ) -> Result<ExitCode, CliError> {
     curve.home = None;
     curve.firmware = None;
@@ -442,7 +442,7 @@ struct PlanMission {
 /// give mission.plan and mission.waypoints for `out`.
 fn mission_for_plan(
     cfg: &MissionConfig,
-    record: &mut PlanFile,
+    record: &mut PlanRecord,
     out: &Path,
     params: &dhole::mission::vehicle_params::FlightParams,
 ) -> Result<Option<PlanMission>, CliError> {

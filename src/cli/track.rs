@@ -11,7 +11,7 @@ use clap::Args as ClapArgs;
 use dhole::link::tlog::read_tlog;
 use dhole::mission::read_bounded_text;
 use dhole::plan::pipeline::anchor_for;
-use dhole::plan::{validate_plan_record, PlanFile};
+use dhole::plan::{validate_plan_record, PlanRecord};
 use dhole::render::{self, RenderError, Scene, View};
 use dhole::track::{judge, Criteria, PlannedFlight};
 use std::path::PathBuf;
@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     let plan_path = args.plan.display().to_string();
     let text = read_bounded_text(&args.plan).map_err(CliError::bad_input)?;
-    let plan: PlanFile = serde_json::from_str(&text).map_err(|e| {
+    let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| {
         bad(anyhow!(
             "{plan_path}: line {}, column {}: {e}",
             e.line(),

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 /// A mission file could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read at all.
     #[error("{file}: cannot read: {source}")]

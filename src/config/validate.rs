@@ -163,7 +163,7 @@ impl MissionConfig {
                 let shape = match &o.footprint {
                     Footprint::Polygon(v) => fence::Shape::Polygon(v.clone()),
                     Footprint::Circle { centre, radius } => fence::Shape::Circle {
-                        center: *centre,
+                        centre: *centre,
                         radius: *radius,
                     },
                 };

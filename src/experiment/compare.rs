@@ -9,7 +9,7 @@ use super::{
     ExperimentError,
 };
 use crate::config::{Algorithm, MissionConfig, Profile};
-use crate::plan::{self, PlanFile, Site};
+use crate::plan::{self, PlanRecord, Site};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -24,7 +24,7 @@ pub const PAPER_CURVATURE_PCT: f64 = 45.28;
 
 /// The mission `dhole plan` would write for `plan`, recorded in it (its
 /// check, lift and turn-backs), when the mission file gives a home.
-fn attach_mission(cfg: &MissionConfig, plan: &mut PlanFile) {
+fn attach_mission(cfg: &MissionConfig, plan: &mut PlanRecord) {
     let Some(h) = cfg.home else { return };
     let home = crate::mission::raw::RawHome {
         lat: h.lat,
@@ -59,7 +59,7 @@ pub struct CompareSpec {
 #[derive(Debug, Clone)]
 pub struct RunRecord {
     /// The full plan (fitness terms, metrics, runtime, path).
-    pub plan: PlanFile,
+    pub plan: PlanRecord,
     /// Best-so-far at each of the comparison's checkpoints.
     pub checkpoints: Vec<f64>,
 }
@@ -181,7 +181,7 @@ pub struct CompareOutcome {
     /// The statistics.
     pub summary: CompareSummary,
     /// The best plan of each algorithm on the first terrain seed.
-    pub best: Vec<PlanFile>,
+    pub best: Vec<PlanRecord>,
 }
 
 /// Run the comparison; `done` is called (from worker threads) after each run.
@@ -259,7 +259,7 @@ pub fn compare(
         convergence.extend(convergence_rows(a.name(), &at, &traces));
     }
     let first_terrain = spec.terrain_seeds[0];
-    let best: Vec<PlanFile> = algos
+    let best: Vec<PlanRecord> = algos
         .iter()
         .filter_map(|a| {
             runs.iter()
@@ -284,7 +284,7 @@ fn summarize(
     budget: u64,
     algos: &[Algorithm],
     runs: &[RunRecord],
-    best: &[PlanFile],
+    best: &[PlanRecord],
 ) -> CompareSummary {
     let of =
         |name: &str| -> Vec<&RunRecord> { runs.iter().filter(|r| r.algorithm() == name).collect() };
@@ -292,7 +292,7 @@ fn summarize(
     let idoa_fit = algos
         .contains(&Algorithm::Idoa)
         .then(|| fit(&of(Algorithm::Idoa.name())));
-    let mean_of = |rs: &[&RunRecord], f: &dyn Fn(&PlanFile) -> f64| -> f64 {
+    let mean_of = |rs: &[&RunRecord], f: &dyn Fn(&PlanRecord) -> f64| -> f64 {
         stats::mean(&rs.iter().map(|r| f(&r.plan)).collect::<Vec<_>>())
     };
     let summaries: Vec<AlgorithmSummary> = algos

@@ -17,6 +17,7 @@ use serde::Serialize;
 
 /// An experiment could not run.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ExperimentError {
     /// The terrain of one terrain seed could not be made.
     #[error("terrain seed {terrain_seed}: {source}")]

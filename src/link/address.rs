@@ -29,6 +29,7 @@ pub enum Address {
 
 /// Why an address string was refused.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum AddressError {
     /// The scheme before the first `:` is not one we know.
     #[error(

@@ -83,6 +83,7 @@ pub struct VehicleInfo {
 
 /// Why talking to the vehicle failed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum DriverError {
     /// The connection could not be opened.
     #[error("cannot open {address}: {source}")]

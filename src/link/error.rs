@@ -9,6 +9,7 @@ use mavlink::dialects::ardupilotmega::MavMissionResult;
 
 /// Why a transaction failed.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
+#[non_exhaustive]
 pub enum ProtocolError {
     /// The vehicle ended the transfer with an error MISSION_ACK.
     #[error("the vehicle rejected the {operation}: {} ({})", result_name(*.result), result_meaning(*.result))]

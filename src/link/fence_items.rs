@@ -51,6 +51,7 @@ const FRAME_RELATIVE: u8 = 3;
 
 /// Why a fence or rally list cannot go to a vehicle.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FenceItemError {
     /// A polygon has more vertices than the firmware takes.
     #[error("geoFence.polygons[{index}]: {vertices} vertices; ArduPilot takes at most {ARDUPILOT_MAX_VERTICES} per polygon")]
@@ -142,8 +143,8 @@ pub fn fence_items(fence: &RawFence, firmware: Firmware) -> Result<Vec<RawItem>,
             cmd,
             FRAME_GLOBAL,
             radius as f32,
-            c.center[0],
-            c.center[1],
+            c.centre[0],
+            c.centre[1],
             0.0,
         ));
     }
@@ -259,7 +260,7 @@ pub fn fence_from_items(items: &[RawItem]) -> Result<RawFence, FenceItemError> {
             CMD_CIRCLE_INCLUSION | CMD_CIRCLE_EXCLUSION => {
                 fence.circles.push(RawCircle {
                     inclusion: it.command == CMD_CIRCLE_INCLUSION,
-                    center: [it.lat, it.lon],
+                    centre: [it.lat, it.lon],
                     radius_m: f64::from(it.params[0]),
                 });
                 i += 1;
@@ -306,7 +307,7 @@ mod tests {
             }],
             circles: vec![RawCircle {
                 inclusion: false,
-                center: [-35.3605, 149.1605],
+                centre: [-35.3605, 149.1605],
                 radius_m: 20.0,
             }],
             breach_return: Some([-35.36, 149.16, 30.0]),
@@ -337,12 +338,12 @@ mod tests {
             circles: vec![
                 RawCircle {
                     inclusion: false,
-                    center: [0.0, 0.0],
+                    centre: [0.0, 0.0],
                     radius_m: 12.2,
                 },
                 RawCircle {
                     inclusion: true,
-                    center: [0.0, 0.0],
+                    centre: [0.0, 0.0],
                     radius_m: 99.7,
                 },
             ],

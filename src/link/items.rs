@@ -15,6 +15,7 @@ use num_traits::FromPrimitive;
 
 /// Why a raw mission cannot be put on the wire.
 #[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
 pub enum ItemError {
     /// The command number is not in the ardupilotmega dialect.
     #[error("item {index}: command {command} is not a MAV_CMD known to the ardupilotmega dialect")]

@@ -27,6 +27,7 @@ use tokio::time::Instant;
 
 /// Why the mock could not serve.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MockError {
     /// Binding, connecting or opening the device failed.
     #[error("mock autopilot: cannot open {address}: {source}")]

@@ -67,6 +67,7 @@ impl std::fmt::Debug for SigningKey {
 
 /// Why a key file was refused.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SigningError {
     /// The file could not be read.
     #[error("signing key {}: {source}", path.display())]

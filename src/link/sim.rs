@@ -62,6 +62,7 @@ impl Ord for Queued {
 
 /// How a simulated transaction ended.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum SimError {
     /// The transaction failed (rejected, timed out).
     Protocol(ProtocolError),

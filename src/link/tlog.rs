@@ -22,6 +22,7 @@ pub const MAX_TLOG_BYTES: u64 = 512 * 1024 * 1024;
 
 /// What is wrong with a .tlog.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TlogError {
     /// The reader failed.
     #[error("cannot read: {0}")]

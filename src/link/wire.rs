@@ -10,6 +10,7 @@ use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkReader, MavlinkVersion};
 
 /// Why a frame could not be built.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum WireError {
     /// rust-mavlink refused to serialise the message.
     #[error("cannot encode {name}: {reason}")]

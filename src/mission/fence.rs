@@ -64,7 +64,8 @@ fn default_true() -> bool {
 #[serde(deny_unknown_fields)]
 pub struct CircleConfig {
     /// Centre `[x, y]`, metres.
-    pub center: [f64; 2],
+    #[serde(rename = "center")]
+    pub centre: [f64; 2],
     /// Radius, metres.
     pub radius: f64,
 }
@@ -104,7 +105,8 @@ pub enum Shape {
     /// A circle.
     Circle {
         /// Centre `[x, y]`, metres.
-        center: P2,
+        #[serde(rename = "center")]
+        centre: P2,
         /// Radius, metres.
         radius: f64,
     },
@@ -115,7 +117,7 @@ impl Shape {
     pub fn contains(&self, p: P2) -> bool {
         match self {
             Shape::Polygon(v) => geo::point_in_polygon(p, v),
-            Shape::Circle { center, radius } => geo::dist(p, *center) < *radius,
+            Shape::Circle { centre, radius } => geo::dist(p, *centre) < *radius,
         }
     }
 
@@ -131,7 +133,7 @@ impl Shape {
                     d
                 }
             }
-            Shape::Circle { center, radius } => geo::dist(p, *center) - radius,
+            Shape::Circle { centre, radius } => geo::dist(p, *centre) - radius,
         }
     }
 
@@ -141,8 +143,8 @@ impl Shape {
     pub fn inside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
             // The point of a segment farthest from a centre is an end.
-            Shape::Circle { center, radius } => {
-                radius - geo::dist(a, *center).max(geo::dist(b, *center))
+            Shape::Circle { centre, radius } => {
+                radius - geo::dist(a, *centre).max(geo::dist(b, *centre))
             }
             Shape::Polygon(v) => {
                 let out = self.signed_distance(a).max(self.signed_distance(b));
@@ -162,7 +164,7 @@ impl Shape {
     /// deeper end is inside).
     pub fn outside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
-            Shape::Circle { center, radius } => geo::dist_point_segment(*center, a, b) - radius,
+            Shape::Circle { centre, radius } => geo::dist_point_segment(*centre, a, b) - radius,
             Shape::Polygon(v) => {
                 let deepest = self.signed_distance(a).min(self.signed_distance(b));
                 if deepest <= 0.0 {
@@ -181,9 +183,9 @@ impl Shape {
     pub fn describe(&self) -> String {
         match self {
             Shape::Polygon(v) => format!("polygon of {} vertices", v.len()),
-            Shape::Circle { center, radius } => format!(
+            Shape::Circle { centre, radius } => format!(
                 "circle at ({:.1}, {:.1}) radius {:.1} m",
-                center[0], center[1], radius
+                centre[0], centre[1], radius
             ),
         }
     }
@@ -310,7 +312,7 @@ fn polygon(key: &str, v: &[[f64; 2]]) -> Result<Shape, FenceError> {
 }
 
 fn circle(key: &str, c: &CircleConfig) -> Result<Shape, FenceError> {
-    finite(key, [c.center[0], c.center[1], c.radius])?;
+    finite(key, [c.centre[0], c.centre[1], c.radius])?;
     if c.radius <= 0.0 {
         return Err(bad(
             format!("{key}.radius"),
@@ -318,7 +320,7 @@ fn circle(key: &str, c: &CircleConfig) -> Result<Shape, FenceError> {
         ));
     }
     Ok(Shape::Circle {
-        center: c.center,
+        centre: c.centre,
         radius: c.radius,
     })
 }

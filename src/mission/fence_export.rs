@@ -25,15 +25,15 @@ fn r3(v: f64) -> f64 {
     (v * 1e3).round() / 1e3
 }
 
-/// A circle of `radius_m` around `center` ([lat, lon]) as a closed ring of
+/// A circle of `radius_m` around `centre` ([lat, lon]) as a closed ring of
 /// [lat, lon] vertices, on the tangent plane at the centre.
-fn circle_ring(center: [f64; 2], radius_m: f64) -> Vec<[f64; 2]> {
+fn circle_ring(centre: [f64; 2], radius_m: f64) -> Vec<[f64; 2]> {
     let Ok(frame) = LocalFrame::new(Geodetic {
-        lat_deg: center[0],
-        lon_deg: center[1],
+        lat_deg: centre[0],
+        lon_deg: centre[1],
         height_m: 0.0,
     }) else {
-        return vec![center];
+        return vec![centre];
     };
     (0..=CIRCLE_SEGMENTS)
         .map(|i| {
@@ -63,10 +63,10 @@ fn rings(fence: &RawFence) -> Vec<Ring> {
     }
     for (i, c) in fence.circles.iter().enumerate() {
         out.push((
-            circle_ring(c.center, c.radius_m),
+            circle_ring(c.centre, c.radius_m),
             c.inclusion,
             format!("fence circle {i}"),
-            Some((c.center, c.radius_m)),
+            Some((c.centre, c.radius_m)),
         ));
     }
     out
@@ -187,7 +187,7 @@ mod tests {
         let fence = RawFence {
             circles: vec![RawCircle {
                 inclusion: false,
-                center: [-35.0, 149.0],
+                centre: [-35.0, 149.0],
                 radius_m: 50.0,
             }],
             ..Default::default()

@@ -146,8 +146,8 @@ impl FencePenalty {
                     outside_clearance(g, v, a, b)
                 }
             }
-            (Shape::Circle { center, radius }, _)
-                if side == Side::Outside && circle_clear(*center, *radius + self.margin, a, b) =>
+            (Shape::Circle { centre, radius }, _)
+                if side == Side::Outside && circle_clear(*centre, *radius + self.margin, a, b) =>
             {
                 return None
             }
@@ -166,8 +166,8 @@ impl FencePenalty {
             // The grid looks only at the cells of the segment's box.
             (Shape::Polygon(_), Some(g)) => g.clear_of(lo, hi, side == Side::Inside),
             (Shape::Polygon(_), None) => false,
-            (Shape::Circle { center, radius }, _) => {
-                let [cx, cy] = *center;
+            (Shape::Circle { centre, radius }, _) => {
+                let [cx, cy] = *centre;
                 match side {
                     Side::Outside => {
                         // The box's nearest point to the centre.

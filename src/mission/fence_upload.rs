@@ -16,6 +16,7 @@ use crate::frames::Geodetic;
 
 /// Why a mission's fence or rally points must not be uploaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FenceUploadError {
     /// A shape is unusable (self-intersecting polygon, bad radius).
     #[error(transparent)]
@@ -241,7 +242,7 @@ mod tests {
         let zone = RawFence {
             circles: vec![RawCircle {
                 inclusion: false,
-                center: [-35.0, 149.0],
+                centre: [-35.0, 149.0],
                 radius_m: 50.0,
             }],
             ..Default::default()

@@ -24,7 +24,8 @@ pub struct RawCircle {
     /// Keep inside (true) or outside (false).
     pub inclusion: bool,
     /// Centre `[lat, lon]`, degrees.
-    pub center: [f64; 2],
+    #[serde(rename = "center")]
+    pub centre: [f64; 2],
     /// Radius, metres.
     pub radius_m: f64,
 }
@@ -116,9 +117,9 @@ impl RawFence {
                     inclusion,
                     vertices: v.iter().map(|p| ll(*p)).collect(),
                 }),
-                Shape::Circle { center, radius } => out.circles.push(RawCircle {
+                Shape::Circle { centre, radius } => out.circles.push(RawCircle {
                     inclusion,
-                    center: ll(*center),
+                    centre: ll(*centre),
                     radius_m: *radius,
                 }),
             }
@@ -166,7 +167,7 @@ impl RawFence {
                 Zone {
                     name: format!("circle[{i}]"),
                     shape: Shape::Circle {
-                        center: xy(c.center),
+                        centre: xy(c.centre),
                         radius: c.radius_m,
                     },
                 },
@@ -231,10 +232,10 @@ mod tests {
         assert!(raw.polygons[0].inclusion);
         assert!(!raw.circles[0].inclusion);
         let back = raw.to_fence(&anchor, 2.0, Some(100.0));
-        let Shape::Circle { center, radius } = back.exclusion[0].shape else {
+        let Shape::Circle { centre, radius } = back.exclusion[0].shape else {
             panic!("circle expected")
         };
-        assert!((center[0] - 50.0).abs() < 1e-6 && (center[1] - 40.0).abs() < 1e-6);
+        assert!((centre[0] - 50.0).abs() < 1e-6 && (centre[1] - 40.0).abs() < 1e-6);
         assert_eq!(radius, 12.0);
         let r = RallyPoint {
             name: "a".into(),

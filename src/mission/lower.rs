@@ -21,6 +21,7 @@ use super::raw::{Firmware, RawItem, RawMission};
 
 /// Why a mission cannot be written for a firmware.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum LowerError {
     /// PX4 has no terrain-relative mission frame.
     #[error("PX4 refuses terrain-frame mission items (MAV_FRAME_GLOBAL_TERRAIN_ALT); export with --alt-ref relative or amsl")]

@@ -85,6 +85,7 @@ impl MissionFormat {
 /// Why a mission file could not be read or written. Every variant names
 /// the file; format errors carry the line/column or key and the reason.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MissionFileError {
     /// The extension is not one of .plan, .waypoints, .json.
     #[error("{}: unknown mission file type (expected a .plan, .waypoints or .json file)", path.display())]
@@ -140,7 +141,7 @@ pub enum MissionFileError {
         /// The file.
         path: PathBuf,
         /// Key or line/column and reason.
-        source: plan_file::PlanFileError,
+        source: plan_file::QgcPlanError,
     },
     /// A QGC WPL 110 .waypoints file is malformed.
     #[error("{}: {source}", path.display())]
@@ -223,7 +224,7 @@ pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, Missio
     let mut bytes = Vec::new();
     match MissionFormat::from_path(path) {
         Some(MissionFormat::Plan) => {
-            let options = plan_file::PlanOptions::for_mission(m);
+            let options = plan_file::QgcPlanOptions::for_mission(m);
             plan_file::write_plan(&mut bytes, m, &options)
                 .map_err(|e| write_err(path, io::Error::other(e)))?;
         }

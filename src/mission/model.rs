@@ -259,6 +259,7 @@ pub struct Mission {
 
 /// Why a raw mission cannot be read into the model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ImportError {
     /// A positioned item sits at latitude/longitude 0, 0.
     #[error("item {index} ({command}): no position (latitude and longitude are 0)")]

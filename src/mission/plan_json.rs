@@ -2,7 +2,7 @@
 //! `waypoints`, the records that let every exported coordinate be
 //! traced back to the map point and the lift it came from.
 //!
-//! `plan.json` as a whole belongs to the planner (`plan::PlanFile`); this
+//! `plan.json` as a whole belongs to the planner (`plan::PlanRecord`); this
 //! module owns only the keys the mission adds, so that a mission can be read
 //! back from a plan.json (for `dhole check`, `dhole export` and upload)
 //! without knowing anything else in the file.
@@ -189,6 +189,7 @@ pub struct SlowedLeg {
 
 /// What is wrong with the mission part of a plan.json.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanJsonError {
     /// Not valid JSON, or a key of the wrong type.
     #[error("line {line}, column {column}: {reason}")]

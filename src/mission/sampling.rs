@@ -41,6 +41,7 @@ pub struct Sampled {
 
 /// Why waypoints cannot be sampled.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SamplingError {
     /// A spacing or tolerance is unusable.
     #[error("cannot sample waypoints: {0}")]

@@ -38,6 +38,7 @@ pub const HOME_TERRAIN_TOLERANCE_M: f64 = 20.0;
 
 /// Why a mission was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ValidationError {
     /// A home field is missing, not finite or out of range.
     #[error("home: {field} {reason}")]

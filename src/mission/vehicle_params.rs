@@ -73,6 +73,7 @@ impl ParamSet {
 
 /// A parameter file that cannot be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ParamFileError {
     /// A line that is neither a parameter, a comment nor blank.
     #[error("{file}: line {line}: {reason}")]

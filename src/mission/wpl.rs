@@ -20,6 +20,7 @@ use std::io::{self, Write};
 
 /// What is wrong in a .waypoints text, with the 1-based line and field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum WplError {
     /// The first line is not a `QGC WPL 110` (or 120) header.
     #[error("line 1: expected the header \"QGC WPL 110\", found {found:?}")]

@@ -35,7 +35,7 @@ mod validate;
 pub mod verdict;
 
 pub use record::{
-    metrics, record, FitnessSettings, Metrics, PlanFile, SampledVerdicts, TerrainRecord,
+    metrics, record, FitnessSettings, Metrics, PlanRecord, SampledVerdicts, TerrainRecord,
     VERDICT_SPACING_M,
 };
 pub use validate::{
@@ -44,6 +44,7 @@ pub use validate::{
 
 /// A planning failure.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanError {
     /// The terrain generator gave up.
     #[error(transparent)]

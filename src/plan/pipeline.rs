@@ -6,7 +6,7 @@
 //! both go through here, so what is written is always what was checked.
 
 use super::verdict::{judge, Against, Verdict};
-use super::PlanFile;
+use super::PlanRecord;
 use crate::frames::FrameError;
 use crate::mission::check::{Rules, Surroundings};
 use crate::mission::geofence::{RawFence, RawRally};
@@ -24,6 +24,7 @@ use crate::terrain::{Ground, Surface};
 
 /// Why a mission could not be made from a plan.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PipelineError {
     /// The vehicle settings are unusable.
     #[error(transparent)]
@@ -84,7 +85,7 @@ pub fn anchor_for(
 }
 
 /// The rules a plan's mission is held to.
-pub fn rules_for(plan: &PlanFile, vehicle: &VehicleConfig) -> Rules {
+pub fn rules_for(plan: &PlanRecord, vehicle: &VehicleConfig) -> Rules {
     Rules {
         h_safe: plan.settings.h_safe,
         d_min: vehicle.spacing(plan.settings.d_min),
@@ -105,7 +106,7 @@ pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
 /// Make the mission for `plan`: sample, build, repair, check, lower; the
 /// flight time is estimated with the firmware's default parameters.
 pub fn plan_mission(
-    plan: &PlanFile,
+    plan: &PlanRecord,
     home: RawHome,
     vehicle: &VehicleConfig,
     firmware: Firmware,
@@ -124,7 +125,7 @@ pub fn plan_mission(
 /// [`plan_mission`] for a vehicle flying with the parameters `params`
 /// (its flight time, and the endurance check on it).
 pub fn plan_mission_with(
-    plan: &PlanFile,
+    plan: &PlanRecord,
     home: RawHome,
     vehicle: &VehicleConfig,
     firmware: Firmware,
@@ -216,7 +217,7 @@ impl PlannedMission {
 
     /// Record the mission in `plan` (home, firmware, vehicle, waypoints,
     /// check summary).
-    pub fn record_in(&self, plan: &mut PlanFile, vehicle: &VehicleConfig) {
+    pub fn record_in(&self, plan: &mut PlanRecord, vehicle: &VehicleConfig) {
         plan.home = Some(self.mission.anchor.home());
         plan.firmware = Some(self.raw.firmware);
         plan.vehicle = Some(vehicle.clone());
@@ -228,7 +229,7 @@ impl PlannedMission {
 /// The mission recorded in a plan.json, read back into the model (for
 /// export in another firmware or altitude reference, and for check).
 pub fn recorded_mission(
-    plan: &PlanFile,
+    plan: &PlanRecord,
     raw: &RawMission,
     home: RawHome,
 ) -> Result<Mission, PipelineError> {
@@ -253,7 +254,7 @@ pub fn recorded_mission(
 /// The plan's fence and rally points in WGS84 through `anchor`, as they
 /// are written to a mission file and uploaded (an empty fence and no rally
 /// points when the plan has none).
-pub fn geo_of(plan: &PlanFile, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
+pub fn geo_of(plan: &PlanRecord, anchor: &Anchor) -> (RawFence, Vec<RawRally>) {
     let fence = plan
         .fence
         .as_ref()

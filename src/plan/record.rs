@@ -106,7 +106,7 @@ pub struct FitnessSettings {
 
 /// The contents of plan.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlanFile {
+pub struct PlanRecord {
     /// Format version of this file.
     pub format: u32,
     /// Mission name.
@@ -184,9 +184,9 @@ pub struct PlanFile {
     pub rally: Vec<crate::mission::fence::RallyPoint>,
 }
 
-impl PlanFile {
+impl PlanRecord {
     /// The analytic terrain the plan was made over (no peaks when the
-    /// ground is a DEM: see [`PlanFile::ground`]).
+    /// ground is a DEM: see [`PlanRecord::ground`]).
     pub fn terrain(&self) -> Terrain {
         Terrain::from_peaks(self.terrain.size, self.terrain.peaks.clone())
     }
@@ -316,7 +316,7 @@ pub fn record(
     seed: u64,
     planned: &Planned,
     runtime_s: f64,
-) -> PlanFile {
+) -> PlanRecord {
     let paper = world.problem(cfg);
     let x: Vec<f64> = planned.control_points.iter().flatten().copied().collect();
     let p = &cfg.planner;
@@ -329,7 +329,7 @@ pub fn record(
     } else {
         paper.samples(&x)
     };
-    PlanFile {
+    PlanRecord {
         format: 1,
         mission: cfg.name.clone(),
         profile: Some(planned.profile),

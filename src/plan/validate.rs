@@ -3,7 +3,7 @@
 //! spline through its control points. What fails here is never judged,
 //! exported, rendered or sent.
 
-use super::PlanFile;
+use super::PlanRecord;
 use crate::flight::curve;
 use crate::mission::validate::{show, validate_home, ValidationError};
 use std::ops::RangeInclusive;
@@ -36,7 +36,7 @@ pub struct PlanRecordError {
 /// that is the spline through start, the control points and goal sampled
 /// `settings.samples` times. A file that fails is not judged, exported or
 /// rendered.
-pub fn validate_plan_record(plan: &PlanFile) -> Result<(), PlanRecordError> {
+pub fn validate_plan_record(plan: &PlanRecord) -> Result<(), PlanRecordError> {
     let bad = |key: &str, reason: String| PlanRecordError {
         key: key.to_string(),
         reason,

@@ -35,6 +35,7 @@ use style::Ink;
 
 /// A picture that could not be made.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RenderError {
     /// An input file could not be read.
     #[error("{file}: cannot read: {source}")]

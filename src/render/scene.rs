@@ -9,7 +9,7 @@
 
 use super::{RenderError, View};
 use crate::config;
-use crate::plan::{PlanFile, Site};
+use crate::plan::{PlanRecord, Site};
 use crate::terrain::{Ground, Surface};
 use std::path::{Path, PathBuf};
 
@@ -28,7 +28,7 @@ pub struct Run {
     /// Legend text: the algorithm.
     pub label: String,
     /// The plan it came from.
-    pub plan: PlanFile,
+    pub plan: PlanRecord,
     /// Mission waypoints, empty when plan.json has none.
     pub waypoints: Vec<Waypoint>,
 }
@@ -118,7 +118,7 @@ impl Scene {
 
     /// The scene of a plan already in memory (`dhole plan` draws what it
     /// has just written without reading it back); `file` names it in messages.
-    pub fn of_plan(file: &Path, plan: PlanFile) -> Scene {
+    pub fn of_plan(file: &Path, plan: PlanRecord) -> Scene {
         let run = run_of(plan);
         let curve = plan_curve(&run.plan, &run.label);
         scene_of_runs(file, Source::Plan, vec![run], vec![curve])
@@ -181,7 +181,7 @@ pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
         reason,
     };
     let mut de = serde_json::Deserializer::from_slice(&text);
-    let plan: PlanFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let plan: PlanRecord = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let key = e.path().to_string();
         bad(format!("key `{key}`: {}", e.into_inner()))
     })?;
@@ -216,7 +216,7 @@ fn read_bounded(file: &Path) -> Result<Vec<u8>, RenderError> {
     Ok(bytes)
 }
 
-fn run_of(plan: PlanFile) -> Run {
+fn run_of(plan: PlanRecord) -> Run {
     let waypoints = waypoints_of(&plan);
     Run {
         label: plan.algorithm.to_uppercase(),
@@ -226,7 +226,7 @@ fn run_of(plan: PlanFile) -> Run {
 }
 
 /// The mission items that have a map position, in mission order.
-fn waypoints_of(plan: &PlanFile) -> Vec<Waypoint> {
+fn waypoints_of(plan: &PlanRecord) -> Vec<Waypoint> {
     plan.waypoints
         .iter()
         .flatten()
@@ -241,7 +241,7 @@ fn waypoints_of(plan: &PlanFile) -> Vec<Waypoint> {
 
 /// A single run's own trace: entry i is the best after initialisation
 /// (i = 0) and after iteration i, spread evenly over the evaluations used.
-fn plan_curve(plan: &PlanFile, label: &str) -> ConvergenceCurve {
+fn plan_curve(plan: &PlanRecord, label: &str) -> ConvergenceCurve {
     let n = plan.convergence.len().max(1) as f64;
     ConvergenceCurve {
         label: label.to_string(),
@@ -472,8 +472,8 @@ pub(crate) mod tests {
     /// A straight level path at 20 m over one 15 m peak between its first
     /// and second interior samples: the samples see 20 m of clearance, the
     /// curve passes 5 m above the summit.
-    pub(crate) fn plan_over_a_peak() -> PlanFile {
-        let mut plan: PlanFile = serde_json::from_value(serde_json::json!({
+    pub(crate) fn plan_over_a_peak() -> PlanRecord {
+        let mut plan: PlanRecord = serde_json::from_value(serde_json::json!({
             "format": 1, "mission": "t", "algorithm": "idoa", "seed": 1, "terrain_seed": 1,
             "evaluations": 10, "iterations": 1, "runtime_s": 0.1, "evals_per_s": 100.0,
             "fitness": {"total": 1.0, "length": 1.0, "safety": 0.0, "smoothness": 0.0, "loop_penalty": 0.0},

@@ -28,6 +28,7 @@ pub const PROJECTION_STEP: f64 = 100.0;
 
 /// Why a map point has no ground height.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GroundError {
     /// The DEM has no height there.
     #[error("map ({x:.1}, {y:.1}) m: {source}")]

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 /// The generator could not satisfy its rules.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TerrainError {
     /// Every retry broke a rule; the message names the rule that failed last.
     #[error("terrain seed {seed}: no terrain satisfied the rules after {retries} attempts (last failure: {last})")]

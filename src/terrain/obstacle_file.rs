@@ -24,6 +24,7 @@ pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
 /// An obstacle file could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ObstacleFileError {
     /// The file could not be read.
     #[error("{file}: cannot read: {source}")]

@@ -176,6 +176,7 @@ pub struct Judgement {
 
 /// What is wrong with a track or a plan to judge it by.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TrackError {
     /// No position report.
     #[error("no GLOBAL_POSITION_INT with a position from the vehicle")]

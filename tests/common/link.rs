@@ -6,7 +6,7 @@
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::Duration;
 
 pub fn mission(firmware: Firmware, n: usize) -> RawMission {
@@ -74,10 +74,10 @@ impl Drop for Mock {
     }
 }
 
-/// Start `BIN mock-autopilot ARGS` and wait (at most 10 s) for the
+/// Start `dhole mock-autopilot ARGS` and wait (at most 10 s) for the
 /// address it reports listening on.
-pub fn mock(bin: &str, args: &[&str]) -> Mock {
-    let mut child = Command::new(bin)
+pub fn mock(args: &[&str]) -> Mock {
+    let mut child = super::dhole()
         .arg("mock-autopilot")
         .args(args)
         .stdout(Stdio::piped())

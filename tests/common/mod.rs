@@ -1,8 +1,30 @@
 //! Helpers shared by the integration tests: the mock and peer vehicles
 //! (`link`), ArduCopter SITL (`sitl`), picture checks (`render`) and DEM
-//! files made on the fly (`dem`).
+//! files made on the fly (`dem`); and [`dhole`], the one way a test runs
+//! the dhole binary.
 
 pub mod dem;
 pub mod link;
 pub mod render;
 pub mod sitl;
+
+use std::process::Command;
+
+/// Path of the dhole binary under test (for a script or wrapper that runs
+/// it itself; a test that runs it builds [`dhole`]).
+pub const DHOLE: &str = env!("CARGO_BIN_EXE_dhole");
+
+/// A command running the dhole binary under test, with the environment
+/// every test runs it in: no colour, and no fault injection
+/// (`DHOLE_FAULT_WRITE`) inherited from the caller (a test that wants a
+/// fault sets it on the command).
+pub fn dhole() -> Command {
+    dhole_at(DHOLE)
+}
+
+/// [`dhole`] for another build of it at `bin` (a soak test's copy).
+pub fn dhole_at(bin: &str) -> Command {
+    let mut cmd = Command::new(bin);
+    cmd.env("NO_COLOR", "1").env_remove("DHOLE_FAULT_WRITE");
+    cmd
+}

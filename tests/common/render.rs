@@ -4,11 +4,11 @@
 #![allow(dead_code)] // each test binary uses its own subset
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 pub fn dhole(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dhole"))
+    crate::common::dhole()
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()

@@ -19,7 +19,7 @@ use dhole::mission::vehicle_params::FlightParams;
 use dhole::mission::{read_bounded_text, MissionFormat};
 use dhole::plan::pipeline::{anchor_for, rules_for};
 use dhole::plan::verdict::{self, Against, Verdict};
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use dhole::terrain::{Ground, Surface};
 use std::path::Path;
 
@@ -40,7 +40,7 @@ pub(crate) struct Context {
 
 /// The context of a plan.json: its terrain, home, rules, fence and rally
 /// points; `source` names it in messages.
-pub(crate) fn from_plan(plan: &PlanFile, source: String) -> Result<Context, CliError> {
+pub(crate) fn from_plan(plan: &PlanRecord, source: String) -> Result<Context, CliError> {
     let vehicle = plan.vehicle.clone().unwrap_or_default();
     let terrain = plan
         .ground()
@@ -106,11 +106,11 @@ fn same_shape(a: &Shape, b: &Shape) -> bool {
         }
         (
             Shape::Circle {
-                center: c,
+                centre: c,
                 radius: r,
             },
             Shape::Circle {
-                center: d,
+                centre: d,
                 radius: s,
             },
         ) => near(*c, *d) && (r - s).abs() < 0.05,

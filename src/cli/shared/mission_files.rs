@@ -4,8 +4,8 @@ use dhole::mission::plan_file;
 
 /// .plan settings for a vehicle cruising at `speed` m/s: QGroundControl
 /// estimates a multirotor's flight time from hoverSpeed.
-pub(crate) fn plan_options(speed: f64) -> plan_file::PlanOptions {
-    plan_file::PlanOptions {
+pub(crate) fn plan_options(speed: f64) -> plan_file::QgcPlanOptions {
+    plan_file::QgcPlanOptions {
         cruise_speed: speed,
         hover_speed: speed,
         ground_station: "dhole".to_string(),

@@ -6,14 +6,14 @@ use anyhow::anyhow;
 use dhole::apterrain::ground::PlanHeights;
 use dhole::mission::{read_bounded_text, MissionFormat};
 use dhole::plan::validate_plan_record;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use std::path::{Path, PathBuf};
 
 /// Read a plan.json as the planner's record; a file that is not a valid
 /// plan (see [`validate_plan_record`]) is bad input.
-pub(crate) fn read_plan_file(path: &Path) -> Result<PlanFile, CliError> {
+pub(crate) fn read_plan_file(path: &Path) -> Result<PlanRecord, CliError> {
     let text = read_bounded_text(path).map_err(CliError::bad_input)?;
-    let plan: PlanFile = serde_json::from_str(&text).map_err(|e| {
+    let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| {
         CliError::bad_input(anyhow!(
             "{}: line {}, column {}: {e}",
             path.display(),

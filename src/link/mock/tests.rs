@@ -362,7 +362,7 @@ fn three_lists_are_kept_apart_through_a_lossy_link() {
         }],
         circles: vec![RawCircle {
             inclusion: false,
-            center: [-34.995, 149.005],
+            centre: [-34.995, 149.005],
             radius_m: 30.0,
         }],
         breach_return: None,

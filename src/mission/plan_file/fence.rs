@@ -20,7 +20,7 @@
 //! `version` and `inclusion` on every polygon. Older QGroundControl wrote
 //! circles without a `version`; those are read too.
 
-use super::{round_deg, PlanFileError};
+use super::{round_deg, QgcPlanError};
 use crate::mission::check_lat_lon;
 use crate::mission::geofence::{RawCircle, RawFence, RawPolygon, RawRally};
 use serde_json::{json, Map, Value};
@@ -65,7 +65,7 @@ pub fn fence_json(fence: &RawFence) -> Value {
         .iter()
         .map(|c| {
             json!({
-                "circle": { "center": lat_lon(c.center), "radius": num(mm(c.radius_m)) },
+                "circle": { "center": lat_lon(c.centre), "radius": num(mm(c.radius_m)) },
                 "inclusion": c.inclusion,
                 "version": SHAPE_VERSION,
             })
@@ -99,8 +99,8 @@ pub fn rally_json(points: &[RawRally]) -> Value {
     json!({ "points": pts, "version": RALLY_VERSION })
 }
 
-fn key_err(key: impl Into<String>, reason: impl Into<String>) -> PlanFileError {
-    PlanFileError::Key {
+fn key_err(key: impl Into<String>, reason: impl Into<String>) -> QgcPlanError {
+    QgcPlanError::Key {
         key: key.into(),
         reason: reason.into(),
     }
@@ -110,28 +110,28 @@ fn field<'a>(
     obj: &'a Map<String, Value>,
     key: &str,
     path: &str,
-) -> Result<&'a Value, PlanFileError> {
+) -> Result<&'a Value, QgcPlanError> {
     obj.get(key)
         .ok_or_else(|| key_err(format!("{path}.{key}"), "missing"))
 }
 
-fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, PlanFileError> {
+fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, QgcPlanError> {
     v.as_object()
         .ok_or_else(|| key_err(key, "expected an object"))
 }
 
-fn array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, PlanFileError> {
+fn array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, QgcPlanError> {
     v.as_array()
         .ok_or_else(|| key_err(key, "expected an array"))
 }
 
-fn number(v: &Value, key: &str) -> Result<f64, PlanFileError> {
+fn number(v: &Value, key: &str) -> Result<f64, QgcPlanError> {
     v.as_f64()
         .filter(|n| n.is_finite())
         .ok_or_else(|| key_err(key, "expected a number"))
 }
 
-fn version(obj: &Map<String, Value>, path: &str, want: u64) -> Result<(), PlanFileError> {
+fn version(obj: &Map<String, Value>, path: &str, want: u64) -> Result<(), QgcPlanError> {
     let key = format!("{path}.version");
     let v = number(field(obj, "version", path)?, &key)?;
     if v != want as f64 {
@@ -149,7 +149,7 @@ fn coordinate(
     v: &Value,
     key: &str,
     need_alt: bool,
-) -> Result<(f64, f64, Option<f64>), PlanFileError> {
+) -> Result<(f64, f64, Option<f64>), QgcPlanError> {
     let a = array(v, key)?;
     let ok_len = if need_alt {
         a.len() == 3
@@ -173,14 +173,14 @@ fn coordinate(
     Ok((lat, lon, alt))
 }
 
-fn inclusion(obj: &Map<String, Value>, path: &str) -> Result<bool, PlanFileError> {
+fn inclusion(obj: &Map<String, Value>, path: &str) -> Result<bool, QgcPlanError> {
     field(obj, "inclusion", path)?
         .as_bool()
         .ok_or_else(|| key_err(format!("{path}.inclusion"), "expected a boolean"))
 }
 
 /// Read the `geoFence` object of a .plan document (`None` when absent).
-pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
+pub fn read_fence(v: Option<&Value>) -> Result<RawFence, QgcPlanError> {
     let Some(v) = v else {
         return Ok(RawFence::default());
     };
@@ -236,7 +236,7 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
         }
         fence.circles.push(RawCircle {
             inclusion,
-            center: [lat, lon],
+            centre: [lat, lon],
             radius_m,
         });
     }
@@ -248,7 +248,7 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, PlanFileError> {
 }
 
 /// Read the `rallyPoints` object of a .plan document (none when absent).
-pub fn read_rally(v: Option<&Value>) -> Result<Vec<RawRally>, PlanFileError> {
+pub fn read_rally(v: Option<&Value>) -> Result<Vec<RawRally>, QgcPlanError> {
     let Some(v) = v else { return Ok(Vec::new()) };
     let obj = object(v, "rallyPoints")?;
     version(obj, "rallyPoints", RALLY_VERSION)?;
@@ -267,8 +267,8 @@ pub fn read_rally(v: Option<&Value>) -> Result<Vec<RawRally>, PlanFileError> {
 }
 
 /// The fence and rally points of a .plan text.
-pub fn read_plan_fence(text: &str) -> Result<(RawFence, Vec<RawRally>), PlanFileError> {
-    let doc: Value = serde_json::from_str(text).map_err(|e| PlanFileError::Json {
+pub fn read_plan_fence(text: &str) -> Result<(RawFence, Vec<RawRally>), QgcPlanError> {
+    let doc: Value = serde_json::from_str(text).map_err(|e| QgcPlanError::Json {
         line: e.line(),
         column: e.column(),
         reason: e.to_string(),

@@ -24,7 +24,7 @@
 //! use dhole::mission::limits::AltitudeReference;
 //! use dhole::mission::lower::lower;
 //! use dhole::mission::model::{Anchor, Item, MapPoint, Mission, Position};
-//! use dhole::mission::plan_file::{read_plan, write_plan, PlanOptions};
+//! use dhole::mission::plan_file::{read_plan, write_plan, QgcPlanOptions};
 //! use dhole::mission::raw::{Firmware, RawHome};
 //!
 //! let home = RawHome { lat: -35.363262, lon: 149.165237, alt_amsl: 584.0 };
@@ -42,7 +42,7 @@
 //! let raw = lower(&mission, Firmware::ArduPilot, AltitudeReference::Relative).unwrap();
 //!
 //! let mut out = Vec::new();
-//! write_plan(&mut out, &raw, &PlanOptions::for_mission(&raw)).unwrap();
+//! write_plan(&mut out, &raw, &QgcPlanOptions::for_mission(&raw)).unwrap();
 //!
 //! let plan: serde_json::Value = serde_json::from_slice(&out).unwrap();
 //! assert_eq!(plan["fileType"], "Plan");
@@ -65,7 +65,8 @@ use std::io::Write;
 
 /// What is wrong with a .plan text: the JSON position or the key, and why.
 #[derive(Debug, thiserror::Error)]
-pub enum PlanFileError {
+#[non_exhaustive]
+pub enum QgcPlanError {
     /// Not valid JSON.
     #[error("line {line}, column {column}: invalid JSON: {reason}")]
     Json {
@@ -99,7 +100,7 @@ pub enum PlanFileError {
 
 /// Mission-wide values a .plan carries that a [`RawMission`] does not.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PlanOptions {
+pub struct QgcPlanOptions {
     /// `mission.cruiseSpeed`, m/s (fixed-wing cruise in QGroundControl).
     pub cruise_speed: f64,
     /// `mission.hoverSpeed`, m/s (the multirotor flight speed).
@@ -108,17 +109,17 @@ pub struct PlanOptions {
     pub ground_station: String,
 }
 
-impl PlanOptions {
+impl QgcPlanOptions {
     /// QGroundControl's defaults (15 m/s cruise, 5 m/s hover), with both
     /// speeds taken from the mission's first DO_CHANGE_SPEED if it has one,
     /// so QGroundControl's time estimate matches what the vehicle flies.
-    pub fn for_mission(m: &RawMission) -> PlanOptions {
+    pub fn for_mission(m: &RawMission) -> QgcPlanOptions {
         let speed = m
             .items
             .iter()
             .find(|it| it.command == CMD_DO_CHANGE_SPEED && it.params[1] > 0.0)
             .map(|it| json_f32(it.params[1]).as_f64().unwrap_or(5.0));
-        PlanOptions {
+        QgcPlanOptions {
             cruise_speed: speed.unwrap_or(15.0),
             hover_speed: speed.unwrap_or(5.0),
             ground_station: "dhole".to_string(),
@@ -174,8 +175,8 @@ fn json_f64(v: f64) -> Value {
 pub fn write_plan(
     w: &mut dyn Write,
     m: &RawMission,
-    options: &PlanOptions,
-) -> Result<(), PlanFileError> {
+    options: &QgcPlanOptions,
+) -> Result<(), QgcPlanError> {
     write_plan_with(w, m, options, &RawFence::default(), &[])
 }
 
@@ -183,10 +184,10 @@ pub fn write_plan(
 pub fn write_plan_with(
     w: &mut dyn Write,
     m: &RawMission,
-    options: &PlanOptions,
+    options: &QgcPlanOptions,
     fence: &RawFence,
     rally: &[RawRally],
-) -> Result<(), PlanFileError> {
+) -> Result<(), QgcPlanError> {
     let home = m.home.unwrap_or(RawHome {
         lat: 0.0,
         lon: 0.0,
@@ -259,8 +260,8 @@ pub fn write_plan_with(
     Ok(())
 }
 
-fn key_err(key: impl Into<String>, reason: impl Into<String>) -> PlanFileError {
-    PlanFileError::Key {
+fn key_err(key: impl Into<String>, reason: impl Into<String>) -> QgcPlanError {
+    QgcPlanError::Key {
         key: key.into(),
         reason: reason.into(),
     }
@@ -277,7 +278,7 @@ fn type_name(v: &Value) -> &'static str {
     }
 }
 
-fn get<'a>(obj: &'a Map<String, Value>, key: &str, path: &str) -> Result<&'a Value, PlanFileError> {
+fn get<'a>(obj: &'a Map<String, Value>, key: &str, path: &str) -> Result<&'a Value, QgcPlanError> {
     obj.get(key)
         .ok_or_else(|| key_err(join(path, key), "missing"))
 }
@@ -290,18 +291,18 @@ fn join(path: &str, key: &str) -> String {
     }
 }
 
-fn as_object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, PlanFileError> {
+fn as_object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, QgcPlanError> {
     v.as_object()
         .ok_or_else(|| key_err(key, format!("expected an object, found {}", type_name(v))))
 }
 
-fn as_array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, PlanFileError> {
+fn as_array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, QgcPlanError> {
     v.as_array()
         .ok_or_else(|| key_err(key, format!("expected an array, found {}", type_name(v))))
 }
 
 /// A number, or NaN for `null` (QGroundControl's NaN).
-fn as_number_or_nan(v: &Value, key: &str) -> Result<f64, PlanFileError> {
+fn as_number_or_nan(v: &Value, key: &str) -> Result<f64, QgcPlanError> {
     match v {
         Value::Null => Ok(f64::NAN),
         Value::Number(n) => n
@@ -314,7 +315,7 @@ fn as_number_or_nan(v: &Value, key: &str) -> Result<f64, PlanFileError> {
     }
 }
 
-fn as_int(v: &Value, key: &str, max: u64) -> Result<u64, PlanFileError> {
+fn as_int(v: &Value, key: &str, max: u64) -> Result<u64, QgcPlanError> {
     let n = v
         .as_f64()
         .ok_or_else(|| key_err(key, format!("expected a number, found {}", type_name(v))))?;
@@ -328,8 +329,8 @@ fn as_int(v: &Value, key: &str, max: u64) -> Result<u64, PlanFileError> {
 }
 
 /// Parse a .plan text.
-pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
-    let doc: Value = serde_json::from_str(text).map_err(|e| PlanFileError::Json {
+pub fn read_plan(text: &str) -> Result<RawMission, QgcPlanError> {
+    let doc: Value = serde_json::from_str(text).map_err(|e| QgcPlanError::Json {
         line: e.line(),
         column: e.column(),
         reason: e.to_string(),
@@ -396,7 +397,7 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
 
     let items_v = as_array(get(mission, "items", "mission")?, "mission.items")?;
     if items_v.len() > MAX_ITEMS {
-        return Err(PlanFileError::TooManyItems {
+        return Err(QgcPlanError::TooManyItems {
             found: items_v.len(),
             limit: MAX_ITEMS,
         });
@@ -407,7 +408,7 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
         .map(|(i, v)| {
             // Named by key and by item number as `dhole check` gives it.
             read_item(v, &format!("mission.items[{i}]")).map_err(|e| match e {
-                PlanFileError::Key { key, reason } => PlanFileError::Key {
+                QgcPlanError::Key { key, reason } => QgcPlanError::Key {
                     key,
                     reason: format!("item {}: {reason}", i + 1),
                 },
@@ -422,7 +423,7 @@ pub fn read_plan(text: &str) -> Result<RawMission, PlanFileError> {
     })
 }
 
-fn read_item(v: &Value, key: &str) -> Result<RawItem, PlanFileError> {
+fn read_item(v: &Value, key: &str) -> Result<RawItem, QgcPlanError> {
     let obj = as_object(v, key)?;
     match get(obj, "type", key)? {
         Value::String(s) if s == "SimpleItem" => {}
@@ -573,7 +574,7 @@ mod tests {
     fn written_file_has_what_qgc_requires() {
         let m = read_plan(QGC).unwrap();
         let mut out = Vec::new();
-        write_plan(&mut out, &m, &PlanOptions::for_mission(&m)).unwrap();
+        write_plan(&mut out, &m, &QgcPlanOptions::for_mission(&m)).unwrap();
         let v: Value = serde_json::from_slice(&out).unwrap();
         assert_eq!(v["fileType"], "Plan");
         assert_eq!(v["version"], 1);
@@ -613,7 +614,7 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let e = read_plan("{\"fileType\": \"Plan\",\n \"mission\": 3").unwrap_err();
-        assert!(matches!(e, PlanFileError::Json { line: 2, .. }), "{e}");
+        assert!(matches!(e, QgcPlanError::Json { line: 2, .. }), "{e}");
         let e = read_plan(r#"{"fileType": "Plan"}"#)
             .unwrap_err()
             .to_string();

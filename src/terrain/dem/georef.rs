@@ -56,6 +56,7 @@ pub const EPSG_WGS84: u16 = 4326;
 
 /// What is wrong with a file's georeferencing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GeorefError {
     /// No GeoKeyDirectoryTag (34735): not a GeoTIFF.
     #[error("missing geokeys: no GeoKeyDirectoryTag (34735), so not a GeoTIFF")]

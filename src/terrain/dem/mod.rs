@@ -50,6 +50,7 @@ pub fn plausible_height(z: f64) -> bool {
 
 /// A DEM file could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum DemError {
     /// The file could not be opened or read.
     #[error("{file}: cannot read: {source}")]
@@ -116,6 +117,7 @@ pub enum DemError {
 
 /// Why a height lookup gave no height.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum LookupError {
     /// The point is outside the sampled extent.
     #[error("lat {lat:.6}, lon {lon:.6} is outside the DEM (lat {lat_min:.6}..{lat_max:.6}, lon {lon_min:.6}..{lon_max:.6})")]
