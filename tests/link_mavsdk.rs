@@ -18,8 +18,6 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_dhole");
-
 struct Vehicle(Child);
 impl Drop for Vehicle {
     fn drop(&mut self) {
@@ -39,7 +37,7 @@ fn mavsdk_available() -> bool {
 }
 
 fn dhole(args: &[&str], dir: &std::path::Path) -> Output {
-    let mut child = Command::new(BIN)
+    let mut child = crate::common::dhole()
         .args(args)
         .current_dir(dir)
         .stdout(Stdio::piped())

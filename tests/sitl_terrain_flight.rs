@@ -31,13 +31,13 @@ use crate::common::sitl as sitl_common;
 use crate::sitl_terrain::reference;
 
 use dhole::link::MavMessage;
-use dhole::plan::PlanFile;
+use dhole::plan::PlanRecord;
 use dhole::terrain::dem::Dem;
 use mavlink::dialects::ardupilotmega as ap;
 use mavlink::{MavConnection, MavHeader};
 use sitl_common::{Home, Options, Sitl};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -225,7 +225,7 @@ fn sitl_flies_a_terrain_frame_mission_on_dem_heights_served_by_upload() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mission = terrain_mission(d);
-    let o = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let o = crate::common::dhole()
         .args(["plan", mission.to_str().unwrap(), "--quiet", "--no-render"])
         .args(["--out", "out"])
         .current_dir(d)
@@ -233,7 +233,7 @@ fn sitl_flies_a_terrain_frame_mission_on_dem_heights_served_by_upload() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let plan_json = d.join("out/plan.json");
-    let record: PlanFile = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
+    let record: PlanRecord = serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let plan: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&plan_json).unwrap()).unwrap();
     let home = record.home.unwrap();
@@ -274,7 +274,7 @@ fn sitl_flies_a_terrain_frame_mission_on_dem_heights_served_by_upload() {
     let obs = Observer::open(&sitl.serial2());
 
     // 1. Upload, verify, then serve the terrain the vehicle asks for.
-    let up = Command::new(env!("CARGO_BIN_EXE_dhole"))
+    let up = crate::common::dhole()
         .args(["upload", plan_json.to_str().unwrap(), "--connect"])
         .arg(sitl.connect())
         .args(["--wait-ms", "20000", "--verify", "--serve-terrain"])

@@ -77,7 +77,8 @@ fn default_true() -> bool {
 #[serde(deny_unknown_fields)]
 pub struct CircleConfig {
     /// Centre `[x, y]`, metres.
-    pub center: [f64; 2],
+    #[serde(rename = "center")]
+    pub centre: [f64; 2],
     /// Radius, metres.
     pub radius: f64,
 }
@@ -117,7 +118,8 @@ pub enum Shape {
     /// A circle.
     Circle {
         /// Centre `[x, y]`, metres.
-        center: P2,
+        #[serde(rename = "center")]
+        centre: P2,
         /// Radius, metres.
         radius: f64,
     },
@@ -128,7 +130,7 @@ impl Shape {
     pub fn contains(&self, p: P2) -> bool {
         match self {
             Shape::Polygon(v) => plane::point_in_polygon(p, v),
-            Shape::Circle { center, radius } => plane::dist(p, *center) < *radius,
+            Shape::Circle { centre, radius } => plane::dist(p, *centre) < *radius,
         }
     }
 
@@ -144,7 +146,7 @@ impl Shape {
                     d
                 }
             }
-            Shape::Circle { center, radius } => plane::dist(p, *center) - radius,
+            Shape::Circle { centre, radius } => plane::dist(p, *centre) - radius,
         }
     }
 
@@ -154,8 +156,8 @@ impl Shape {
     pub fn inside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
             // The point of a segment farthest from a centre is an end.
-            Shape::Circle { center, radius } => {
-                radius - plane::dist(a, *center).max(plane::dist(b, *center))
+            Shape::Circle { centre, radius } => {
+                radius - plane::dist(a, *centre).max(plane::dist(b, *centre))
             }
             Shape::Polygon(v) => {
                 let out = self.signed_distance(a).max(self.signed_distance(b));
@@ -175,7 +177,7 @@ impl Shape {
     /// deeper end is inside).
     pub fn outside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
-            Shape::Circle { center, radius } => plane::dist_point_segment(*center, a, b) - radius,
+            Shape::Circle { centre, radius } => plane::dist_point_segment(*centre, a, b) - radius,
             Shape::Polygon(v) => {
                 let deepest = self.signed_distance(a).min(self.signed_distance(b));
                 if deepest <= 0.0 {
@@ -194,9 +196,9 @@ impl Shape {
     pub fn describe(&self) -> String {
         match self {
             Shape::Polygon(v) => format!("polygon of {} vertices", v.len()),
-            Shape::Circle { center, radius } => format!(
+            Shape::Circle { centre, radius } => format!(
                 "circle at ({:.1}, {:.1}) radius {:.1} m",
-                center[0], center[1], radius
+                centre[0], centre[1], radius
             ),
         }
     }
@@ -323,7 +325,7 @@ fn polygon(key: &str, v: &[[f64; 2]]) -> Result<Shape, FenceError> {
 }
 
 fn circle(key: &str, c: &CircleConfig) -> Result<Shape, FenceError> {
-    finite(key, [c.center[0], c.center[1], c.radius])?;
+    finite(key, [c.centre[0], c.centre[1], c.radius])?;
     if c.radius <= 0.0 {
         return Err(bad(
             format!("{key}.radius"),
@@ -331,7 +333,7 @@ fn circle(key: &str, c: &CircleConfig) -> Result<Shape, FenceError> {
         ));
     }
     Ok(Shape::Circle {
-        center: c.center,
+        centre: c.centre,
         radius: c.radius,
     })
 }
