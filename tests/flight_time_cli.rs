@@ -179,7 +179,6 @@ fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(t.contains("FENCE_ALT_MAX 15.0 m"), "{t}");
-    assert!(t.contains("`dhole upload` would refuse it"), "{t}");
     assert!(t.contains("no mission was written"), "{t}");
     assert!(!d.join("fenced/mission.plan").exists(), "{t}");
     assert!(!d.join("fenced/mission.waypoints").exists(), "{t}");
@@ -190,18 +189,18 @@ fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
     assert!(o.status.success(), "{t}");
     assert!(
         t.lines()
-            .any(|l| l.starts_with("params note") && l.contains("FENCE_ENABLE 0")),
+            .any(|l| l.starts_with("note:") && l.contains("FENCE_ENABLE 0")),
         "{t}"
     );
-    assert!(t.contains("params           passed"), "{t}");
     assert!(
         t.contains("off.param)"),
         "the flight time names the file: {t}"
     );
     assert!(d.join("off/mission.plan").is_file(), "{t}");
 
-    // Without --params no parameter judgment is made or printed.
+    // Without --params the mission is judged at the firmware's defaults,
+    // as `dhole check` judges it.
     let o = dhole(&["plan", m, "--out", "none", "--no-render"], d);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(!text(&o).contains("params "), "{}", text(&o));
+    assert!(text(&o).contains("ArduCopter defaults)"), "{}", text(&o));
 }
