@@ -14,18 +14,21 @@ cross from one tile into the other.
 the set the code was developed on), centred on the tile.
 
 Each route is planned once for its outcome (exit code, control points,
-samples, mission items, path length) and then timed with farm-bench
-(whole process, median of --runs; release build). Prints a Markdown table.
+samples, mission items, path length) and then timed as a whole process:
+medians of --runs runs after a warm-up, CPU time and peak memory from the
+operating system's accounting of the finished process (release build).
+Prints a Markdown table.
 """
 
 import argparse
 import json
 import math
 import os
-import re
+import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -63,17 +66,24 @@ def endpoints(mid, bearing_deg, km):
 
 
 def bench(cmd, runs):
-    out = subprocess.run(
-        ["farm-bench", "-n", str(runs), "--timeout", "600", "--"] + cmd,
-        capture_output=True,
-        text=True,
-    )
-    text = out.stdout + out.stderr
-    fig = {}
-    for key in ("cpu s", "wall s", "peak MiB"):
-        m = re.search(r"A " + re.escape(key) + r"\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)", text)
-        fig[key] = float(m.group(2)) if m else float("nan")
-    return fig
+    """Medians over `runs` runs (after one warm-up) of the process's CPU
+    time (user + system), wall time and peak resident memory, as the
+    operating system accounts the finished child (os.wait4)."""
+    cpu, wall, peak = [], [], []
+    for i in range(runs + 1):
+        t0 = time.monotonic()
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _, _, ru = os.wait4(p.pid, 0)
+        if i == 0:
+            continue
+        wall.append(time.monotonic() - t0)
+        cpu.append(ru.ru_utime + ru.ru_stime)
+        peak.append(ru.ru_maxrss / 1024.0)  # KiB on Linux
+    return {
+        "cpu s": statistics.median(cpu),
+        "wall s": statistics.median(wall),
+        "peak MiB": statistics.median(peak),
+    }
 
 
 def main():
