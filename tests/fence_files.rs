@@ -5,8 +5,8 @@
 //! the `geoFence` and `rallyPoints` objects come back the same, key for
 //! key and number for number.
 
-use dhole::mission::plan_file::read_plan_fence;
-use dhole::mission::plan_file::{read_plan, write_plan_with, QgcPlanOptions};
+use dhole::mission::formats::qgc_plan::read_plan_fence;
+use dhole::mission::formats::qgc_plan::{read_plan, write_plan_with, QgcPlanOptions};
 use serde_json::Value;
 use std::path::Path;
 

@@ -10,7 +10,7 @@
 //! millimetres the margin is compared to.
 
 use dhole::config;
-use dhole::mission::fence_check::check_fence;
+use dhole::mission::fence::check::check_fence;
 use dhole::mission::raw::RawHome;
 use dhole::plan::pipeline::plan_mission;
 use dhole::plan::{self, Site};

@@ -5,14 +5,14 @@
 //! fuzz/corpus/TARGET/ holds the seeds; tests/fuzz_regressions/TARGET/
 //! holds inputs that once crashed (fuzz/README.md says how to add one).
 
-use dhole::link::clear::Clear;
-use dhole::link::download::Download;
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::transaction::{Action, Endpoints, Timing, Transaction};
-use dhole::link::upload::Upload;
+use dhole::link::gcs::clear::Clear;
+use dhole::link::gcs::download::Download;
+use dhole::link::gcs::transaction::{Action, Endpoints, Timing, Transaction};
+use dhole::link::gcs::upload::Upload;
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::wire::decode_datagram;
+use dhole::mission::formats::{plan_json, qgc_plan, wpl};
 use dhole::mission::validate::nan_free_positions;
-use dhole::mission::{plan_file, plan_json, wpl};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -64,16 +64,15 @@ fn config_seeds_parse_or_fail_naming_the_file() {
 fn plan_and_wpl_seeds_read_and_round_trip() {
     for (path, bytes) in inputs("plan_file") {
         let Some(t) = text(&bytes) else { continue };
-        if let Ok(m) = plan_file::read_plan(t) {
+        if let Ok(m) = qgc_plan::read_plan(t) {
             assert!(
                 nan_free_positions(&m),
                 "{}: NaN position read",
                 path.display()
             );
             let mut out = Vec::new();
-            plan_file::write_plan(&mut out, &m, &plan_file::QgcPlanOptions::for_mission(&m))
-                .unwrap();
-            let back = plan_file::read_plan(std::str::from_utf8(&out).unwrap())
+            qgc_plan::write_plan(&mut out, &m, &qgc_plan::QgcPlanOptions::for_mission(&m)).unwrap();
+            let back = qgc_plan::read_plan(std::str::from_utf8(&out).unwrap())
                 .unwrap_or_else(|e| panic!("{path:?}: {e}"));
             assert_eq!(back.items.len(), m.items.len());
         }
@@ -112,7 +111,7 @@ fn a_waypoints_file_claiming_a_billion_items_is_refused_at_its_line() {
 #[test]
 fn deeply_nested_json_is_an_error_not_a_stack_overflow() {
     let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
-    let e = plan_file::read_plan(&deep).unwrap_err().to_string();
+    let e = qgc_plan::read_plan(&deep).unwrap_err().to_string();
     assert!(e.contains("recursion limit"), "{e}");
     assert!(plan_json::read_plan_json_mission(&deep).is_err());
 }
@@ -248,7 +247,7 @@ fn nan_and_null_positions_in_the_seeds_are_refused() {
             let t = text(&bytes).unwrap();
             let refused = match target {
                 "wpl" => wpl::read_wpl(t).is_err(),
-                _ => plan_file::read_plan(t).is_err(),
+                _ => qgc_plan::read_plan(t).is_err(),
             };
             assert!(refused, "{name} was accepted");
         }

@@ -448,7 +448,7 @@ fn download_refuses_an_unwritable_output_before_the_link_opens() {
 #[test]
 fn the_terrain_server_refuses_spacing_0_and_corners_off_its_block_layout() {
     use dhole::apterrain::{subgrid_heights, BlockId, Placement};
-    use dhole::link::terrain::TerrainServer;
+    use dhole::link::gcs::terrain::TerrainServer;
     use dhole::link::MavMessage;
     use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
     let source =

@@ -5,8 +5,8 @@
 
 use crate::common::link as link_common;
 
+use dhole::link::gcs::verify::{compare, compare_list};
 use dhole::link::storage::List;
-use dhole::link::verify::{compare, compare_list};
 use dhole::mission::raw::{Firmware, RawMission};
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use link_common::{mission, Mock};

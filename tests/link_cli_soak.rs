@@ -17,7 +17,7 @@
 
 use crate::common::link as link_common;
 
-use dhole::link::verify::compare;
+use dhole::link::gcs::verify::compare;
 use dhole::mission::raw::Firmware;
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use link_common::mission;

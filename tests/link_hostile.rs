@@ -9,12 +9,12 @@
 use crate::common::link as link_common;
 
 use dhole::link::address::Address;
-use dhole::link::driver::{DriverError, GcsConfig, Session};
 use dhole::link::error::ProtocolError;
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::mock_runner::{serve, ServeOptions};
+use dhole::link::gcs::driver::{DriverError, GcsConfig, Session};
+use dhole::link::gcs::transaction::Timing;
 use dhole::link::signing::{clock_10us, SignerState, SigningKey};
-use dhole::link::transaction::Timing;
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
+use dhole::link::vehicle::mock_runner::{serve, ServeOptions};
 use dhole::link::wire::{decode_datagram, encode};
 use dhole::link::MavMessage;
 use dhole::mission::raw::Firmware;

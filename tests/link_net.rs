@@ -6,13 +6,13 @@
 use crate::common::link as link_common;
 
 use dhole::link::address::Address;
-use dhole::link::driver::{DriverError, GcsConfig, Session};
 use dhole::link::error::ProtocolError;
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::mock_runner::{serve, MockServer, ServeOptions};
+use dhole::link::gcs::driver::{DriverError, GcsConfig, Session};
+use dhole::link::gcs::transaction::Timing;
+use dhole::link::gcs::verify::compare;
 use dhole::link::signing::{Signer, SignerState, SigningKey};
-use dhole::link::transaction::Timing;
-use dhole::link::verify::compare;
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
+use dhole::link::vehicle::mock_runner::{serve, MockServer, ServeOptions};
 use dhole::link::wire::encode;
 use dhole::link::MavMessage;
 use dhole::mission::raw::Firmware;
@@ -419,7 +419,7 @@ async fn a_busy_vehicle_is_asked_again_until_it_takes_the_upload() {
         let m = mission(Firmware::ArduPilot, 2);
         let mut busy = 0;
         b.upload(&m, &mut |e| {
-            if matches!(e, dhole::link::transaction::Event::Busy { .. }) {
+            if matches!(e, dhole::link::gcs::transaction::Event::Busy { .. }) {
                 busy += 1;
             }
         })

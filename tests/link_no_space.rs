@@ -1,7 +1,7 @@
 //! A vehicle that refuses uploads with MAV_MISSION_NO_SPACE for a moment
 //! after it boots (ArduPilot does) gets the upload once it has room;
 //! one that keeps refusing fails the upload (exit 1) after the bounded
-//! wait (`link::driver::NO_SPACE_WINDOW`, 12 s).
+//! wait (`link::gcs::driver::NO_SPACE_WINDOW`, 12 s).
 
 use crate::common::link as link_common;
 

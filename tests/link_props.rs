@@ -4,11 +4,11 @@
 //! its retry budget, and an upload never reports success unless every item
 //! went out at least once.
 
-use dhole::link::clear::Clear;
-use dhole::link::download::Download;
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::transaction::{Action, Endpoints, Timing, Transaction};
-use dhole::link::upload::Upload;
+use dhole::link::gcs::clear::Clear;
+use dhole::link::gcs::download::Download;
+use dhole::link::gcs::transaction::{Action, Endpoints, Timing, Transaction};
+use dhole::link::gcs::upload::Upload;
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::wire::decode_datagram;
 use dhole::link::MavMessage;
 use mavlink::dialects::ardupilotmega::{

@@ -10,14 +10,14 @@
 //! (`cargo test --test tests link_soak:: -- --ignored`) runs 4000. Failed runs are
 //! printed with their error; `SOAK_DEBUG=N` prints run N's protocol events.
 
-use dhole::link::download::Download;
 use dhole::link::error::ProtocolError;
+use dhole::link::gcs::download::Download;
+use dhole::link::gcs::transaction::{Endpoints, Timing};
+use dhole::link::gcs::upload::Upload;
+use dhole::link::gcs::verify::compare;
 use dhole::link::items::{from_wire, to_wire};
-use dhole::link::mock::{Faults, MockConfig, MockVehicle, Personality};
 use dhole::link::sim::{Sim, SimError};
-use dhole::link::transaction::{Endpoints, Timing};
-use dhole::link::upload::Upload;
-use dhole::link::verify::compare;
+use dhole::link::vehicle::mock::{Faults, MockConfig, MockVehicle, Personality};
 use dhole::mission::raw::{RawHome, RawItem, RawMission};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;

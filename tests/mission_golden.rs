@@ -5,14 +5,14 @@
 //! `DHOLE_UPDATE_GOLDEN=1 cargo test --test tests mission_golden::`, and review the diff.
 
 use dhole::frames::Geodetic;
-use dhole::mission::geojson::write_geojson;
-use dhole::mission::kml::write_kml;
+use dhole::mission::formats::geojson::write_geojson;
+use dhole::mission::formats::kml::write_kml;
+use dhole::mission::formats::qgc_plan::{write_plan, QgcPlanOptions};
+use dhole::mission::formats::wpl::write_wpl;
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records, LowerError};
 use dhole::mission::model::{Anchor, Item, MapPoint, Mission, Position};
-use dhole::mission::plan_file::{write_plan, QgcPlanOptions};
 use dhole::mission::raw::{Firmware, RawHome, RawMission};
-use dhole::mission::wpl::write_wpl;
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use std::path::{Path, PathBuf};
 

@@ -14,8 +14,8 @@
 use crate::common::link as link_common;
 use crate::common::sitl as sitl_common;
 
+use dhole::link::gcs::verify::compare;
 use dhole::link::storage::stored_mission;
-use dhole::link::verify::compare;
 use dhole::mission::raw::Firmware;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -8,11 +8,11 @@
 
 use dhole::apterrain::{HeightSource, MapHeights};
 use dhole::link::address::Address;
-use dhole::link::driver::{GcsConfig, Session};
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::mock_runner::{serve, MockServer, ServeOptions};
-use dhole::link::terrain::{extra3_request, TerrainServer};
-use dhole::link::terrain_driver::{serve_terrain, ServeUntil};
+use dhole::link::gcs::driver::{GcsConfig, Session};
+use dhole::link::gcs::terrain::{extra3_request, TerrainServer};
+use dhole::link::gcs::terrain_driver::{serve_terrain, ServeUntil};
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
+use dhole::link::vehicle::mock_runner::{serve, MockServer, ServeOptions};
 use dhole::mission::raw::RawMission;
 use dhole::mission::read_raw_mission;
 use dhole::plan::pipeline::anchor_for;

@@ -7,7 +7,7 @@
 use dhole::apterrain::dat::{read_file, GridBlock};
 use dhole::apterrain::ground::PlanHeights;
 use dhole::apterrain::{stored_height, BlockId, HeightSource, Placement, MUL_Y, SUBGRID};
-use dhole::link::terrain::TerrainServer;
+use dhole::link::gcs::terrain::TerrainServer;
 use dhole::link::MavMessage;
 use dhole::plan::PlanRecord;
 use dhole::terrain::dem::Dem;

@@ -2,7 +2,7 @@
 //! writable as .plan and readable again with the same number of items.
 #![no_main]
 
-use dhole::mission::plan_file::{read_plan, write_plan, QgcPlanOptions};
+use dhole::mission::formats::qgc_plan::{read_plan, write_plan, QgcPlanOptions};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -3,7 +3,7 @@
 //! export`). Deeply nested JSON must fail cleanly, not overflow the stack.
 #![no_main]
 
-use dhole::mission::plan_json::read_plan_json_mission;
+use dhole::mission::formats::plan_json::read_plan_json_mission;
 use dhole::plan::PlanRecord;
 use libfuzzer_sys::fuzz_target;
 

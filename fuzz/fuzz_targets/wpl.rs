@@ -2,7 +2,7 @@
 //! items included). What it accepts must be writable and readable again.
 #![no_main]
 
-use dhole::mission::wpl::{read_wpl, write_wpl};
+use dhole::mission::formats::wpl::{read_wpl, write_wpl};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -10,11 +10,11 @@
 //! and mission type are right, so every branch of the machines is reachable.
 
 use arbitrary::Arbitrary;
-use dhole::link::mock::{MockConfig, MockVehicle, Personality};
-use dhole::link::clear::Clear;
-use dhole::link::download::Download;
-use dhole::link::transaction::{Action, Endpoints, Timing, Transaction};
-use dhole::link::upload::Upload;
+use dhole::link::gcs::clear::Clear;
+use dhole::link::gcs::download::Download;
+use dhole::link::gcs::transaction::{Action, Endpoints, Timing, Transaction};
+use dhole::link::gcs::upload::Upload;
+use dhole::link::vehicle::mock::{MockConfig, MockVehicle, Personality};
 use dhole::link::MavMessage;
 // The legacy float MISSION_ITEM and MISSION_REQUEST are deprecated in the
 // dialect, but ArduPilot still sends them, so the machines must take them.

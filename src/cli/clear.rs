@@ -5,7 +5,7 @@ use super::shared::link::{describe, driver_error, runtime, LinkArgs};
 use super::shared::lists::ListKind;
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::link::driver::Session;
+use dhole::link::gcs::driver::Session;
 use std::process::ExitCode;
 
 /// Clear the vehicle's mission.

@@ -7,9 +7,9 @@ use super::shared::link::{describe, driver_error, runtime, LinkArgs, Progress};
 use super::shared::lists::ListKind;
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::link::driver::Session;
-use dhole::link::fence_items::{fence_from_items, rally_from_items};
-use dhole::mission::geofence::RawFence;
+use dhole::link::gcs::driver::Session;
+use dhole::mission::fence::items::{fence_from_items, rally_from_items};
+use dhole::mission::fence::raw::RawFence;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -127,9 +127,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     if is_plan {
         let mut bytes = Vec::new();
-        let options = dhole::mission::plan_file::QgcPlanOptions::for_mission(&mission);
-        dhole::mission::plan_file::write_plan_with(&mut bytes, &mission, &options, &fence, &rally)
-            .map_err(|e| CliError::failed(anyhow::anyhow!("{}: {e}", args.output.display())))?;
+        let options = dhole::mission::formats::qgc_plan::QgcPlanOptions::for_mission(&mission);
+        dhole::mission::formats::qgc_plan::write_plan_with(
+            &mut bytes, &mission, &options, &fence, &rally,
+        )
+        .map_err(|e| CliError::failed(anyhow::anyhow!("{}: {e}", args.output.display())))?;
         dhole::mission::write_file(&args.output, &bytes).map_err(CliError::bad_input)?;
     } else {
         dhole::mission::write_raw_mission(&args.output, &mission).map_err(CliError::bad_input)?;

@@ -10,14 +10,16 @@ use super::CliError;
 use anyhow::anyhow;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::frames::Geodetic;
-use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::fence::export as fence_export;
+use dhole::mission::fence::raw::{RawFence, RawRally};
+use dhole::mission::formats::plan_json::read_plan_json_mission;
+use dhole::mission::formats::{geojson, kml, qgc_plan, wpl};
 use dhole::mission::limits::AltitudeReference;
 use dhole::mission::lower::{lower, records};
 use dhole::mission::model::{MapPoint, Mission};
-use dhole::mission::plan_json::read_plan_json_mission;
 use dhole::mission::raw::Firmware;
 use dhole::mission::validate::validate_mission;
-use dhole::mission::{fence_export, geojson, kml, plan_file, read_bounded_text, wpl, write_file};
+use dhole::mission::{read_bounded_text, write_file};
 use dhole::plan::pipeline::{geo_of, plan_mission, recorded_mission};
 use dhole::plan::validate_plan_record;
 use dhole::plan::verdict::{self, Against};
@@ -183,7 +185,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut bytes = Vec::new();
     let io = |e: std::io::Error| CliError::failed(anyhow!("{}: {e}", args.output.display()));
     match format {
-        ExportFormat::Plan => plan_file::write_plan_with(
+        ExportFormat::Plan => qgc_plan::write_plan_with(
             &mut bytes,
             &raw,
             &plan_options(vehicle.cruise_speed),

@@ -7,9 +7,9 @@ use super::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
 use dhole::link::error::{parse_result, result_name};
-use dhole::link::mock::{Faults, MockConfig, MockVehicle, Personality};
-use dhole::link::mock_runner::{serve, ServeOptions};
 use dhole::link::signing::{SignerState, SigningKey};
+use dhole::link::vehicle::mock::{Faults, MockConfig, MockVehicle, Personality};
+use dhole::link::vehicle::mock_runner::{serve, ServeOptions};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -179,7 +179,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     Ok(()) => eprintln!("stored {} items in {}", m.items.len(), path.display()),
                     Err(e) => eprintln!("error: --store: {e}"),
                 }
-            }) as dhole::link::mock_runner::OnStore
+            }) as dhole::link::vehicle::mock_runner::OnStore
         });
     let state_path = match (&args.signing_key, &args.signing_state, &args.store) {
         (None, _, _) => None,
@@ -200,7 +200,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             if let Err(e) = st.save(&path) {
                 eprintln!("error: --signing-state: {e}");
             }
-        }) as dhole::link::mock_runner::OnSigningState
+        }) as dhole::link::vehicle::mock_runner::OnSigningState
     });
     let rt = super::shared::link::runtime()?;
     rt.block_on(async {

@@ -9,7 +9,7 @@ use super::CliError;
 use anyhow::anyhow;
 use clap::Args as ClapArgs;
 use dhole::config::{self, Algorithm, MissionConfig, Profile};
-use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::fence::raw::{RawFence, RawRally};
 use dhole::mission::raw::RawHome;
 use dhole::mission::validate::validate_mission;
 use dhole::output::write_output_set;
@@ -486,7 +486,7 @@ fn mission_for_plan(
     let plan_path = out.join("mission.plan");
     let mut plan_bytes = Vec::new();
     let (fence, rally) = geo_of(record, &planned.mission.anchor);
-    dhole::mission::plan_file::write_plan_with(
+    dhole::mission::formats::qgc_plan::write_plan_with(
         &mut plan_bytes,
         &planned.raw,
         &plan_options(v.cruise_speed),
@@ -496,7 +496,7 @@ fn mission_for_plan(
     .map_err(|e| CliError::failed(anyhow!("{}: {e}", plan_path.display())))?;
     let wpl_path = out.join("mission.waypoints");
     let mut wpl_bytes = Vec::new();
-    dhole::mission::wpl::write_wpl(&mut wpl_bytes, &planned.raw)
+    dhole::mission::formats::wpl::write_wpl(&mut wpl_bytes, &planned.raw)
         .map_err(|e| CliError::failed(anyhow!("{}: {e}", wpl_path.display())))?;
     Ok(Some(PlanMission {
         fence: record.fence.clone(),

@@ -8,7 +8,7 @@
 use super::CliError;
 use anyhow::anyhow;
 use clap::Args as ClapArgs;
-use dhole::link::tlog::read_tlog;
+use dhole::link::gcs::tlog::read_tlog;
 use dhole::mission::read_bounded_text;
 use dhole::plan::pipeline::anchor_for;
 use dhole::plan::{validate_plan_record, PlanRecord};

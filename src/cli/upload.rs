@@ -7,11 +7,11 @@ use super::shared::link::{describe, driver_error, runtime, LinkArgs, Progress};
 use super::shared::lists::{check_lists, read_lists, ListKind};
 use super::CliError;
 use clap::Args as ClapArgs;
-use dhole::link::driver::{DriverError, Session};
 use dhole::link::error::ProtocolError;
-use dhole::link::fence_items::{fence_items, rally_items};
+use dhole::link::gcs::driver::{DriverError, Session};
+use dhole::link::gcs::verify::{compare, compare_list};
 use dhole::link::storage::List;
-use dhole::link::verify::{compare, compare_list};
+use dhole::mission::fence::items::{fence_items, rally_items};
 use dhole::mission::raw::Firmware;
 use dhole::mission::vehicle_params::{parameter_names, FlightParams};
 use mavlink::dialects::ardupilotmega::MavMissionType;
@@ -160,7 +160,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             upload_list(&args, kind, t, &items, explicit, &mut session).await?;
         }
         if let Some(terrain) = terrain {
-            let until = dhole::link::terrain_driver::ServeUntil {
+            let until = dhole::link::gcs::terrain_driver::ServeUntil {
                 idle: Some(Duration::from_secs_f64(args.terrain_idle)),
             };
             super::shared::terrain::serve(&mut session, terrain, &args.terrain, until).await?;
@@ -170,7 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 }
 
 /// The vehicle's flight parameters, read by name (see
-/// [`dhole::link::params`]), and whether they came from the vehicle. A
+/// [`dhole::link::gcs::params`]), and whether they came from the vehicle. A
 /// vehicle that answers no parameter read is a link failure (exit 3),
 /// unless `force`, when the firmware's defaults stand in and a warning
 /// says so. A value the model refuses (a rate of 0) is refused (exit 1)

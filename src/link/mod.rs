@@ -28,14 +28,6 @@ pub mod storage;
 pub mod vehicle;
 pub mod wire;
 
-// The command line, the integration tests and the fuzz targets name these
-// modules at the link's root.
-pub use crate::mission::fence::items as fence_items;
-pub use gcs::{
-    clear, download, driver, params, terrain, terrain_driver, tlog, transaction, upload, verify,
-};
-pub use vehicle::{mock, mock_runner};
-
 pub use mavlink::dialects::ardupilotmega::MavMessage;
 
 /// MAV_COMP_ID_MISSIONPLANNER: the component id a mission-planning GCS uses.

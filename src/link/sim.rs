@@ -1,19 +1,20 @@
 //! A virtual-time network between ground-station transactions
-//! ([`super::transaction`]) and the mock vehicle ([`super::mock`]): no sockets,
-//! no sleeping, so hundreds of uploads through loss, duplication, delay and
-//! reordering run in well under a second and replay bit for bit from a
-//! seed. The soak test and the protocol tests use it; the integration tests
-//! cover the same machines over real sockets.
+//! ([`super::gcs::transaction`]) and the mock vehicle
+//! ([`super::vehicle::mock`]): no sockets, no sleeping, so hundreds of
+//! uploads through loss, duplication, delay and reordering run in well
+//! under a second and replay bit for bit from a seed. The soak test and the
+//! protocol tests use it; the integration tests cover the same machines
+//! over real sockets.
 //!
-//! Faults come from the vehicle's [`Faults`](super::mock::Faults): it drops
-//! what it receives and drops, duplicates and delays what it sends. Messages
-//! from the ground station take [`Sim::GCS_LATENCY`]. Messages still in
-//! flight when a transaction ends stay in flight and reach the next one, as
-//! they would on a radio link.
+//! Faults come from the vehicle's [`Faults`](super::vehicle::mock::Faults):
+//! it drops what it receives and drops, duplicates and delays what it
+//! sends. Messages from the ground station take [`Sim::GCS_LATENCY`].
+//! Messages still in flight when a transaction ends stay in flight and
+//! reach the next one, as they would on a radio link.
 
 use super::error::ProtocolError;
-use super::mock::{Dest, MockVehicle, Outgoing, PeerId};
-use super::transaction::{Action, Endpoints, Event, Transaction};
+use super::gcs::transaction::{Action, Endpoints, Event, Transaction};
+use super::vehicle::mock::{Dest, MockVehicle, Outgoing, PeerId};
 use super::MavMessage;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

@@ -33,13 +33,6 @@ pub mod validate;
 pub mod vehicle_check;
 pub mod vehicle_params;
 
-// The command line, the integration tests and the fuzz targets name these
-// fence and format modules at the mission's root.
-pub use fence::{
-    check as fence_check, export as fence_export, raw as geofence, upload as fence_upload,
-};
-pub use formats::{geojson, kml, plan_json, qgc_plan as plan_file, wpl};
-
 use raw::RawMission;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
@@ -146,7 +139,7 @@ pub enum MissionFileError {
         /// The file.
         path: PathBuf,
         /// Line, field and reason.
-        source: wpl::WplError,
+        source: formats::wpl::WplError,
     },
     /// The file parses, but a value is not one a vehicle may be given.
     #[error("{}: {source}", path.display())]
@@ -162,7 +155,7 @@ pub enum MissionFileError {
         /// The file.
         path: PathBuf,
         /// Line/column or key and reason.
-        source: plan_json::PlanJsonError,
+        source: formats::plan_json::PlanJsonError,
     },
 }
 
@@ -185,14 +178,18 @@ pub fn read_raw_mission(path: &Path) -> Result<RawMission, MissionFileError> {
                 source,
             })
         }
-        MissionFormat::Waypoints => wpl::read_wpl(&text).map_err(|source| MissionFileError::Wpl {
-            path: path.to_path_buf(),
-            source,
-        }),
-        MissionFormat::PlanJson => {
-            plan_json::read_plan_json_mission(&text).map_err(|source| MissionFileError::PlanJson {
+        MissionFormat::Waypoints => {
+            formats::wpl::read_wpl(&text).map_err(|source| MissionFileError::Wpl {
                 path: path.to_path_buf(),
                 source,
+            })
+        }
+        MissionFormat::PlanJson => {
+            formats::plan_json::read_plan_json_mission(&text).map_err(|source| {
+                MissionFileError::PlanJson {
+                    path: path.to_path_buf(),
+                    source,
+                }
             })
         }
     }?;
@@ -226,7 +223,7 @@ pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, Missio
                 .map_err(|e| write_err(path, io::Error::other(e)))?;
         }
         Some(MissionFormat::Waypoints) => {
-            wpl::write_wpl(&mut bytes, m).map_err(|e| write_err(path, e))?
+            formats::wpl::write_wpl(&mut bytes, m).map_err(|e| write_err(path, e))?
         }
         Some(MissionFormat::PlanJson) => {
             return Err(MissionFileError::NotWritable {

@@ -12,8 +12,8 @@
 
 use crate::mission::check::{check, check_band, check_firmware, CheckReport, Rules, Violation};
 use crate::mission::check_shapes::check_shapes;
+use crate::mission::fence::check::{check_fence, check_rally, FenceViolation};
 use crate::mission::fence::{Fence, RallyPoint};
-use crate::mission::fence_check::{check_fence, check_rally, FenceViolation};
 use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
 use crate::mission::limits::VehicleConfig;
 use crate::mission::model::Mission;

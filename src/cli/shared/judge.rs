@@ -9,10 +9,10 @@ use crate::cli::CliError;
 use anyhow::anyhow;
 use dhole::frames::Geodetic;
 use dhole::mission::check::Rules;
+use dhole::mission::fence::raw::{RawFence, RawRally};
 use dhole::mission::fence::{Fence, RallyPoint, Shape, DEFAULT_MARGIN_M};
-use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::formats::qgc_plan::read_plan_fence;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
-use dhole::mission::plan_file::read_plan_fence;
 use dhole::mission::raw::{Firmware, RawHome, RawMission};
 use dhole::mission::validate::{validate_home, validate_home_on_terrain};
 use dhole::mission::vehicle_params::FlightParams;
@@ -257,7 +257,7 @@ pub(crate) fn firmware_limits(
     firmware: Firmware,
     what: &str,
 ) -> Result<(), CliError> {
-    dhole::link::fence_items::check_firmware_limits(fence, rally, firmware).map_err(|e| {
+    dhole::mission::fence::items::check_firmware_limits(fence, rally, firmware).map_err(|e| {
         CliError::bad_input(anyhow!(
             "{what}: {e} (mission firmware {firmware:?}: an upload would be refused)"
         ))

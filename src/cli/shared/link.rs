@@ -5,10 +5,10 @@
 use crate::cli::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use dhole::link::address::Address;
-use dhole::link::driver::{DriverError, GcsConfig, VehicleInfo};
 use dhole::link::error::ProtocolError;
+use dhole::link::gcs::driver::{DriverError, GcsConfig, VehicleInfo};
+use dhole::link::gcs::transaction::{Event, Timing};
 use dhole::link::signing::SigningKey;
-use dhole::link::transaction::{Event, Timing};
 use dhole::mission::raw::Firmware;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::PathBuf;
@@ -72,7 +72,7 @@ pub struct LinkArgs {
     pub retries: u8,
     /// Uploads re-started when the vehicle answers DENIED (busy), with a
     /// back-off of 0.5, 1, 2, 4, 4... s (at most 10).
-    #[arg(long, default_value_t = dhole::link::driver::DENIED_RETRIES)]
+    #[arg(long, default_value_t = dhole::link::gcs::driver::DENIED_RETRIES)]
     pub busy_retries: u8,
     /// How long to wait for the vehicle's first HEARTBEAT, in milliseconds.
     #[arg(long, default_value_t = 5000)]
@@ -191,7 +191,7 @@ impl Progress {
                         "the vehicle has no room (MAV_MISSION_NO_SPACE), as right after it boots; asking again in {} ms ({} s of {} s waited)",
                         wait.as_millis(),
                         waited.as_secs(),
-                        dhole::link::driver::NO_SPACE_WINDOW.as_secs()
+                        dhole::link::gcs::driver::NO_SPACE_WINDOW.as_secs()
                     )
                 });
             }

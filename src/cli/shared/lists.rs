@@ -12,7 +12,7 @@ use crate::cli::CliError;
 use anyhow::anyhow;
 use clap::ValueEnum;
 use dhole::apterrain::HeightSource;
-use dhole::mission::geofence::{RawFence, RawRally};
+use dhole::mission::fence::raw::{RawFence, RawRally};
 use dhole::mission::raw::RawMission;
 use dhole::mission::{read_bounded_text, read_raw_mission, MissionFormat};
 use dhole::plan::pipeline::{anchor_for, geo_of};
@@ -42,9 +42,9 @@ impl ListKind {
 
 /// Whether the vehicle answered that it keeps no such list
 /// (MAV_MISSION_UNSUPPORTED), as a vehicle without fence or rally support does.
-pub fn unsupported(e: &dhole::link::driver::DriverError) -> bool {
-    use dhole::link::driver::DriverError;
+pub fn unsupported(e: &dhole::link::gcs::driver::DriverError) -> bool {
     use dhole::link::error::ProtocolError;
+    use dhole::link::gcs::driver::DriverError;
     use mavlink::dialects::ardupilotmega::MavMissionResult;
     matches!(
         e,
@@ -100,7 +100,7 @@ pub fn read_lists(file: &Path) -> Result<Lists, CliError> {
         Some(MissionFormat::Plan) => {
             let text = read_bounded_text(file).map_err(CliError::bad_input)?;
             let (fence, rally) =
-                dhole::mission::plan_file::read_plan_fence(&text).map_err(|e| named(&e))?;
+                dhole::mission::formats::qgc_plan::read_plan_fence(&text).map_err(|e| named(&e))?;
             Ok(Lists {
                 mission,
                 fence,
@@ -160,6 +160,6 @@ pub fn check_lists(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<(), 
     let ground_ref = ground
         .as_ref()
         .map(|g| g as &dyn Fn(f64, f64) -> Option<f64>);
-    dhole::mission::fence_upload::check_for_upload(&lists.mission, &fence, rally, ground_ref)
+    dhole::mission::fence::upload::check_for_upload(&lists.mission, &fence, rally, ground_ref)
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}; nothing was uploaded", file.display())))
 }

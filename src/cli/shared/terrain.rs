@@ -9,9 +9,9 @@ use anyhow::anyhow;
 use clap::Args as ClapArgs;
 use dhole::apterrain::ground::PlanHeights;
 use dhole::apterrain::Placement;
-use dhole::link::driver::Session;
-use dhole::link::terrain::{TerrainServer, DEFAULT_RATE_HZ};
-use dhole::link::terrain_driver::{serve_terrain, ServeUntil, TerrainEvent};
+use dhole::link::gcs::driver::Session;
+use dhole::link::gcs::terrain::{TerrainServer, DEFAULT_RATE_HZ};
+use dhole::link::gcs::terrain_driver::{serve_terrain, ServeUntil, TerrainEvent};
 use dhole::plan::PlanRecord;
 use std::path::Path;
 
