@@ -11,8 +11,7 @@
 //! ```
 //!
 //! Contract:
-//! - The binary is `$DHOLE_SITL`, else an `arducopter` in a sibling folder
-//!   of the clone (see [`binary`]).
+//! - The binary is `$DHOLE_SITL` (see [`binary`]).
 //!   Its parameter defaults are `$DHOLE_SITL_DEFAULTS`, else `copter.parm`
 //!   beside the binary when there is one (ArduPilot's own
 //!   `Tools/autotest/default_params/copter.parm`).
@@ -99,14 +98,10 @@ pub fn sitl_missing(what: &str) {
     eprintln!("SKIPPED: {what}");
 }
 
-/// The SITL binary: `$DHOLE_SITL`, else the `arducopter` of the sibling
-/// folder our test machines keep it in.
+/// The SITL binary named by `$DHOLE_SITL` (an ArduCopter SITL build;
+/// `.ci/run` sets it when it finds one).
 pub fn binary() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("DHOLE_SITL") {
-        let p = PathBuf::from(p);
-        return p.is_file().then_some(p);
-    }
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/sitl/arducopter");
+    let p = PathBuf::from(std::env::var_os("DHOLE_SITL")?);
     p.is_file().then_some(p)
 }
 
