@@ -5,35 +5,19 @@
 //! export` puts the fence into GeoJSON and KML and writes ArduPilot's
 //! terrain files.
 
+use crate::common::{run_in, text};
 use dhole::apterrain::{BlockId, HeightSource, MapHeights};
 use dhole::plan::pipeline::anchor_for;
 use dhole::plan::PlanRecord;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
 
 fn nofly() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper-nofly.toml")
 }
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 fn plan(dir: &Path) {
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             nofly().to_str().unwrap(),
@@ -65,7 +49,7 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
     assert_eq!(doc["rallyPoints"]["points"][0].as_array().unwrap().len(), 3);
 
     // As planned, the mission passes the check, fence included.
-    let out = dhole(&["check", "out/mission.plan"], dir.path());
+    let out = run_in(&["check", "out/mission.plan"], dir.path());
     assert!(out.status.success(), "{}", text(&out));
     assert!(text(&out).contains("1 no-fly zone(s)"), "{}", text(&out));
 
@@ -79,7 +63,7 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
     items[k]["params"][4] = centre[0].clone();
     items[k]["params"][5] = centre[1].clone();
     std::fs::write(&plan_path, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
-    let out = dhole(&["check", "out/mission.plan"], dir.path());
+    let out = run_in(&["check", "out/mission.plan"], dir.path());
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     let t = text(&out);
     let item = k + 1;
@@ -94,7 +78,7 @@ fn plan_writes_the_fence_and_check_flags_a_leg_through_the_zone() {
 fn bad_plan(dir: &Path, edit: &dyn Fn(String) -> String) -> String {
     let toml = edit(std::fs::read_to_string(nofly()).unwrap());
     std::fs::write(dir.join("m.toml"), toml).unwrap();
-    let out = dhole(
+    let out = run_in(
         &["plan", "m.toml", "--quiet", "--no-render", "--out", "out"],
         dir,
     );
@@ -162,7 +146,7 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     plan(d);
-    let out = dhole(&["export", "out/plan.json", "-o", "m.geojson"], d);
+    let out = run_in(&["export", "out/plan.json", "-o", "m.geojson"], d);
     assert!(out.status.success(), "{}", text(&out));
     let gj: Value = serde_json::from_slice(&std::fs::read(d.join("m.geojson")).unwrap()).unwrap();
     let kinds: Vec<(String, String)> = gj["features"]
@@ -190,18 +174,18 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
             .count(),
         2
     );
-    let out = dhole(&["export", "out/plan.json", "-o", "m.kml"], d);
+    let out = run_in(&["export", "out/plan.json", "-o", "m.kml"], d);
     assert!(out.status.success(), "{}", text(&out));
     let kml = std::fs::read_to_string(d.join("m.kml")).unwrap();
     assert_eq!(kml.matches("<Polygon>").count(), 2);
     assert!(kml.contains("exclusion fence") && kml.contains("<name>rally 1</name>"));
-    let out = dhole(&["export", "out/plan.json", "-o", "out/m2.plan"], d);
+    let out = run_in(&["export", "out/plan.json", "-o", "out/m2.plan"], d);
     assert!(out.status.success(), "{}", text(&out));
     let p: Value = serde_json::from_slice(&std::fs::read(d.join("out/m2.plan")).unwrap()).unwrap();
     assert_eq!(p["geoFence"]["circles"].as_array().unwrap().len(), 1);
 
     // ArduPilot terrain files, read back with an independent reader.
-    let out = dhole(
+    let out = run_in(
         &[
             "export",
             "out/plan.json",
@@ -319,11 +303,11 @@ fn export_refuses_a_mission_that_breaks_the_fence_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     plan_with_zone_on_the_path(d);
-    let check = dhole(&["check", "out/plan.json"], d);
+    let check = run_in(&["check", "out/plan.json"], d);
     assert_eq!(check.status.code(), Some(1), "{}", text(&check));
     assert!(text(&check).contains("pond"), "{}", text(&check));
     for out in ["x.plan", "x.waypoints", "x.geojson", "x.kml"] {
-        let o = dhole(&["export", "out/plan.json", "-o", out], d);
+        let o = run_in(&["export", "out/plan.json", "-o", out], d);
         assert_eq!(o.status.code(), Some(1), "{out}: {}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(

@@ -4,25 +4,9 @@
 //! mission longer than `vehicle.endurance_s` less the reserve fails
 //! (exit 1), and a bad parameter file is bad input (exit 2) naming the line.
 
+use crate::common::{run_in, text};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 /// missions/paper.toml with a small budget and `extra` appended to its
 /// `[vehicle]` section.
@@ -53,7 +37,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
     let d = dir.path();
     let m = mission(d, "");
     let m = m.to_str().unwrap();
-    let o = dhole(&["plan", m, "--out", "a", "--quiet", "--no-render"], d);
+    let o = run_in(&["plan", m, "--out", "a", "--quiet", "--no-render"], d);
     assert!(o.status.success(), "{}", text(&o));
     let default = flight_time(d, "a");
     // Half the climb and descent rates, a slower landing (QGC format).
@@ -62,7 +46,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
         "# Onboard parameters\n1\t1\tWPNAV_SPEED_UP\t125\t9\n1\t1\tWPNAV_SPEED_DN\t75\t9\n1\t1\tLAND_SPEED\t30\t4\n",
     )
     .unwrap();
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             m,
@@ -80,7 +64,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
     assert!(slow > default * 1.3, "{slow} s vs {default} s");
 
     // check reports the same estimate for the same parameters.
-    let o = dhole(&["check", "b/plan.json", "--params", "slow.params"], d);
+    let o = run_in(&["check", "b/plan.json", "--params", "slow.params"], d);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
         text(&o).contains(&format!("({:.0} s:", slow)),
@@ -93,7 +77,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
         d,
         &format!("endurance_s = {}", (default / 0.8 - 5.0).round()),
     );
-    let o = dhole(
+    let o = run_in(
         &["check", "a/plan.json", "--mission", tight.to_str().unwrap()],
         d,
     );
@@ -107,7 +91,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
         d,
         &format!("endurance_s = {}", (default / 0.8 + 5.0).round()),
     );
-    let o = dhole(
+    let o = run_in(
         &["check", "a/plan.json", "--mission", roomy.to_str().unwrap()],
         d,
     );
@@ -134,7 +118,7 @@ fn bad_parameter_files_are_bad_input_naming_the_line() {
         ("zero.param", "WPNAV_SPEED_UP = 0 (zero.param line 1)"),
         ("px4.params", "none of the ArduCopter flight parameters"),
     ] {
-        let o = dhole(
+        let o = run_in(
             &[
                 "plan",
                 m.to_str().unwrap(),
@@ -170,7 +154,7 @@ fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
     )
     .unwrap();
     let plan = |out: &str, params: &str| {
-        dhole(
+        run_in(
             &["plan", m, "--out", out, "--no-render", "--params", params],
             d,
         )
@@ -200,7 +184,7 @@ fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
 
     // Without --params the mission is judged at the firmware's defaults,
     // as `dhole check` judges it.
-    let o = dhole(&["plan", m, "--out", "none", "--no-render"], d);
+    let o = run_in(&["plan", m, "--out", "none", "--no-render"], d);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("ArduCopter defaults)"), "{}", text(&o));
 }

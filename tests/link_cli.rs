@@ -4,6 +4,7 @@
 //! vehicle, download, clear, signing, and serial over a socat pty pair.
 
 use crate::common::link as link_common;
+use crate::common::text;
 
 use dhole::link::gcs::verify::{compare, compare_list};
 use dhole::link::storage::List;
@@ -43,14 +44,6 @@ fn dhole(args: &[&str]) -> Output {
 
 fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn mission_file(dir: &Path, name: &str, m: &RawMission) -> PathBuf {

@@ -7,6 +7,7 @@
 //! is sent.
 
 use crate::common::link as link_common;
+use crate::common::text;
 
 use link_common::Mock;
 
@@ -47,14 +48,6 @@ fn run_command(mut cmd: Command, args: &[&str], dir: &Path, limit: Duration) -> 
         std::thread::sleep(Duration::from_millis(10));
     }
     child.wait_with_output().expect("output")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn plan(dir: &Path) {

@@ -11,6 +11,7 @@
 //! mavsdk`); fails then under DHOLE_REQUIRE_TOOLS.
 
 use crate::common::link as link_common;
+use crate::common::text;
 
 use dhole::link::items::deg_to_e7;
 use dhole::mission::read_raw_mission;
@@ -53,14 +54,6 @@ fn dhole(args: &[&str], dir: &std::path::Path) -> Output {
         std::thread::sleep(Duration::from_millis(10));
     }
     child.wait_with_output().expect("output")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// f32 as MAVLink carries it: NaN equals NaN.

@@ -4,24 +4,8 @@
 //! capacity; with room enough it plans; a capacity that is no count is bad
 //! input (exit 2) naming the key.
 
+use crate::common::{run_in, text};
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 /// missions/paper.toml with a small budget and `extra` in `[vehicle]`.
 fn mission(dir: &Path, name: &str, extra: &str) -> PathBuf {
@@ -51,7 +35,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let m = mission(d, "free.toml", "");
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             m.to_str().unwrap(),
@@ -67,7 +51,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     let count = items(d, "a") + 1;
 
     let fits = mission(d, "fits.toml", &format!("mission_capacity = {count}"));
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             fits.to_str().unwrap(),
@@ -86,7 +70,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
         "small.toml",
         &format!("mission_capacity = {}", count - 1),
     );
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             small.to_str().unwrap(),
@@ -111,7 +95,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     assert!(!d.join("c/mission.waypoints").exists());
 
     let bad = mission(d, "bad.toml", "mission_capacity = 0");
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             bad.to_str().unwrap(),

@@ -3,28 +3,13 @@
 //! check` judges them (0 pass, 1 violations naming the item, 2 unreadable),
 //! `dhole export` writes every format.
 
+use crate::common::{run_in, text};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
-
 fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn repo() -> PathBuf {
@@ -135,7 +120,7 @@ fn wpl_rows(path: &Path) -> Vec<Vec<String>> {
 fn plan_writes_a_mission_that_check_passes_and_a_broken_copy_fails() {
     let dir = tempfile::tempdir().unwrap();
     let toml = mission_toml(dir.path(), Some(LENIENT));
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             toml.to_str().unwrap(),
@@ -203,9 +188,9 @@ fn plan_writes_a_mission_that_check_passes_and_a_broken_copy_fails() {
 
     // dhole check passes on all three.
     for f in ["out/plan.json", "out/mission.plan", "out/mission.waypoints"] {
-        let c = dhole(&["check", f], dir.path());
+        let c = run_in(&["check", f], dir.path());
         assert_eq!(code(&c), 0, "{f}: {}", text(&c));
-        let c = dhole(
+        let c = run_in(
             &["check", f, "--mission", toml.to_str().unwrap()],
             dir.path(),
         );
@@ -219,7 +204,7 @@ fn plan_writes_a_mission_that_check_passes_and_a_broken_copy_fails() {
     let body: Vec<String> = broken.iter().map(|r| r.join("\t")).collect();
     let copy = dir.path().join("broken.waypoints");
     std::fs::write(&copy, format!("QGC WPL 110\n{}\n", body.join("\n"))).unwrap();
-    let c = dhole(
+    let c = run_in(
         &[
             "check",
             "broken.waypoints",
@@ -246,7 +231,7 @@ fn missions_planned_with_the_paper_vehicle_pass_their_check() {
     let toml = mission_toml(dir.path(), None);
     let toml = toml.to_str().unwrap();
     for seed in ["1", "2", "3", "4"] {
-        let out = dhole(
+        let out = run_in(
             &["plan", toml, "--seed", seed, "--out", seed, "--no-render"],
             dir.path(),
         );
@@ -268,7 +253,7 @@ fn missions_planned_with_the_paper_vehicle_pass_their_check() {
         assert_eq!(changes > 0, !slowed.is_empty(), "seed {seed}: {wpl}");
         for f in ["plan.json", "mission.plan", "mission.waypoints"] {
             let path = format!("{seed}/{f}");
-            let c = dhole(&["check", &path, "--mission", toml], dir.path());
+            let c = run_in(&["check", &path, "--mission", toml], dir.path());
             assert_eq!(code(&c), 0, "seed {seed} {f}: {}", text(&c));
         }
     }
@@ -282,7 +267,7 @@ fn plan_and_check_agree() {
     // 1, every broken rule on standard error, plan.json with the curve only.
     let dir = tempfile::tempdir().unwrap();
     let toml = mission_toml(dir.path(), Some(""));
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             toml.to_str().unwrap(),
@@ -298,7 +283,7 @@ fn plan_and_check_agree() {
         0 => {
             assert_eq!(plan["mission_check"]["passed"], true, "{}", text(&out));
             for f in ["out/plan.json", "out/mission.plan", "out/mission.waypoints"] {
-                let c = dhole(&["check", f], dir.path());
+                let c = run_in(&["check", f], dir.path());
                 assert_eq!(code(&c), 0, "{f}: {}", text(&c));
             }
         }
@@ -333,7 +318,7 @@ fn check_refuses_unreadable_input_with_exit_2() {
         ("m.txt", "unknown mission file type"),
         ("missing.plan", "cannot read"),
     ] {
-        let c = dhole(&["check", file, "--mission", paper], dir.path());
+        let c = run_in(&["check", file, "--mission", paper], dir.path());
         assert_eq!(code(&c), 2, "{file}: {}", text(&c));
         assert!(
             text(&c).contains(file) && text(&c).contains(needle),
@@ -344,10 +329,10 @@ fn check_refuses_unreadable_input_with_exit_2() {
     // A good file with nothing to judge it against.
     let example = repo().join("missions/examples/sitl-square.waypoints");
     std::fs::copy(&example, dir.path().join("alone.waypoints")).unwrap();
-    let c = dhole(&["check", "alone.waypoints"], dir.path());
+    let c = run_in(&["check", "alone.waypoints"], dir.path());
     assert_eq!(code(&c), 2, "{}", text(&c));
     assert!(text(&c).contains("--mission"), "{}", text(&c));
-    let c = dhole(
+    let c = run_in(
         &["check", "alone.waypoints", "--mission", paper],
         dir.path(),
     );
@@ -358,7 +343,7 @@ fn check_refuses_unreadable_input_with_exit_2() {
 fn export_writes_every_format_and_refuses_px4_terrain() {
     let dir = tempfile::tempdir().unwrap();
     let toml = mission_toml(dir.path(), Some(LENIENT));
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             toml.to_str().unwrap(),
@@ -373,7 +358,7 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
     let plan = read_json(&dir.path().join("out/plan.json"));
     let n_items = plan["waypoints"].as_array().unwrap().len();
 
-    let e = dhole(
+    let e = run_in(
         &[
             "export",
             "out/plan.json",
@@ -403,7 +388,7 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
     let want = plan["waypoints"][2]["alt_amsl"].as_f64().unwrap();
     assert!((amsl - want).abs() < 1e-3, "{amsl} vs {want}");
 
-    let e = dhole(
+    let e = run_in(
         &[
             "export",
             "out/plan.json",
@@ -424,7 +409,7 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
     );
     assert!(!dir.path().join("t.plan").exists());
 
-    let e = dhole(
+    let e = run_in(
         &[
             "export",
             "out/plan.json",
@@ -439,7 +424,7 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
     let rows = wpl_rows(&dir.path().join("t.waypoints"));
     assert_eq!(rows[1][2], "10", "ArduPilot terrain frame");
 
-    let e = dhole(
+    let e = run_in(
         &[
             "export",
             "out/plan.json",
@@ -472,11 +457,11 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
     );
     assert!(features.iter().any(|f| f["properties"]["command"] == 22));
 
-    let e = dhole(&["export", "out/plan.json", "-o", "m.kml"], dir.path());
+    let e = run_in(&["export", "out/plan.json", "-o", "m.kml"], dir.path());
     assert_eq!(code(&e), 0, "{}", text(&e));
     let kml = std::fs::read_to_string(dir.path().join("m.kml")).unwrap();
     assert!(kml.contains("<altitudeMode>absolute</altitudeMode>"));
 
-    let e = dhole(&["export", "out/plan.json", "-o", "m.txt"], dir.path());
+    let e = run_in(&["export", "out/plan.json", "-o", "m.txt"], dir.path());
     assert_eq!(code(&e), 2, "{}", text(&e));
 }

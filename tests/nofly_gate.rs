@@ -4,6 +4,7 @@
 //! autopilot receives nothing), unless `--force` is given.
 
 use crate::common::link as link_common;
+use crate::common::text;
 
 use serde_json::Value;
 use std::path::Path;
@@ -27,14 +28,6 @@ fn run(args: &[&str], dir: &Path, limit: Duration) -> Output {
         std::thread::sleep(Duration::from_millis(10));
     }
     child.wait_with_output().expect("output")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// A mission whose every path crosses the zone `wall`: it spans the map

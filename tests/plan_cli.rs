@@ -1,16 +1,8 @@
 //! `dhole plan` as a user runs it: output keys, safety verdicts,
 //! determinism, and exit code 2 with the key named for broken mission files.
 
+use crate::common::run_in;
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
 
 fn paper() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml")
@@ -27,7 +19,7 @@ fn plan_json(dir: &Path, extra: &[&str]) -> serde_json::Value {
         "out",
     ];
     args.extend_from_slice(extra);
-    let out = dhole(&args, dir);
+    let out = run_in(&args, dir);
     assert!(
         out.status.success(),
         "{}",
@@ -138,7 +130,7 @@ fn the_same_seed_gives_the_same_files_and_the_old_single_thread_flag_is_accepted
 fn summary_goes_to_stdout() {
     let dir = tempfile::tempdir().unwrap();
     let mission = paper();
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             mission.to_str().unwrap(),
@@ -163,7 +155,7 @@ const GOOD: &str = "start = [10.0, 10.0, 10.0]\ngoal = [90.0, 90.0, 30.0]\n";
 fn rejects(body: &str, key: &str) {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("m.toml"), body).unwrap();
-    let out = dhole(
+    let out = run_in(
         &["plan", "m.toml", "--quiet", "--no-render", "--out", "o"],
         dir.path(),
     );
@@ -223,7 +215,7 @@ fn bad_mission_files_exit_2_naming_the_key() {
 #[test]
 fn missing_mission_file_exits_2() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dhole(&["plan", "nope.toml", "--quiet"], dir.path());
+    let out = run_in(&["plan", "nope.toml", "--quiet"], dir.path());
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
 }
@@ -235,7 +227,7 @@ fn bundled_missions_plan() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("missions")
             .join(m);
-        let out = dhole(
+        let out = run_in(
             &[
                 "plan",
                 path.to_str().unwrap(),
@@ -266,7 +258,7 @@ fn a_low_ceiling_over_the_ridge_is_flown_round_by_the_valley() {
     .replace("z_max = 500.0", "z_max = 70.0");
     let mission = dir.path().join("low.toml");
     std::fs::write(&mission, text).unwrap();
-    let out = dhole(
+    let out = run_in(
         &[
             "plan",
             mission.to_str().unwrap(),
@@ -283,7 +275,7 @@ fn a_low_ceiling_over_the_ridge_is_flown_round_by_the_valley() {
     // clearance; the corridor search finds the way round it, and the mission
     // that is written passes its check.
     assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let check = dhole(&["check", "out/plan.json"], dir.path());
+    let check = run_in(&["check", "out/plan.json"], dir.path());
     assert_eq!(check.status.code(), Some(0), "{check:?}");
     assert!(String::from_utf8_lossy(&check.stdout).contains("PASS"));
 }

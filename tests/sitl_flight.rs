@@ -10,13 +10,13 @@
 //! `DHOLE_REQUIRE_SITL` is set (see tests/sitl_common).
 
 use crate::common::sitl as sitl_common;
+use crate::common::{run_in, text};
 
 use dhole::link::MavMessage;
 use mavlink::dialects::ardupilotmega as ap;
 use mavlink::{MavConnection, MavHeader, MavlinkVersion};
 use sitl_common::{Home, Options, Sitl};
 use std::path::{Path, PathBuf};
-use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -29,27 +29,11 @@ const SPEEDUP: u32 = 20;
 /// a speed target (on a loaded machine SITL runs far below its speed-up).
 const FLIGHT_WALL: Duration = Duration::from_secs(480);
 
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 fn plan(dir: &Path, mission: &str) -> PathBuf {
     let m = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("missions")
         .join(mission);
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             m.to_str().unwrap(),
@@ -193,7 +177,7 @@ fn fly(mission: &str) -> Option<String> {
     let sitl = Sitl::start_with(home, &options)?;
     let rec = Recorder::open(&sitl.serial2());
 
-    let up = dhole(
+    let up = run_in(
         &[
             "upload",
             plan_path.to_str().unwrap(),
@@ -236,7 +220,7 @@ fn fly(mission: &str) -> Option<String> {
     );
     let tlog_path = dir.path().join("flight.tlog");
     std::fs::write(&tlog_path, &tlog).unwrap();
-    let o = dhole(
+    let o = run_in(
         &[
             "track",
             tlog_path.to_str().unwrap(),

@@ -25,13 +25,14 @@
 //! terrain/ folder, because the firmware reads a block from disk once and
 //! then only asks a ground station for it.
 
+use crate::common::run_in;
 use crate::common::sitl as sitl_common;
 
 use dhole::plan::PlanRecord;
 use dhole::terrain::dem::Dem;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
@@ -62,14 +63,6 @@ impl Drop for Killed {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
-}
-
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
 }
 
 /// ArduCopter SITL, instance `instance`, at `home`, in `dir`; returns once
@@ -269,7 +262,7 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let mission = root().join("missions/jacksboro.toml");
-    let out = dhole(&["plan", mission.to_str().unwrap(), "--out", "plan"], d);
+    let out = run_in(&["plan", mission.to_str().unwrap(), "--out", "plan"], d);
     assert!(
         out.status.success(),
         "{}",
@@ -290,7 +283,7 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     assert!(points.len() >= 20, "{}", points.len());
     let want = |r: &Report| reference::height(r.lat, r.lon, 100.0, &ground);
 
-    let out = dhole(
+    let out = run_in(
         &[
             "export",
             plan_json.to_str().unwrap(),
@@ -362,7 +355,7 @@ fn sitl_uses_dhole_terrain_served_and_from_dat_files() {
     // 2. From dhole's .DAT files, nothing served.
     let disk = d.join("disk");
     std::fs::create_dir(&disk).unwrap();
-    let out = dhole(
+    let out = run_in(
         &[
             "export",
             plan_json.to_str().unwrap(),

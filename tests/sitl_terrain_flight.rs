@@ -28,6 +28,7 @@
 //! Skipped without a SITL binary unless `DHOLE_REQUIRE_SITL` is set.
 
 use crate::common::sitl as sitl_common;
+use crate::common::text;
 use crate::sitl_terrain::reference;
 
 use dhole::link::MavMessage;
@@ -37,7 +38,6 @@ use mavlink::dialects::ardupilotmega as ap;
 use mavlink::{MavConnection, MavHeader};
 use sitl_common::{Home, Options, Sitl};
 use std::path::{Path, PathBuf};
-use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -52,14 +52,6 @@ const FLIGHT_WALL: Duration = Duration::from_secs(300);
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// missions/jacksboro.toml with `alt_ref = "terrain"`, its files named by

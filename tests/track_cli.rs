@@ -4,6 +4,7 @@
 //! fly level into the DEM's hills, judged against the plan.json they were
 //! flown from.
 
+use crate::common::{run_in, text};
 use dhole::mission::model::{Anchor, MapPoint};
 use dhole::plan::pipeline::anchor_for;
 use dhole::plan::PlanRecord;
@@ -13,29 +14,13 @@ use mavlink::{MavHeader, MavlinkVersion};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-fn dhole(args: &[&str], dir: &Path) -> Output {
-    crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run dhole")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 /// Plan `mission` into `dir/NAME/plan.json`.
 fn plan(dir: &Path, mission: &str) -> PathBuf {
     let m = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("missions")
         .join(mission);
     let out = dir.join(mission.trim_end_matches(".toml"));
-    let o = dhole(
+    let o = run_in(
         &[
             "plan",
             m.to_str().unwrap(),
@@ -195,7 +180,7 @@ fn track(dir: &Path, name: &str, log: &[u8], plan: &Path, extra: &[&str]) -> Out
         plan.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    dhole(&args, dir)
+    run_in(&args, dir)
 }
 
 fn line<'a>(out: &'a str, name: &str) -> &'a str {

@@ -3,9 +3,9 @@
 //! (the outside ones skipped and counted, the ones straddling the edge
 //! kept as zones) and plans. The file is generated here.
 
+use crate::common::text;
 use serde_json::{json, Value};
 use std::path::Path;
-use std::process::Output;
 use std::time::Instant;
 
 fn missions() -> std::path::PathBuf {
@@ -21,14 +21,6 @@ fn square(lat: f64, lon: f64, side: f64) -> Value {
         [lon, lat + side],
         [lon, lat]
     ]])
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]

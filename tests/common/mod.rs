@@ -28,3 +28,21 @@ pub fn dhole_at(bin: &str) -> Command {
     cmd.env("NO_COLOR", "1").env_remove("DHOLE_FAULT_WRITE");
     cmd
 }
+
+/// [`dhole`] with `args`, run in `dir`, to completion.
+pub fn run_in(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    dhole()
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run dhole")
+}
+
+/// A finished command's standard output then standard error, as text.
+pub fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
