@@ -43,54 +43,12 @@ pub const FULL_MASK: u64 = (1u64 << SUBGRIDS) - 1;
 /// ArduPilot's TERRAIN_SPACING default, metres.
 pub const DEFAULT_SPACING_M: u16 = 100;
 
-/// How a vehicle's firmware places the grid on the earth: the flat-earth
-/// offsets of ArduPilot's `Location` class, which changed in ArduPilot 4.1.
-///
-/// Both scale longitude by the cosine of a latitude; they differ in which
-/// one. A block corner is a whole number of block steps east of the
-/// integer degree, so the two conventions put the same corner up to tens
-/// of metres apart, and a vehicle finds neither a served sub-grid nor a
-/// `.DAT` block placed by the other.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
-pub enum Placement {
-    /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
-    /// scale longitude at the middle latitude of the two positions (a
-    /// single-precision cosine; the offsets themselves in double precision,
-    /// as ArduCopter 4.7 SITL computes them: the corners it asks for are
-    /// matched to the 1e-7 degree in the tests).
-    #[default]
-    #[value(name = "4.1")]
-    #[serde(rename = "4.1")]
-    Current,
-    /// ArduPilot before 4.1: `location_offset` and `location_diff` scale
-    /// longitude at the first position's latitude, in single precision.
-    #[value(name = "pre-4.1")]
-    #[serde(rename = "pre-4.1")]
-    Pre41,
-}
+// How a vehicle's firmware places the grid is a `[vehicle]` setting; its
+// arithmetic is here.
+pub use crate::mission::limits::Placement;
 
+/// The firmware's flat-earth arithmetic, in the convention of each placement.
 impl Placement {
-    /// The name used on the command line and in mission files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Placement::Current => "4.1",
-            Placement::Pre41 => "pre-4.1",
-        }
-    }
-
     /// Metres per 1e-7 degree of latitude (LOCATION_SCALING_FACTOR, a
     /// single-precision constant in both).
     fn scaling(self) -> f64 {
@@ -155,12 +113,6 @@ impl Placement {
             lat,
             lon0 as f64 + east * self.scaling_inv() / self.longitude_scale(scale_lat),
         )
-    }
-}
-
-impl std::fmt::Display for Placement {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
     }
 }
 

@@ -111,7 +111,7 @@ pub fn parse(text: &str, file: &Path) -> Result<MissionConfig, ConfigError> {
             reason: inner.message().trim().to_string(),
         }
     })?;
-    crate::terrain::geo_mission::resolve_mission(&mut cfg, file)?;
+    super::geo::resolve_mission(&mut cfg, file)?;
     cfg.validate(file)?;
     Ok(cfg)
 }

@@ -7,6 +7,8 @@
 //!
 //! The parts, all re-exported here (this module is the public face):
 //! the schema (`schema.rs`: one type per TOML table, with the defaults),
+//! the resolution of a mission over a DEM into the local map (`geo.rs`:
+//! [`PointSpec`], [`GeoMission`]),
 //! reading ([`load`] and [`parse`], with [`ConfigError`]), the checks and
 //! their limits ([`MissionConfig::validate`], [`MAX_BUDGET`], ...) and the
 //! profiles' defaults ([`Profile`], [`Algorithm`], [`FLIGHT_BUDGET`], ...).
@@ -25,11 +27,13 @@
 //! assert!(shown.contains("size_z"), "{shown}");
 //! ```
 
+mod geo;
 mod load;
 mod profile;
 mod schema;
 mod validate;
 
+pub use geo::{GeoMission, GeoPoint, PointSpec};
 pub use load::{load, parse, ConfigError, MAX_FILE_BYTES};
 pub use profile::{
     Algorithm, Profile, FLIGHT_ALGORITHM, FLIGHT_BUDGET, FLIGHT_POLISH, FLIGHT_RESTARTS,

@@ -6,10 +6,10 @@
 //! (`start`, `goal`, `geo`) are not read from the file; the checks on the
 //! values are in `validate.rs`, the reading in `load.rs`.
 
+use super::geo::{GeoMission, PointSpec};
 use super::{Algorithm, Profile};
 use crate::terrain::dem::VerticalDatum;
-use crate::terrain::geo_mission::PointSpec;
-use crate::terrain::Peak;
+use crate::terrain::{Peak, PeakRules, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -36,7 +36,7 @@ pub struct MissionConfig {
     pub goal: [f64; 3],
     /// The DEM world of a mission over a DEM (resolved on loading).
     #[serde(skip)]
-    pub geo: Option<std::sync::Arc<crate::terrain::geo_mission::GeoMission>>,
+    pub geo: Option<std::sync::Arc<GeoMission>>,
     /// Map extent and search bounds.
     #[serde(default)]
     pub map: MapConfig,
@@ -155,23 +155,25 @@ pub struct TerrainConfig {
 }
 
 impl Default for TerrainConfig {
+    /// The generator's own defaults (the paper's), no DEM.
     fn default() -> Self {
+        let r = PeakRules::default();
         TerrainConfig {
-            seed: 1,
+            seed: r.seed,
             model: TerrainModel::Grid,
-            peaks_min: 5,
-            peaks_max: 8,
-            peak_height: [30.0, 60.0],
-            peak_radius: [8.0, 15.0],
-            hills: 3,
-            hill_height: [10.0, 25.0],
-            hill_sigma: [6.0, 11.0],
-            peak_spacing: 25.0,
-            clear_radius: 20.0,
-            max_height: 60.0,
-            clear_height: 1.0,
-            max_retries: 1000,
-            mirror_x: false,
+            peaks_min: r.peaks_min,
+            peaks_max: r.peaks_max,
+            peak_height: r.peak_height,
+            peak_radius: r.peak_radius,
+            hills: r.hills,
+            hill_height: r.hill_height,
+            hill_sigma: r.hill_sigma,
+            peak_spacing: r.peak_spacing,
+            clear_radius: r.clear_radius,
+            max_height: r.max_height,
+            clear_height: r.clear_height,
+            max_retries: r.max_retries,
+            mirror_x: r.mirror_x,
             peaks: Vec::new(),
             dem: None,
             datum: VerticalDatum::Egm96,
@@ -284,6 +286,35 @@ impl MissionConfig {
     pub fn max_agl(&self) -> Option<f64> {
         let dem = self.terrain.dem.is_some().then_some(DEM_MAX_AGL_M);
         self.planner.max_agl.or(dem).filter(|h| h.is_finite())
+    }
+
+    /// What the Gaussian generator is asked for: the map, start and goal,
+    /// the `[terrain]` rules and explicit peaks.
+    pub fn scenario(&self) -> Scenario {
+        let t = &self.terrain;
+        Scenario {
+            size: [self.map.size_x, self.map.size_y],
+            grid_step: self.map.grid_step,
+            start: self.start,
+            goal: self.goal,
+            rules: PeakRules {
+                seed: t.seed,
+                peaks_min: t.peaks_min,
+                peaks_max: t.peaks_max,
+                peak_height: t.peak_height,
+                peak_radius: t.peak_radius,
+                hills: t.hills,
+                hill_height: t.hill_height,
+                hill_sigma: t.hill_sigma,
+                peak_spacing: t.peak_spacing,
+                clear_radius: t.clear_radius,
+                max_height: t.max_height,
+                clear_height: t.clear_height,
+                max_retries: t.max_retries,
+                mirror_x: t.mirror_x,
+            },
+            peaks: t.peaks.clone(),
+        }
     }
 
     /// Straight-line distance start -> goal, metres (D of Eq. 14).

@@ -238,12 +238,26 @@ fn one_pass<S: Surface>(p: &PathProblem<S>, x: &[f64]) -> FitnessTerms {
     )
 }
 
+/// The paper's terrain and the grid the optimizer reads.
+struct PaperWorld {
+    terrain: crate::terrain::Terrain,
+    grid: crate::terrain::Grid,
+}
+
+impl PaperWorld {
+    /// The paper's problem on the grid, with the settings of `cfg`.
+    fn problem(&self, cfg: &MissionConfig) -> PathProblem<&crate::terrain::Grid> {
+        PathProblem::from_config(cfg, &self.grid, self.terrain.obstacles())
+    }
+}
+
 /// missions/paper.toml and its terrain.
-fn paper_world() -> (MissionConfig, crate::plan::Site) {
+fn paper_world() -> (MissionConfig, PaperWorld) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
     let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
-    let world = crate::plan::Site::new(&cfg).unwrap();
-    (cfg, world)
+    let terrain = crate::terrain::generate(&cfg.scenario()).unwrap();
+    let grid = terrain.grid(cfg.map.grid_step);
+    (cfg, PaperWorld { terrain, grid })
 }
 
 #[test]

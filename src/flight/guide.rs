@@ -81,7 +81,7 @@ pub enum Blocker {
     /// The edge of the ground the planner may read: beyond a DEM
     /// mission's planning strip, or where its DEM has no data, the grid
     /// stands higher than any ground (a wall, see
-    /// [`crate::terrain::geo_mission::STRIP_WALL_M`]).
+    /// [`crate::terrain::strip::STRIP_WALL_M`]).
     GroundEdge,
     /// Obstacle cylinder i, too tall to overfly under `z_max`.
     Cylinder(usize),
@@ -697,7 +697,7 @@ mod tests {
         impl Surface for Wall {
             fn height(&self, x: f64, _y: f64) -> f64 {
                 if (45.0..55.0).contains(&x) {
-                    crate::terrain::geo_mission::STRIP_WALL_M
+                    crate::terrain::strip::STRIP_WALL_M
                 } else {
                     0.0
                 }

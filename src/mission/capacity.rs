@@ -23,9 +23,6 @@ use super::check::{Rule, Violation};
 use super::limits::VehicleConfig;
 use super::raw::{Firmware, RawMission};
 
-/// The most items a MAVLink mission count carries (65 535 means none).
-pub const MAVLINK_MAX_COUNT: u16 = 65_534;
-
 /// Items the upload of `raw` counts (MISSION_COUNT).
 pub fn upload_count(raw: &RawMission) -> usize {
     raw.items.len() + usize::from(raw.firmware == Firmware::ArduPilot)

@@ -13,6 +13,10 @@
 use super::raw::Firmware;
 use serde::{Deserialize, Serialize};
 
+/// The most items a MAVLink mission count carries (65 535 means none):
+/// the largest `mission_capacity` there can be.
+pub const MAVLINK_MAX_COUNT: u16 = 65_534;
+
 /// How the mission ends after reaching the goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -100,7 +104,7 @@ pub struct VehicleConfig {
     /// and later, or older): where the blocks of `dhole export --format
     /// ardupilot-terrain`, `dhole terrain-server` and `dhole upload
     /// --serve-terrain` lie; their `--terrain-placement` overrides it.
-    pub terrain_placement: crate::apterrain::Placement,
+    pub terrain_placement: Placement,
     /// Flight time the vehicle has, seconds (battery to landing); a
     /// mission whose estimate leaves less than the reserve
     /// (`mission::flight_time::ENDURANCE_RESERVE`) is refused. Unset = not
@@ -135,10 +139,65 @@ impl Default for VehicleConfig {
             acceptance_radius: 1.0,
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
-            terrain_placement: crate::apterrain::Placement::Current,
+            terrain_placement: Placement::Current,
             endurance_s: None,
             mission_capacity: None,
         }
+    }
+}
+
+/// How a vehicle's firmware places the grid on the earth: the flat-earth
+/// offsets of ArduPilot's `Location` class, which changed in ArduPilot 4.1.
+///
+/// Both scale longitude by the cosine of a latitude; they differ in which
+/// one. A block corner is a whole number of block steps east of the
+/// integer degree, so the two conventions put the same corner up to tens
+/// of metres apart, and a vehicle finds neither a served sub-grid nor a
+/// `.DAT` block placed by the other.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+pub enum Placement {
+    /// ArduPilot 4.1 and later: `Location::offset` and `get_distance_NE`
+    /// scale longitude at the middle latitude of the two positions (a
+    /// single-precision cosine; the offsets themselves in double precision,
+    /// as ArduCopter 4.7 SITL computes them: the corners it asks for are
+    /// matched to the 1e-7 degree in the tests).
+    #[default]
+    #[value(name = "4.1")]
+    #[serde(rename = "4.1")]
+    Current,
+    /// ArduPilot before 4.1: `location_offset` and `location_diff` scale
+    /// longitude at the first position's latitude, in single precision.
+    #[value(name = "pre-4.1")]
+    #[serde(rename = "pre-4.1")]
+    Pre41,
+}
+
+impl Placement {
+    /// The name used on the command line and in mission files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Placement::Current => "4.1",
+            Placement::Pre41 => "pre-4.1",
+        }
+    }
+}
+
+impl std::fmt::Display for Placement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -238,21 +297,19 @@ impl VehicleConfig {
                 );
             }
         }
-        if self.firmware == Firmware::Px4
-            && self.terrain_placement != crate::apterrain::Placement::Current
-        {
+        if self.firmware == Firmware::Px4 && self.terrain_placement != Placement::Current {
             return bad(
                 "terrain_placement",
                 "PX4 has no ArduPilot terrain grid to place; remove the key or set firmware = \"ardupilot\"".into(),
             );
         }
         if let Some(c) = self.mission_capacity {
-            if !(2..=u32::from(crate::mission::capacity::MAVLINK_MAX_COUNT)).contains(&c) {
+            if !(2..=u32::from(MAVLINK_MAX_COUNT)).contains(&c) {
                 return bad(
                     "mission_capacity",
                     format!(
                         "must be a whole number of items in [2, {}], got {c}",
-                        crate::mission::capacity::MAVLINK_MAX_COUNT
+                        MAVLINK_MAX_COUNT
                     ),
                 );
             }

@@ -136,7 +136,7 @@ impl Site {
                     .fitness_cylinders(cfg.map.z_max + cfg.planner.h_safe + 100.0),
             ),
             None => {
-                let (terrain, grid) = terrain::generate_with_grid(cfg)?;
+                let (terrain, grid) = terrain::generate_with_grid(&cfg.scenario())?;
                 let cylinders = terrain.obstacles().to_vec();
                 (terrain.clone(), grid, Ground::Peaks(terrain), cylinders)
             }

@@ -5,7 +5,7 @@
 //! [`super::verdict`], fence and rally points included). `dhole plan` and `dhole export`
 //! both go through here, so what is written is always what was checked.
 
-use super::verdict::{judge, Against, Verdict};
+use super::verdict::{judge, surroundings_of, Against, Verdict};
 use super::PlanRecord;
 use crate::frames::FrameError;
 use crate::mission::check::{Rules, Surroundings};
@@ -20,7 +20,7 @@ use crate::mission::sampling::{build_mission, sample_curve, Sampled, SamplingErr
 use crate::mission::speed::slow_steep_legs;
 use crate::mission::vehicle_params::FlightParams;
 use crate::terrain::dem::DemError;
-use crate::terrain::{Ground, Surface};
+use crate::terrain::Surface;
 
 /// Why a mission could not be made from a plan.
 #[derive(Debug, thiserror::Error)]
@@ -90,16 +90,6 @@ pub fn rules_for(plan: &PlanRecord, vehicle: &VehicleConfig) -> Rules {
         h_safe: plan.settings.h_safe,
         d_min: vehicle.spacing(plan.settings.d_min),
         vehicle: vehicle.clone(),
-    }
-}
-
-/// The world a plan is judged in: its exact ground and obstacle cylinders
-/// (the other obstacles are judged by [`crate::mission::check_shapes`]).
-pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
-    Surroundings {
-        surface: ground,
-        obstacles: ground.cylinders(),
-        map_size: ground.size(),
     }
 }
 

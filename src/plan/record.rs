@@ -371,10 +371,7 @@ pub fn record(
             model: cfg.terrain.model,
             grid_step: cfg.map.grid_step,
             peaks: world.terrain.peaks().to_vec(),
-            dem: cfg
-                .geo
-                .as_ref()
-                .map(|g| crate::terrain::dem::record::DemRecord::of(g)),
+            dem: cfg.geo.as_ref().map(|g| g.record()),
         },
         home: None,
         firmware: None,

@@ -10,7 +10,9 @@
 //! known, the flight time and endurance at them and the rules of
 //! [`crate::mission::vehicle_check`].
 
-use crate::mission::check::{check, check_band, check_firmware, CheckReport, Rules, Violation};
+use crate::mission::check::{
+    check, check_band, check_firmware, CheckReport, Rules, Surroundings, Violation,
+};
 use crate::mission::check_shapes::check_shapes;
 use crate::mission::fence::check::{check_fence, check_rally, FenceViolation};
 use crate::mission::fence::{Fence, RallyPoint};
@@ -88,7 +90,7 @@ pub fn judge(
     params: Option<&FlightParams>,
 ) -> Verdict {
     let ground = against.ground;
-    let world = super::pipeline::surroundings_of(ground);
+    let world = surroundings_of(ground);
     let mut report = check(mission, &world, against.rules);
     report
         .violations
@@ -150,5 +152,15 @@ pub fn judge_at_params(
         violations,
         notes: v.notes,
         flight_time,
+    }
+}
+
+/// The world a plan is judged in: its exact ground and obstacle cylinders
+/// (the other obstacles are judged by [`crate::mission::check_shapes`]).
+pub fn surroundings_of(ground: &Ground) -> Surroundings<'_> {
+    Surroundings {
+        surface: ground,
+        obstacles: ground.cylinders(),
+        map_size: ground.size(),
     }
 }

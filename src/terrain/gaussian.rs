@@ -5,7 +5,6 @@
 //! surface exceeds the height cap or rises under start or goal).
 
 use super::{grid, Grid, Surface};
-use crate::config::MissionConfig;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
@@ -145,37 +144,113 @@ impl Surface for Terrain {
     }
 }
 
-/// Generate the terrain for a mission, honouring every placement rule
+/// The rules the peaks of a scenario are drawn under: counts and ranges
+/// (metres), spacing and clear zones (metres), and the height caps that
+/// make the generator draw again. The defaults are the paper's (Table 3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeakRules {
+    /// Seed of the generator.
+    pub seed: u64,
+    /// Fewest main peaks.
+    pub peaks_min: usize,
+    /// Most main peaks.
+    pub peaks_max: usize,
+    /// Main-peak height range [min, max], metres.
+    pub peak_height: [f64; 2],
+    /// Main-peak radius range [min, max], metres.
+    pub peak_radius: [f64; 2],
+    /// Number of small hills.
+    pub hills: usize,
+    /// Hill height range, metres.
+    pub hill_height: [f64; 2],
+    /// Hill sigma_x / sigma_y range, metres.
+    pub hill_sigma: [f64; 2],
+    /// Least horizontal distance between main-peak centres, metres.
+    pub peak_spacing: f64,
+    /// Least horizontal distance of any peak centre from start and goal, metres.
+    pub clear_radius: f64,
+    /// Highest the summed surface may be anywhere, metres.
+    pub max_height: f64,
+    /// Highest the surface may be under start and goal, metres.
+    pub clear_height: f64,
+    /// Draws allowed before giving up with [`TerrainError::Exhausted`].
+    pub max_retries: usize,
+    /// Mirror the drawn terrain east-west (x -> size_x - x), start and
+    /// goal being given mirrored.
+    pub mirror_x: bool,
+}
+
+impl Default for PeakRules {
+    fn default() -> Self {
+        PeakRules {
+            seed: 1,
+            peaks_min: 5,
+            peaks_max: 8,
+            peak_height: [30.0, 60.0],
+            peak_radius: [8.0, 15.0],
+            hills: 3,
+            hill_height: [10.0, 25.0],
+            hill_sigma: [6.0, 11.0],
+            peak_spacing: 25.0,
+            clear_radius: 20.0,
+            max_height: 60.0,
+            clear_height: 1.0,
+            max_retries: 1000,
+            mirror_x: false,
+        }
+    }
+}
+
+/// What the generator is asked for: a map of `size` metres (x, y from 0),
+/// the start and goal the peaks keep clear of (map metres), the grid step
+/// the height check uses (metres), and the rules; or, when `peaks` is not
+/// empty, those terms as they are.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Map extent [x, y], metres.
+    pub size: [f64; 2],
+    /// Grid step of the height check, metres.
+    pub grid_step: f64,
+    /// Start [x, y, z], map metres.
+    pub start: [f64; 3],
+    /// Goal [x, y, z], map metres.
+    pub goal: [f64; 3],
+    /// How the peaks are drawn.
+    pub rules: PeakRules,
+    /// Explicit terms; when not empty, nothing is drawn.
+    pub peaks: Vec<Peak>,
+}
+
+/// Generate the terrain of a scenario, honouring every placement rule
 /// (docs/paper-reading.md).
-pub fn generate(cfg: &MissionConfig) -> Result<Terrain, TerrainError> {
+pub fn generate(cfg: &Scenario) -> Result<Terrain, TerrainError> {
     generate_with_grid(cfg).map(|(terrain, _)| terrain)
 }
 
 /// [`generate`], and the terrain's grid every `map.grid_step` metres
 /// ([`Terrain::grid`]) when the height check has already built it.
-pub fn generate_with_grid(cfg: &MissionConfig) -> Result<(Terrain, Option<Grid>), TerrainError> {
-    if !cfg.terrain.peaks.is_empty() {
+pub fn generate_with_grid(cfg: &Scenario) -> Result<(Terrain, Option<Grid>), TerrainError> {
+    if !cfg.peaks.is_empty() {
         // Written down term by term: nothing to draw.
-        let size = [cfg.map.size_x, cfg.map.size_y];
-        return Ok((Terrain::from_peaks(size, cfg.terrain.peaks.clone()), None));
+        return Ok((Terrain::from_peaks(cfg.size, cfg.peaks.clone()), None));
     }
-    if cfg.terrain.mirror_x {
+    if cfg.rules.mirror_x {
         // Draw the unmirrored scenario (clear zones around the unmirrored
         // start and goal), then mirror every peak.
         let mut plain = cfg.clone();
-        plain.terrain.mirror_x = false;
+        plain.rules.mirror_x = false;
         for p in [&mut plain.start, &mut plain.goal] {
-            p[0] = cfg.map.size_x - p[0];
+            p[0] = cfg.size[0] - p[0];
         }
         let t = generate(&plain)?;
         let mut peaks = t.peaks().to_vec();
         for p in &mut peaks {
-            p.x = cfg.map.size_x - p.x;
+            p.x = cfg.size[0] - p.x;
         }
         return Ok((Terrain::from_peaks(t.size(), peaks), None));
     }
-    let t = &cfg.terrain;
-    let size = [cfg.map.size_x, cfg.map.size_y];
+    let t = &cfg.rules;
+    let size = cfg.size;
     let mut rng = Pcg64Mcg::seed_from_u64(t.seed);
     let mut last = String::new();
     for _ in 0..t.max_retries {
@@ -193,8 +268,8 @@ pub fn generate_with_grid(cfg: &MissionConfig) -> Result<(Terrain, Option<Grid>)
 
 /// One draw of all peaks (and the grid when it is the terrain's own); Err
 /// names the rule that failed.
-fn attempt(cfg: &MissionConfig, rng: &mut Pcg64Mcg) -> Result<(Vec<Peak>, Option<Grid>), String> {
-    let t = &cfg.terrain;
+fn attempt(cfg: &Scenario, rng: &mut Pcg64Mcg) -> Result<(Vec<Peak>, Option<Grid>), String> {
+    let t = &cfg.rules;
     let n_peaks = rng.random_range(t.peaks_min..=t.peaks_max);
     let mut peaks: Vec<Peak> = Vec::with_capacity(n_peaks + t.hills);
     for _ in 0..n_peaks {
@@ -244,15 +319,11 @@ fn attempt(cfg: &MissionConfig, rng: &mut Pcg64Mcg) -> Result<(Vec<Peak>, Option
 
 /// Rejection-sample a centre inside the map, outside the start/goal clear
 /// zones, that also satisfies `ok`; None after a bounded number of tries.
-fn place(
-    cfg: &MissionConfig,
-    rng: &mut Pcg64Mcg,
-    ok: impl Fn(f64, f64) -> bool,
-) -> Option<(f64, f64)> {
-    let clear = cfg.terrain.clear_radius;
+fn place(cfg: &Scenario, rng: &mut Pcg64Mcg, ok: impl Fn(f64, f64) -> bool) -> Option<(f64, f64)> {
+    let clear = cfg.rules.clear_radius;
     for _ in 0..1000 {
-        let x = rng.random::<f64>() * cfg.map.size_x;
-        let y = rng.random::<f64>() * cfg.map.size_y;
+        let x = rng.random::<f64>() * cfg.size[0];
+        let y = rng.random::<f64>() * cfg.size[1];
         let far = |p: [f64; 3]| hypot(x - p[0], y - p[1]) >= clear;
         if far(cfg.start) && far(cfg.goal) && ok(x, y) {
             return Some((x, y));
@@ -266,8 +337,8 @@ fn place(
 /// Gives back the grid built on the nodes when it is the terrain's own:
 /// the map is a whole number of steps, so no node coordinate was capped
 /// at the far edge.
-fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Grid>, String> {
-    let t = &cfg.terrain;
+fn check_heights(cfg: &Scenario, peaks: &[Peak]) -> Result<Option<Grid>, String> {
+    let t = &cfg.rules;
     let h = |x: f64, y: f64| peaks.iter().map(|p| p.at(x, y)).sum::<f64>();
     for p in [cfg.start, cfg.goal] {
         let z = h(p[0], p[1]);
@@ -281,8 +352,8 @@ fn check_heights(cfg: &MissionConfig, peaks: &[Peak]) -> Result<Option<Grid>, St
     if peaks.iter().any(|p| over(h(p.x, p.y))) {
         return Err("summed surface exceeds terrain.max_height at a peak".into());
     }
-    let step = cfg.map.grid_step;
-    let size = [cfg.map.size_x, cfg.map.size_y];
+    let step = cfg.grid_step;
+    let size = cfg.size;
     let grid = node_grid(peaks, size, step, size);
     if over(grid.max()) {
         return Err("summed surface exceeds terrain.max_height".into());
@@ -367,12 +438,16 @@ fn hypot(dx: f64, dy: f64) -> f64 {
 mod tests {
     use super::*;
 
-    fn paper() -> MissionConfig {
-        crate::config::parse(
-            "start = [10.0, 10.0, 10.0]\ngoal = [90.0, 90.0, 30.0]\n",
-            std::path::Path::new("t.toml"),
-        )
-        .unwrap()
+    /// The paper's scenario (missions/paper.toml).
+    fn paper() -> Scenario {
+        Scenario {
+            size: [100.0, 100.0],
+            grid_step: 0.5,
+            start: [10.0, 10.0, 10.0],
+            goal: [90.0, 90.0, 30.0],
+            rules: PeakRules::default(),
+            peaks: Vec::new(),
+        }
     }
 
     #[test]
@@ -383,10 +458,10 @@ mod tests {
         assert_eq!(reused, t.grid(0.5));
         // Not a whole number of steps: the check caps the last node at the
         // edge, the grid does not, so nothing is handed over.
-        cfg.map.grid_step = 0.3;
+        cfg.grid_step = 0.3;
         assert!(generate_with_grid(&cfg).unwrap().1.is_none());
-        cfg.map.grid_step = 0.5;
-        cfg.terrain.mirror_x = true;
+        cfg.grid_step = 0.5;
+        cfg.rules.mirror_x = true;
         assert!(generate_with_grid(&cfg).unwrap().1.is_none());
     }
 
@@ -427,9 +502,9 @@ mod tests {
     #[test]
     fn every_rule_holds_over_200_seeds() {
         let mut cfg = paper();
-        cfg.map.grid_step = 1.0;
+        cfg.grid_step = 1.0;
         for seed in 0..200 {
-            cfg.terrain.seed = seed;
+            cfg.rules.seed = seed;
             let t = generate(&cfg).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
             let mains: Vec<_> = t
                 .peaks()
@@ -483,7 +558,7 @@ mod tests {
         let cfg = paper();
         assert_eq!(generate(&cfg).unwrap(), generate(&cfg).unwrap());
         let mut other = cfg.clone();
-        other.terrain.seed = 2;
+        other.rules.seed = 2;
         assert_ne!(generate(&cfg).unwrap(), generate(&other).unwrap());
     }
 
@@ -491,7 +566,7 @@ mod tests {
     fn mirror_x_mirrors_the_peaks_of_the_plain_scenario() {
         let plain = paper();
         let mut mirrored = paper();
-        mirrored.terrain.mirror_x = true;
+        mirrored.rules.mirror_x = true;
         mirrored.start[0] = 90.0;
         mirrored.goal[0] = 10.0;
         let (a, b) = (generate(&plain).unwrap(), generate(&mirrored).unwrap());
@@ -504,9 +579,9 @@ mod tests {
     #[test]
     fn impossible_rules_give_an_error_not_a_hang() {
         let mut cfg = paper();
-        cfg.terrain.peaks_min = 8;
-        cfg.terrain.peak_spacing = 90.0;
-        cfg.terrain.max_retries = 5;
+        cfg.rules.peaks_min = 8;
+        cfg.rules.peak_spacing = 90.0;
+        cfg.rules.max_retries = 5;
         let e = generate(&cfg).unwrap_err().to_string();
         assert!(e.contains("5 attempts"), "{e}");
     }
@@ -515,7 +590,7 @@ mod tests {
     fn grid_error_against_the_analytic_surface_is_bounded() {
         let mut cfg = paper();
         for seed in 0..20 {
-            cfg.terrain.seed = seed;
+            cfg.rules.seed = seed;
             let t = generate(&cfg).unwrap();
             let grid = Grid::sample(&t, t.size(), 0.5);
             let mut worst: f64 = 0.0;

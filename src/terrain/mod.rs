@@ -4,7 +4,6 @@
 
 pub mod dem;
 pub mod gaussian;
-pub mod geo_mission;
 pub mod grid;
 pub mod obstacle_file;
 pub mod obstacle_index;
@@ -12,7 +11,10 @@ pub mod obstacles;
 pub mod source;
 pub mod strip;
 
-pub use gaussian::{generate, generate_with_grid, Cylinder, Peak, PeakKind, Terrain, TerrainError};
+pub use gaussian::{
+    generate, generate_with_grid, Cylinder, Peak, PeakKind, PeakRules, Scenario, Terrain,
+    TerrainError,
+};
 pub use grid::Grid;
 pub use source::Ground;
 

@@ -12,6 +12,10 @@
 //! `half_width` behind the start, v across it from its right-hand edge,
 //! both in metres. Map coordinates and (u, v) differ by a rotation and a
 //! shift, so a grid in (u, v) is a plain grid in the map, turned.
+//!
+//! Here too, what follows from a route's length alone: the strip's
+//! half-width ([`strip_half_width`]), the wall beyond it
+//! ([`STRIP_WALL_M`]) and the planning resolution ([`route_resolution`]).
 
 /// A rectangle in the map frame along the start–goal segment.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -99,6 +103,63 @@ impl Strip {
     /// Area, square metres.
     pub fn area(&self) -> f64 {
         self.size[0] * self.size[1]
+    }
+}
+
+/// Horizontal distance per free control point, metres.
+pub const CONTROL_POINT_SPACING_M: f64 = 300.0;
+/// Horizontal distance per path sample, metres.
+pub const SAMPLE_SPACING_M: f64 = 10.0;
+/// Height of the grid beyond the planning strip, metres: above any
+/// ground ([`super::dem::HIGHEST_M`]) plus any altitude bound, so the
+/// corridor search closes it and the objective pays for entering it.
+pub const STRIP_WALL_M: f64 = 20_000.0;
+
+/// Widest the planning strip's room for detours grows, metres (see
+/// [`strip_half_width`]).
+pub const STRIP_DETOUR_MAX_M: f64 = 3000.0;
+
+/// Half-width of the planning strip of a route `distance` metres long:
+/// the margin, or a quarter of the distance up to
+/// [`STRIP_DETOUR_MAX_M`] when that is wider, so a short route has room
+/// to go round a zone across its line as it had in the start-goal box,
+/// and a long one a strip of fixed width (its area grows with its
+/// length).
+pub fn strip_half_width(distance: f64, margin: f64) -> f64 {
+    margin.max((distance / 4.0).min(STRIP_DETOUR_MAX_M))
+}
+
+/// Most free control points a DEM mission gets, whatever its length.
+pub const MAX_CONTROL_POINTS: usize = 100;
+/// Most path samples a DEM mission gets.
+pub const MAX_SAMPLES: usize = 100_000;
+
+/// How finely a route is planned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Resolution {
+    /// Free control points of the spline.
+    pub control_points: usize,
+    /// Path samples the objective reads.
+    pub samples: usize,
+}
+
+/// The resolution of a route `distance` metres long (horizontal,
+/// start to goal): one free control point per
+/// [`CONTROL_POINT_SPACING_M`] and one sample per [`SAMPLE_SPACING_M`],
+/// never fewer than the planner section asks for (`control_points`,
+/// `samples`), never more than [`MAX_CONTROL_POINTS`] and
+/// [`MAX_SAMPLES`]. Beyond 30 km the control points are capped, so they
+/// stand farther apart than [`CONTROL_POINT_SPACING_M`]: the curve
+/// follows the terrain less closely, the lift and the check still keep
+/// h_safe. This is the one place the planning resolution follows from the
+/// route.
+pub fn route_resolution(distance: f64, control_points: usize, samples: usize) -> Resolution {
+    let per = |spacing: f64| (distance.max(0.0) / spacing).ceil() as usize;
+    Resolution {
+        control_points: control_points
+            .max(per(CONTROL_POINT_SPACING_M))
+            .min(MAX_CONTROL_POINTS),
+        samples: samples.max(per(SAMPLE_SPACING_M)).min(MAX_SAMPLES),
     }
 }
 

@@ -306,6 +306,7 @@ impl Transaction for Download {
 mod tests {
     use super::*;
     use crate::link::gcs::transaction::tests::{done, items, sent, vehicle_ack, EP, T};
+    use crate::link::gcs::transaction::ALIVE_RETRY_FACTOR;
     use mavlink::dialects::ardupilotmega::{MavCmd, MISSION_COUNT_DATA};
 
     fn count_msg(n: u16) -> MavMessage {
@@ -465,5 +466,42 @@ mod tests {
                 ..
             }))
         ));
+    }
+
+    #[test]
+    fn a_silent_link_gives_up_after_retries_a_heard_one_after_four_times_as_many() {
+        let heartbeat = MavMessage::HEARTBEAT(Default::default());
+        for heard in [false, true] {
+            let mut d = Download::new(EP, T);
+            d.start();
+            let mut timeouts = 0;
+            loop {
+                if heard {
+                    d.on_message(1, &heartbeat);
+                }
+                timeouts += 1;
+                if done(&d.on_timeout()).is_some() {
+                    break;
+                }
+            }
+            let want = if heard {
+                3 * usize::from(ALIVE_RETRY_FACTOR) + 1
+            } else {
+                3 + 1
+            };
+            assert_eq!(timeouts, want, "heard {heard}");
+        }
+        // Messages from another system do not count.
+        let mut d = Download::new(EP, T);
+        d.start();
+        let mut timeouts = 0;
+        loop {
+            d.on_message(7, &heartbeat);
+            timeouts += 1;
+            if done(&d.on_timeout()).is_some() {
+                break;
+            }
+        }
+        assert_eq!(timeouts, 4);
     }
 }

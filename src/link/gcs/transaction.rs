@@ -228,7 +228,6 @@ pub(crate) mod tests {
     //! Scripting helpers for the transactions' unit tests, and the retry
     //! policy's own tests.
     use super::*;
-    use crate::link::gcs::download::Download;
     use mavlink::dialects::ardupilotmega::{
         MavCmd, MavMissionResult, MISSION_ACK_DATA, MISSION_ITEM_INT_DATA,
     };
@@ -282,42 +281,5 @@ pub(crate) mod tests {
             Action::Done(r) => Some(r.clone()),
             _ => None,
         })
-    }
-
-    #[test]
-    fn a_silent_link_gives_up_after_retries_a_heard_one_after_four_times_as_many() {
-        let heartbeat = MavMessage::HEARTBEAT(Default::default());
-        for heard in [false, true] {
-            let mut d = Download::new(EP, T);
-            d.start();
-            let mut timeouts = 0;
-            loop {
-                if heard {
-                    d.on_message(1, &heartbeat);
-                }
-                timeouts += 1;
-                if done(&d.on_timeout()).is_some() {
-                    break;
-                }
-            }
-            let want = if heard {
-                3 * usize::from(ALIVE_RETRY_FACTOR) + 1
-            } else {
-                3 + 1
-            };
-            assert_eq!(timeouts, want, "heard {heard}");
-        }
-        // Messages from another system do not count.
-        let mut d = Download::new(EP, T);
-        d.start();
-        let mut timeouts = 0;
-        loop {
-            d.on_message(7, &heartbeat);
-            timeouts += 1;
-            if done(&d.on_timeout()).is_some() {
-                break;
-            }
-        }
-        assert_eq!(timeouts, 4);
     }
 }

@@ -6,7 +6,6 @@
 use super::ground::DemGround;
 use super::{tiles, Dem, DemError, VerticalDatum};
 use crate::frames::Geodetic;
-use crate::terrain::geo_mission::GeoMission;
 use crate::terrain::obstacles::Obstacle;
 use crate::terrain::source::DemWorld;
 use crate::terrain::strip::Strip;
@@ -43,24 +42,6 @@ pub struct DemRecord {
 }
 
 impl DemRecord {
-    /// The record of a resolved DEM mission.
-    pub fn of(g: &GeoMission) -> DemRecord {
-        let abs = |p: &PathBuf| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
-        let ground = &g.world.ground;
-        let hm = ground.home_map();
-        DemRecord {
-            file: abs(&g.dem_file),
-            datum: ground.datum(),
-            home: [g.home.lat, g.home.lon, g.home.alt_amsl],
-            home_map: [hm[0], hm[1]],
-            shift_m: ground.shift(),
-            obstacle_file: g.obstacle_file.as_ref().map(abs),
-            obstacles: g.world.obstacles.clone(),
-            area: Some(ground.area()),
-            tiles: g.tiles.clone(),
-        }
-    }
-
     /// The ground again, from the DEM file, over a map of `size` metres.
     pub fn ground(&self, size: [f64; 2]) -> Result<DemWorld, DemError> {
         let dem = if self.file.is_dir() {

@@ -12,7 +12,7 @@
 //! - the map is the box around start and goal in the local east-north
 //!   frame at home, plus `terrain.margin` metres on every side; the
 //!   planning area in it is the strip within `terrain.margin` of the
-//!   start-goal segment ([`super::strip::Strip`]), and every point of the
+//!   start-goal segment ([`Strip`]), and every point of the
 //!   strip must have DEM data. The grid, the map projection and the tiles
 //!   read cover the strip only, so their cost follows the route's length
 //!   (the box of a diagonal route grows with its square); beyond the
@@ -20,84 +20,30 @@
 //! - the optimizer's grid step is a quarter of the DEM's north-south
 //!   sample spacing (23 m for 3" data, 8 m for 1");
 //! - control points and samples grow with the horizontal start-goal
-//!   distance D: at least D / [`CONTROL_POINT_SPACING_M`] free control
-//!   points (a 5 km mission gets 17) and D / [`SAMPLE_SPACING_M`] path
-//!   samples, never fewer than the planner section asks for;
+//!   distance D: at least D / [`CONTROL_POINT_SPACING_M`](crate::terrain::strip::CONTROL_POINT_SPACING_M) free control
+//!   points (a 5 km mission gets 17) and D / [`SAMPLE_SPACING_M`](crate::terrain::strip::SAMPLE_SPACING_M) path
+//!   samples, never fewer than the planner section asks for
+//!   ([`route_resolution`]);
 //! - the altitude bounds span the map's lowest ground to its highest
 //!   plus [`HEADROOM_M`], and always include start and goal.
 
-use super::dem::ground::{resolve, DemGround};
-use super::dem::{tiles, Dem};
-use super::obstacle_file;
-use super::source::DemWorld;
-use super::strip::Strip;
-use super::Grid;
-use crate::config::{ConfigError, HomeConfig, MissionConfig};
+use super::{ConfigError, HomeConfig, MapConfig, MissionConfig};
 use crate::frames::{Geodetic, LocalFrame};
+use crate::terrain::dem::ground::{resolve, DemGround};
+use crate::terrain::dem::record::DemRecord;
+use crate::terrain::dem::{tiles, Dem};
+use crate::terrain::obstacle_file;
+use crate::terrain::source::DemWorld;
+use crate::terrain::strip::{route_resolution, strip_half_width, Strip, STRIP_WALL_M};
+use crate::terrain::Grid;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A home altitude this far from the DEM under the start draws a warning, metres.
-pub const HOME_WARN_M: f64 = 3.0;
-/// Horizontal distance per free control point, metres.
-pub const CONTROL_POINT_SPACING_M: f64 = 300.0;
-/// Horizontal distance per path sample, metres.
-pub const SAMPLE_SPACING_M: f64 = 10.0;
+pub(crate) const HOME_WARN_M: f64 = 3.0;
 /// Room above the map's highest ground for the altitude bound, metres.
-pub const HEADROOM_M: f64 = 300.0;
-/// Height of the grid beyond the planning strip, metres: above any
-/// ground ([`super::dem::HIGHEST_M`]) plus any altitude bound, so the
-/// corridor search closes it and the objective pays for entering it.
-pub const STRIP_WALL_M: f64 = 20_000.0;
-
-/// Widest the planning strip's room for detours grows, metres (see
-/// [`strip_half_width`]).
-pub const STRIP_DETOUR_MAX_M: f64 = 3000.0;
-
-/// Half-width of the planning strip of a route `distance` metres long:
-/// the margin, or a quarter of the distance up to
-/// [`STRIP_DETOUR_MAX_M`] when that is wider, so a short route has room
-/// to go round a zone across its line as it had in the start-goal box,
-/// and a long one a strip of fixed width (its area grows with its
-/// length).
-pub fn strip_half_width(distance: f64, margin: f64) -> f64 {
-    margin.max((distance / 4.0).min(STRIP_DETOUR_MAX_M))
-}
-
-/// Most free control points a DEM mission gets, whatever its length.
-pub const MAX_CONTROL_POINTS: usize = 100;
-/// Most path samples a DEM mission gets.
-pub const MAX_SAMPLES: usize = 100_000;
-
-/// How finely a route is planned.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Resolution {
-    /// Free control points of the spline.
-    pub control_points: usize,
-    /// Path samples the objective reads.
-    pub samples: usize,
-}
-
-/// The resolution of a route `distance` metres long (horizontal,
-/// start to goal): one free control point per
-/// [`CONTROL_POINT_SPACING_M`] and one sample per [`SAMPLE_SPACING_M`],
-/// never fewer than the planner section asks for (`control_points`,
-/// `samples`), never more than [`MAX_CONTROL_POINTS`] and
-/// [`MAX_SAMPLES`]. Beyond 30 km the control points are capped, so they
-/// stand farther apart than [`CONTROL_POINT_SPACING_M`]: the curve
-/// follows the terrain less closely, the lift and the check still keep
-/// h_safe. This is the one place the planning resolution follows from the
-/// route.
-pub fn route_resolution(distance: f64, control_points: usize, samples: usize) -> Resolution {
-    let per = |spacing: f64| (distance.max(0.0) / spacing).ceil() as usize;
-    Resolution {
-        control_points: control_points
-            .max(per(CONTROL_POINT_SPACING_M))
-            .min(MAX_CONTROL_POINTS),
-        samples: samples.max(per(SAMPLE_SPACING_M)).min(MAX_SAMPLES),
-    }
-}
+pub(crate) const HEADROOM_M: f64 = 300.0;
 
 /// A start or goal: local map coordinates, or a geodetic position.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -181,11 +127,33 @@ pub struct GeoMission {
     pub warnings: Vec<String>,
 }
 
+impl GeoMission {
+    /// How plan.json records this ground: the DEM and obstacle files
+    /// (absolute when they can be made so), datum, home, shift, strip and
+    /// tiles, from which `dhole check` and `dhole export` rebuild it.
+    pub fn record(&self) -> DemRecord {
+        let abs = |p: &PathBuf| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        let ground = &self.world.ground;
+        let hm = ground.home_map();
+        DemRecord {
+            file: abs(&self.dem_file),
+            datum: ground.datum(),
+            home: [self.home.lat, self.home.lon, self.home.alt_amsl],
+            home_map: [hm[0], hm[1]],
+            shift_m: ground.shift(),
+            obstacle_file: self.obstacle_file.as_ref().map(abs),
+            obstacles: self.world.obstacles.clone(),
+            area: Some(ground.area()),
+            tiles: self.tiles.clone(),
+        }
+    }
+}
+
 /// Resolve `start_at` / `goal_at` into `start` / `goal`; for a mission
 /// over a DEM, also the map, home, bounds and scaled planner settings,
 /// recorded in `cfg.geo`. `file` is the mission file (DEM and obstacle
 /// paths are relative to it).
-pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), ConfigError> {
+pub(crate) fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), ConfigError> {
     let bad = |key: &str, reason: String| ConfigError::Invalid {
         file: file.to_path_buf(),
         key: key.to_string(),
@@ -243,7 +211,7 @@ pub fn resolve_mission(cfg: &mut MissionConfig, file: &Path) -> Result<(), Confi
             _ => Err(bad(key, "the height must be a finite number".into())),
         }
     };
-    let d = crate::config::MapConfig::default();
+    let d = MapConfig::default();
     let m = &cfg.map;
     if [m.size_x, m.size_y, m.z_min, m.z_max, m.grid_step]
         != [d.size_x, d.size_y, d.z_min, d.z_max, d.grid_step]
