@@ -86,8 +86,9 @@ fn fitness(c: &mut Criterion) {
             world.grid.height(black_box(x), black_box(y))
         })
     });
+    let peaks = world.ground.peaks().expect("the paper's ground is Eq. 1");
     c.bench_function("terrain lookup (analytic, Eq. 1)", |b| {
-        b.iter(|| world.terrain.height(black_box(37.3), black_box(61.9)))
+        b.iter(|| peaks.height(black_box(37.3), black_box(61.9)))
     });
     c.bench_function("terrain generation and grid (Site::new)", |b| {
         b.iter(|| Site::new(black_box(&cfg)).expect("terrain"))

@@ -203,7 +203,7 @@ fn export_puts_the_fence_in_geojson_and_kml_and_writes_terrain_files() {
     assert_eq!(bytes.len() % 2048, 0);
     let record: PlanRecord =
         serde_json::from_slice(&std::fs::read(d.join("out/plan.json")).unwrap()).unwrap();
-    let terrain = record.terrain();
+    let terrain = record.ground().unwrap();
     let anchor = anchor_for(record.start, &terrain, record.home.unwrap()).unwrap();
     let heights = MapHeights {
         surface: terrain,

@@ -54,7 +54,8 @@ fn recorded_fitness_recomputes_from_the_record() {
     let rec = plan::record(&world, &cfg, "doa", 9, &planned, 0.0);
     assert!((rec.fitness.total - r.best).abs() < 1e-9 * r.best);
     // From the stored peaks with the analytic surface: within 1 % of the grid value.
-    let terrain = rec.terrain();
+    let ground = rec.ground().unwrap();
+    let terrain = ground.peaks().expect("the paper's ground is Eq. 1");
     let exact =
         dhole::fitness::PathProblem::from_config(&cfg, terrain.clone(), terrain.obstacles());
     let flat: Vec<f64> = rec.control_points.iter().flatten().copied().collect();
@@ -88,14 +89,14 @@ fn flight_plans_keep_the_margin_on_the_whole_curve() {
         "{:?}",
         rec.metrics
     );
-    let terrain = rec.terrain();
+    let terrain = rec.ground().unwrap();
     let mut poly = vec![rec.start];
     poly.extend(rec.control_points.iter().copied());
     poly.push(rec.goal);
     let v = dhole::flight::curve::judge(
         &poly,
         &terrain,
-        terrain.obstacles(),
+        terrain.cylinders(),
         rec.settings.h_safe,
         0.01,
     );

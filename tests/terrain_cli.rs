@@ -291,7 +291,7 @@ fn heights_received_match_the_plan_terrain_to_a_metre() {
     rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(60), async {
             let (server, mut session) = terrain_mock_holding(&mission).await;
-            let terrain = record.terrain();
+            let terrain = record.ground().unwrap();
             let anchor = anchor_for(record.start, &terrain, record.home.unwrap()).unwrap();
             let heights = MapHeights {
                 surface: terrain,
@@ -310,7 +310,7 @@ fn heights_received_match_the_plan_terrain_to_a_metre() {
             .unwrap();
             let p = server.terrain_progress().expect("terrain mode");
             assert_eq!(p.complete, p.blocks, "{p:?} {stats:?}");
-            let terrain = record.terrain();
+            let terrain = record.ground().unwrap();
             let check = MapHeights {
                 surface: terrain,
                 anchor,

@@ -82,8 +82,6 @@ pub enum PlanError {
 /// A mission's site: its terrain, the grids the objectives read and the
 /// obstacles, built once per terrain and shared by every run over it.
 pub struct Site {
-    /// Analytic terrain (no peaks when the ground is a DEM).
-    pub terrain: Terrain,
     /// The grid of the ground, for the grid model.
     pub grid: Grid,
     /// The grid raised to its highest height within the vehicle's chord
@@ -126,10 +124,9 @@ impl Surface for AnySurface<'_> {
 impl Site {
     /// Generate the terrain and check start and goal against it.
     pub fn new(cfg: &MissionConfig) -> Result<Site, PlanError> {
-        let (terrain, grid, ground, cylinders) = match &cfg.geo {
+        let (grid, ground, cylinders) = match &cfg.geo {
             Some(geo) => (
-                Terrain::from_peaks([cfg.map.size_x, cfg.map.size_y], Vec::new()),
-                Some(geo.grid.clone()),
+                geo.grid.clone(),
                 Ground::Dem(Box::new(geo.world.clone())),
                 // A no-fly zone reaches above every altitude a path may take.
                 geo.world
@@ -138,7 +135,8 @@ impl Site {
             None => {
                 let (terrain, grid) = terrain::generate_with_grid(&cfg.scenario())?;
                 let cylinders = terrain.obstacles().to_vec();
-                (terrain.clone(), grid, Ground::Peaks(terrain), cylinders)
+                let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
+                (grid, Ground::Peaks(terrain), cylinders)
             }
         };
         for (key, p) in [("start", cfg.start), ("goal", cfg.goal)] {
@@ -160,10 +158,8 @@ impl Site {
                 });
             }
         }
-        let grid = grid.unwrap_or_else(|| terrain.grid(cfg.map.grid_step));
         let dilated = grid.dilated(cfg.vehicle.chord_tolerance);
         Ok(Site {
-            terrain,
             grid,
             dilated,
             ground,
@@ -175,7 +171,12 @@ impl Site {
     pub fn problem(&self, cfg: &MissionConfig) -> PathProblem<AnySurface<'_>> {
         let surface = match cfg.terrain.model {
             TerrainModel::Grid => AnySurface::Grid(&self.grid),
-            TerrainModel::Analytic => AnySurface::Analytic(&self.terrain),
+            // Eq. 1 exactly; over a DEM, whose only surface the optimizer
+            // reads is its grid, the grid.
+            TerrainModel::Analytic => match self.ground.peaks() {
+                Some(t) => AnySurface::Analytic(t),
+                None => AnySurface::Grid(&self.grid),
+            },
         };
         PathProblem::from_config(cfg, surface, &self.cylinders)
     }

@@ -2,7 +2,7 @@
 //! needs to be recomputed (terrain, fitness settings, control points), and
 //! the verdicts on its continuous curve.
 
-use super::{flight_params, AnySurface, Planned, Site};
+use super::{flight_params, Planned, Site};
 use crate::config::{MissionConfig, Profile, TerrainModel};
 use crate::fitness::{FitnessParams, FitnessTerms, PathProblem};
 use crate::flight::{curve, FlightTerms};
@@ -185,17 +185,14 @@ pub struct PlanRecord {
 }
 
 impl PlanRecord {
-    /// The analytic terrain the plan was made over (no peaks when the
-    /// ground is a DEM: see [`PlanRecord::ground`]).
-    pub fn terrain(&self) -> Terrain {
-        Terrain::from_peaks(self.terrain.size, self.terrain.peaks.clone())
-    }
-
     /// The exact ground the plan was made over: its Eq. 1 terrain, or its
     /// DEM read again from the file it names, with the obstacles.
     pub fn ground(&self) -> Result<Ground, crate::terrain::dem::DemError> {
         match &self.terrain.dem {
-            None => Ok(Ground::Peaks(self.terrain())),
+            None => Ok(Ground::Peaks(Terrain::from_peaks(
+                self.terrain.size,
+                self.terrain.peaks.clone(),
+            ))),
             Some(d) => d
                 .ground(self.terrain.size)
                 .map(|w| Ground::Dem(Box::new(w))),
@@ -258,8 +255,8 @@ pub fn metrics(world: &Site, cfg: &MissionConfig, control: &[[f64; 3]]) -> Metri
     let spline = BSpline::new(&poly.iter().map(|p| Vector3::from(*p)).collect::<Vec<_>>());
     let curv = spline.curvatures(100);
     // The paper's verdicts at its fitness's samples.
-    let exact =
-        PathProblem::from_config(cfg, AnySurface::Analytic(&world.terrain), &world.cylinders);
+    // (Where the fitness samples the spline: the surface plays no part.)
+    let exact = PathProblem::from_config(cfg, &world.ground, &world.cylinders);
     let x: Vec<f64> = control.iter().flatten().copied().collect();
     let samples = exact.samples(&x);
     let interior = &samples[1..samples.len() - 1];
@@ -367,10 +364,13 @@ pub fn record(
         control_points: planned.control_points.clone(),
         path,
         terrain: TerrainRecord {
-            size: world.terrain.size(),
+            size: world.ground.size(),
             model: cfg.terrain.model,
             grid_step: cfg.map.grid_step,
-            peaks: world.terrain.peaks().to_vec(),
+            peaks: world
+                .ground
+                .peaks()
+                .map_or(Vec::new(), |t| t.peaks().to_vec()),
             dem: cfg.geo.as_ref().map(|g| g.record()),
         },
         home: None,

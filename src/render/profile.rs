@@ -474,7 +474,9 @@ fn run_ground(scene: &Scene, run: &Run) -> Ground {
     if run.plan.terrain.dem.is_some() {
         scene.terrain.clone()
     } else {
-        Ground::Peaks(run.plan.terrain())
+        run.plan
+            .ground()
+            .unwrap_or_else(|_| Ground::flat(run.plan.terrain.size))
     }
 }
 

@@ -278,7 +278,7 @@ fn scene_of_runs(
     }
     let terrain = first.ground().unwrap_or_else(|e| {
         note = Some(format!("ground not shown: {e}"));
-        Ground::Peaks(first.terrain())
+        Ground::flat(first.terrain.size)
     });
     Scene {
         input: input.to_path_buf(),

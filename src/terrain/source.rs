@@ -96,6 +96,23 @@ impl DemWorld {
 }
 
 impl Ground {
+    /// Level ground at the map datum (height 0) over a map of `size`
+    /// metres, without obstacles: what stands in for a ground that could
+    /// not be read, where a caller shows that it is missing.
+    pub fn flat(size: [f64; 2]) -> Ground {
+        Ground::Peaks(Terrain::from_peaks(size, Vec::new()))
+    }
+
+    /// The analytic terrain (Eq. 1) behind this ground, for what is
+    /// defined on the peaks themselves (the paper's fitness); None over a
+    /// DEM.
+    pub fn peaks(&self) -> Option<&Terrain> {
+        match self {
+            Ground::Peaks(t) => Some(t),
+            Ground::Dem(_) => None,
+        }
+    }
+
     /// Map extent [x, y], metres.
     pub fn size(&self) -> [f64; 2] {
         match self {
