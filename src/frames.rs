@@ -24,11 +24,11 @@
 use std::fmt;
 
 /// WGS84 semi-major axis, metres.
-pub const WGS84_A: f64 = 6_378_137.0;
+pub(crate) const WGS84_A: f64 = 6_378_137.0;
 /// WGS84 flattening.
-pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
+pub(crate) const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// WGS84 first eccentricity squared, e^2 = f (2 - f).
-pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
+pub(crate) const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 
 /// A position on the WGS84 ellipsoid.
 #[derive(Debug, Clone, Copy, PartialEq)]

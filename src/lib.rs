@@ -18,6 +18,8 @@
 //! and [`experiment`] runs the paper's comparisons; [`track`] judges a
 //! flown track (read from a telemetry log by [`link::gcs::tlog`]) against its plan.
 
+#![deny(missing_docs)]
+
 pub mod apterrain;
 pub mod config;
 pub mod experiment;

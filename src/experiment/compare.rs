@@ -16,11 +16,11 @@ use std::time::Instant;
 
 /// The paper's claimed reductions of IDOA against DOA, percent (section
 /// 4.2, computed from the best runs of Table 4).
-pub const PAPER_FITNESS_PCT: f64 = 12.34;
+pub(crate) const PAPER_FITNESS_PCT: f64 = 12.34;
 /// Path length reduction claimed by the paper, percent.
-pub const PAPER_LENGTH_PCT: f64 = 10.58;
+pub(crate) const PAPER_LENGTH_PCT: f64 = 10.58;
 /// Mean curvature reduction claimed by the paper, percent.
-pub const PAPER_CURVATURE_PCT: f64 = 45.28;
+pub(crate) const PAPER_CURVATURE_PCT: f64 = 45.28;
 
 /// The mission `dhole plan` would write for `plan`, recorded in it (its
 /// check, lift and turn-backs), when the mission file gives a home.
@@ -38,7 +38,7 @@ fn attach_mission(cfg: &MissionConfig, plan: &mut PlanRecord) {
 }
 
 /// Most lift a mission may need and still count as clean, metres.
-pub const CLEAN_LIFT_M: f64 = 1.0;
+pub(crate) const CLEAN_LIFT_M: f64 = 1.0;
 
 /// What to run.
 #[derive(Debug, Clone)]

@@ -42,7 +42,7 @@ pub enum ExperimentError {
 
 /// A rayon pool of `jobs` threads (0 = one per core), local to the
 /// experiment so that nothing depends on the global pool.
-pub fn pool(jobs: usize) -> Result<rayon::ThreadPool, ExperimentError> {
+pub(crate) fn pool(jobs: usize) -> Result<rayon::ThreadPool, ExperimentError> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
@@ -54,7 +54,7 @@ pub fn pool(jobs: usize) -> Result<rayon::ThreadPool, ExperimentError> {
 
 /// Points of the convergence tables: every budget/250 evaluations (at
 /// least every evaluation) and the last one.
-pub fn checkpoints(budget: u64) -> Vec<u64> {
+pub(crate) fn checkpoints(budget: u64) -> Vec<u64> {
     let step = (budget / 250).max(1);
     let mut c: Vec<u64> = (1..=budget / step).map(|k| k * step).collect();
     if c.last() != Some(&budget) && budget > 0 {
@@ -65,7 +65,7 @@ pub fn checkpoints(budget: u64) -> Vec<u64> {
 
 /// Best-so-far of a run's per-evaluation trace at each checkpoint (a run
 /// that stopped early keeps its last value).
-pub fn sample_trace(trace: &[f64], at: &[u64]) -> Vec<f64> {
+pub(crate) fn sample_trace(trace: &[f64], at: &[u64]) -> Vec<f64> {
     at.iter()
         .map(|&e| {
             let i = (e as usize).min(trace.len());
@@ -98,7 +98,11 @@ pub struct ConvergenceRow {
 
 /// Convergence rows of one algorithm from its runs' sampled traces (each
 /// as long as `at`).
-pub fn convergence_rows(algorithm: &str, at: &[u64], runs: &[&[f64]]) -> Vec<ConvergenceRow> {
+pub(crate) fn convergence_rows(
+    algorithm: &str,
+    at: &[u64],
+    runs: &[&[f64]],
+) -> Vec<ConvergenceRow> {
     let mut column = Vec::with_capacity(runs.len());
     at.iter()
         .enumerate()
@@ -119,7 +123,7 @@ pub fn convergence_rows(algorithm: &str, at: &[u64], runs: &[&[f64]]) -> Vec<Con
 
 /// Relative reduction of `ours` against `baseline`, percent: (baseline -
 /// ours) / baseline * 100 (the paper's "x % lower than DOA").
-pub fn reduction_pct(ours: f64, baseline: f64) -> f64 {
+pub(crate) fn reduction_pct(ours: f64, baseline: f64) -> f64 {
     (baseline - ours) / baseline * 100.0
 }
 

@@ -100,7 +100,7 @@ pub struct RankSum {
 /// Wilcoxon rank-sum / Mann-Whitney U test of `x` against `y`.
 /// Identical samples (zero variance, e.g. all values tied) give p = 1;
 /// an empty sample gives NaN.
-pub fn rank_sum(x: &[f64], y: &[f64]) -> RankSum {
+pub(crate) fn rank_sum(x: &[f64], y: &[f64]) -> RankSum {
     let (n1, n2) = (x.len(), y.len());
     if n1 == 0 || n2 == 0 {
         return RankSum {
@@ -147,7 +147,7 @@ pub fn rank_sum(x: &[f64], y: &[f64]) -> RankSum {
 /// Complementary error function, fractional error below 1.2e-7 everywhere
 /// (the Chebyshev-fitted form of Press et al., "Numerical Recipes in C",
 /// 2nd ed., section 6.2, `erfcc`): ample for p-values.
-pub fn erfc(x: f64) -> f64 {
+pub(crate) fn erfc(x: f64) -> f64 {
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
     let poly = -z * z - 1.265_512_23

@@ -12,13 +12,14 @@ use super::ConvergenceRow;
 use std::fmt::Write as _;
 
 /// Header of results.csv.
-pub const RESULTS_HEADER: &str = "algorithm,terrain_seed,seed,evaluations,fitness_total,\
+pub(crate) const RESULTS_HEADER: &str = "algorithm,terrain_seed,seed,evaluations,fitness_total,\
 fitness_length,fitness_safety,fitness_smoothness,fitness_loop_penalty,path_length_m,\
 mean_curvature,min_clearance_m,collision_free,margin_ok,straight_line_m,mission_passed,\
 mission_max_lift_m,turnbacks_cut,runtime_s";
 
 /// Header of every convergence CSV.
-pub const CONVERGENCE_HEADER: &str = "algorithm,evaluations,mean_best,std_best,min_best,max_best";
+pub(crate) const CONVERGENCE_HEADER: &str =
+    "algorithm,evaluations,mean_best,std_best,min_best,max_best";
 
 /// results.csv: one row per run.
 pub fn results_csv(runs: &[RunRecord]) -> String {

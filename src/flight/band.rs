@@ -32,7 +32,7 @@ const PROFILE_STEP_M: f64 = 10.0;
 /// How far above the floor the profile aims, metres: a quarter of the
 /// band's room, at most 15 m. Room for the spline to round the profile
 /// without dipping below the floor between control points.
-pub fn cushion(h_safe: f64, max_agl: f64) -> f64 {
+pub(crate) fn cushion(h_safe: f64, max_agl: f64) -> f64 {
     (0.25 * (max_agl - h_safe)).clamp(0.0, 15.0)
 }
 
@@ -40,7 +40,7 @@ pub fn cushion(h_safe: f64, max_agl: f64) -> f64 {
 /// (`agl - ceiling`, metres) when positive, else 0. The flight objective
 /// adds it, times the arc the sample stands for, to S.
 #[inline(always)]
-pub fn over_ceiling(agl: f64, ceiling: f64) -> f64 {
+pub(crate) fn over_ceiling(agl: f64, ceiling: f64) -> f64 {
     let over = agl - ceiling;
     if over > 0.0 {
         over * over

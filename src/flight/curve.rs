@@ -14,12 +14,12 @@ use crate::terrain::{Cylinder, Surface};
 
 /// Most samples one curve is cut into; a curve longer than this many
 /// spacings is sampled more coarsely (only absurd candidates reach it).
-pub const MAX_SAMPLES: usize = 1 << 16;
+pub(crate) const MAX_SAMPLES: usize = 1 << 16;
 
 /// Samples of the curve over `poly` no more than `spacing` metres of arc
 /// apart, appended to `xs`, `ys`, `zs` (cleared first). Start and goal are
 /// the first and last samples.
-pub fn sample_into(
+pub(crate) fn sample_into(
     spans: &SpanPolynomials,
     poly: &[[f64; 3]],
     spacing: f64,

@@ -28,7 +28,7 @@
 
 /// Largest station shift, in station spacings (strictly below one half, so
 /// that neighbouring stations never meet).
-pub const MAX_SHIFT: f64 = 0.45;
+pub(crate) const MAX_SHIFT: f64 = 0.45;
 
 /// One segment of the guide.
 #[derive(Debug, Clone, Copy)]
@@ -65,7 +65,7 @@ pub struct Encoding {
 /// D/(n+1), at least 5 m, and never wider than the straight line's band.
 /// Wider offsets at a bend would let neighbouring control points cross
 /// over each other's side of the guide.
-pub fn bent_band(distance: f64, n_free: usize, straight_band: f64) -> f64 {
+pub(crate) fn bent_band(distance: f64, n_free: usize, straight_band: f64) -> f64 {
     (2.0 * distance / (n_free + 1) as f64)
         .max(5.0)
         .min(straight_band)

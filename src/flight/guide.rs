@@ -38,9 +38,9 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 /// Most cells along either side of the map.
-pub const MAX_CELLS: usize = 250;
+pub(crate) const MAX_CELLS: usize = 250;
 /// Cost factor of a cell within the slack of a limit.
-pub const TIGHT_COST: f64 = 3.0;
+pub(crate) const TIGHT_COST: f64 = 3.0;
 
 /// What the search must keep to.
 #[derive(Debug, Clone)]
@@ -180,7 +180,7 @@ impl Guide {
 /// Degrees of the guide's turning that one control point of the flight
 /// curve can follow (tuned on the maze of benches/nofly-scenarios.py, whose
 /// guide turns through about 680 degrees; docs/guide.md has the figures).
-pub const TURN_PER_CONTROL_POINT_DEG: f64 = 24.0;
+pub(crate) const TURN_PER_CONTROL_POINT_DEG: f64 = 24.0;
 
 /// Cell state: 0 open, 1 tight (open, dearer), 2 closed.
 const OPEN: u8 = 0;

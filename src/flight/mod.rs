@@ -47,11 +47,11 @@ use crate::terrain::{Cylinder, Surface};
 pub use encoding::Encoding;
 
 /// Weight of the shortfall integral S, 1/m^2.
-pub const W_SAFE: f64 = 100.0;
+pub(crate) const W_SAFE: f64 = 100.0;
 /// Weight of the bending integral K, metres.
-pub const W_SMOOTH: f64 = 10.0;
+pub(crate) const W_SMOOTH: f64 = 10.0;
 /// Weight of the outside-the-map integral O, 1/m^2.
-pub const W_OUT: f64 = 1000.0;
+pub(crate) const W_OUT: f64 = 1000.0;
 /// Added to the rise of the objective's surface over the band's ground,
 /// metres: room for the rounding of two bilinear interpolations.
 const RISE_SLACK_M: f64 = 1e-6;
@@ -127,7 +127,7 @@ fn bending_skipping(xs: &[f64], ys: &[f64], zs: &[f64], seg: &[f64]) -> f64 {
 /// of the spacing; at h_safe / 3 that is well inside the margin on any
 /// ground the grid resolves, and the final lift and the verdicts look at
 /// the curve far more finely.
-pub fn spacing_for(grid_step: f64, h_safe: f64) -> f64 {
+pub(crate) fn spacing_for(grid_step: f64, h_safe: f64) -> f64 {
     let s = (2.0 * grid_step).min(h_safe / 3.0);
     if s.is_finite() {
         s.max(0.25)
@@ -163,7 +163,7 @@ pub struct FlightParams {
 /// makes the ground the objective reads differ a little from the DEM's,
 /// and for the mission's legs, which stray from the curve by up to the
 /// chord tolerance over sloping ground.
-pub const BAND_MARGIN: f64 = 2.0;
+pub(crate) const BAND_MARGIN: f64 = 2.0;
 
 /// The terms of the flight objective for one candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]

@@ -75,7 +75,7 @@ pub fn result_name(r: MavMissionResult) -> String {
 }
 
 /// Every MAV_MISSION_RESULT, in number order.
-pub fn all_results() -> impl Iterator<Item = MavMissionResult> {
+pub(crate) fn all_results() -> impl Iterator<Item = MavMissionResult> {
     (0u32..=15).filter_map(<MavMissionResult as num_traits::FromPrimitive>::from_u32)
 }
 
@@ -92,7 +92,7 @@ pub fn parse_result(s: &str) -> Option<MavMissionResult> {
 }
 
 /// What a MAV_MISSION_RESULT means, in a few words for the user.
-pub fn result_meaning(r: MavMissionResult) -> &'static str {
+pub(crate) fn result_meaning(r: MavMissionResult) -> &'static str {
     use MavMissionResult::*;
     match r {
         MAV_MISSION_ACCEPTED => "accepted",

@@ -66,12 +66,12 @@ pub fn deg_to_e7(deg: f64) -> i32 {
 }
 
 /// MISSION_ITEM_INT's degrees * 1e7 back to degrees.
-pub fn e7_to_deg(e7: i32) -> f64 {
+pub(crate) fn e7_to_deg(e7: i32) -> f64 {
     f64::from(e7) / 1e7
 }
 
 /// The _INT frames 5/6/11 as their plain synonyms 0/3/10; others unchanged.
-pub fn normalise_frame(frame: u8) -> u8 {
+pub(crate) fn normalise_frame(frame: u8) -> u8 {
     match frame {
         5 => 0,
         6 => 3,
@@ -189,7 +189,7 @@ fn plain_param(index: usize, field: &'static str, v: f64) -> Result<i32, ItemErr
 }
 
 /// One wire item as a raw item (frame normalised to the plain form).
-pub fn raw_item(w: &MISSION_ITEM_INT_DATA) -> RawItem {
+pub(crate) fn raw_item(w: &MISSION_ITEM_INT_DATA) -> RawItem {
     let (lat, lon) = if w.frame as u8 == MISSION_FRAME {
         (f64::from(w.x), f64::from(w.y))
     } else {

@@ -31,6 +31,6 @@ pub mod wire;
 pub use mavlink::dialects::ardupilotmega::MavMessage;
 
 /// MAV_COMP_ID_MISSIONPLANNER: the component id a mission-planning GCS uses.
-pub const GCS_COMPONENT: u8 = 190;
+pub(crate) const GCS_COMPONENT: u8 = 190;
 /// The system id ground stations conventionally use.
-pub const GCS_SYSTEM: u8 = 255;
+pub(crate) const GCS_SYSTEM: u8 = 255;

@@ -36,14 +36,14 @@ use std::sync::Mutex;
 
 /// Largest key file read, bytes: a key is 32 raw bytes or 64 hex
 /// characters and a line break; anything bigger is not a key.
-pub const MAX_KEY_FILE_BYTES: u64 = 1024;
+pub(crate) const MAX_KEY_FILE_BYTES: u64 = 1024;
 
 /// How far ahead of our clock (10 us units: one minute) a peer's signing
 /// timestamp may be before its frame is dropped.
-pub const MAX_AHEAD_10US: u64 = 60 * 100_000;
+pub(crate) const MAX_AHEAD_10US: u64 = 60 * 100_000;
 
 /// Signing timestamps are 48-bit: every one is below this.
-pub const MAX_TIMESTAMP: u64 = 1 << 48;
+pub(crate) const MAX_TIMESTAMP: u64 = 1 << 48;
 
 /// How far behind the newest timestamp we know (10 us units: one minute)
 /// the first frame of a stream may be, as the MAVLink spec recommends.

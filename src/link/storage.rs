@@ -183,7 +183,7 @@ fn ardupilot_rally_item(item: &RawItem) -> RawItem {
 }
 
 /// The item `firmware` gives back after storing `item` in `list`.
-pub fn stored_item(firmware: Firmware, list: List, item: &RawItem) -> RawItem {
+pub(crate) fn stored_item(firmware: Firmware, list: List, item: &RawItem) -> RawItem {
     match (firmware, list) {
         (Firmware::ArduPilot, List::Mission) => ardupilot_mission_item(item),
         (Firmware::ArduPilot, List::Fence) => ardupilot_fence_item(item),

@@ -24,14 +24,14 @@ use super::limits::VehicleConfig;
 use super::raw::{Firmware, RawMission};
 
 /// Items the upload of `raw` counts (MISSION_COUNT).
-pub fn upload_count(raw: &RawMission) -> usize {
+pub(crate) fn upload_count(raw: &RawMission) -> usize {
     raw.items.len() + usize::from(raw.firmware == Firmware::ArduPilot)
 }
 
 /// The room most vehicles of `firmware` have, in upload items: ArduCopter
 /// on a Pixhawk-class board (718 commands, home included) and PX4's
 /// dataman on most boards (2000); None for a generic MAVLink vehicle.
-pub fn usual_room(firmware: Firmware) -> Option<usize> {
+pub(crate) fn usual_room(firmware: Firmware) -> Option<usize> {
     match firmware {
         Firmware::ArduPilot => Some(718),
         Firmware::Px4 => Some(2000),
@@ -41,7 +41,7 @@ pub fn usual_room(firmware: Firmware) -> Option<usize> {
 
 /// The violation of `vehicle.mission_capacity` by `raw`, if it is set and
 /// the mission needs more.
-pub fn capacity_violation(raw: &RawMission, vehicle: &VehicleConfig) -> Option<Violation> {
+pub(crate) fn capacity_violation(raw: &RawMission, vehicle: &VehicleConfig) -> Option<Violation> {
     let capacity = vehicle.mission_capacity?;
     let count = upload_count(raw);
     (count > capacity as usize).then(|| Violation {

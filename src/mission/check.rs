@@ -46,7 +46,7 @@ use std::fmt;
 /// half the paper map's grid step, so a leg cannot pass between two
 /// samples over a ridge the grid resolves. Obstacle cylinders are judged
 /// exactly on each leg, not at samples (see [`leg_over_cylinders`]).
-pub const SAMPLE_STEP_M: f64 = 0.25;
+pub(crate) const SAMPLE_STEP_M: f64 = 0.25;
 /// Slack on every comparison (metres, degrees, m/s): what mission files
 /// keep of a position is about a millimetre, so a mission repaired to its
 /// limits still passes after a round trip through a file.
@@ -275,7 +275,7 @@ impl CheckReport {
 /// Rules of the firmware itself, judged on the raw items: an ArduPilot
 /// mission must begin with NAV_TAKEOFF and has NaN only in param4 (yaw)
 /// of WAYPOINT / LAND / TAKEOFF; PX4 refuses terrain-frame items.
-pub fn check_firmware(raw: &RawMission) -> Vec<Violation> {
+pub(crate) fn check_firmware(raw: &RawMission) -> Vec<Violation> {
     let mut out = Vec::new();
     if let (Firmware::ArduPilot, Some(first)) = (raw.firmware, raw.items.first()) {
         if first.command != 22 {

@@ -15,7 +15,7 @@ const EPS: f64 = 1e-3;
 
 /// Every leg of `mission` that enters a no-fly zone or passes less than
 /// `h_safe` above an obstacle's top.
-pub fn check_shapes(mission: &Mission, shapes: &[Obstacle], h_safe: f64) -> Vec<Violation> {
+pub(crate) fn check_shapes(mission: &Mission, shapes: &[Obstacle], h_safe: f64) -> Vec<Violation> {
     let pts = flight_points(mission);
     let mut out = Vec::new();
     let index = ObstacleIndex::new(shapes);

@@ -36,14 +36,14 @@ use super::vehicle_params::FlightParams;
 /// when its estimate exceeds the rest. 20 % of the battery left at landing
 /// is the usual margin for multirotors, and covers the estimate's own
 /// error (within 10 % on SITL, docs/flight-time.md) with room for wind.
-pub const ENDURANCE_RESERVE: f64 = 0.2;
+pub(crate) const ENDURANCE_RESERVE: f64 = 0.2;
 
 /// Arming to lifting off, seconds: motor spool-up and the takeoff's
 /// throttle ramp (measured on ArduCopter SITL).
-pub const ARM_TO_LIFTOFF_S: f64 = 2.0;
+pub(crate) const ARM_TO_LIFTOFF_S: f64 = 2.0;
 /// Touchdown to disarm, seconds: the land detector's confirmation and
 /// spool-down (measured on ArduCopter SITL).
-pub const TOUCHDOWN_TO_DISARM_S: f64 = 2.0;
+pub(crate) const TOUCHDOWN_TO_DISARM_S: f64 = 2.0;
 /// Time step of the corner-blend search, seconds (the autopilot's own
 /// loop runs at 400 Hz; 10 ms moves the estimate by far less than 1 %).
 const BLEND_STEP_S: f64 = 0.01;
@@ -351,7 +351,7 @@ pub fn estimate(mission: &Mission, p: &FlightParams) -> FlightTime {
 /// The endurance rule: a violation at `last_item` when the estimate
 /// exceeds `vehicle.endurance_s` less the reserve; None when it does not
 /// or no endurance is given.
-pub fn endurance_violation(
+pub(crate) fn endurance_violation(
     time: &FlightTime,
     vehicle: &VehicleConfig,
     last_item: usize,

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// The most items a MAVLink mission count carries (65 535 means none):
 /// the largest `mission_capacity` there can be.
-pub const MAVLINK_MAX_COUNT: u16 = 65_534;
+pub(crate) const MAVLINK_MAX_COUNT: u16 = 65_534;
 
 /// How the mission ends after reaching the goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

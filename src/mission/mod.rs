@@ -17,7 +17,7 @@
 
 pub mod capacity;
 pub mod check;
-pub mod check_shapes;
+pub(crate) mod check_shapes;
 pub mod fence;
 pub mod flight_time;
 pub mod formats;
@@ -46,7 +46,7 @@ pub const MAX_FILE_BYTES: u64 = 32 * 1024 * 1024;
 /// ArduPilot spends seq 0 on home, so 65 534 real items is the ceiling any
 /// autopilot could accept; readers stop at this count instead of
 /// allocating what a file claims.
-pub const MAX_ITEMS: usize = u16::MAX as usize - 1;
+pub(crate) const MAX_ITEMS: usize = u16::MAX as usize - 1;
 
 /// The mission file formats, chosen by file extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -210,7 +210,7 @@ pub fn write_raw_mission(path: &Path, m: &RawMission) -> Result<(), MissionFileE
 /// The bytes of `m` as the `.plan` or `.waypoints` file `path` names, after
 /// the mission passes [`validate::validate_mission`]: nothing invalid is
 /// ever written as a mission file.
-pub fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, MissionFileError> {
+pub(crate) fn encode_raw_mission(path: &Path, m: &RawMission) -> Result<Vec<u8>, MissionFileError> {
     validate::validate_mission(m).map_err(|source| MissionFileError::Invalid {
         path: path.to_path_buf(),
         source,

@@ -52,7 +52,7 @@ pub enum SamplingError {
 }
 
 /// Distance from `p` to the segment `a`-`b`, metres.
-pub fn distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
+pub(crate) fn distance_to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
     p.distance(nearest_on_segment(p, a, b))
 }
 
@@ -126,7 +126,7 @@ impl Curve for BSpline {
 /// waypoints at least `d_min` apart and legs within `chord_tol` of the curve,
 /// then cut out the waypoints where the polyline would turn by more than
 /// `max_turn_deg` (180 keeps them all).
-pub fn sample_curve(
+pub(crate) fn sample_curve(
     curve: &dyn Curve,
     d_min: f64,
     chord_tol: f64,
@@ -448,7 +448,7 @@ fn points_at(curve: &dyn Curve, u: &[f64]) -> Result<Vec<MapPoint>, SamplingErro
 /// start, straight above home), optional DO_CHANGE_SPEED, a WAYPOINT per
 /// remaining point (the last is the goal), then the ending. `ground` is the
 /// terrain height at a map (x, y).
-pub fn build_mission(
+pub(crate) fn build_mission(
     points: &[MapPoint],
     vehicle: &VehicleConfig,
     anchor: Anchor,

@@ -36,7 +36,7 @@ fn rate_limited_speed(vehicle: &VehicleConfig, h: f64, dz: f64) -> Option<f64> {
 /// Insert DO_CHANGE_SPEED items so that every leg's vertical rate at its
 /// speed is within the limits. Returns (1-based item number of the leg's
 /// end, speed) for every leg flown below the speed it had before.
-pub fn slow_steep_legs(mission: &mut Mission, vehicle: &VehicleConfig) -> Vec<(usize, f64)> {
+pub(crate) fn slow_steep_legs(mission: &mut Mission, vehicle: &VehicleConfig) -> Vec<(usize, f64)> {
     let pts = flight_points(mission);
     let before = leg_speeds(mission, &pts, vehicle.cruise_speed);
     let wanted: Vec<f64> = pts

@@ -21,20 +21,20 @@ use std::ops::RangeInclusive;
 /// Altitudes an item may give, metres in its own frame (AMSL, above home or
 /// above terrain). From below the Dead Sea shore to above any multirotor's
 /// ceiling; anything outside is a units or typing error.
-pub const ITEM_ALT_M: RangeInclusive<f64> = -1000.0..=20_000.0;
+pub(crate) const ITEM_ALT_M: RangeInclusive<f64> = -1000.0..=20_000.0;
 
 /// Home altitudes, metres AMSL: the lowest dry land (about -430 m) to above
 /// the highest summit (8 849 m).
-pub const HOME_ALT_M: RangeInclusive<f64> = -500.0..=9000.0;
+pub(crate) const HOME_ALT_M: RangeInclusive<f64> = -500.0..=9000.0;
 
 /// Largest magnitude of any param1..param4 (and of param5/param6 of an item
 /// without a position). Fits a MAVLink float and a 32-bit integer alike.
-pub const PARAM_LIMIT: f64 = 1.0e7;
+pub(crate) const PARAM_LIMIT: f64 = 1.0e7;
 
 /// Home may sit at most this far (metres) below or above the terrain under
 /// the start point when the terrain is known: a home that far off is in
 /// another datum, or a typing error.
-pub const HOME_TERRAIN_TOLERANCE_M: f64 = 20.0;
+pub(crate) const HOME_TERRAIN_TOLERANCE_M: f64 = 20.0;
 
 /// Why a mission was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -80,7 +80,7 @@ pub fn has_position(command: u16) -> bool {
 /// commands a multirotor mission is made of, and the DO/CONDITION commands
 /// ground stations put between them. Anything else is refused, because
 /// `dhole check` could not say what the vehicle does with it.
-pub const SUPPORTED_COMMANDS: [(u16, &str); 24] = [
+pub(crate) const SUPPORTED_COMMANDS: [(u16, &str); 24] = [
     (16, "NAV_WAYPOINT"),
     (17, "NAV_LOITER_UNLIM"),
     (18, "NAV_LOITER_TURNS"),
@@ -108,7 +108,7 @@ pub const SUPPORTED_COMMANDS: [(u16, &str); 24] = [
 ];
 
 /// The command's short name (`NAV_WAYPOINT`), or `MAV_CMD n`.
-pub fn command_name(command: u16) -> String {
+pub(crate) fn command_name(command: u16) -> String {
     SUPPORTED_COMMANDS
         .iter()
         .find(|(n, _)| *n == command)
@@ -187,7 +187,7 @@ pub fn validate_home_on_terrain(h: &RawHome, ground_amsl: f64) -> Result<(), Val
 }
 
 /// Check one item; `index` is its 0-based place in `RawMission::items`.
-pub fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> {
+pub(crate) fn validate_item(index: usize, it: &RawItem) -> Result<(), ValidationError> {
     let bad = |field, reason: String| ValidationError::Item {
         item: index + 1,
         command: it.command,

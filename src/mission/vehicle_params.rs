@@ -26,7 +26,7 @@ use std::fmt;
 
 /// The largest parameter file read, bytes (a full ArduCopter dump is
 /// about 40 kB).
-pub const MAX_PARAM_FILE_BYTES: usize = 4 << 20;
+pub(crate) const MAX_PARAM_FILE_BYTES: usize = 4 << 20;
 
 /// Parameter names and values as a file or a vehicle gives them, before
 /// units are applied. Names are upper case, as the firmware spells them.

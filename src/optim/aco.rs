@@ -58,7 +58,7 @@ impl Default for AcoOptions {
 }
 
 /// (A2): the k rank weights.
-pub fn rank_weights(k: usize, q: f64) -> Vec<f64> {
+pub(crate) fn rank_weights(k: usize, q: f64) -> Vec<f64> {
     let qk = q * k as f64;
     let norm = 1.0 / (qk * (2.0 * std::f64::consts::PI).sqrt());
     (0..k)

@@ -74,7 +74,7 @@ const PS_K: f64 = 0.5;
 const PS_MU: f64 = 25.0;
 
 /// Eq. 19: the hunting-time factor for this iteration's PMN and EF.
-pub fn hunting_time(form: PsForm, pmn: f64, ef: f64) -> f64 {
+pub(crate) fn hunting_time(form: PsForm, pmn: f64, ef: f64) -> f64 {
     let s = PS_C1 / (1.0 + (-PS_K * (pmn - PS_MU)).exp());
     match form {
         PsForm::Squared => s * s * ef,
@@ -83,19 +83,19 @@ pub fn hunting_time(form: PsForm, pmn: f64, ef: f64) -> f64 {
 }
 
 /// Eq. 25: Q = 3 rand f_i / f(prey) for a dhole of cost `f` (one draw).
-pub fn prey_size(f: f64, f_prey: f64, rng: &mut Rng) -> f64 {
+pub(crate) fn prey_size(f: f64, f_prey: f64, rng: &mut Rng) -> f64 {
     3.0 * rng.random::<f64>() * f / f_prey.max(f64::MIN_POSITIVE)
 }
 
 /// Eq. 28, the small-prey step: (X - prey) ps + ps r X.
-pub fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
+pub(crate) fn small_prey_step(x: &mut [f64], prey: &[f64], ps: f64, rng: &mut Rng) {
     for (xj, p) in x.iter_mut().zip(prey) {
         *xj = (*xj - p) * ps + ps * rng.random::<f64>() * *xj;
     }
 }
 
 /// Eqs. 26-27: the large-prey attack, a rotation-like shake of size ps * W.
-pub fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
+pub(crate) fn large_prey_attack(x: &mut [f64], prey: &[f64], q: f64, ps: f64, rng: &mut Rng) {
     #[cfg(target_arch = "x86_64")]
     if crate::util::cpu::avx2() {
         // SAFETY: `cpu::avx2` is true only when the CPU reported AVX2, the
@@ -288,7 +288,7 @@ impl Pack for Round<'_> {
 }
 
 /// A uniformly chosen index in 0..n other than i (n >= 2).
-pub fn other_index(rng: &mut Rng, n: usize, i: usize) -> usize {
+pub(crate) fn other_index(rng: &mut Rng, n: usize, i: usize) -> usize {
     let z = rng.random_range(0..n - 1);
     if z >= i {
         z + 1

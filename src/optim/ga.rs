@@ -181,7 +181,7 @@ impl Optimizer for Ga {
 }
 
 /// (G2): swap the tails of two children after the cut (1 <= cut < d).
-pub fn single_point(a: &mut [f64], b: &mut [f64], cut: usize) {
+pub(crate) fn single_point(a: &mut [f64], b: &mut [f64], cut: usize) {
     a[cut..].swap_with_slice(&mut b[cut..]);
 }
 

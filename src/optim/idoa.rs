@@ -111,7 +111,7 @@ impl Default for IdoaOptions {
 }
 
 /// Eq. 32: the exploration probability at run progress p in [0, 1].
-pub fn explore_probability(stages: &[f64; 4], p: f64) -> f64 {
+pub(crate) fn explore_probability(stages: &[f64; 4], p: f64) -> f64 {
     match p {
         p if p <= 0.25 => stages[0],
         p if p <= 0.5 => stages[1],

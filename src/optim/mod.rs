@@ -15,7 +15,7 @@ mod pack;
 pub mod polish;
 pub mod pso;
 pub mod random;
-pub mod testfns;
+pub(crate) mod testfns;
 
 use rand::SeedableRng;
 
@@ -272,7 +272,7 @@ pub fn run(
 }
 
 /// A uniform random point inside the bounds.
-pub fn uniform_point(rng: &mut Rng, lower: &[f64], upper: &[f64]) -> Vec<f64> {
+pub(crate) fn uniform_point(rng: &mut Rng, lower: &[f64], upper: &[f64]) -> Vec<f64> {
     use rand::Rng as _;
     lower
         .iter()
@@ -282,7 +282,7 @@ pub fn uniform_point(rng: &mut Rng, lower: &[f64], upper: &[f64]) -> Vec<f64> {
 }
 
 /// Index of the smallest value (the first on ties); 0 for an empty slice.
-pub fn argmin(values: &[f64]) -> usize {
+pub(crate) fn argmin(values: &[f64]) -> usize {
     let mut best = 0;
     for (i, v) in values.iter().enumerate() {
         if *v < values[best] {

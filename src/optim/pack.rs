@@ -29,7 +29,13 @@ pub trait Pack {
 
 /// Greedy replacement of dhole i (row of `pop`, cost in `fit`) by move x of
 /// cost f when it is better.
-pub fn replace_if_better(pop: &mut [Vec<f64>], fit: &mut [f64], i: usize, x: &[f64], f: f64) {
+pub(crate) fn replace_if_better(
+    pop: &mut [Vec<f64>],
+    fit: &mut [f64],
+    i: usize,
+    x: &[f64],
+    f: f64,
+) {
     if f < fit[i] {
         fit[i] = f;
         pop[i].copy_from_slice(x);
@@ -57,7 +63,12 @@ impl Moves {
 /// is evaluated at the iteration's first hunt (and counted again at each
 /// later one as [`Pack::recount_prey`] says); nothing is evaluated for it
 /// if nobody hunts.
-pub fn hunt(pack: &mut impl Pack, ev: &mut Evaluator, rng: &mut Rng, moves: &mut Moves) -> bool {
+pub(crate) fn hunt(
+    pack: &mut impl Pack,
+    ev: &mut Evaluator,
+    rng: &mut Rng,
+    moves: &mut Moves,
+) -> bool {
     let mut f_prey: Option<f64> = None;
     for i in 0..pack.size() {
         let hunts = pack.hunts(rng);

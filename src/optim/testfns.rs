@@ -37,9 +37,9 @@ pub enum Family {
 }
 
 /// Schwefel's optimum coordinate.
-pub const SCHWEFEL_X: f64 = 420.968_746_2;
+pub(crate) const SCHWEFEL_X: f64 = 420.968_746_2;
 /// Schaffer N.4's minimum value (at (0, 1.25313)).
-pub const SCHAFFER4_MIN: f64 = 0.292_578_632_035_980;
+pub(crate) const SCHAFFER4_MIN: f64 = 0.292_578_632_035_980;
 
 impl Family {
     /// Name as used in tables and file names.
@@ -218,7 +218,7 @@ impl Problem for Function {
 
 /// The paper's Table 2 functions: Schwefel 2.26 1D and 3D, Schaffer N.4
 /// 2D, Rastrigin 6D, 30D, 50D, each unshifted then shifted.
-pub fn table2() -> Vec<Function> {
+pub(crate) fn table2() -> Vec<Function> {
     [
         (Family::Schwefel, 1),
         (Family::Schaffer, 2),

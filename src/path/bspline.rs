@@ -641,7 +641,7 @@ fn cubic_through([y0, y1, y2, y3]: [f64; 4]) -> [f64; 4] {
 
 /// A point of the cubic with coefficients `c` at t.
 #[inline(always)]
-pub fn cubic_point(c: &[[f64; 3]; 4], t: f64) -> [f64; 3] {
+pub(crate) fn cubic_point(c: &[[f64; 3]; 4], t: f64) -> [f64; 3] {
     std::array::from_fn(|a| c[0][a] + t * (c[1][a] + t * (c[2][a] + t * c[3][a])))
 }
 
@@ -650,7 +650,7 @@ pub fn cubic_point(c: &[[f64; 3]; 4], t: f64) -> [f64; 3] {
 /// control points `c1`, `c1 + c2` and `c1 + 2 c2 + 3 c3`, and a Bézier
 /// curve stays within the convex hull of its control points, so no speed
 /// exceeds the longest of the three.
-pub fn cubic_speed_bound(c: &[[f64; 3]; 4]) -> f64 {
+pub(crate) fn cubic_speed_bound(c: &[[f64; 3]; 4]) -> f64 {
     let d0 = c[1];
     let d1: [f64; 3] = std::array::from_fn(|a| c[1][a] + c[2][a]);
     let d2: [f64; 3] = std::array::from_fn(|a| c[1][a] + 2.0 * c[2][a] + 3.0 * c[3][a]);

@@ -325,7 +325,7 @@ impl Site {
 /// follow the band ([`flight::band::control_points`], to within a fifth
 /// of the band's room, the rest left to the optimizer and the lift), at
 /// most what a plan may hold.
-pub fn band_control_points(
+pub(crate) fn band_control_points(
     prof: &flight::band::Profile,
     surface: &dyn Surface,
     cfg: &MissionConfig,
@@ -373,17 +373,17 @@ impl Site {
 /// Room the guide keeps from every limit where it can, on top of the
 /// objective's buffer, metres: space for the spline to round the guide's
 /// corners (tuned on the scenarios of benches/nofly-scenarios.py).
-pub const GUIDE_SLACK_M: f64 = 2.0;
+pub(crate) const GUIDE_SLACK_M: f64 = 2.0;
 
 /// What the flight objective's fence margin adds to the fence's margin
 /// plus the chord tolerance, metres.
-pub const FENCE_BUFFER_M: f64 = 0.1;
+pub(crate) const FENCE_BUFFER_M: f64 = 0.1;
 
 /// The flight objective's settings for a mission: spacing from the map
 /// (see [`flight::spacing_for`]); the buffer above h_safe covers the
 /// mission's straight legs between waypoints (at most the vehicle's chord
 /// tolerance from the curve) and the terrain grid's interpolation.
-pub fn flight_params(cfg: &MissionConfig) -> FlightParams {
+pub(crate) fn flight_params(cfg: &MissionConfig) -> FlightParams {
     FlightParams {
         h_safe: cfg.planner.h_safe,
         buffer: cfg.vehicle.chord_tolerance + 0.1,

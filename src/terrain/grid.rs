@@ -45,7 +45,7 @@ pub fn dims(size: [f64; 2], step: f64) -> [usize; 2] {
 /// each coordinate capped at `cap`, row-major (rows of nx + 1), computed
 /// on all cores, each node as one thread would compute it (so the heights
 /// do not depend on how the work is split).
-pub fn node_heights(
+pub(crate) fn node_heights(
     height: &(impl Fn(f64, f64) -> f64 + Sync),
     [nx, ny]: [usize; 2],
     step: f64,

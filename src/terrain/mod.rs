@@ -5,8 +5,8 @@
 pub mod dem;
 pub mod gaussian;
 pub mod grid;
-pub mod obstacle_file;
-pub mod obstacle_index;
+pub(crate) mod obstacle_file;
+pub(crate) mod obstacle_index;
 pub mod obstacles;
 pub mod source;
 pub mod strip;

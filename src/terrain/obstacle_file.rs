@@ -368,7 +368,7 @@ fn self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
 /// and the same numbers read the other way round lie inside it. GeoJSON
 /// positions are [lon, lat]; the other order is a common slip that the
 /// range checks cannot catch where both numbers are below 90.
-pub fn looks_swapped(o: &GeoObstacle, extent: [f64; 4]) -> bool {
+pub(crate) fn looks_swapped(o: &GeoObstacle, extent: [f64; 4]) -> bool {
     let [lat_min, lat_max, lon_min, lon_max] = extent;
     let inside = |lat: f64, lon: f64| {
         (lat_min..=lat_max).contains(&lat) && (lon_min..=lon_max).contains(&lon)
@@ -450,7 +450,7 @@ pub fn to_map(
 /// Whether feature `o` may reach into `strip`: its footprint's bounding
 /// box in the strip's own axes meets the strip. `to_map` is the
 /// conversion [`to_map`] is given.
-pub fn reaches_strip(
+pub(crate) fn reaches_strip(
     o: &GeoObstacle,
     to_map: &dyn Fn(f64, f64) -> [f64; 2],
     strip: &super::strip::Strip,

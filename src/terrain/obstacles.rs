@@ -179,7 +179,7 @@ pub fn shortfall(obstacles: &[Obstacle], p: [f64; 3], h_safe: f64, ceiling: f64)
 /// The part of the chord a-b (parameter t in [0, 1]) whose horizontal
 /// projection lies strictly inside the disc of `c`, or None.
 #[inline]
-pub fn chord_inside(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, f64)> {
+pub(crate) fn chord_inside(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, f64)> {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let (fx, fy) = (a[0] - c.x, a[1] - c.y);
     let qa = dx * dx + dy * dy;
@@ -203,7 +203,7 @@ pub fn chord_inside(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, f64)
 /// the cylinder's disc, metres (negative: through the cylinder), or None
 /// when the chord never passes over or through its disc.
 #[inline]
-pub fn chord_over_top(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, [f64; 3])> {
+pub(crate) fn chord_over_top(a: [f64; 3], b: [f64; 3], c: &Cylinder) -> Option<(f64, [f64; 3])> {
     let (t0, t1) = chord_inside(a, b, c)?;
     let at = |t: f64| std::array::from_fn(|k| a[k] + t * (b[k] - a[k]));
     let (p0, p1): ([f64; 3], [f64; 3]) = (at(t0), at(t1));

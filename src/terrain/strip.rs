@@ -107,17 +107,17 @@ impl Strip {
 }
 
 /// Horizontal distance per free control point, metres.
-pub const CONTROL_POINT_SPACING_M: f64 = 300.0;
+pub(crate) const CONTROL_POINT_SPACING_M: f64 = 300.0;
 /// Horizontal distance per path sample, metres.
-pub const SAMPLE_SPACING_M: f64 = 10.0;
+pub(crate) const SAMPLE_SPACING_M: f64 = 10.0;
 /// Height of the grid beyond the planning strip, metres: above any
 /// ground ([`super::dem::HIGHEST_M`]) plus any altitude bound, so the
 /// corridor search closes it and the objective pays for entering it.
-pub const STRIP_WALL_M: f64 = 20_000.0;
+pub(crate) const STRIP_WALL_M: f64 = 20_000.0;
 
 /// Widest the planning strip's room for detours grows, metres (see
 /// [`strip_half_width`]).
-pub const STRIP_DETOUR_MAX_M: f64 = 3000.0;
+pub(crate) const STRIP_DETOUR_MAX_M: f64 = 3000.0;
 
 /// Half-width of the planning strip of a route `distance` metres long:
 /// the margin, or a quarter of the distance up to
@@ -125,14 +125,14 @@ pub const STRIP_DETOUR_MAX_M: f64 = 3000.0;
 /// to go round a zone across its line as it had in the start-goal box,
 /// and a long one a strip of fixed width (its area grows with its
 /// length).
-pub fn strip_half_width(distance: f64, margin: f64) -> f64 {
+pub(crate) fn strip_half_width(distance: f64, margin: f64) -> f64 {
     margin.max((distance / 4.0).min(STRIP_DETOUR_MAX_M))
 }
 
 /// Most free control points a DEM mission gets, whatever its length.
-pub const MAX_CONTROL_POINTS: usize = 100;
+pub(crate) const MAX_CONTROL_POINTS: usize = 100;
 /// Most path samples a DEM mission gets.
-pub const MAX_SAMPLES: usize = 100_000;
+pub(crate) const MAX_SAMPLES: usize = 100_000;
 
 /// How finely a route is planned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -153,7 +153,7 @@ pub struct Resolution {
 /// follows the terrain less closely, the lift and the check still keep
 /// h_safe. This is the one place the planning resolution follows from the
 /// route.
-pub fn route_resolution(distance: f64, control_points: usize, samples: usize) -> Resolution {
+pub(crate) fn route_resolution(distance: f64, control_points: usize, samples: usize) -> Resolution {
     let per = |spacing: f64| (distance.max(0.0) / spacing).ceil() as usize;
     Resolution {
         control_points: control_points

@@ -17,12 +17,12 @@ use mavlink::dialects::ardupilotmega::{
 };
 
 /// A download may take in all this many answer timeouts ...
-pub const DEADLINE_BASE_TIMEOUTS: u32 = 40;
+pub(crate) const DEADLINE_BASE_TIMEOUTS: u32 = 40;
 /// ... plus this many per item the vehicle announced: with MAVLink's
 /// 1.5 s timeout, 60 s plus 3 s per item. Each item is still bounded by
 /// the retries; this bounds a vehicle that answers just slowly enough to
 /// keep them from running out.
-pub const DEADLINE_TIMEOUTS_PER_ITEM: u32 = 2;
+pub(crate) const DEADLINE_TIMEOUTS_PER_ITEM: u32 = 2;
 
 /// Our MISSION_ACK to the vehicle.
 fn ack(ep: &Endpoints, result: MavMissionResult, mission_type: MavMissionType) -> MavMessage {

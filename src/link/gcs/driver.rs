@@ -209,10 +209,10 @@ pub const DENIED_RETRIES: u8 = 5;
 /// Wait before the first re-start after a DENIED; doubled each time up to
 /// [`DENIED_BACKOFF_MAX`]: 0.5 + 1 + 2 + 4 + 4 s, past ArduPilot's 8 s
 /// cancel of a stalled upload.
-pub const DENIED_BACKOFF: Duration = Duration::from_millis(500);
+pub(crate) const DENIED_BACKOFF: Duration = Duration::from_millis(500);
 
 /// Longest wait between re-starts after a DENIED.
-pub const DENIED_BACKOFF_MAX: Duration = Duration::from_secs(4);
+pub(crate) const DENIED_BACKOFF_MAX: Duration = Duration::from_secs(4);
 
 /// How long uploads refused with MAV_MISSION_NO_SPACE are tried again:
 /// ArduPilot refuses uploads so for a few seconds after it boots, and

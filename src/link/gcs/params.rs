@@ -20,7 +20,7 @@ use mavlink::dialects::ardupilotmega::PARAM_REQUEST_READ_DATA;
 use std::collections::VecDeque;
 
 /// Names asked for at once.
-pub const WINDOW: usize = 8;
+pub(crate) const WINDOW: usize = 8;
 
 /// What the vehicle answered.
 #[derive(Debug, Clone, PartialEq)]

@@ -37,7 +37,7 @@ pub const DEFAULT_RATE_HZ: f64 = 100.0;
 /// per stream tick and waits two seconds between requests on a link, so
 /// any rate from 0.5 Hz up gets every request it makes; 2 Hz halves the
 /// wait after a block is complete.
-pub const EXTRA3_RATE_HZ: u16 = 2;
+pub(crate) const EXTRA3_RATE_HZ: u16 = 2;
 
 /// The message that makes ArduPilot ask this link for terrain.
 ///

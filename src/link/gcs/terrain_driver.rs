@@ -38,7 +38,7 @@ pub enum TerrainEvent {
 
 /// How often the EXTRA3 stream is asked for again while serving (a vehicle
 /// that rebooted, or a link another program reset, has forgotten it).
-pub const STREAM_REFRESH: Duration = Duration::from_secs(10);
+pub(crate) const STREAM_REFRESH: Duration = Duration::from_secs(10);
 
 /// Serve terrain to the session's vehicle until `until` says stop (or the
 /// link closes, which is an error only when serving was to go on). First,

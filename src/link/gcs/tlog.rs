@@ -18,7 +18,7 @@ use std::io::Read;
 /// Largest .tlog read, bytes (512 MiB: a day of 5 Hz position telemetry
 /// with the usual streams is far below it). A larger file is refused
 /// before it is parsed.
-pub const MAX_TLOG_BYTES: u64 = 512 * 1024 * 1024;
+pub(crate) const MAX_TLOG_BYTES: u64 = 512 * 1024 * 1024;
 
 /// What is wrong with a .tlog.
 #[derive(Debug, thiserror::Error)]

@@ -150,7 +150,7 @@ pub(super) const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISS
 /// HEARTBEAT) a transaction makes this many times `Timing::retries`
 /// re-sends before giving up: a lossy link that still carries the
 /// vehicle's messages is worth asking longer, a silent one is not.
-pub const ALIVE_RETRY_FACTOR: u8 = 4;
+pub(crate) const ALIVE_RETRY_FACTOR: u8 = 4;
 
 /// Retry bookkeeping shared by the three machines.
 #[derive(Debug, Clone)]

@@ -20,7 +20,7 @@ use crate::mission::raw::{RawHome, RawMission};
 use mavlink::dialects::ardupilotmega::TERRAIN_REQUEST_DATA;
 
 /// Milliseconds between requests for a block still missing sub-grids.
-pub const RETRY_MS: f64 = 2000.0;
+pub(crate) const RETRY_MS: f64 = 2000.0;
 
 struct Wanted {
     id: BlockId,

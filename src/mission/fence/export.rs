@@ -15,7 +15,7 @@ use serde_json::json;
 use std::io::{self, Write};
 
 /// Vertices of the polygon a fence circle is drawn as.
-pub const CIRCLE_SEGMENTS: usize = 72;
+pub(crate) const CIRCLE_SEGMENTS: usize = 72;
 
 fn r9(v: f64) -> f64 {
     (v * 1e9).round() / 1e9
@@ -131,7 +131,7 @@ fn xml(s: &str) -> String {
 
 /// KML Placemarks of the fence (Polygons at home's altitude, absolute) and
 /// the rally points, to go inside the document's `<Document>`.
-pub fn write_kml_placemarks(
+pub(crate) fn write_kml_placemarks(
     w: &mut dyn Write,
     fence: &RawFence,
     rally: &[RawRally],

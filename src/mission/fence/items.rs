@@ -28,23 +28,23 @@ use crate::mission::fence::raw::{RawCircle, RawFence, RawPolygon, RawRally};
 use crate::mission::raw::{Firmware, RawItem};
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
-pub const CMD_RETURN_POINT: u16 = 5000;
+pub(crate) const CMD_RETURN_POINT: u16 = 5000;
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION.
-pub const CMD_POLYGON_INCLUSION: u16 = 5001;
+pub(crate) const CMD_POLYGON_INCLUSION: u16 = 5001;
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
-pub const CMD_POLYGON_EXCLUSION: u16 = 5002;
+pub(crate) const CMD_POLYGON_EXCLUSION: u16 = 5002;
 /// MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION.
-pub const CMD_CIRCLE_INCLUSION: u16 = 5003;
+pub(crate) const CMD_CIRCLE_INCLUSION: u16 = 5003;
 /// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
-pub const CMD_CIRCLE_EXCLUSION: u16 = 5004;
+pub(crate) const CMD_CIRCLE_EXCLUSION: u16 = 5004;
 /// MAV_CMD_NAV_RALLY_POINT.
-pub const CMD_RALLY_POINT: u16 = 5100;
+pub(crate) const CMD_RALLY_POINT: u16 = 5100;
 /// Most vertices ArduPilot takes in one polygon (param1 <= 255).
-pub const ARDUPILOT_MAX_VERTICES: usize = 255;
+pub(crate) const ARDUPILOT_MAX_VERTICES: usize = 255;
 /// Most fence items PX4 stores.
-pub const PX4_MAX_FENCE_ITEMS: usize = 64;
+pub(crate) const PX4_MAX_FENCE_ITEMS: usize = 64;
 /// Most rally points PX4 stores.
-pub const PX4_MAX_RALLY_POINTS: usize = 32;
+pub(crate) const PX4_MAX_RALLY_POINTS: usize = 32;
 
 const FRAME_GLOBAL: u8 = 0;
 const FRAME_RELATIVE: u8 = 3;

@@ -395,7 +395,7 @@ impl FenceConfig {
 
 /// Refuse a point (start, goal, rally point) that is outside the fence or
 /// closer to a fence line than the margin. `key` names it in the error.
-pub fn check_point(fence: &Fence, key: &str, p: [f64; 3]) -> Result<(), FenceError> {
+pub(crate) fn check_point(fence: &Fence, key: &str, p: [f64; 3]) -> Result<(), FenceError> {
     if let Some(n) = fence.point_clearance([p[0], p[1]]) {
         if n.clearance < fence.margin_m {
             let place = match (n.side, n.clearance > 0.0) {

@@ -15,7 +15,7 @@ use serde_json::json;
 use std::io::{self, Write};
 
 /// Name of a MAV_CMD for exports and reports.
-pub fn command_name(command: u16) -> String {
+pub(crate) fn command_name(command: u16) -> String {
     match command {
         16 => "WAYPOINT".into(),
         19 => "LOITER_TIME".into(),

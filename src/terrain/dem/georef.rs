@@ -18,41 +18,41 @@
 use super::SampleLattice;
 
 /// GeoKey: model type (projected, geographic, geocentric).
-pub const GT_MODEL_TYPE: u16 = 1024;
+pub(crate) const GT_MODEL_TYPE: u16 = 1024;
 /// GeoKey: raster type (PixelIsArea or PixelIsPoint).
-pub const GT_RASTER_TYPE: u16 = 1025;
+pub(crate) const GT_RASTER_TYPE: u16 = 1025;
 /// GeoKey: geographic coordinate reference system (EPSG code).
-pub const GEOGRAPHIC_TYPE: u16 = 2048;
+pub(crate) const GEOGRAPHIC_TYPE: u16 = 2048;
 /// GeoKey: projected coordinate reference system (EPSG code).
-pub const PROJECTED_CS_TYPE: u16 = 3072;
+pub(crate) const PROJECTED_CS_TYPE: u16 = 3072;
 /// GeoKey: vertical coordinate reference system (EPSG code).
-pub const VERTICAL_CS_TYPE: u16 = 4096;
+pub(crate) const VERTICAL_CS_TYPE: u16 = 4096;
 /// GeoKey: unit of the heights (EPSG unit code).
-pub const VERTICAL_UNITS: u16 = 4099;
+pub(crate) const VERTICAL_UNITS: u16 = 4099;
 /// GeoKey: unit of the geographic coordinates (EPSG unit code).
-pub const GEOG_ANGULAR_UNITS: u16 = 2054;
+pub(crate) const GEOG_ANGULAR_UNITS: u16 = 2054;
 /// EPSG unit code of the metre.
-pub const UNIT_METRE: u16 = 9001;
+pub(crate) const UNIT_METRE: u16 = 9001;
 /// EPSG unit code of the international foot (0.3048 m).
-pub const UNIT_FOOT: u16 = 9002;
+pub(crate) const UNIT_FOOT: u16 = 9002;
 /// EPSG unit code of the US survey foot (1200/3937 m).
-pub const UNIT_US_SURVEY_FOOT: u16 = 9003;
+pub(crate) const UNIT_US_SURVEY_FOOT: u16 = 9003;
 /// EPSG unit code of the degree.
-pub const UNIT_DEGREE: u16 = 9102;
+pub(crate) const UNIT_DEGREE: u16 = 9102;
 /// Coarsest sample step read, degrees: a DEM coarser than a degree says
 /// nothing about the ground a few hundred metres from a path.
-pub const MAX_STEP_DEG: f64 = 1.0;
+pub(crate) const MAX_STEP_DEG: f64 = 1.0;
 /// Finest sample step read, degrees (about a millimetre): anything finer
 /// is a scale written in the wrong unit.
-pub const MIN_STEP_DEG: f64 = 1e-8;
+pub(crate) const MIN_STEP_DEG: f64 = 1e-8;
 /// GTModelTypeGeoKey value of a geographic (latitude/longitude) model.
-pub const MODEL_GEOGRAPHIC: u16 = 2;
+pub(crate) const MODEL_GEOGRAPHIC: u16 = 2;
 /// GTRasterTypeGeoKey value: a raster position names a pixel's corner.
-pub const RASTER_PIXEL_IS_AREA: u16 = 1;
+pub(crate) const RASTER_PIXEL_IS_AREA: u16 = 1;
 /// GTRasterTypeGeoKey value: a raster position names a sample point.
-pub const RASTER_PIXEL_IS_POINT: u16 = 2;
+pub(crate) const RASTER_PIXEL_IS_POINT: u16 = 2;
 /// EPSG code of WGS84 geographic coordinates.
-pub const EPSG_WGS84: u16 = 4326;
+pub(crate) const EPSG_WGS84: u16 = 4326;
 
 /// What is wrong with a file's georeferencing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -259,7 +259,7 @@ fn unit_name(code: u16) -> &'static str {
 /// -180..360, and the steps between [`MIN_STEP_DEG`] and [`MAX_STEP_DEG`]
 /// (a step outside that range is a scale in the wrong unit, such as
 /// metres written where degrees belong).
-pub fn check_extent(l: &SampleLattice, cols: usize, rows: usize) -> Result<(), GeorefError> {
+pub(crate) fn check_extent(l: &SampleLattice, cols: usize, rows: usize) -> Result<(), GeorefError> {
     for (axis, step) in [("east", l.dlon), ("north", l.dlat)] {
         let s = step.abs();
         if !(MIN_STEP_DEG..=MAX_STEP_DEG).contains(&s) {

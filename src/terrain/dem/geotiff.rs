@@ -44,7 +44,7 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
 }
 
 /// Read a GeoTIFF DEM of `len` bytes from `r`; `path` names it in messages.
-pub fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, DemError> {
+pub(crate) fn read_from<R: Read + Seek>(path: &Path, r: R, len: u64) -> Result<Dem, DemError> {
     let err = |e: TiffError, part: &str| tiff_error(path, e, part);
     if len < 8 {
         return Err(DemError::Truncated {

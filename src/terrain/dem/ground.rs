@@ -24,7 +24,7 @@ use crate::terrain::Surface;
 use std::path::{Path, PathBuf};
 
 /// Spacing of the exactly transformed lattice, metres.
-pub const PROJECTION_STEP: f64 = 100.0;
+pub(crate) const PROJECTION_STEP: f64 = 100.0;
 
 /// Why a map point has no ground height.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]

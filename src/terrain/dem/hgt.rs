@@ -11,11 +11,11 @@ use std::io::Read;
 use std::path::Path;
 
 /// The void marker of SRTM files.
-pub const VOID: i16 = -32768;
+pub(crate) const VOID: i16 = -32768;
 
 /// South-west corner of a tile from its file name (`N36W085.hgt`, any
 /// case, any directory), degrees [lat, lon].
-pub fn corner_from_name(path: &Path) -> Result<[f64; 2], DemError> {
+pub(crate) fn corner_from_name(path: &Path) -> Result<[f64; 2], DemError> {
     let bad = |reason: String| DemError::Name {
         file: path.to_path_buf(),
         reason,

@@ -29,27 +29,27 @@ use std::path::{Path, PathBuf};
 
 /// Most samples a DEM may hold (a 1" SRTM tile is 13 million; this allows
 /// a few of them mosaicked and refuses a corrupt header asking for more).
-pub const MAX_SAMPLES: usize = 100_000_000;
+pub(crate) const MAX_SAMPLES: usize = 100_000_000;
 
 /// Most memory a DEM's samples may take while it is read, bytes: the
 /// decoded raster (samples x the file's bytes per sample) plus the f32
 /// heights kept (samples x 4). 512 MiB holds a 1" tile as float64 many
 /// times over; a small compressed file claiming more is refused before
 /// anything is allocated for it.
-pub const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
+pub(crate) const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
 /// Lowest height a DEM sample may hold, metres: the shore of the Dead Sea
 /// is at -430 m. A lower sample is a fill value, read as a void.
-pub const LOWEST_M: f64 = -500.0;
+pub(crate) const LOWEST_M: f64 = -500.0;
 /// Highest height a DEM sample may hold, metres: Everest is 8849 m. A
 /// higher sample is a fill value, read as a void.
-pub const HIGHEST_M: f64 = 9000.0;
+pub(crate) const HIGHEST_M: f64 = 9000.0;
 
 /// Whether `z` metres can be a height of the ground: finite and within
 /// [`LOWEST_M`]..=[`HIGHEST_M`]. Samples that are not are voids, so a plan
 /// that needs them is refused where they are, never flown over a made-up
 /// height (fill values such as -3.4e38, -1e30 or inf otherwise enter the
 /// interpolation as heights).
-pub fn plausible_height(z: f64) -> bool {
+pub(crate) fn plausible_height(z: f64) -> bool {
     (LOWEST_M..=HIGHEST_M).contains(&z)
 }
 

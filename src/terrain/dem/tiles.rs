@@ -20,23 +20,23 @@ use std::path::{Path, PathBuf};
 /// Spacing of the points of a strip looked at to find the tiles under it,
 /// metres (any tile reaching more than this into the strip is found; the
 /// strip is grown by [`TILE_SLACK_M`] first, so none is missed).
-pub const TILE_PROBE_M: f64 = 100.0;
+pub(crate) const TILE_PROBE_M: f64 = 100.0;
 /// How far beyond the planning strip tiles are read, metres: the map
 /// projection's lattice around the strip, the grid's last row and a probe
 /// step.
-pub const TILE_SLACK_M: f64 = 500.0;
+pub(crate) const TILE_SLACK_M: f64 = 500.0;
 /// Most tiles a mission may read (a 3" tile takes 5.8 MB as heights, a
 /// 1" tile 52 MB).
-pub const MAX_TILES: usize = 16;
+pub(crate) const MAX_TILES: usize = 16;
 
 /// The south-west corner [lat, lon] (whole degrees) of the tile holding
 /// (lat, lon), degrees.
-pub fn tile_of(lat: f64, lon: f64) -> [i32; 2] {
+pub(crate) fn tile_of(lat: f64, lon: f64) -> [i32; 2] {
     [lat.floor() as i32, lon.floor() as i32]
 }
 
 /// The tile's file name, `N36W085.hgt`.
-pub fn tile_name([lat, lon]: [i32; 2]) -> String {
+pub(crate) fn tile_name([lat, lon]: [i32; 2]) -> String {
     format!(
         "{}{:02}{}{:03}.hgt",
         if lat < 0 { 'S' } else { 'N' },
@@ -49,7 +49,7 @@ pub fn tile_name([lat, lon]: [i32; 2]) -> String {
 /// The tiles under `area` (map frame; [`TILE_SLACK_M`] added on every
 /// side) of a map whose home is `home` at map (x, y) = `home_map`, sorted
 /// south-west first.
-pub fn needed_tiles(home: Geodetic, home_map: [f64; 2], area: &Strip) -> Vec<[i32; 2]> {
+pub(crate) fn needed_tiles(home: Geodetic, home_map: [f64; 2], area: &Strip) -> Vec<[i32; 2]> {
     let Ok(frame) = LocalFrame::new(home) else {
         return Vec::new();
     };

@@ -26,11 +26,11 @@ use crate::mission::fence::raw::{RawCircle, RawFence, RawPolygon, RawRally};
 use serde_json::{json, Map, Value};
 
 /// Version of the `geoFence` object QGroundControl writes and reads.
-pub const FENCE_VERSION: u64 = 2;
+pub(crate) const FENCE_VERSION: u64 = 2;
 /// Version of each fence polygon and circle object.
-pub const SHAPE_VERSION: u64 = 1;
+pub(crate) const SHAPE_VERSION: u64 = 1;
 /// Version of the `rallyPoints` object.
-pub const RALLY_VERSION: u64 = 2;
+pub(crate) const RALLY_VERSION: u64 = 2;
 
 fn num(v: f64) -> Value {
     serde_json::Number::from_f64(v)
@@ -48,7 +48,7 @@ fn mm(v: f64) -> f64 {
 }
 
 /// The `geoFence` object for `fence`.
-pub fn fence_json(fence: &RawFence) -> Value {
+pub(crate) fn fence_json(fence: &RawFence) -> Value {
     let polygons: Vec<Value> = fence
         .polygons
         .iter()
@@ -85,7 +85,7 @@ pub fn fence_json(fence: &RawFence) -> Value {
 }
 
 /// The `rallyPoints` object for `points`.
-pub fn rally_json(points: &[RawRally]) -> Value {
+pub(crate) fn rally_json(points: &[RawRally]) -> Value {
     let pts: Vec<Value> = points
         .iter()
         .map(|r| {
@@ -180,7 +180,7 @@ fn inclusion(obj: &Map<String, Value>, path: &str) -> Result<bool, QgcPlanError>
 }
 
 /// Read the `geoFence` object of a .plan document (`None` when absent).
-pub fn read_fence(v: Option<&Value>) -> Result<RawFence, QgcPlanError> {
+pub(crate) fn read_fence(v: Option<&Value>) -> Result<RawFence, QgcPlanError> {
     let Some(v) = v else {
         return Ok(RawFence::default());
     };
@@ -248,7 +248,7 @@ pub fn read_fence(v: Option<&Value>) -> Result<RawFence, QgcPlanError> {
 }
 
 /// Read the `rallyPoints` object of a .plan document (none when absent).
-pub fn read_rally(v: Option<&Value>) -> Result<Vec<RawRally>, QgcPlanError> {
+pub(crate) fn read_rally(v: Option<&Value>) -> Result<Vec<RawRally>, QgcPlanError> {
     let Some(v) = v else { return Ok(Vec::new()) };
     let obj = object(v, "rallyPoints")?;
     version(obj, "rallyPoints", RALLY_VERSION)?;
