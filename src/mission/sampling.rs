@@ -93,7 +93,7 @@ fn within_segment(p: MapPoint, a: MapPoint, b: MapPoint, tol: f64) -> bool {
 
 /// A curve u in [0, 1] -> map point that threads can share: a closure, or
 /// a [`BSpline`], which evaluates several points at once.
-pub trait Curve: Sync {
+pub(crate) trait Curve: Sync {
     /// The point at u.
     fn at(&self, u: f64) -> MapPoint;
 

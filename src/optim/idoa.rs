@@ -122,7 +122,7 @@ pub(crate) fn explore_probability(stages: &[f64; 4], p: f64) -> f64 {
 
 /// One logistic-map sequence z' = 4 z (1 - z) (Eq. 29 with mu = 4).
 #[derive(Debug, Clone)]
-pub struct Logistic {
+pub(crate) struct Logistic {
     z: f64,
 }
 

@@ -6,7 +6,7 @@
 use super::{Evaluator, Rng};
 
 /// What one iteration of a dhole algorithm supplies to [`hunt`].
-pub trait Pack {
+pub(crate) trait Pack {
     /// Number of dholes.
     fn size(&self) -> usize;
     /// A dhole's choice, one draw: true to hunt.
@@ -44,7 +44,7 @@ pub(crate) fn replace_if_better(
 
 /// The buffers of [`hunt`]: a dhole's move and the repaired prey.
 #[derive(Debug, Default)]
-pub struct Moves {
+pub(crate) struct Moves {
     trial: Vec<f64>,
     prey: Vec<f64>,
 }

@@ -25,7 +25,7 @@ pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 /// An obstacle file could not be used.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum ObstacleFileError {
+pub(crate) enum ObstacleFileError {
     /// The file could not be read.
     #[error("{file}: cannot read: {source}")]
     Io {
@@ -58,7 +58,7 @@ pub enum ObstacleFileError {
 
 /// An obstacle's footprint in WGS84 degrees.
 #[derive(Debug, Clone, PartialEq)]
-pub enum GeoFootprint {
+pub(crate) enum GeoFootprint {
     /// Outer ring, [lat, lon] per vertex, not closed.
     Polygon(Vec<[f64; 2]>),
     /// A disc around [lat, lon].
@@ -72,7 +72,7 @@ pub enum GeoFootprint {
 
 /// An obstacle's top as the file gives it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum GeoTop {
+pub(crate) enum GeoTop {
     /// Metres above the ground.
     Agl(f64),
     /// Metres above mean sea level.
@@ -83,7 +83,7 @@ pub enum GeoTop {
 
 /// One obstacle as read from the file.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GeoObstacle {
+pub(crate) struct GeoObstacle {
     /// Name for messages.
     pub name: String,
     /// Footprint.

@@ -38,7 +38,7 @@ struct Indexed {
 }
 
 /// The obstacles and their indices, in the order given.
-pub struct ObstacleIndex<'a> {
+pub(crate) struct ObstacleIndex<'a> {
     obstacles: &'a [Obstacle],
     index: Vec<Indexed>,
 }

@@ -136,7 +136,7 @@ pub(crate) const MAX_SAMPLES: usize = 100_000;
 
 /// How finely a route is planned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Resolution {
+pub(crate) struct Resolution {
     /// Free control points of the spline.
     pub control_points: usize,
     /// Path samples the objective reads.

@@ -42,7 +42,7 @@ struct Asking {
 
 /// PARAM_REQUEST_READ for each name until each is answered or given up.
 #[derive(Debug, Clone)]
-pub struct ParamRead {
+pub(crate) struct ParamRead {
     ep: Endpoints,
     waiting: VecDeque<String>,
     asking: Vec<Asking>,

@@ -45,7 +45,7 @@ pub struct TerrainProgress {
 }
 
 /// The terrain a vehicle wants for its mission, and what it has.
-pub struct TerrainRequester {
+pub(crate) struct TerrainRequester {
     blocks: Vec<Wanted>,
     started_ms: Option<f64>,
     done_ms: Option<f64>,

@@ -132,7 +132,7 @@ impl MockConfig {
 }
 
 /// Which transport peer a message came from / goes to (assigned by the runner).
-pub type PeerId = u32;
+pub(crate) type PeerId = u32;
 
 /// Where a message goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
