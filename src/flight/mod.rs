@@ -136,6 +136,31 @@ pub fn spacing_for(grid_step: f64, h_safe: f64) -> f64 {
     }
 }
 
+/// The sample spacing the swarm searches a route at, metres: the
+/// objective's own `spacing` while the straight start-goal line needs at
+/// most [`SWARM_SAMPLES`] samples at it, coarser beyond so that it needs
+/// about that many, and at most [`SWARM_SPACING_MAX`] times `spacing`.
+/// The swarm only has to find the shape of the curve, which the control
+/// points (hundreds of metres apart on a long route) set; the polish and
+/// the final lift judge the curve at the full spacing and finer.
+pub fn swarm_spacing(spacing: f64, distance: f64) -> f64 {
+    let s = (distance / SWARM_SAMPLES).clamp(spacing, SWARM_SPACING_MAX * spacing);
+    if s.is_finite() {
+        s
+    } else {
+        spacing
+    }
+}
+
+/// Samples of the straight line above which the swarm samples coarser
+/// (see [`swarm_spacing`]): from 10 km on at a spacing of 10 m.
+pub const SWARM_SAMPLES: f64 = 1000.0;
+/// The coarsest the swarm samples, as a multiple of the full spacing
+/// (tuned on benches/agl-band.py: at three times the plans came out
+/// about 1 % longer on the median, at twice as long as at the full
+/// spacing).
+pub const SWARM_SPACING_MAX: f64 = 2.0;
+
 /// Settings of the flight objective.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlightParams {
@@ -282,8 +307,28 @@ impl<S: Surface> FlightProblem<S> {
     /// terms known by then (the total is then a lower bound, at least
     /// `bound`).
     pub fn terms_below(&self, x: &[f64], bound: f64, work: &mut Workspace) -> FlightTerms {
+        self.terms_below_spaced(x, bound, work, self.params.spacing)
+    }
+
+    /// The same problem with its curve sampled `spacing` metres of arc
+    /// apart instead of `params.spacing` (see [`Coarse`]).
+    pub fn coarse(&self, spacing: f64) -> Coarse<'_, S> {
+        Coarse {
+            problem: self,
+            spacing,
+        }
+    }
+
+    /// [`FlightProblem::terms_below`] with samples at most `spacing`
+    /// metres of arc apart.
+    fn terms_below_spaced(
+        &self,
+        x: &[f64],
+        bound: f64,
+        work: &mut Workspace,
+        spacing: f64,
+    ) -> FlightTerms {
         let poly = self.enc.decode(x);
-        let spacing = self.params.spacing;
         // Steps per span so that no step covers more than `spacing` of arc.
         let mut steps: Vec<([[f64; 3]; 4], usize)> = Vec::with_capacity(self.spans.len());
         let mut m = 1usize;
@@ -487,6 +532,44 @@ impl<S: Surface> FlightProblem<S> {
     }
 }
 
+/// A flight problem whose objective cuts the curve into samples farther
+/// apart than its own spacing: the same terms, measured more coarsely, at
+/// a cost in proportion to the samples. The swarm of a long route searches
+/// on it, and the polish then refines its best point on the problem
+/// itself (see [`swarm_spacing`]).
+pub struct Coarse<'a, S> {
+    problem: &'a FlightProblem<S>,
+    spacing: f64,
+}
+
+impl<S: Surface + Sync> Problem for Coarse<'_, S> {
+    fn dim(&self) -> usize {
+        self.problem.dim()
+    }
+
+    fn lower(&self) -> &[f64] {
+        self.problem.lower()
+    }
+
+    fn upper(&self) -> &[f64] {
+        self.problem.upper()
+    }
+
+    fn cost(&self, x: &[f64]) -> f64 {
+        self.cost_below_in(x, f64::INFINITY, &mut Workspace::default())
+    }
+
+    fn cost_below(&self, x: &[f64], bound: f64) -> f64 {
+        self.cost_below_in(x, bound, &mut Workspace::default())
+    }
+
+    fn cost_below_in(&self, x: &[f64], bound: f64, work: &mut Workspace) -> f64 {
+        self.problem
+            .terms_below_spaced(x, bound, work, self.spacing)
+            .total
+    }
+}
+
 impl<S: Surface + Sync> Problem for FlightProblem<S> {
     fn dim(&self) -> usize {
         self.enc.dim()
@@ -670,6 +753,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_swarm_samples_coarser_only_on_long_routes() {
+        assert_eq!(swarm_spacing(10.0, 2_000.0), 10.0);
+        assert_eq!(swarm_spacing(10.0, 10_000.0), 10.0);
+        assert_eq!(swarm_spacing(10.0, 15_000.0), 15.0);
+        assert_eq!(swarm_spacing(10.0, 60_000.0), 20.0);
+        assert_eq!(swarm_spacing(1.0, 80.0), 1.0);
+        assert_eq!(swarm_spacing(10.0, f64::NAN), 10.0);
+    }
+
+    #[test]
+    fn the_coarse_problem_is_the_problem_at_its_spacing() {
+        let p = problem(&[]);
+        let x = vec![0.3; p.dim()];
+        let mut w = Workspace::default();
+        let full = p.terms(&x);
+        let same = p
+            .coarse(p.params.spacing)
+            .cost_below_in(&x, f64::INFINITY, &mut w);
+        assert_eq!(same.to_bits(), full.total.to_bits());
+        let coarse = p.terms_below_spaced(&x, f64::INFINITY, &mut w, 4.0);
+        assert!(coarse.samples < full.samples / 3, "{coarse:?} {full:?}");
+        assert!((coarse.length - full.length).abs() < 1e-3 * full.length);
+        assert_eq!(p.coarse(4.0).cost(&x).to_bits(), coarse.total.to_bits());
     }
 
     #[test]

@@ -424,14 +424,11 @@ pub fn plan_run(
         }
         Profile::Flight => {
             let problem = world.flight_problem(cfg);
+            let [dx, dy, dz] = [0, 1, 2].map(|k| cfg.goal[k] - cfg.start[k]);
+            let distance = (dx * dx + dy * dy + dz * dz).sqrt();
+            let swarm = problem.coarse(flight::swarm_spacing(problem.params().spacing, distance));
             let restarts = cfg.planner.restarts() as u64;
-            let mut run = optim::run(
-                opt.as_mut(),
-                &problem,
-                budget / restarts,
-                &mut rng,
-                observer,
-            );
+            let mut run = optim::run(opt.as_mut(), &swarm, budget / restarts, &mut rng, observer);
             for r in 1..restarts {
                 // Each further run starts from its own stream of the seed.
                 let mut rng = optim::rng(seed ^ r.wrapping_mul(0x9E37_79B9_7F4A_7C15));
@@ -446,13 +443,14 @@ pub fn plan_run(
                 let mut report = |t: usize, evals: u64, best: f64| {
                     observer.observe(t, done + evals, best.min(run.best))
                 };
-                let more = optim::run(opt.as_mut(), &problem, share, &mut rng, &mut report);
+                let more = optim::run(opt.as_mut(), &swarm, share, &mut rng, &mut report);
                 run = merge_runs(run, more);
             }
+            // The swarm's best, costed at the full spacing, starts the polish.
             let polished = optim::polish::nelder_mead(
                 &problem,
                 &run.best_x,
-                run.best,
+                problem.terms(&run.best_x).total,
                 crate::config::FLIGHT_POLISH,
                 0.02,
             );

@@ -101,6 +101,70 @@ fn track(terrain: &Ground, run: &Run) -> Track {
     }
 }
 
+/// The dense points of a track in runs of [`Nearest::RUN`], each with its
+/// bounding box in the plane: what finds the point nearest a waypoint
+/// without measuring the distance to every point.
+struct Nearest {
+    /// [x0, x1, y0, y1] of each run.
+    boxes: Vec<[f64; 4]>,
+}
+
+impl Nearest {
+    const RUN: usize = 64;
+
+    fn new(tr: &Track) -> Nearest {
+        let boxes =
+            tr.x.chunks(Self::RUN)
+                .zip(tr.y.chunks(Self::RUN))
+                .map(|(xs, ys)| {
+                    let (x0, x1) = xs
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                            (a.min(v), b.max(v))
+                        });
+                    let (y0, y1) = ys
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                            (a.min(v), b.max(v))
+                        });
+                    [x0, x1, y0, y1]
+                })
+                .collect();
+        Nearest { boxes }
+    }
+
+    /// The index of the dense point nearest (x, y) in the plane, the
+    /// first of equally near ones: the same as measuring every point.
+    /// `guess` (a point likely near, such as the previous waypoint's)
+    /// only makes it faster. A run is skipped when even the nearest
+    /// corner of its box is farther than the best point so far; rounding
+    /// is monotone, so no point in it can be nearer or as near.
+    fn index(&self, tr: &Track, x: f64, y: f64, guess: usize) -> usize {
+        let dist = |k: usize| (tr.x[k] - x).powi(2) + (tr.y[k] - y).powi(2);
+        if tr.x.is_empty() {
+            return 0;
+        }
+        let mut best = guess.min(tr.x.len() - 1);
+        let mut best_d = dist(best);
+        for (r, b) in self.boxes.iter().enumerate() {
+            let ex = (b[0] - x).max(x - b[1]).max(0.0);
+            let ey = (b[2] - y).max(y - b[3]).max(0.0);
+            if ex.powi(2) + ey.powi(2) > best_d {
+                continue;
+            }
+            let start = r * Self::RUN;
+            for k in start..(start + Self::RUN).min(tr.x.len()) {
+                let d = dist(k);
+                if d < best_d || (d == best_d && k < best) {
+                    best = k;
+                    best_d = d;
+                }
+            }
+        }
+        best
+    }
+}
+
 fn draw_one<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     scene: &Scene,
@@ -131,19 +195,15 @@ fn draw_one<DB: DrawingBackend>(
     // The mission the autopilot flies: each waypoint at the distance of the
     // nearest point of the curve (waypoints lie on it, or above it where
     // margin repair lifted them).
+    let near = Nearest::new(&tr);
+    let mut guess = 0;
     let legs: Vec<(f64, f64)> = run
         .waypoints
         .iter()
         .map(|w| {
             let [x, y, _] = w.local;
-            let j = (0..tr.d.len())
-                .min_by(|&a, &b| {
-                    let da = (tr.x[a] - x).powi(2) + (tr.y[a] - y).powi(2);
-                    let db = (tr.x[b] - x).powi(2) + (tr.y[b] - y).powi(2);
-                    da.total_cmp(&db)
-                })
-                .unwrap_or(0);
-            (tr.d[j], w.local[2])
+            guess = near.index(&tr, x, y, guess);
+            (tr.d[guess], w.local[2])
         })
         .collect();
     // Samples below the margin, judged as plan.json's `margin_ok` is.
@@ -480,9 +540,49 @@ fn run_ground(scene: &Scene, run: &Run) -> Ground {
 
 #[cfg(test)]
 mod tests {
+    use super::{Nearest, Track};
     use crate::render::scene::tests::plan_over_a_peak;
     use crate::render::{render, Format, Scene, View};
     use std::path::Path;
+
+    #[test]
+    fn the_nearest_point_is_the_first_of_the_nearest_by_every_point() {
+        // A track that doubles back on itself, with repeated points.
+        let n = 1000;
+        let x: Vec<f64> = (0..n)
+            .map(|k| (k as f64 * 0.05).sin() * 300.0 + (k / 7) as f64)
+            .collect();
+        let y: Vec<f64> = (0..n).map(|k| (k as f64 * 0.031).cos() * 200.0).collect();
+        let tr = Track {
+            sub: 1,
+            d: (0..n).map(|k| k as f64).collect(),
+            z: vec![0.0; n],
+            ground: vec![0.0; n],
+            cylinder: vec![None; n],
+            x,
+            y,
+        };
+        let near = Nearest::new(&tr);
+        let mut guess = 0;
+        for q in 0..300 {
+            let (px, py) = (
+                (q as f64 * 7.3) % 700.0 - 350.0,
+                (q as f64 * 3.1) % 500.0 - 250.0,
+            );
+            let every = (0..n)
+                .min_by(|&a, &b| {
+                    let da = (tr.x[a] - px).powi(2) + (tr.y[a] - py).powi(2);
+                    let db = (tr.x[b] - px).powi(2) + (tr.y[b] - py).powi(2);
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            guess = near.index(&tr, px, py, (guess * 31 + 17) % n);
+            assert_eq!(guess, every, "query {q}");
+            // A point of the track itself.
+            let k = (q * 13) % n;
+            assert_eq!(near.index(&tr, tr.x[k], tr.y[k], q % n), k);
+        }
+    }
 
     #[test]
     fn clearance_missed_between_samples_is_marked() {

@@ -26,6 +26,11 @@ use std::path::{Path, PathBuf};
 /// Spacing of the exactly transformed lattice, metres.
 pub const PROJECTION_STEP: f64 = 100.0;
 
+/// Spacing of the coarser lattice over the whole map that gives the ground
+/// beyond the planned area, metres: off by about step^2 / (8 R) = 2 cm in
+/// position, invisible in a picture of the map, which is what reads there.
+const OUTER_STEP: f64 = 1000.0;
+
 /// Why a map point has no ground height.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -62,6 +67,9 @@ pub struct DemGround {
     size: [f64; 2],
     area: Strip,
     lattice: Lattice,
+    /// Over the whole map and beyond, every [`OUTER_STEP`] (boxed: the
+    /// ground is held by value in enums beside much smaller variants).
+    outer: Box<Lattice>,
 }
 
 /// Geodetic (lat, lon, height) of map points on a lattice at two altitudes.
@@ -70,10 +78,77 @@ struct Lattice {
     /// The lattice's axes: node (i, j) is at (u, v) = origin + step (i, j).
     frame: Strip,
     origin: [f64; 2],
+    step: f64,
     n: [usize; 2],
     z: [f64; 2],
     /// Per node, [lat, lon, h] at z[0] and at z[1], row-major (n[0] + 1 per row).
     nodes: Vec<[[f64; 3]; 2]>,
+}
+
+impl Lattice {
+    /// The exact transform every `step` metres over `area` and two steps
+    /// around it, at altitudes `z` (map metres).
+    fn new(frame: &LocalFrame, home_map: [f64; 3], area: Strip, step: f64, z: [f64; 2]) -> Self {
+        let margin = 2.0 * step;
+        let origin = [-margin, -margin];
+        let n = [
+            ((area.size[0] + 2.0 * margin) / step).ceil() as usize,
+            ((area.size[1] + 2.0 * margin) / step).ceil() as usize,
+        ];
+        let row = n[0] + 1;
+        let mut nodes = vec![[[0.0; 3]; 2]; row * (n[1] + 1)];
+        crate::terrain::fill_nodes(&mut nodes, |k| {
+            let [x, y] = area.to_map(
+                origin[0] + (k % row) as f64 * step,
+                origin[1] + (k / row) as f64 * step,
+            );
+            z.map(|zz| {
+                let g = frame.to_geodetic(Enu {
+                    east: x - home_map[0],
+                    north: y - home_map[1],
+                    up: zz - home_map[2],
+                });
+                [g.lat_deg, g.lon_deg, g.height_m]
+            })
+        });
+        Lattice {
+            frame: area,
+            origin,
+            step,
+            n,
+            z,
+            nodes,
+        }
+    }
+
+    /// [lat, lon, height] of map point (x, y, z), interpolated.
+    fn geodetic(&self, x: f64, y: f64, z: f64) -> Option<[f64; 3]> {
+        let l = self;
+        let (u, v) = l.frame.to_uv(x, y);
+        let fx = (u - l.origin[0]) / l.step;
+        let fy = (v - l.origin[1]) / l.step;
+        if !(fx >= 0.0 && fy >= 0.0 && fx <= l.n[0] as f64 && fy <= l.n[1] as f64) {
+            return None;
+        }
+        let i = (fx.floor() as usize).min(l.n[0] - 1);
+        let j = (fy.floor() as usize).min(l.n[1] - 1);
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let tz = (z - l.z[0]) / (l.z[1] - l.z[0]);
+        let row = l.n[0] + 1;
+        let mut out = [0.0; 3];
+        for (w, k) in [
+            ((1.0 - tx) * (1.0 - ty), j * row + i),
+            (tx * (1.0 - ty), j * row + i + 1),
+            ((1.0 - tx) * ty, (j + 1) * row + i),
+            (tx * ty, (j + 1) * row + i + 1),
+        ] {
+            let [lo, hi] = l.nodes[k];
+            for c in 0..3 {
+                out[c] += w * (lo[c] + tz * (hi[c] - lo[c]));
+            }
+        }
+        Some(out)
+    }
 }
 
 impl DemGround {
@@ -118,28 +193,11 @@ impl DemGround {
         // DEM (interpolation in altitude is linear and exact in ECEF).
         let range = dem.range().unwrap_or([0.0, 0.0]);
         let z = [range[0] + shift - 1000.0, range[1] + shift + 2000.0];
-        let margin = 2.0 * PROJECTION_STEP;
-        let origin = [-margin, -margin];
-        let n = [
-            ((area.size[0] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
-            ((area.size[1] + 2.0 * margin) / PROJECTION_STEP).ceil() as usize,
-        ];
-        let row = n[0] + 1;
-        let mut nodes = vec![[[0.0; 3]; 2]; row * (n[1] + 1)];
-        crate::terrain::fill_nodes(&mut nodes, |k| {
-            let [x, y] = area.to_map(
-                origin[0] + (k % row) as f64 * PROJECTION_STEP,
-                origin[1] + (k / row) as f64 * PROJECTION_STEP,
-            );
-            z.map(|zz| {
-                let g = frame.to_geodetic(Enu {
-                    east: x - home_map[0],
-                    north: y - home_map[1],
-                    up: zz - home_map[2],
-                });
-                [g.lat_deg, g.lon_deg, g.height_m]
-            })
-        });
+        let whole = Strip {
+            origin: [0.0, 0.0],
+            axis: [1.0, 0.0],
+            size,
+        };
         Ok(DemGround {
             dem: std::sync::Arc::new(dem),
             datum,
@@ -148,13 +206,8 @@ impl DemGround {
             shift,
             size,
             area,
-            lattice: Lattice {
-                frame: area,
-                origin,
-                n,
-                z,
-                nodes,
-            },
+            lattice: Lattice::new(&frame, home_map, area, PROJECTION_STEP, z),
+            outer: Box::new(Lattice::new(&frame, home_map, whole, OUTER_STEP, z)),
         })
     }
 
@@ -215,36 +268,12 @@ impl DemGround {
 
     /// [lat, lon, height] of map point (x, y, z) from the lattice.
     fn geodetic(&self, x: f64, y: f64, z: f64) -> Option<[f64; 3]> {
-        let l = &self.lattice;
-        let (u, v) = l.frame.to_uv(x, y);
-        let fx = (u - l.origin[0]) / PROJECTION_STEP;
-        let fy = (v - l.origin[1]) / PROJECTION_STEP;
-        if !(fx >= 0.0 && fy >= 0.0 && fx <= l.n[0] as f64 && fy <= l.n[1] as f64) {
-            return None;
-        }
-        let i = (fx.floor() as usize).min(l.n[0] - 1);
-        let j = (fy.floor() as usize).min(l.n[1] - 1);
-        let (tx, ty) = (fx - i as f64, fy - j as f64);
-        let tz = (z - l.z[0]) / (l.z[1] - l.z[0]);
-        let row = l.n[0] + 1;
-        let mut out = [0.0; 3];
-        for (w, k) in [
-            ((1.0 - tx) * (1.0 - ty), j * row + i),
-            (tx * (1.0 - ty), j * row + i + 1),
-            ((1.0 - tx) * ty, (j + 1) * row + i),
-            (tx * ty, (j + 1) * row + i + 1),
-        ] {
-            let [lo, hi] = l.nodes[k];
-            for c in 0..3 {
-                out[c] += w * (lo[c] + tz * (hi[c] - lo[c]));
-            }
-        }
-        Some(out)
+        self.lattice.geodetic(x, y, z)
     }
 
-    /// Ground height at map (x, y): map z, metres. Refused where the DEM
-    /// has no height (outside it, or a void).
-    pub fn ground(&self, x: f64, y: f64) -> Result<f64, GroundError> {
+    /// Ground height at map (x, y) as [`DemGround::ground`] finds it, over
+    /// `lattice`.
+    fn ground_over(&self, lattice: &Lattice, x: f64, y: f64) -> Result<f64, GroundError> {
         let dem_at = |g: [f64; 3]| {
             self.dem
                 .height(g[0], g[1])
@@ -257,10 +286,16 @@ impl DemGround {
         // (below 1e-3 within 6 km), so three steps leave it at rounding.
         let mut z = self.home_map[2];
         for _ in 0..3 {
-            let g = self.geodetic(x, y, z).ok_or(off)?;
+            let g = lattice.geodetic(x, y, z).ok_or(off)?;
             z += dem_at(g)? - g[2];
         }
         Ok(z)
+    }
+
+    /// Ground height at map (x, y): map z, metres. Refused where the DEM
+    /// has no height (outside it, or a void).
+    pub fn ground(&self, x: f64, y: f64) -> Result<f64, GroundError> {
+        self.ground_over(&self.lattice, x, y)
     }
 
     /// [`DemGround::ground`] through the exact transform instead of the
@@ -346,11 +381,16 @@ impl DemGround {
 impl Surface for DemGround {
     /// Ground height, or +infinity where there is none: a point without
     /// ground under it never has clearance. Beyond the planned area's
-    /// lattice (pictures of the whole map) the exact transform gives it.
+    /// lattice (pictures of the whole map) the coarser lattice over the
+    /// whole map gives it, and beyond that the exact transform.
     fn height(&self, x: f64, y: f64) -> f64 {
         match self.ground(x, y) {
             Ok(z) => z,
-            Err(GroundError::OffMap { .. }) => self.ground_exact(x, y).unwrap_or(f64::INFINITY),
+            Err(GroundError::OffMap { .. }) => match self.ground_over(&self.outer, x, y) {
+                Ok(z) => z,
+                Err(GroundError::OffMap { .. }) => self.ground_exact(x, y).unwrap_or(f64::INFINITY),
+                Err(_) => f64::INFINITY,
+            },
             Err(_) => f64::INFINITY,
         }
     }
