@@ -48,6 +48,7 @@ mod sitl_terrain;
 mod sitl_terrain_flight;
 mod terrain_cli;
 mod terrain_dem;
+mod terrain_frame;
 mod terrain_sources;
 mod track_cli;
 mod zone_data;

@@ -21,6 +21,7 @@
 
 pub mod dat;
 pub mod ground;
+pub mod vehicle;
 
 /// Points per side of a MAVLink sub-grid (TERRAIN_DATA carries 4 x 4).
 pub const SUBGRID: usize = 4;

@@ -112,12 +112,16 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         time_tolerance: args.time_tolerance / 100.0,
         flat_ground_sim: args.flat_ground_sim,
     };
+    // Terrain-frame legs are judged as the vehicle flies them.
+    let flown = flown_legs_of(&plan, &waypoints, &ground, home)
+        .map_err(|e| bad(anyhow!("{plan_path}: {e}")))?;
     let planned = PlannedFlight {
         ground: &ground,
         anchor: &anchor,
         waypoints: &waypoints,
         fence: plan.fence.as_ref(),
         estimate_s,
+        flown: &flown,
     };
     let verdict = judge(&samples, &planned, &criteria, log.ends_disarmed())
         .map_err(|e| bad(anyhow!("{}: {e}", args.file.display())))?;
@@ -228,4 +232,43 @@ fn sibling(path: &std::path::Path, suffix: &str) -> PathBuf {
         .extension()
         .map_or_else(String::new, |e| e.to_string_lossy().into_owned());
     path.with_file_name(format!("{stem}{suffix}.{ext}"))
+}
+
+/// The plan's terrain-frame legs as the vehicle flies them (none for a
+/// mission in another frame), over the vehicle's grid at TERRAIN_SPACING's
+/// default and the plan's `vehicle.terrain_placement`.
+fn flown_legs_of(
+    plan: &PlanRecord,
+    waypoints: &[dhole::mission::formats::plan_json::WaypointRecord],
+    ground: &dhole::terrain::Ground,
+    home: dhole::mission::raw::RawHome,
+) -> Result<Vec<Vec<dhole::mission::model::MapPoint>>, String> {
+    let items = waypoints
+        .iter()
+        .map(|w| w.to_raw())
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| format!("key `waypoints`: {e}"))?;
+    let raw = dhole::mission::raw::RawMission {
+        firmware: plan
+            .firmware
+            .unwrap_or(dhole::mission::raw::Firmware::ArduPilot),
+        home: Some(home),
+        items,
+    };
+    let mission =
+        dhole::plan::pipeline::recorded_mission(plan, &raw, home).map_err(|e| e.to_string())?;
+    let placement = plan
+        .vehicle
+        .as_ref()
+        .map_or(dhole::apterrain::Placement::Current, |v| {
+            v.terrain_placement
+        });
+    dhole::mission::flown::flown_polylines(
+        &mission,
+        &raw,
+        ground,
+        dhole::apterrain::DEFAULT_SPACING_M,
+        placement,
+    )
+    .map_err(|e| format!("the terrain-frame legs cannot be placed as flown: {e}"))
 }

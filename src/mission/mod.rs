@@ -20,6 +20,7 @@ pub mod check;
 pub mod check_shapes;
 pub mod fence;
 pub mod flight_time;
+pub mod flown;
 pub mod formats;
 pub mod geodesy;
 pub mod limits;

@@ -72,7 +72,7 @@ fn note(list: &mut Vec<(String, String)>, key: String, msg: String) {
 
 /// Least `a + b` with `a, b >= 0` and `(1 - t) a + t b >= d` at every
 /// sample; `fix_a` / `fix_b` force that end to 0. `None` when impossible.
-fn least_lift(samples: &[(f64, f64)], fix_a: bool, fix_b: bool) -> Option<(f64, f64)> {
+pub(crate) fn least_lift(samples: &[(f64, f64)], fix_a: bool, fix_b: bool) -> Option<(f64, f64)> {
     // Deficits at rounding level are no deficits.
     let pts: Vec<(f64, f64)> = samples.iter().copied().filter(|&(_, d)| d > 1e-9).collect();
     if pts.is_empty() {

@@ -153,6 +153,16 @@ pub fn plan_mission_with(
         ..surroundings_of(&terrain)
     };
     let mut repair = repair(&mut mission, &repair_world, rules.h_safe, vehicle);
+    if alt_ref == AltitudeReference::Terrain && firmware == Firmware::ArduPilot {
+        repair_terrain_frame(
+            &mut mission,
+            &terrain,
+            &repair_world,
+            &rules,
+            plan.settings.max_agl_m,
+            &mut repair,
+        );
+    }
     let slowed = if vehicle.slow_steep_legs {
         slow_steep_legs(&mut mission, vehicle)
     } else {
@@ -223,6 +233,58 @@ impl PlannedMission {
         plan.vehicle = Some(vehicle.clone());
         plan.waypoints = Some(self.records.clone());
         plan.mission_check = Some(self.summary());
+    }
+}
+
+/// Repair a terrain-frame ArduPilot mission against its legs as the
+/// vehicle flies them ([`crate::mission::flown::repair_flown`], over the
+/// vehicle's grid at TERRAIN_SPACING's default and the vehicle's
+/// placement), after the straight-leg repair; what is raised joins
+/// `report`, what cannot be fixed is left in it for the verdict to fail.
+fn repair_terrain_frame(
+    mission: &mut Mission,
+    terrain: &Ground,
+    world: &Surroundings<'_>,
+    rules: &Rules,
+    max_agl: Option<f64>,
+    report: &mut RepairReport,
+) {
+    use crate::mission::flown::{repair_flown, FlownTerrain, GroundHeights};
+    let anchor = mission.anchor;
+    let heights = GroundHeights::new(terrain, anchor);
+    let repaired = FlownTerrain::new(
+        &heights,
+        crate::apterrain::DEFAULT_SPACING_M,
+        rules.vehicle.terrain_placement,
+        &anchor,
+    )
+    .and_then(|model| {
+        repair_flown(
+            mission,
+            world,
+            terrain.shapes(),
+            rules.h_safe,
+            max_agl,
+            &rules.vehicle,
+            rules.d_min,
+            &model,
+        )
+    });
+    match repaired {
+        Ok((flown, slopes)) => {
+            report.lifted.extend(flown.lifted);
+            report.lifted.extend(slopes.lifted);
+            report.unresolved = slopes.unresolved;
+            if !flown.resolved {
+                report.unresolved.push(format!(
+                    "the terrain-frame legs still fall short as flown after {} rounds of repair",
+                    flown.rounds
+                ));
+            }
+        }
+        Err(e) => report.unresolved.push(format!(
+            "the terrain-frame legs cannot be repaired as flown: {e}"
+        )),
     }
 }
 

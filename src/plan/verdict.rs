@@ -10,14 +10,16 @@
 //! known, the flight time and endurance at them and the rules of
 //! [`crate::mission::vehicle_check`].
 
-use crate::mission::check::{check, check_band, check_firmware, CheckReport, Rules, Violation};
+use crate::mission::check::{
+    check, check_band, check_firmware, CheckReport, Rule, Rules, Violation,
+};
 use crate::mission::check_shapes::check_shapes;
 use crate::mission::fence::check::{check_fence, check_rally, FenceViolation};
 use crate::mission::fence::{Fence, RallyPoint};
 use crate::mission::flight_time::{endurance_violation, estimate, FlightTime};
 use crate::mission::limits::VehicleConfig;
 use crate::mission::model::Mission;
-use crate::mission::raw::RawMission;
+use crate::mission::raw::{Firmware, RawMission};
 use crate::mission::vehicle_params::FlightParams;
 use crate::terrain::{Ground, Surface};
 
@@ -67,6 +69,82 @@ impl Verdict {
     }
 }
 
+/// The terrain-frame legs of an ArduPilot mission judged as the vehicle
+/// flies them ([`crate::mission::flown`]): their clearance above the
+/// ground and obstacles and their AGL ceiling replace the straight-leg
+/// ones in `report` (those judge a line the vehicle does not fly). The
+/// vehicle's grid is taken at TERRAIN_SPACING's default and
+/// `vehicle.terrain_placement`. A mission whose flown legs cannot be
+/// judged (no ground where the vehicle's grid needs it) fails.
+fn judge_flown(
+    mission: &Mission,
+    raw: &RawMission,
+    against: &Against<'_>,
+    world: &crate::mission::check::Surroundings<'_>,
+    report: &mut CheckReport,
+) {
+    use crate::mission::flown::{check_flown, flown_legs, is_terrain_frame, FlownTerrain};
+    if raw.firmware != Firmware::ArduPilot
+        || raw.items.len() != mission.items.len()
+        || !raw.items.iter().any(|i| is_terrain_frame(i.frame))
+    {
+        return;
+    }
+    let heights = crate::mission::flown::GroundHeights::new(against.ground, mission.anchor);
+    let judged = FlownTerrain::new(
+        &heights,
+        crate::apterrain::DEFAULT_SPACING_M,
+        against.rules.vehicle.terrain_placement,
+        &mission.anchor,
+    )
+    .and_then(|model| {
+        let terrain = |i: usize| is_terrain_frame(raw.items[i].frame);
+        let legs = flown_legs(mission, against.ground, &model, &terrain)?;
+        Ok(check_flown(
+            mission,
+            &legs,
+            world,
+            against.ground.shapes(),
+            against.rules.h_safe,
+            against.max_agl,
+            &model,
+        ))
+    });
+    match judged {
+        Ok(flown) => {
+            let replaced = |v: &Violation| {
+                flown.legs.contains(&v.item)
+                    && (matches!(
+                        v.rule,
+                        Rule::TerrainClearance | Rule::ObstacleClearance | Rule::AglCeiling
+                    ) || (v.rule == Rule::BelowSurface
+                        && v.detail == "lowest point of the leg to it"))
+            };
+            report.violations.retain(|v| !replaced(v));
+            report.violations.extend(flown.violations);
+            if let Some((c, item)) = flown.min_clearance {
+                if flown.legs.contains(&report.min_clearance_item)
+                    || !report.min_clearance_m.is_finite()
+                    || c < report.min_clearance_m
+                {
+                    report.min_clearance_m = c;
+                    report.min_clearance_item = item;
+                }
+            }
+            report.samples += flown.samples;
+        }
+        Err(e) => report.violations.push(Violation {
+            item: 1,
+            rule: Rule::VehicleParameter,
+            measured: 0.0,
+            limit: 0.0,
+            detail: format!(
+                "the terrain-frame legs cannot be judged as the vehicle flies them: {e}"
+            ),
+        }),
+    }
+}
+
 /// The rules that depend on the vehicle's parameters.
 #[derive(Debug, Clone)]
 pub struct AtParams {
@@ -96,6 +174,7 @@ pub fn judge(
     if let Some(h) = against.max_agl {
         report.violations.extend(check_band(mission, ground, h));
     }
+    judge_flown(mission, raw, against, &world, &mut report);
     report.violations.extend(check_firmware(raw));
     report
         .violations

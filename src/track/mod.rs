@@ -19,7 +19,9 @@
 //!   inclusion zone;
 //! - the largest distance from the planned legs (the vertical take-off,
 //!   the straight legs between the mission's positions, the horizontal leg
-//!   to above the landing point and the vertical descent);
+//!   to above the landing point and the vertical descent); a terrain-frame
+//!   leg is the leg as the vehicle flies it over its terrain grid
+//!   ([`PlannedFlight::flown`]), not the straight line;
 //! - the flight time from take-off to touchdown on the vehicle's clock,
 //!   against the plan's estimate;
 //! - touchdown within `land_radius_m` of the goal.
@@ -100,6 +102,12 @@ pub struct PlannedFlight<'a> {
     pub fence: Option<&'a Fence>,
     /// Estimated flight time, take-off to landing, seconds.
     pub estimate_s: Option<f64>,
+    /// Legs the vehicle does not fly straight (terrain-frame legs, see
+    /// [`crate::mission::flown::flown_polylines`]): each the points of
+    /// the leg as flown, from its start to its end. A planned leg whose
+    /// ends match one of these (horizontally, within a metre) is judged
+    /// by its distance from this polyline instead of the straight line.
+    pub flown: &'a [Vec<MapPoint>],
 }
 
 /// A point of the track, where it happened.
@@ -251,6 +259,58 @@ fn to_segment(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
     p.distance(a.lerp(b, t))
 }
 
+/// Horizontal distance from p to the segment a-b, metres: no point
+/// whose ground track lies on a-b is nearer than this.
+fn to_segment_2d(p: MapPoint, a: MapPoint, b: MapPoint) -> f64 {
+    let flat = |q: MapPoint| MapPoint { z: 0.0, ..q };
+    to_segment(flat(p), flat(a), flat(b))
+}
+
+/// The pieces each planned leg is judged against: the flown polyline
+/// whose ends match the leg's, or the straight leg.
+fn leg_pieces(legs: &[MapPoint], flown: &[Vec<MapPoint>]) -> Vec<Vec<MapPoint>> {
+    legs.windows(2)
+        .map(|w| {
+            flown
+                .iter()
+                .find(|f| {
+                    f.len() >= 2
+                        && f[0].horizontal_distance(w[0]) < 1.0
+                        && f[f.len() - 1].horizontal_distance(w[1]) < 1.0
+                })
+                .cloned()
+                .unwrap_or_else(|| w.to_vec())
+        })
+        .collect()
+}
+
+/// Distance from p to the nearest planned leg, and that leg's index.
+fn nearest_leg(p: MapPoint, legs: &[MapPoint], pieces: &[Vec<MapPoint>]) -> (f64, usize) {
+    let mut order: Vec<(f64, usize)> = legs
+        .windows(2)
+        .enumerate()
+        .map(|(l, w)| (to_segment_2d(p, w[0], w[1]), l))
+        .collect();
+    order.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut best = (f64::INFINITY, 0);
+    for (bound, l) in order {
+        if bound >= best.0 {
+            break;
+        }
+        for w in pieces[l].windows(2) {
+            let d = to_segment(p, w[0], w[1]);
+            if d < best.0 {
+                best = (d, l);
+            }
+        }
+    }
+    if best.0.is_finite() {
+        best
+    } else {
+        (0.0, 0)
+    }
+}
+
 /// Judge `samples` (in log order) against the plan.
 pub fn judge(
     samples: &[Sample],
@@ -361,6 +421,7 @@ pub fn judge(
     let allow_first = criteria.h_safe.min(above_ground(start));
     let allow_last = criteria.h_safe.min(above_ground(last_flight));
     let n_legs = legs.len() - 1;
+    let pieces = leg_pieces(&legs, plan.flown);
     // Leaving the take-off column ends the climb; the landing column is
     // the part after the last time the track was outside it.
     let t0 = samples[i0].t_s;
@@ -422,10 +483,7 @@ pub fn judge(
                     at,
                 });
             }
-            let (dev, leg) = (0..n_legs)
-                .map(|l| (to_segment(p, legs[l], legs[l + 1]), l))
-                .min_by(|x, y| x.0.total_cmp(&y.0))
-                .unwrap_or((0.0, 0));
+            let (dev, leg) = nearest_leg(p, &legs, &pieces);
             if worst_dev.is_none_or(|w| dev > w.0) {
                 worst_dev = Some((dev, at));
             }

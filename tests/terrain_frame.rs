@@ -1,0 +1,280 @@
+//! Terrain-frame missions judged and planned as ArduPilot flies them:
+//! each leg at the vehicle's terrain (whole-metre heights on its 100 m
+//! grid, interpolated, shifted by the reference offset that puts the
+//! terrain at home on home's altitude) plus the height above terrain
+//! interpolated between the leg's ends.
+//!
+//! The flown legs are recomputed here from the GeoTIFF and the grid
+//! arithmetic of `sitl_terrain::reference` (checked against ArduCopter
+//! SITL), independently of dhole's own model and verdict.
+
+use crate::common::{run_in, text};
+use crate::sitl_terrain::reference;
+
+use dhole::plan::PlanRecord;
+use dhole::terrain::dem::Dem;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// missions/jacksboro.toml with its files named by absolute path (and
+/// `alt_ref = "terrain"` when `terrain`), written into `dir`.
+fn jacksboro(dir: &Path, terrain: bool) -> PathBuf {
+    let missions = root().join("missions");
+    let src = std::fs::read_to_string(missions.join("jacksboro.toml")).unwrap();
+    let mut out = src
+        .replace(
+            "dem = \"dem/jacksboro.tif\"",
+            &format!(
+                "dem = {:?}",
+                missions.join("dem/jacksboro.tif").display().to_string()
+            ),
+        )
+        .replace(
+            "obstacles = \"jacksboro-obstacles.geojson\"",
+            &format!(
+                "obstacles = {:?}",
+                missions
+                    .join("jacksboro-obstacles.geojson")
+                    .display()
+                    .to_string()
+            ),
+        );
+    if terrain {
+        out = out.replace("[vehicle]\n", "[vehicle]\nalt_ref = \"terrain\"\n");
+        assert!(out.contains("alt_ref = \"terrain\""), "no [vehicle] table");
+    }
+    let path = dir.join(if terrain {
+        "jacksboro-terrain.toml"
+    } else {
+        "jacksboro.toml"
+    });
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+/// The rows of a .waypoints file, home (row 0) first.
+fn rows(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').map(str::to_string).collect())
+        .collect()
+}
+
+/// The plan's ground AMSL at (lat, lon): the DEM plus the plan's shift.
+struct Ground {
+    dem: Dem,
+    shift: f64,
+}
+
+impl Ground {
+    fn of(plan_json: &Path) -> Ground {
+        let record: PlanRecord =
+            serde_json::from_slice(&std::fs::read(plan_json).unwrap()).unwrap();
+        let d = record.terrain.dem.clone().expect("planned over a DEM");
+        Ground {
+            dem: Dem::load(&d.file).unwrap(),
+            shift: d.shift_m,
+        }
+    }
+
+    fn at(&self, lat: f64, lon: f64) -> f64 {
+        self.dem.height(lat, lon).unwrap() + self.shift
+    }
+}
+
+/// One flown leg's least clearance above the DEM: (clearance, lat, lon).
+type Lowest = (f64, f64, f64);
+
+/// The least clearance above the DEM of every terrain-frame leg of the
+/// mission file `wpl` as ArduPilot flies it, by the item each leg flies
+/// to (1-based). Samples every metre; the take-off is the leg's start at
+/// home with the take-off's height above terrain.
+fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
+    let rows = rows(wpl);
+    let f = |r: &[String], k: usize| r[k].parse::<f64>().unwrap();
+    let home = (f(&rows[0], 8), f(&rows[0], 9), f(&rows[0], 10));
+    let e7 = |d: f64| (d * 1e7).round() as i64;
+    let g = |lat: f64, lon: f64| ground.at(lat, lon);
+    let vehicle = |lat: f64, lon: f64| reference::height(e7(lat), e7(lon), 100.0, &g);
+    let offset = (home.2 - vehicle(home.0, home.1)).clamp(-30.0, 30.0);
+    let mut out = Vec::new();
+    let mut prev: Option<(f64, f64, f64)> = None;
+    for (i, r) in rows.iter().enumerate().skip(1) {
+        let command = r[3].as_str();
+        let frame = r[2].as_str();
+        match command {
+            "22" => {
+                assert_eq!(frame, "10", "take-off in the terrain frame");
+                prev = Some((home.0, home.1, f(r, 10)));
+            }
+            "16" => {
+                assert_eq!(frame, "10", "item {i} in the terrain frame");
+                let to = (f(r, 8), f(r, 9), f(r, 10));
+                let from = prev.expect("a take-off before the waypoints");
+                let (dn, de) = (
+                    (to.0 - from.0) * 111_000.0,
+                    (to.1 - from.1) * 111_000.0 * from.0.to_radians().cos(),
+                );
+                let n = (dn.hypot(de).ceil() as usize).max(1);
+                let mut lowest: Lowest = (f64::INFINITY, 0.0, 0.0);
+                for k in 0..=n {
+                    let t = k as f64 / n as f64;
+                    let (lat, lon) = (from.0 + t * (to.0 - from.0), from.1 + t * (to.1 - from.1));
+                    let flown = vehicle(lat, lon) + offset + from.2 + t * (to.2 - from.2);
+                    let c = flown - g(lat, lon);
+                    if c < lowest.0 {
+                        lowest = (c, lat, lon);
+                    }
+                }
+                out.push((i, lowest));
+                prev = Some(to);
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The .waypoints of a relative-frame plan rewritten in the terrain
+/// frame: each positioned item at its height above the DEM as plan.json
+/// records it (what `export --alt-ref terrain` wrote before legs were
+/// judged as flown).
+fn as_terrain_frame(plan_dir: &Path, out: &Path) {
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(plan_dir.join("plan.json")).unwrap()).unwrap();
+    let wps = plan["waypoints"].as_array().unwrap();
+    let mut rows = rows(&plan_dir.join("mission.waypoints"));
+    for (row, wp) in rows[1..].iter_mut().zip(wps) {
+        if let Some(agl) = wp["alt_terrain"].as_f64() {
+            if row[2] == "3" {
+                row[2] = "10".into();
+                row[10] = format!("{agl:.6}");
+            }
+        }
+    }
+    let body: Vec<String> = rows.iter().map(|r| r.join("\t")).collect();
+    std::fs::write(out, format!("QGC WPL 110\n{}\n", body.join("\n"))).unwrap();
+}
+
+#[test]
+fn check_fails_terrain_frame_legs_that_dip_under_h_safe_as_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let toml = jacksboro(d, false);
+    let out = run_in(
+        &[
+            "plan",
+            toml.to_str().unwrap(),
+            "--out",
+            "rel",
+            "--no-render",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    // Its straight legs keep h_safe: the relative file passes.
+    let rel = d.join("rel/mission.waypoints");
+    let c = run_in(&["check", rel.to_str().unwrap()], d);
+    assert!(c.status.success(), "{}", text(&c));
+    // The same positions in the terrain frame, each at its height above
+    // the DEM: flown over the vehicle's grid, some legs come closer.
+    let terrain = d.join("rel/terrain.waypoints");
+    as_terrain_frame(&d.join("rel"), &terrain);
+    let ground = Ground::of(&d.join("rel/plan.json"));
+    let flown = flown_clearances(&terrain, &ground);
+    let short: Vec<&(usize, Lowest)> = flown.iter().filter(|(_, l)| l.0 < 29.9).collect();
+    assert!(
+        !short.is_empty(),
+        "no leg dips under h_safe as flown: {flown:?}"
+    );
+    let c = run_in(&["check", terrain.to_str().unwrap()], d);
+    let t = text(&c);
+    assert_eq!(c.status.code(), Some(1), "{t}");
+    assert!(t.contains("as flown in the terrain frame"), "{t}");
+    // Every leg the independent computation finds short by more than a
+    // few centimetres is named, with its shortfall and where.
+    for (item, (c, _, _)) in short {
+        if *c < 29.9 {
+            let line = t
+                .lines()
+                .find(|l| l.starts_with(&format!("item {item}: clearance above terrain")))
+                .unwrap_or_else(|| panic!("leg to item {item} ({c:.2} m) not named:\n{t}"));
+            assert!(line.contains("short at lat "), "{line}");
+        }
+    }
+    // `export --alt-ref terrain` is held to the same verdict.
+    let e = run_in(
+        &[
+            "export",
+            d.join("rel/plan.json").to_str().unwrap(),
+            "--alt-ref",
+            "terrain",
+            "--format",
+            "waypoints",
+            "-o",
+            "t.waypoints",
+        ],
+        d,
+    );
+    assert_eq!(e.status.code(), Some(1), "{}", text(&e));
+    assert!(
+        text(&e).contains("as flown in the terrain frame"),
+        "{}",
+        text(&e)
+    );
+    assert!(!d.join("t.waypoints").exists());
+}
+
+#[test]
+fn plan_in_the_terrain_frame_keeps_h_safe_as_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let toml = jacksboro(d, true);
+    let out = run_in(
+        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let wpl = d.join("t/mission.waypoints");
+    let ground = Ground::of(&d.join("t/plan.json"));
+    let flown = flown_clearances(&wpl, &ground);
+    assert!(flown.len() > 100, "{}", flown.len());
+    let (item, lowest) = flown
+        .iter()
+        .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+        .copied()
+        .unwrap();
+    eprintln!(
+        "least flown clearance {:.3} m on the leg to item {item} at ({:.6}, {:.6})",
+        lowest.0, lowest.1, lowest.2
+    );
+    // h_safe, less what the metre sampling along a straight line of
+    // latitude and longitude (rather than the vehicle's own track) can
+    // differ by.
+    assert!(lowest.0 >= 30.0 - 0.05, "{item}: {lowest:?}");
+    // Each waypoint's height above terrain is its AMSL altitude less the
+    // DEM there.
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("t/plan.json")).unwrap()).unwrap();
+    for wp in plan["waypoints"].as_array().unwrap() {
+        if wp["command"] != 16 {
+            continue;
+        }
+        let (lat, lon) = (wp["lat"].as_f64().unwrap(), wp["lon"].as_f64().unwrap());
+        let agl = wp["alt_terrain"].as_f64().unwrap();
+        let amsl = wp["alt_amsl"].as_f64().unwrap();
+        assert!(
+            (amsl - ground.at(lat, lon) - agl).abs() < 1.0,
+            "item {}: {agl} vs {amsl}",
+            wp["index"]
+        );
+    }
+    // The mission as written passes its own check.
+    let c = run_in(&["check", wpl.to_str().unwrap()], d);
+    assert!(c.status.success(), "{}", text(&c));
+}
