@@ -278,3 +278,34 @@ fn plan_in_the_terrain_frame_keeps_h_safe_as_flown() {
     let c = run_in(&["check", wpl.to_str().unwrap()], d);
     assert!(c.status.success(), "{}", text(&c));
 }
+
+#[test]
+fn vehicle_terrain_is_the_reference_grid_over_the_dem() {
+    use dhole::apterrain::vehicle::VehicleTerrain;
+    use dhole::apterrain::Placement;
+    let dem = Dem::load(&root().join("missions/dem/jacksboro.tif")).unwrap();
+    let source = |lat: f64, lon: f64| dem.height(lat, lon).ok();
+    let vt = VehicleTerrain::new(&source, 100, Placement::Current).unwrap();
+    let g = |lat: f64, lon: f64| dem.height(lat, lon).unwrap();
+    let (a, b) = ((36.524167, -84.171667), (36.553333, -84.263333));
+    let mut worst: f64 = 0.0;
+    for k in 0..=400 {
+        let t = k as f64 / 400.0;
+        // Off the straight line a little, so that points fall anywhere in
+        // their grid squares.
+        let lat = a.0 + t * (b.0 - a.0) + 0.0004 * (k as f64 * 0.37).sin();
+        let lon = a.1 + t * (b.1 - a.1);
+        let (lat7, lon7) = ((lat * 1e7).round() as i64, (lon * 1e7).round() as i64);
+        let want = reference::height(lat7, lon7, 100.0, &g);
+        let got = vt
+            .height_amsl(lat7 as f64 * 1e-7, lon7 as f64 * 1e-7)
+            .unwrap();
+        worst = worst.max((got - want).abs());
+    }
+    assert!(
+        worst < 0.01,
+        "largest difference from the reference {worst} m"
+    );
+    // Beyond the DEM there is no height, and none is invented.
+    assert!(vt.height_amsl(0.0, 0.0).is_err());
+}
