@@ -456,6 +456,10 @@ fn nearest_sample(samples: &[FlownSample], t: f64) -> Option<&FlownSample> {
         .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
 }
 
+/// A leg to split: its index, the fraction of its worst shortfall, and
+/// the lift of its ends that would have fixed it (had the ceiling allowed).
+type Split = (usize, f64, Option<(f64, f64)>);
+
 /// What the flown repair did.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FlownRepair {
@@ -534,7 +538,7 @@ pub fn repair_flown(
             .collect();
         let movable = |i: usize| movable_at[i];
         let mut lift = vec![0.0f64; pts.len()];
-        let mut splits: Vec<(usize, f64, Option<(f64, f64)>)> = Vec::new();
+        let mut splits: Vec<Split> = Vec::new();
         let mut short = false;
         for l in &legs {
             let (za, zb) = (pts[l.leg].at.z, pts[l.leg + 1].at.z);
@@ -585,7 +589,7 @@ pub fn repair_flown(
             break;
         }
         // Splits first (they renumber items after them), from the last.
-        splits.sort_by(|p, q| q.0.cmp(&p.0));
+        splits.sort_by_key(|q| std::cmp::Reverse(q.0));
         let mut split_any = false;
         for (leg, t, fix) in splits {
             let (a, b) = (pts[leg], pts[leg + 1]);

@@ -8,7 +8,9 @@
 //! spacing and vehicle rules, the AGL ceiling when there is one, the
 //! fence and the rally points; and, when the vehicle's parameters are
 //! known, the flight time and endurance at them and the rules of
-//! [`crate::mission::vehicle_check`].
+//! [`crate::mission::vehicle_check`]. The terrain-frame legs of an
+//! ArduPilot mission are judged as the vehicle flies them over its
+//! terrain grid ([`crate::mission::flown`]), not as straight lines.
 
 use crate::mission::check::{
     check, check_band, check_firmware, CheckReport, Rule, Rules, Violation,
