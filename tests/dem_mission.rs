@@ -292,9 +292,34 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
         "waypoint heights above the ground differ by up to {worst} m"
     );
 
-    // The same mission written in AMSL and in ArduPilot's terrain frame
-    // is judged against the DEM with the same clearance.
-    for alt_ref in ["amsl", "terrain"] {
+    // In ArduPilot's terrain frame the same positions are judged as the
+    // vehicle flies them, over its 100 m grid shifted by the reference
+    // offset: the leg into the goal, held to the goal's 30 m, then comes
+    // 2.8 m short, so the export is refused and nothing is written
+    // (`dhole plan` with `alt_ref = "terrain"` raises the goal instead,
+    // see tests/terrain_frame.rs).
+    let e = dhole(
+        &[
+            "export",
+            "plan.json",
+            "--format",
+            "plan",
+            "--alt-ref",
+            "terrain",
+            "-o",
+            "terrain.plan",
+        ],
+        out.path(),
+    );
+    let t = String::from_utf8_lossy(&e.stderr);
+    assert_eq!(e.status.code(), Some(1), "{t}");
+    assert!(t.contains("as flown in the terrain frame"), "{t}");
+    assert!(!out.path().join("terrain.plan").exists());
+
+    // The same mission written in AMSL is judged against the DEM with the
+    // same clearance.
+    {
+        let alt_ref = "amsl";
         let file = format!("{alt_ref}.plan");
         let e = dhole(
             &[
