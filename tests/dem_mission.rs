@@ -337,13 +337,7 @@ fn jacksboro_is_planned_over_the_dem_and_checked_to_half_a_metre() {
         assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
         let c = dhole(&["check", &file], out.path());
         let t = String::from_utf8_lossy(&c.stdout);
-        // The terrain frame's round trip through the file moves the
-        // landing and the steepest descent by rounding (spacing and angle
-        // rules, not clearance); the clearance must be the same.
-        assert!(
-            c.status.success() || alt_ref == "terrain" && !t.contains("clearance above"),
-            "{alt_ref}: {t}"
-        );
+        assert!(c.status.success(), "{alt_ref}: {t}");
         let m: f64 = t
             .split("minimum clearance ")
             .nth(1)
