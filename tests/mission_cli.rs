@@ -420,9 +420,18 @@ fn export_writes_every_format_and_refuses_px4_terrain() {
         ],
         dir.path(),
     );
-    assert_eq!(code(&e), 0, "{}", text(&e));
-    let rows = wpl_rows(&dir.path().join("t.waypoints"));
-    assert_eq!(rows[1][2], "10", "ArduPilot terrain frame");
+    // ArduPilot takes the terrain frame, and the legs are then judged as
+    // it flies them (its 100 m grid over the peaks, shifted by the
+    // reference offset): this relative plan's leg to item 5 comes 1.25 m
+    // short, so nothing is written.
+    assert_eq!(code(&e), 1, "{}", text(&e));
+    assert!(
+        text(&e).contains("item 5: clearance above terrain")
+            && text(&e).contains("as flown in the terrain frame"),
+        "{}",
+        text(&e)
+    );
+    assert!(!dir.path().join("t.waypoints").exists());
 
     let e = run_in(
         &[
