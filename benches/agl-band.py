@@ -13,9 +13,12 @@ file, run `dhole plan` on it and then:
   sampling the height above the DEM every metre: each leg must stay between
   h_safe and max_agl (a tolerance of 0.1 m), or `dhole plan` must have
   refused with exit 1 and named the place;
-- export the same plan with `--alt-ref terrain` and compare each
-  waypoint's height above terrain with its AMSL altitude less the DEM
-  there (within 1 m).
+- plan the same route in the terrain frame (`[vehicle] alt_ref =
+  "terrain"`, which judges and repairs the legs as ArduPilot flies them
+  over its terrain grid) and compare each terrain-frame waypoint's height
+  above terrain with its AMSL altitude (from plan.json) less the DEM
+  there (within 1 m); a terrain-frame plan may also be refused with exit
+  1 naming the place.
 
 Prints one line per route and a summary; exit status 1 when any route
 breaks the band silently or a terrain height is off by more than 1 m.
@@ -29,6 +32,7 @@ target/release/dhole).
 """
 
 import argparse
+import json
 import math
 import os
 import random
@@ -252,6 +256,7 @@ def main():
     extra = "" if args.max_agl == 120.0 else "max_agl = %r\n" % args.max_agl
     bad = 0
     refused = 0
+    trefused = 0
     print("route  km     exit  s     MiB   legs  min AGL  max AGL  terrain-frame max err")
     for k, (a, b, d) in enumerate(routes(dem, args.routes, args.seed)):
         m = os.path.join(work, "route%02d.toml" % k)
@@ -275,18 +280,30 @@ def main():
         hi = max(w[2] for w in walked)
         breaks = [w for w in walked if w[1] < args.h_safe - 0.1 or w[2] > args.max_agl + 0.1]
         failed = "FAIL" in text or "fails its check" in text
-        # The terrain frame: the same plan exported with heights above terrain.
-        twpl = os.path.join(out, "terrain.waypoints")
-        tcode, ttext, _, _ = run([dhole, "export", os.path.join(out, "plan.json"),
-                                  "--alt-ref", "terrain", "-o", twpl])
+        # The terrain frame: the same route planned with heights above terrain.
+        tm = os.path.join(work, "route%02d-terrain.toml" % k)
+        with open(tm, "w") as f:
+            f.write(MISSION.format(a=a, b=b, dem=os.path.abspath(args.dem), extra=extra)
+                    .replace("[vehicle]\n", "[vehicle]\nalt_ref = \"terrain\"\n"))
+        tout = os.path.join(work, "route%02d-terrain" % k)
+        tcode, ttext, _, _ = run([dhole, "plan", tm, "--quiet", "--no-render", "--out", tout])
         err = float("nan")
-        if tcode == 0:
+        twpl = os.path.join(tout, "mission.waypoints")
+        if tcode == 0 and os.path.exists(twpl):
             _, titems = read_wpl(twpl)
+            with open(os.path.join(tout, "plan.json")) as f:
+                records = json.load(f)["waypoints"]
             err = 0.0
-            for (f0, c0, la, lo_, al), (f1, c1, tla, tlo, tal) in zip(items, titems):
-                if f1 == 10 and c1 == 16:
-                    amsl = home[4] + al if f0 == 3 else al
-                    err = max(err, abs(tal - (amsl - dem.height(la, lo_))))
+            wps = [r for r in records if r["command"] == 16]
+            twps = [t for t in titems if t[1] == 16]
+            if len(wps) != len(twps):
+                err = float("inf")
+            for (f1, c1, tla, tlo, tal), rec in zip(twps, wps):
+                if f1 == 10:
+                    err = max(err, abs(tal - (rec["alt_amsl"] - dem.height(tla, tlo))))
+        elif tcode == 1 and "lat" in ttext and "lon" in ttext:
+            err = 0.0
+            trefused += 1
         status = ""
         if breaks and not failed:
             status = "  BREAKS THE BAND SILENTLY at item %d (%.1f..%.1f m)" % (
@@ -295,12 +312,15 @@ def main():
         elif breaks:
             status = "  breaks the band, check FAILS (exit %d)" % code
             bad += code != 1
-        if not (err <= 1.0):
-            status += "  terrain frame off by %.2f m (export exit %d)" % (err, tcode)
+        if tcode == 1 and err == 0.0:
+            status += "  terrain frame refused (exit 1): %s" % ttext.strip().splitlines()[-1][:160]
+        elif not (err <= 1.0):
+            status += "  terrain frame off by %.2f m (plan exit %d)" % (err, tcode)
             bad += 1
         print("%5d %5.1f  %4d %5.2f %5.0f  %4d  %7.2f  %7.2f  %6.2f%s" % (
             k, d / 1000, code, secs, mib, len(walked), lo, hi, err, status))
-    print("%d routes, %d refused, %d not as required" % (args.routes, refused, bad))
+    print("%d routes, %d refused, %d refused in the terrain frame, %d not as required"
+          % (args.routes, refused, trefused, bad))
     sys.exit(1 if bad else 0)
 
 

@@ -95,6 +95,15 @@ type Lowest = (f64, f64, f64);
 /// to (1-based). Samples every metre; the take-off is the leg's start at
 /// home with the take-off's height above terrain.
 fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
+    flown_extremes(wpl, ground)
+        .into_iter()
+        .map(|(i, lowest, _)| (i, lowest))
+        .collect()
+}
+
+/// [`flown_clearances`] with each leg's greatest height above the DEM as
+/// flown beside its least.
+fn flown_extremes(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest, f64)> {
     let rows = rows(wpl);
     let f = |r: &[String], k: usize| r[k].parse::<f64>().unwrap();
     let home = (f(&rows[0], 8), f(&rows[0], 9), f(&rows[0], 10));
@@ -122,6 +131,7 @@ fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
                 );
                 let n = (dn.hypot(de).ceil() as usize).max(1);
                 let mut lowest: Lowest = (f64::INFINITY, 0.0, 0.0);
+                let mut highest = f64::NEG_INFINITY;
                 for k in 0..=n {
                     let t = k as f64 / n as f64;
                     let (lat, lon) = (from.0 + t * (to.0 - from.0), from.1 + t * (to.1 - from.1));
@@ -130,8 +140,9 @@ fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
                     if c < lowest.0 {
                         lowest = (c, lat, lon);
                     }
+                    highest = highest.max(c);
                 }
-                out.push((i, lowest));
+                out.push((i, lowest, highest));
                 prev = Some(to);
             }
             _ => {}
@@ -308,4 +319,40 @@ fn vehicle_terrain_is_the_reference_grid_over_the_dem() {
     );
     // Beyond the DEM there is no height, and none is invented.
     assert!(vt.height_amsl(0.0, 0.0).is_err());
+}
+
+/// A valley route whose AMSL plan runs near the 120 m ceiling: over the
+/// valleys the vehicle's 100 m grid lies above the DEM, so the terrain-
+/// frame legs as flown rise over the ceiling unless the plan lowers them.
+#[test]
+fn plan_in_the_terrain_frame_keeps_under_the_ceiling_as_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let dem = root().join("missions/dem/jacksboro.tif");
+    let toml = d.join("valley.toml");
+    std::fs::write(
+        &toml,
+        format!(
+            "start = {{ lat = 36.517457, lon = -84.372557, agl = 30.0 }}\n\
+             goal = {{ lat = 36.561181, lon = -84.356013, agl = 30.0 }}\n\
+             [terrain]\ndem = {:?}\n\
+             [planner]\nh_safe = 30.0\nd_min = 50.0\nseed = 1\n\
+             [vehicle]\nalt_ref = \"terrain\"\ncruise_speed = 12.0\n\
+             max_climb_rate = 5.0\nmax_descent_rate = 3.0\nmax_alt_above_home = 1100.0\n",
+            dem.display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = run_in(
+        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let ground = Ground::of(&d.join("t/plan.json"));
+    let flown = flown_extremes(&d.join("t/mission.waypoints"), &ground);
+    let lowest = flown.iter().map(|f| f.1 .0).fold(f64::INFINITY, f64::min);
+    let highest = flown.iter().map(|f| f.2).fold(f64::NEG_INFINITY, f64::max);
+    eprintln!("flown between {lowest:.2} and {highest:.2} m above the DEM");
+    assert!(lowest >= 30.0 - 0.05, "{lowest}");
+    assert!(highest <= 120.0 + 0.05, "{highest}");
 }

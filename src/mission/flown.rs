@@ -465,6 +465,9 @@ type Split = (usize, f64, Option<(f64, f64)>);
 pub struct FlownRepair {
     /// (item number at the end, lift in metres) of every raise.
     pub lifted: Vec<(usize, f64)>,
+    /// (item number, metres) of every waypoint lowered to keep a leg
+    /// under the ceiling as flown (never below its clearance).
+    pub lowered: Vec<(usize, f64)>,
     /// Waypoints inserted to split a leg (item numbers when inserted).
     pub inserted: Vec<usize>,
     /// Rounds run.
@@ -474,7 +477,9 @@ pub struct FlownRepair {
 }
 
 /// Raise `mission`'s waypoints (and split legs) until its terrain-frame
-/// legs keep `h_safe` as flown over `model`, within `max_agl` when given,
+/// legs keep `h_safe` as flown over `model`, and lower them (never below
+/// that clearance, or split the leg) where a leg rises above `max_agl`
+/// as flown,
 /// keeping the vehicle's climb and descent limits (the slope propagation
 /// of [`repair`], which only raises). Every positioned item is taken to
 /// be in the terrain frame, as `lower` writes a mission for
@@ -538,6 +543,7 @@ pub fn repair_flown(
             .collect();
         let movable = |i: usize| movable_at[i];
         let mut lift = vec![0.0f64; pts.len()];
+        let mut lower = vec![0.0f64; pts.len()];
         let mut splits: Vec<Split> = Vec::new();
         let mut short = false;
         for l in &legs {
@@ -567,6 +573,39 @@ pub fn repair_flown(
                 .copied()
                 .fold((0.0, 0.0), |w, d| if d.1 > w.1 { d } else { w });
             if worst.1 <= EPS {
+                // Clear as flown; over the ceiling where the vehicle's
+                // terrain lies above the ground? Then lower the ends by
+                // the least amount that brings it under, as long as the
+                // clearance holds, or split the leg there.
+                if !limit.is_finite() {
+                    continue;
+                }
+                let excess: Vec<(f64, f64)> = l
+                    .samples
+                    .iter()
+                    .map(|s| (s.t, l.z_at(s, za, zb) - s.ground - (limit - SLACK_M)))
+                    .collect();
+                let over = excess
+                    .iter()
+                    .copied()
+                    .fold((0.0, 0.0), |w, d| if d.1 > w.1 { d } else { w });
+                if over.1 <= EPS {
+                    continue;
+                }
+                short = true;
+                let fix = least_lift(&excess, fa, fb);
+                let clear = |a: f64, b: f64| {
+                    deficits
+                        .iter()
+                        .all(|&(t, d)| d + (1.0 - t) * a + t * b <= EPS)
+                };
+                match fix {
+                    Some((a, b)) if clear(a, b) => {
+                        lower[l.leg] = lower[l.leg].max(a);
+                        lower[l.leg + 1] = lower[l.leg + 1].max(b);
+                    }
+                    _ => splits.push((l.leg, over.0, None)),
+                }
                 continue;
             }
             short = true;
@@ -618,16 +657,22 @@ pub fn repair_flown(
         }
         if !split_any {
             for (i, p) in pts.iter().enumerate() {
-                let d = lift[i];
-                if d <= 0.0 || !movable(i) {
+                // Clearance first: a waypoint one leg needs higher is not
+                // lowered for another's ceiling.
+                let d = if lift[i] > 0.0 { lift[i] } else { -lower[i] };
+                if d == 0.0 || !movable(i) {
                     continue;
                 }
                 if let Item::Waypoint { at, lift_m } | Item::LoiterTime { at, lift_m, .. } =
                     &mut mission.items[p.index]
                 {
                     at.map.z += d;
-                    *lift_m += d;
-                    report.lifted.push((p.item, d));
+                    if d > 0.0 {
+                        *lift_m += d;
+                        report.lifted.push((p.item, d));
+                    } else {
+                        report.lowered.push((p.item, -d));
+                    }
                 }
             }
         }

@@ -267,7 +267,7 @@ fn repair_terrain_frame(
             report.unresolved = slopes.unresolved;
             if !flown.resolved {
                 report.unresolved.push(format!(
-                    "the terrain-frame legs still fall short as flown after {} rounds of repair",
+                    "the terrain-frame legs still leave their clearance or ceiling as flown after {} rounds of repair",
                     flown.rounds
                 ));
             }
