@@ -5,7 +5,6 @@
 //! refuse to invent heights where the DEM has none.
 
 use dhole::apterrain::dat::{read_file, GridBlock};
-use dhole::apterrain::ground::PlanHeights;
 use dhole::apterrain::{stored_height, BlockId, HeightSource, Placement, MUL_Y, SUBGRID};
 use dhole::link::gcs::terrain::TerrainServer;
 use dhole::link::MavMessage;
@@ -85,7 +84,7 @@ fn jacksboro_terrain_for_the_vehicle_is_the_dem() {
     );
 
     // The server answers the DEM at the mast ridge.
-    let heights = PlanHeights::of_plan(&record).unwrap();
+    let heights = record.heights().unwrap();
     let (mlat, mlon) = (36.543125, -84.23125);
     let block = BlockId::containing(mlat, mlon, 100, Placement::Current);
     let mut server = TerrainServer::new(heights, 1000.0);
@@ -131,7 +130,7 @@ fn jacksboro_terrain_for_the_vehicle_is_the_dem() {
     // Beyond the DEM nothing is invented: a block 30 km east has no
     // sub-grid the server can send, and the file writer leaves it empty.
     let far = BlockId::containing(36.53, -83.8, 100, Placement::Current);
-    let heights = PlanHeights::of_plan(&record).unwrap();
+    let heights = record.heights().unwrap();
     assert!(heights.height_amsl(36.53, -83.8).is_none());
     let filled = GridBlock::fill(far, &heights);
     assert_eq!(filled.bitmap, 0);

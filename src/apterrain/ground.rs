@@ -5,15 +5,12 @@
 //! mission's anchor ([`MapHeights`]). Over a DEM it is the DEM itself,
 //! interpolated at each position's own latitude and longitude, plus the
 //! plan's recorded shift (home's altitude minus the DEM under the start),
-//! exactly the ground the planner judged clearance against. A plan over a
-//! DEM carries an empty Gaussian terrain, so taking [`PlanRecord::terrain`]
-//! there would give the vehicle the map datum instead of the ground.
-//! Positions where the DEM has no data (outside it, or a void) have no
+//! exactly the ground the planner judged clearance against
+//! (`PlanRecord::heights` makes them for a plan). Positions where the DEM has no data (outside it, or a void) have no
 //! height: nothing is sent or written for them.
 
 use super::{HeightSource, MapHeights};
 use crate::mission::model::Anchor;
-use crate::plan::PlanRecord;
 use crate::terrain::dem::ground::DemGround;
 use crate::terrain::{Ground, Terrain};
 
@@ -68,15 +65,6 @@ impl PlanHeights {
             Ground::Peaks(t) => PlanHeights::Peaks(MapHeights { surface: t, anchor }),
             Ground::Dem(w) => PlanHeights::Dem(DemHeights::new(w.ground)),
         }
-    }
-
-    /// The heights of the ground `plan` was made over (its DEM is read
-    /// again from the file it names).
-    pub fn of_plan(plan: &PlanRecord) -> Result<PlanHeights, PlanHeightsError> {
-        let home = plan.home.ok_or(PlanHeightsError::NoHome)?;
-        let ground = plan.ground()?;
-        let anchor = crate::plan::pipeline::anchor_for(plan.start, &ground, home)?;
-        Ok(PlanHeights::of_ground(ground, anchor))
     }
 
     /// Where the heights come from, for messages: "the plan's terrain" or

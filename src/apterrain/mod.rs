@@ -20,6 +20,7 @@
 //! centimetres AP_Terrain tolerates.
 
 pub mod dat;
+pub mod flown;
 pub mod ground;
 pub mod vehicle;
 

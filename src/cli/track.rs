@@ -263,7 +263,7 @@ fn flown_legs_of(
         .map_or(dhole::apterrain::Placement::Current, |v| {
             v.terrain_placement
         });
-    dhole::mission::flown::flown_polylines(
+    dhole::apterrain::flown::flown_polylines(
         &mission,
         &raw,
         ground,

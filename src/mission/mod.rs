@@ -20,7 +20,6 @@ pub mod check;
 pub(crate) mod check_shapes;
 pub mod fence;
 pub mod flight_time;
-pub mod flown;
 pub mod formats;
 pub mod geodesy;
 pub mod limits;

@@ -227,7 +227,7 @@ impl PlannedMission {
 }
 
 /// Repair a terrain-frame ArduPilot mission against its legs as the
-/// vehicle flies them ([`crate::mission::flown::repair_flown`], over the
+/// vehicle flies them ([`crate::apterrain::flown::repair_flown`], over the
 /// vehicle's grid at TERRAIN_SPACING's default and the vehicle's
 /// placement), after the straight-leg repair; what is raised joins
 /// `report`, what cannot be fixed is left in it for the verdict to fail.
@@ -239,7 +239,7 @@ fn repair_terrain_frame(
     max_agl: Option<f64>,
     report: &mut RepairReport,
 ) {
-    use crate::mission::flown::{repair_flown, FlownTerrain, GroundHeights};
+    use crate::apterrain::flown::{repair_flown, FlownTerrain, GroundHeights};
     let anchor = mission.anchor;
     let heights = GroundHeights::new(terrain, anchor);
     let repaired = FlownTerrain::new(

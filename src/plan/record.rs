@@ -199,6 +199,21 @@ impl PlanRecord {
         }
     }
 
+    /// The heights dhole gives a vehicle for this plan (terrain server,
+    /// .DAT files, the rally gate, the terrain frame): the ground it was
+    /// made over as metres AMSL at WGS84 positions, its DEM read again from
+    /// the file it names. Needs the plan's home to place the map.
+    pub fn heights(
+        &self,
+    ) -> Result<crate::apterrain::ground::PlanHeights, crate::apterrain::ground::PlanHeightsError>
+    {
+        use crate::apterrain::ground::{PlanHeights, PlanHeightsError};
+        let home = self.home.ok_or(PlanHeightsError::NoHome)?;
+        let ground = self.ground()?;
+        let anchor = super::pipeline::anchor_for(self.start, &ground, home)?;
+        Ok(PlanHeights::of_ground(ground, anchor))
+    }
+
     /// The spline through [start, control points, goal].
     pub fn spline(&self) -> BSpline {
         let mut c = vec![Vector3::from(self.start)];

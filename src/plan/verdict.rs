@@ -10,7 +10,7 @@
 //! known, the flight time and endurance at them and the rules of
 //! [`crate::mission::vehicle_check`]. The terrain-frame legs of an
 //! ArduPilot mission are judged as the vehicle flies them over its
-//! terrain grid ([`crate::mission::flown`]), not as straight lines.
+//! terrain grid ([`crate::apterrain::flown`]), not as straight lines.
 
 use crate::mission::check::{
     check, check_band, check_firmware, CheckReport, Rule, Rules, Surroundings, Violation,
@@ -72,7 +72,7 @@ impl Verdict {
 }
 
 /// The terrain-frame legs of an ArduPilot mission judged as the vehicle
-/// flies them ([`crate::mission::flown`]): their clearance above the
+/// flies them ([`crate::apterrain::flown`]): their clearance above the
 /// ground and obstacles and their AGL ceiling replace the straight-leg
 /// ones in `report` (those judge a line the vehicle does not fly). The
 /// vehicle's grid is taken at TERRAIN_SPACING's default and
@@ -85,14 +85,14 @@ fn judge_flown(
     world: &crate::mission::check::Surroundings<'_>,
     report: &mut CheckReport,
 ) {
-    use crate::mission::flown::{check_flown, flown_legs, is_terrain_frame, FlownTerrain};
+    use crate::apterrain::flown::{check_flown, flown_legs, is_terrain_frame, FlownTerrain};
     if raw.firmware != Firmware::ArduPilot
         || raw.items.len() != mission.items.len()
         || !raw.items.iter().any(|i| is_terrain_frame(i.frame))
     {
         return;
     }
-    let heights = crate::mission::flown::GroundHeights::new(against.ground, mission.anchor);
+    let heights = crate::apterrain::flown::GroundHeights::new(against.ground, mission.anchor);
     let judged = FlownTerrain::new(
         &heights,
         crate::apterrain::DEFAULT_SPACING_M,

@@ -103,7 +103,7 @@ pub struct PlannedFlight<'a> {
     /// Estimated flight time, take-off to landing, seconds.
     pub estimate_s: Option<f64>,
     /// Legs the vehicle does not fly straight (terrain-frame legs, see
-    /// [`crate::mission::flown::flown_polylines`]): each the points of
+    /// [`crate::apterrain::flown::flown_polylines`]): each the points of
     /// the leg as flown, from its start to its end. A planned leg whose
     /// ends match one of these (horizontally, within a metre) is judged
     /// by its distance from this polyline instead of the straight line.

@@ -40,6 +40,7 @@ pub(crate) fn plan_json_of(file: &Path) -> Option<PathBuf> {
 /// DEM when it has one, else its Gaussian terrain.
 pub(crate) fn heights_of(plan: &Path) -> Result<PlanHeights, CliError> {
     let record = read_plan_file(plan)?;
-    PlanHeights::of_plan(&record)
+    record
+        .heights()
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))
 }

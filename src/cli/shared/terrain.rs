@@ -41,7 +41,8 @@ pub(crate) struct Terrain {
 /// by the plan's `vehicle.terrain_placement`.
 pub(crate) fn terrain_of(plan: &Path, cli: Option<Placement>) -> Result<Terrain, CliError> {
     let record = read_plan_file(plan)?;
-    let heights = PlanHeights::of_plan(&record)
+    let heights = record
+        .heights()
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", plan.display())))?;
     Ok(Terrain {
         heights,

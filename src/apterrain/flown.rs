@@ -31,15 +31,15 @@
 //! as the leg's start). Raising an end raises the whole flown leg
 //! linearly, which is what makes the repair a lift of the two ends.
 
-use super::check::{
+use super::vehicle::{VehicleTerrain, VehicleTerrainError, DEFAULT_OFFSET_MAX_M};
+use super::{HeightSource, Placement};
+use crate::mission::check::{
     ceiling, flight_points, leg_cylinder_crossings, leg_margin, FlightPoint, Rule, Surroundings,
     Violation, EPS,
 };
-use super::limits::VehicleConfig;
-use super::model::{Anchor, Item, MapPoint, Mission, Position};
-use super::repair::{least_lift, repair, RepairReport};
-use crate::apterrain::vehicle::{VehicleTerrain, VehicleTerrainError, DEFAULT_OFFSET_MAX_M};
-use crate::apterrain::{HeightSource, Placement};
+use crate::mission::limits::VehicleConfig;
+use crate::mission::model::{Anchor, Item, MapPoint, Mission, Position};
+use crate::mission::repair::{least_lift, repair, RepairReport};
 use crate::terrain::obstacles::{Obstacle, Top};
 use crate::terrain::{Ground, Surface};
 
