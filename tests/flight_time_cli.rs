@@ -4,26 +4,9 @@
 //! mission longer than `vehicle.endurance_s` less the reserve fails
 //! (exit 1), and a bad parameter file is bad input (exit 2) naming the line.
 
-use crate::common::{run_in, text};
+use crate::common::{paper_with_vehicle, run_in, text};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-
-/// missions/paper.toml with a small budget and `extra` appended to its
-/// `[vehicle]` section.
-fn mission(dir: &Path, extra: &str) -> PathBuf {
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let paper = std::fs::read_to_string(repo.join("missions/paper.toml")).unwrap();
-    let mut doc: toml::Table = toml::from_str(&paper).unwrap();
-    doc["planner"]
-        .as_table_mut()
-        .unwrap()
-        .insert("iterations".into(), toml::Value::Integer(60));
-    let more: toml::Table = toml::from_str(extra).unwrap();
-    doc["vehicle"].as_table_mut().unwrap().extend(more);
-    let path = dir.join("m.toml");
-    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
-    path
-}
+use std::path::Path;
 
 fn flight_time(dir: &Path, out: &str) -> f64 {
     let plan: Value =
@@ -35,7 +18,7 @@ fn flight_time(dir: &Path, out: &str) -> f64 {
 fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let m = mission(d, "");
+    let m = paper_with_vehicle(d, "m.toml", "");
     let m = m.to_str().unwrap();
     let o = run_in(&["plan", m, "--out", "a", "--quiet", "--no-render"], d);
     assert!(o.status.success(), "{}", text(&o));
@@ -73,8 +56,9 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
     );
 
     // An endurance whose 80 % the estimate exceeds fails the check.
-    let tight = mission(
+    let tight = paper_with_vehicle(
         d,
+        "m.toml",
         &format!("endurance_s = {}", (default / 0.8 - 5.0).round()),
     );
     let o = run_in(
@@ -87,8 +71,9 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
         "{}",
         text(&o)
     );
-    let roomy = mission(
+    let roomy = paper_with_vehicle(
         d,
+        "m.toml",
         &format!("endurance_s = {}", (default / 0.8 + 5.0).round()),
     );
     let o = run_in(
@@ -102,7 +87,7 @@ fn slower_vehicle_parameters_give_a_longer_estimate_and_endurance_is_enforced() 
 fn bad_parameter_files_are_bad_input_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let m = mission(d, "");
+    let m = paper_with_vehicle(d, "m.toml", "");
     std::fs::write(
         d.join("bad.param"),
         "WPNAV_SPEED,800\nWPNAV_SPEED_UP,fast\n",
@@ -140,7 +125,7 @@ fn bad_parameter_files_are_bad_input_naming_the_line() {
 fn plan_with_params_refuses_what_upload_would_refuse_and_prints_the_notes() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let m = mission(d, "");
+    let m = paper_with_vehicle(d, "m.toml", "");
     let m = m.to_str().unwrap();
     // An altitude fence at 15 m above home: the paper mission climbs higher.
     std::fs::write(

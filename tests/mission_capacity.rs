@@ -4,24 +4,8 @@
 //! capacity; with room enough it plans; a capacity that is no count is bad
 //! input (exit 2) naming the key.
 
-use crate::common::{run_in, text};
-use std::path::{Path, PathBuf};
-
-/// missions/paper.toml with a small budget and `extra` in `[vehicle]`.
-fn mission(dir: &Path, name: &str, extra: &str) -> PathBuf {
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let paper = std::fs::read_to_string(repo.join("missions/paper.toml")).unwrap();
-    let mut doc: toml::Table = toml::from_str(&paper).unwrap();
-    doc["planner"]
-        .as_table_mut()
-        .unwrap()
-        .insert("iterations".into(), toml::Value::Integer(60));
-    let more: toml::Table = toml::from_str(extra).unwrap();
-    doc["vehicle"].as_table_mut().unwrap().extend(more);
-    let path = dir.join(name);
-    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
-    path
-}
+use crate::common::{paper_with_vehicle, run_in, text};
+use std::path::Path;
 
 fn items(dir: &Path, out: &str) -> usize {
     let plan: serde_json::Value =
@@ -34,7 +18,7 @@ fn items(dir: &Path, out: &str) -> usize {
 fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let m = mission(d, "free.toml", "");
+    let m = paper_with_vehicle(d, "free.toml", "");
     let o = run_in(
         &[
             "plan",
@@ -50,7 +34,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     // ArduPilot's upload counts home at seq 0 too.
     let count = items(d, "a") + 1;
 
-    let fits = mission(d, "fits.toml", &format!("mission_capacity = {count}"));
+    let fits = paper_with_vehicle(d, "fits.toml", &format!("mission_capacity = {count}"));
     let o = run_in(
         &[
             "plan",
@@ -65,7 +49,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(items(d, "b") + 1, count);
 
-    let small = mission(
+    let small = paper_with_vehicle(
         d,
         "small.toml",
         &format!("mission_capacity = {}", count - 1),
@@ -94,7 +78,7 @@ fn a_mission_larger_than_the_vehicle_holds_is_refused_at_plan_time() {
     assert!(!d.join("c/mission.plan").exists());
     assert!(!d.join("c/mission.waypoints").exists());
 
-    let bad = mission(d, "bad.toml", "mission_capacity = 0");
+    let bad = paper_with_vehicle(d, "bad.toml", "mission_capacity = 0");
     let o = run_in(
         &[
             "plan",

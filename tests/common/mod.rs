@@ -46,3 +46,20 @@ pub fn text(o: &std::process::Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// missions/paper.toml with a small budget (60 iterations) and the keys of
+/// `extra` (TOML) added to its `[vehicle]` table, written to `dir/name`.
+pub fn paper_with_vehicle(dir: &std::path::Path, name: &str, extra: &str) -> std::path::PathBuf {
+    let repo = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let paper = std::fs::read_to_string(repo.join("missions/paper.toml")).unwrap();
+    let mut doc: toml::Table = toml::from_str(&paper).unwrap();
+    doc["planner"]
+        .as_table_mut()
+        .unwrap()
+        .insert("iterations".into(), toml::Value::Integer(60));
+    let more: toml::Table = toml::from_str(extra).unwrap();
+    doc["vehicle"].as_table_mut().unwrap().extend(more);
+    let path = dir.join(name);
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
