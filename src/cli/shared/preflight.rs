@@ -28,7 +28,7 @@ use dhole::mission::fence::check::{check_fence, check_rally};
 use dhole::mission::fence::DEFAULT_MARGIN_M;
 use dhole::mission::limits::VehicleConfig;
 use dhole::mission::model::{Anchor, MapPoint, Mission};
-use dhole::mission::raw::Firmware;
+use dhole::mission::raw::{Firmware, RawHome};
 use dhole::mission::vehicle_params::FlightParams;
 use dhole::mission::MissionFormat;
 use std::path::Path;
@@ -80,19 +80,8 @@ pub(crate) fn judge(file: &Path, lists: &Lists, send: &[ListKind]) -> Result<Ver
             file.display()
         ))
     })?;
-    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
-    let anchor = Anchor::new(
-        home,
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
-    )
-    .map_err(|e| named(&e))?;
+    let (anchor, mission) = on_flat_ground(file, lists, home)?;
     let fence = lists.fence.to_fence(&anchor, DEFAULT_MARGIN_M, None);
-    let flat = |_: f64, _: f64| 0.0;
-    let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
     let rally: Vec<_> = lists
         .rally
         .iter()
@@ -138,26 +127,71 @@ pub(crate) fn gate(
         eprintln!("pre-flight check passed against {}", v.against);
         return Ok(());
     }
-    let list = v
-        .failures
+    refuse_unless_forced(
+        &v.failures,
+        force,
+        |n, list| {
+            format!(
+                "warning: --force: sending {} although it fails its check against {} ({n} broken rule(s)):{list}",
+                file.display(),
+                v.against
+            )
+        },
+        |n, list| {
+            format!(
+                "{}: refused: the mission fails its check against {} ({n} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
+                file.display(),
+                v.against
+            )
+        },
+    )
+}
+
+/// The end of a gate whose judgment found `failures`: with `force`,
+/// `Ok` after the warning `forced` makes on standard error, else exit 1
+/// with the message `refused` makes. Both are given the count and the
+/// failures as indented lines.
+fn refuse_unless_forced(
+    failures: &[String],
+    force: bool,
+    forced: impl FnOnce(usize, &str) -> String,
+    refused: impl FnOnce(usize, &str) -> String,
+) -> Result<(), CliError> {
+    let list = failures
         .iter()
         .map(|f| format!("\n  {f}"))
         .collect::<String>();
     if force {
-        eprintln!(
-            "warning: --force: sending {} although it fails its check against {} ({} broken rule(s)):{list}",
-            file.display(),
-            v.against,
-            v.failures.len()
-        );
+        eprintln!("{}", forced(failures.len(), &list));
         return Ok(());
     }
     Err(CliError::failed(anyhow!(
-        "{}: refused: the mission fails its check against {} ({} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
-        file.display(),
-        v.against,
-        v.failures.len()
+        "{}",
+        refused(failures.len(), &list)
     )))
+}
+
+/// The mission of `lists` on a map put with `home` at its origin over flat
+/// ground: where there is no plan.json, only positions and the items'
+/// own rules can be judged.
+fn on_flat_ground(
+    file: &Path,
+    lists: &Lists,
+    home: RawHome,
+) -> Result<(Anchor, Mission), CliError> {
+    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
+    let anchor = Anchor::new(
+        home,
+        MapPoint {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+    )
+    .map_err(|e| named(&e))?;
+    let flat = |_: f64, _: f64| 0.0;
+    let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
+    Ok((anchor, mission))
 }
 
 /// The mission judged at the vehicle's parameters (`params`, read from
@@ -177,7 +211,6 @@ fn judge_params(
             j,
         ));
     }
-    let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
     let Some(home) = lists.mission.home else {
         // Without home the frames cannot be placed: only TERRAIN_ENABLE.
         let terrain = lists.mission.items.iter().any(|i| i.frame == 10);
@@ -196,17 +229,7 @@ fn judge_params(
             },
         ));
     };
-    let anchor = Anchor::new(
-        home,
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
-    )
-    .map_err(|e| named(&e))?;
-    let flat = |_: f64, _: f64| 0.0;
-    let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
+    let (_, mission) = on_flat_ground(file, lists, home)?;
     let v = dhole::mission::vehicle_check::judge(
         &lists.mission,
         &mission,
@@ -252,22 +275,20 @@ pub(crate) fn params_gate(
         eprintln!("parameter check passed against {against}");
         return Ok(());
     }
-    let list = j
-        .failures
-        .iter()
-        .map(|f| format!("\n  {f}"))
-        .collect::<String>();
-    if force {
-        eprintln!(
-            "warning: --force: sending {} although the vehicle's parameters ({source}) cannot fly it as planned ({} broken rule(s)):{list}",
-            file.display(),
-            j.failures.len()
-        );
-        return Ok(());
-    }
-    Err(CliError::failed(anyhow!(
-        "{}: refused: the mission assumes more than the vehicle will do at its parameters ({source}; judged against {against}; {} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
-        file.display(),
-        j.failures.len()
-    )))
+    refuse_unless_forced(
+        &j.failures,
+        force,
+        |n, list| {
+            format!(
+                "warning: --force: sending {} although the vehicle's parameters ({source}) cannot fly it as planned ({n} broken rule(s)):{list}",
+                file.display()
+            )
+        },
+        |n, list| {
+            format!(
+                "{}: refused: the mission assumes more than the vehicle will do at its parameters ({source}; judged against {against}; {n} broken rule(s)); nothing was sent (--force sends it anyway):{list}",
+                file.display()
+            )
+        },
+    )
 }
