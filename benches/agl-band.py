@@ -288,6 +288,7 @@ def main():
         tout = os.path.join(work, "route%02d-terrain" % k)
         tcode, ttext, _, _ = run([dhole, "plan", tm, "--quiet", "--no-render", "--out", tout])
         err = float("nan")
+        t_refused = tcode == 1 and "lat" in ttext and "lon" in ttext
         twpl = os.path.join(tout, "mission.waypoints")
         if tcode == 0 and os.path.exists(twpl):
             _, titems = read_wpl(twpl)
@@ -301,8 +302,7 @@ def main():
             for (f1, c1, tla, tlo, tal), rec in zip(twps, wps):
                 if f1 == 10:
                     err = max(err, abs(tal - (rec["alt_amsl"] - dem.height(tla, tlo))))
-        elif tcode == 1 and "lat" in ttext and "lon" in ttext:
-            err = 0.0
+        elif t_refused:
             trefused += 1
         status = ""
         if breaks and not failed:
@@ -312,7 +312,7 @@ def main():
         elif breaks:
             status = "  breaks the band, check FAILS (exit %d)" % code
             bad += code != 1
-        if tcode == 1 and err == 0.0:
+        if t_refused:
             status += "  terrain frame refused (exit 1): %s" % ttext.strip().splitlines()[-1][:160]
         elif not (err <= 1.0):
             status += "  terrain frame off by %.2f m (plan exit %d)" % (err, tcode)
