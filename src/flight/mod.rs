@@ -69,6 +69,7 @@ const GROUND_BLOCK: usize = 256;
 /// holds 4 x the samples: without a skipped chord the directions and
 /// terms are computed in straight loops, which vectorise, and summed in
 /// order, the same sum as chord by chord.
+#[inline(always)]
 fn bending(xs: &[f64], ys: &[f64], zs: &[f64], seg: &[f64], work: &mut [f64]) -> f64 {
     let m = seg.len();
     let chords = m.saturating_sub(1);
@@ -227,6 +228,8 @@ pub struct FlightProblem<S> {
     /// [`FlightProblem::with_band_ground`]) and the most `surface` stands
     /// above it; `surface` when None.
     band_ground: Option<(S, f64)>,
+    /// Whether the AVX2 build of the objective runs (`cpu::avx2`).
+    avx2: bool,
 }
 
 impl<S: Surface> FlightProblem<S> {
@@ -252,6 +255,7 @@ impl<S: Surface> FlightProblem<S> {
             goal_clear,
             fence: None,
             band_ground: None,
+            avx2: crate::util::cpu::avx2(),
         }
     }
 
@@ -321,6 +325,13 @@ impl<S: Surface> FlightProblem<S> {
 
     /// [`FlightProblem::terms_below`] with samples at most `spacing`
     /// metres of arc apart.
+    ///
+    /// Where the CPU has AVX2 this runs the AVX2 build of the objective,
+    /// four lanes at a time instead of two and rounding in one
+    /// instruction instead of a library call. The operations and their
+    /// order are the same (Rust never fuses a multiply and an add, or
+    /// reorders a sum, on its own), so the result is the same to the bit;
+    /// a test compares the two builds.
     fn terms_below_spaced(
         &self,
         x: &[f64],
@@ -328,6 +339,40 @@ impl<S: Surface> FlightProblem<S> {
         work: &mut Workspace,
         spacing: f64,
     ) -> FlightTerms {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only when the CPU reported AVX2
+            // (`cpu::avx2`), the one feature the call needs.
+            return unsafe { self.terms_avx2(x, bound, work, spacing) };
+        }
+        self.terms_baseline(x, bound, work, spacing)
+    }
+
+    /// [`FlightProblem::terms_in`] for the x86-64 baseline, a function of
+    /// its own as the AVX2 build is, so that the dispatch holds two calls
+    /// and neither body.
+    #[inline(never)]
+    fn terms_baseline(
+        &self,
+        x: &[f64],
+        bound: f64,
+        work: &mut Workspace,
+        spacing: f64,
+    ) -> FlightTerms {
+        self.terms_in(x, bound, work, spacing)
+    }
+
+    /// [`FlightProblem::terms_in`] compiled with AVX2; the surface's
+    /// heights and the helpers it calls are inlined into it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn terms_avx2(&self, x: &[f64], bound: f64, work: &mut Workspace, spacing: f64) -> FlightTerms {
+        self.terms_in(x, bound, work, spacing)
+    }
+
+    /// [`FlightProblem::terms_below_spaced`] in whichever build calls it.
+    #[inline(always)]
+    fn terms_in(&self, x: &[f64], bound: f64, work: &mut Workspace, spacing: f64) -> FlightTerms {
         let poly = self.enc.decode(x);
         // Steps per span so that no step covers more than `spacing` of arc.
         let mut steps: Vec<([[f64; 3]; 4], usize)> = Vec::with_capacity(self.spans.len());
@@ -625,6 +670,83 @@ mod tests {
             max_agl: f64::INFINITY,
         };
         FlightProblem::new(Flat, cyl, enc, params)
+    }
+
+    #[test]
+    fn avx2_build_equals_the_baseline_bit_for_bit() {
+        use crate::terrain::grid::Grid;
+        use rand::{Rng, SeedableRng};
+        if !crate::util::cpu::avx2() {
+            eprintln!("AVX2 is off here: only the baseline build runs");
+        }
+        // Rolling ground, a raised copy of it as the surface, a band, a
+        // cylinder and samples off the map: every term of the objective.
+        struct Hills;
+        impl Surface for Hills {
+            fn height(&self, x: f64, y: f64) -> f64 {
+                30.0 * (x / 37.0).sin() * (y / 23.0).cos() + 0.01 * x * y / 10.0
+            }
+        }
+        let ground = Grid::sample(&Hills, [400.0, 300.0], 7.0);
+        let raised = Grid::from_rows([400.0, 300.0], 7.0, |j, out| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = Hills.height(i as f64 * 7.0, j as f64 * 7.0) + 3.0;
+            }
+        });
+        let enc = Encoding::new(
+            [10.0, 150.0, 60.0],
+            [390.0, 140.0, 70.0],
+            8,
+            [400.0, 300.0],
+            [-50.0, 200.0],
+        );
+        let params = FlightParams {
+            h_safe: 20.0,
+            buffer: 0.6,
+            spacing: 2.0,
+            size: [400.0, 300.0],
+            max_climb_slope: 0.8,
+            max_descent_slope: 0.5,
+            max_agl: 60.0,
+        };
+        let cyl = [Cylinder {
+            x: 200.0,
+            y: 150.0,
+            radius: 15.0,
+            height: 90.0,
+        }];
+        let mut wide =
+            FlightProblem::new(&raised, &cyl, enc, params).with_band_ground(&ground, 3.5);
+        wide.avx2 = crate::util::cpu::avx2();
+        let mut plain = FlightProblem::new(&raised, &cyl, wide.encoding().clone(), params)
+            .with_band_ground(&ground, 3.5);
+        plain.avx2 = false;
+        let bits = |t: FlightTerms| {
+            [
+                t.total,
+                t.length,
+                t.safety,
+                t.smoothness,
+                t.outside,
+                t.fence,
+            ]
+            .map(f64::to_bits)
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let mut work = Workspace::default();
+        for _ in 0..300 {
+            let x: Vec<f64> = (0..wide.dim())
+                .map(|i| rng.random_range(wide.lower()[i]..=wide.upper()[i]))
+                .collect();
+            let (a, b) = (wide.terms(&x), plain.terms(&x));
+            assert_eq!(bits(a), bits(b), "{a:?} vs {b:?}");
+            assert_eq!(a.samples, b.samples);
+            for bound in [a.total * 0.5, a.total * 0.999, a.length + 1.0] {
+                let a = wide.terms_below(&x, bound, &mut work);
+                let b = plain.terms_below(&x, bound, &mut work);
+                assert_eq!(bits(a), bits(b), "bound {bound}");
+            }
+        }
     }
 
     #[test]

@@ -650,6 +650,7 @@ pub(crate) fn cubic_point(c: &[[f64; 3]; 4], t: f64) -> [f64; 3] {
 /// control points `c1`, `c1 + c2` and `c1 + 2 c2 + 3 c3`, and a Bézier
 /// curve stays within the convex hull of its control points, so no speed
 /// exceeds the longest of the three.
+#[inline]
 pub(crate) fn cubic_speed_bound(c: &[[f64; 3]; 4]) -> f64 {
     let d0 = c[1];
     let d1: [f64; 3] = std::array::from_fn(|a| c[1][a] + c[2][a]);
