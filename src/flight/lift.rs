@@ -75,6 +75,13 @@ pub fn lift(
     let start_clear = clear_at(poly[0]);
     let goal_clear = clear_at(poly[n - 1]);
     let original: Vec<f64> = poly.iter().map(|p| p[2]).collect();
+    // The lift moves control points up and down only, so a span's samples
+    // keep their horizontal positions from round to round as long as the
+    // span is cut into the same number of steps: the ground and the
+    // obstacle tops under them, the dear part of a round over a DEM, are
+    // read once per span and step count and kept ([ground, top] per
+    // sample, NaN at the curve's ends, which are not judged).
+    let mut under: Vec<(usize, Vec<[f64; 2]>)> = vec![(0, Vec::new()); spans.len()];
     let mut out = Lift::default();
     for round in 0..MAX_ROUNDS {
         out.rounds = round;
@@ -100,34 +107,44 @@ pub fn lift(
         for (s, (c, steps)) in pieces.iter().enumerate() {
             let mut w: Option<(f64, f64)> = None;
             let mut high: Option<(f64, f64)> = None;
-            let mut last = cubic_point(c, 0.0);
-            for k in 0..=*steps {
+            let at_end = |k: usize| (s == 0 && k == 0) || (s + 1 == pieces.len() && k == *steps);
+            if under[s].0 != *steps {
+                let mut last = cubic_point(c, 0.0);
+                let read = (0..=*steps).map(|k| {
+                    let p = cubic_point(c, k as f64 / *steps as f64);
+                    if at_end(k) {
+                        last = p;
+                        return [f64::NAN; 2];
+                    }
+                    let ground = surface.height(p[0], p[1]);
+                    let mut top = ground;
+                    // Cylinders on the chord from the last look sample, exactly.
+                    for o in cylinders {
+                        let wide = Cylinder {
+                            radius: o.radius + GRAZE,
+                            ..*o
+                        };
+                        if crate::terrain::obstacles::chord_inside(last, p, &wide).is_some() {
+                            top = top.max(o.height);
+                        }
+                    }
+                    last = p;
+                    [ground, top]
+                });
+                under[s] = (*steps, read.collect());
+            }
+            for (k, &[ground, top]) in under[s].1.iter().enumerate() {
                 let t = k as f64 / *steps as f64;
                 let p = cubic_point(c, t);
                 arc += dist(prev, p);
                 prev = p;
-                let at_end = (s == 0 && k == 0) || (s + 1 == pieces.len() && k == *steps);
-                if at_end {
-                    last = p;
+                if at_end(k) {
                     continue;
                 }
-                let ground = surface.height(p[0], p[1]);
                 let over = p[2] - ground - ceiling;
                 if over > 0.0 && high.is_none_or(|(wo, _)| over > wo) {
                     high = Some((over, t));
                 }
-                let mut top = ground;
-                // Cylinders on the chord from the last look sample, exactly.
-                for o in cylinders {
-                    let wide = Cylinder {
-                        radius: o.radius + GRAZE,
-                        ..*o
-                    };
-                    if crate::terrain::obstacles::chord_inside(last, p, &wide).is_some() {
-                        top = top.max(o.height);
-                    }
-                }
-                last = p;
                 let need = curve::required(arc, length, h_safe, buffer, start_clear, goal_clear);
                 let short = need - (p[2] - top);
                 if short > 0.0 && w.is_none_or(|(ws, _)| short > ws) {
@@ -221,6 +238,37 @@ mod tests {
         }
         assert_eq!(poly[0], before[0]);
         assert_eq!(poly[7], before[7]);
+    }
+
+    #[test]
+    fn the_ground_under_a_span_is_read_once_per_step_count() {
+        // 600 m of curve of which only the first hundred cross the hill:
+        // the lift needs several rounds there, and the spans it does not
+        // move are not read again.
+        struct Counting(std::cell::Cell<usize>);
+        impl Surface for Counting {
+            fn height(&self, x: f64, y: f64) -> f64 {
+                self.0.set(self.0.get() + 1);
+                Hill.height(x, y)
+            }
+        }
+        let line = || -> Vec<[f64; 3]> {
+            (0..43)
+                .map(|i| [i as f64 * 600.0 / 42.0, 0.0, 12.0])
+                .collect()
+        };
+        let mut poly = line();
+        let counting = Counting(std::cell::Cell::new(0));
+        let l = lift(&mut poly, &counting, &[], 10.0, 0.0, 100.0, f64::INFINITY);
+        assert!(l.cleared && l.rounds >= 3, "{l:?}");
+        // Without the memory every round reads every look sample.
+        let samples = (600.0 / LOOK_SPACING) as usize;
+        let reads = counting.0.get();
+        assert!(reads < samples * 3 / 2, "{reads} reads, {l:?}");
+        // The same curve as the surface gives when read every time.
+        let mut again = line();
+        lift(&mut again, &Hill, &[], 10.0, 0.0, 100.0, f64::INFINITY);
+        assert_eq!(poly, again);
     }
 
     #[test]
