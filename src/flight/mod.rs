@@ -587,6 +587,14 @@ pub struct Coarse<'a, S> {
     spacing: f64,
 }
 
+impl<S> Coarse<'_, S> {
+    /// Largest arc length between the samples it cuts the curve into,
+    /// metres.
+    pub fn spacing(&self) -> f64 {
+        self.spacing
+    }
+}
+
 impl<S: Surface + Sync> Problem for Coarse<'_, S> {
     fn dim(&self) -> usize {
         self.problem.dim()

@@ -397,8 +397,9 @@ pub(crate) fn flight_params(cfg: &MissionConfig) -> FlightParams {
 
 /// Plan under `profile` with `algo`: the optimizer run with the profile's
 /// budget and, for the flight profile, the local polish and the lift of
-/// the curve to full clearance. It runs on the calling thread, and the
-/// same arguments give the same plan, bit for bit.
+/// the curve to full clearance. Each optimizer run is on one thread (the
+/// flight profile's independent restarts each on its own, merged in
+/// order), and the same arguments give the same plan, bit for bit.
 pub fn plan_run(
     world: &Site,
     cfg: &MissionConfig,
@@ -429,32 +430,48 @@ pub fn plan_run(
             let distance = (dx * dx + dy * dy + dz * dz).sqrt();
             let swarm = problem.coarse(flight::swarm_spacing(problem.params().spacing, distance));
             let restarts = cfg.planner.restarts() as u64;
-            let mut run = optim::run(opt.as_mut(), &swarm, budget / restarts, &mut rng, observer);
-            for r in 1..restarts {
-                // Each further run starts from its own stream of the seed.
-                let mut rng = optim::rng(seed ^ r.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                let mut opt = optimizer(algo, cfg);
-                let share = budget / restarts
+            let share = |r: u64| {
+                budget / restarts
                     + if r + 1 == restarts {
                         budget % restarts
                     } else {
                         0
-                    };
-                let done = run.evals;
+                    }
+            };
+            // The runs are independent (each further one from its own
+            // stream of the seed), so the further ones go to threads of
+            // their own while the first runs here and reports the
+            // progress of all; merged in order, the result is that of
+            // running them one after another, bit for bit.
+            let others = RestartProgress::default();
+            let run = std::thread::scope(|scope| {
+                let further: Vec<_> = (1..restarts)
+                    .map(|r| {
+                        let (swarm, others) = (&swarm, &others);
+                        scope.spawn(move || {
+                            let mut rng = optim::rng(seed ^ r.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                            let mut opt = optimizer(algo, cfg);
+                            let mut counted = 0;
+                            let mut report = |_: usize, evals: u64, best: f64| {
+                                others.add(evals - counted, best);
+                                counted = evals;
+                            };
+                            optim::run(opt.as_mut(), swarm, share(r), &mut rng, &mut report)
+                        })
+                    })
+                    .collect();
                 let mut report = |t: usize, evals: u64, best: f64| {
-                    observer.observe(t, done + evals, best.min(run.best))
+                    let (more, theirs) = others.get();
+                    observer.observe(t, evals + more, best.min(theirs))
                 };
-                let more = optim::run(opt.as_mut(), &swarm, share, &mut rng, &mut report);
-                run = merge_runs(run, more);
-            }
-            // The swarm's best, costed at the full spacing, starts the polish.
-            let polished = optim::polish::nelder_mead(
-                &problem,
-                &run.best_x,
-                problem.terms(&run.best_x).total,
-                crate::config::FLIGHT_POLISH,
-                0.02,
-            );
+                let mut run = optim::run(opt.as_mut(), &swarm, share(0), &mut rng, &mut report);
+                for h in further {
+                    let more = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+                    run = merge_runs(run, more);
+                }
+                run
+            });
+            let polished = polish_flight(&problem, &swarm, &run.best_x);
             let objective = problem.terms(&polished.x);
             let mut poly = problem.polygon(&polished.x);
             let p = problem.params();
@@ -477,6 +494,71 @@ pub fn plan_run(
                 lift: Some(lift),
             }
         }
+    }
+}
+
+/// The flight profile's local polish of the swarm's best point `x`. Where
+/// the swarm searched on a coarser sampling of the curve (a long route),
+/// the polish runs there first, at half the price of an evaluation, and
+/// then refines at the full spacing for [`FLIGHT_POLISH_FINE`] more
+/// evaluations; otherwise it runs at the full spacing alone.
+fn polish_flight<S: Surface + Sync>(
+    problem: &FlightProblem<S>,
+    swarm: &flight::Coarse<'_, S>,
+    x: &[f64],
+) -> optim::polish::Polished {
+    use crate::config::FLIGHT_POLISH;
+    let step = 0.02;
+    if swarm.spacing() <= problem.params().spacing {
+        return optim::polish::nelder_mead(problem, x, problem.terms(x).total, FLIGHT_POLISH, step);
+    }
+    let coarse = optim::polish::nelder_mead(
+        swarm,
+        x,
+        optim::Problem::cost(swarm, x),
+        FLIGHT_POLISH,
+        step,
+    );
+    let fine = optim::polish::nelder_mead(
+        problem,
+        &coarse.x,
+        problem.terms(&coarse.x).total,
+        FLIGHT_POLISH_FINE,
+        step,
+    );
+    optim::polish::Polished {
+        evals: coarse.evals + fine.evals,
+        ..fine
+    }
+}
+
+/// Evaluations of the flight polish's last stage at the full spacing,
+/// after the polish at the swarm's coarser spacing on a long route
+/// (tuned on benches/agl-band.py routes: with 4 000 coarse and 1 000 fine
+/// the objective came out lower on four of six routes of 10-33 km than
+/// with 4 000 fine, in three quarters of the time).
+pub(crate) const FLIGHT_POLISH_FINE: u64 = 1_000;
+
+/// What the flight profile's further optimizer runs have done so far, for
+/// the first run's progress reports: evaluations, and the best cost.
+#[derive(Default)]
+struct RestartProgress {
+    evals: std::sync::atomic::AtomicU64,
+    best: std::sync::Mutex<Option<f64>>,
+}
+
+impl RestartProgress {
+    fn add(&self, evals: u64, best: f64) {
+        self.evals
+            .fetch_add(evals, std::sync::atomic::Ordering::Relaxed);
+        let mut b = self.best.lock().unwrap_or_else(|e| e.into_inner());
+        *b = Some(b.map_or(best, |b| b.min(best)));
+    }
+
+    fn get(&self) -> (u64, f64) {
+        let evals = self.evals.load(std::sync::atomic::Ordering::Relaxed);
+        let best = self.best.lock().unwrap_or_else(|e| e.into_inner());
+        (evals, best.unwrap_or(f64::INFINITY))
     }
 }
 
