@@ -685,6 +685,69 @@ pub fn repair_flown(
     Ok((report, slopes))
 }
 
+/// Where the vehicle aims for one terrain-frame item: the item's height
+/// above terrain on the vehicle's corrected terrain there (what
+/// ArduCopter reports as the target's altitude, POSITION_TARGET_GLOBAL_INT,
+/// while flying to it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerrainTarget {
+    /// Mission item number (1-based, as ground stations show it).
+    pub item: usize,
+    /// Degrees.
+    pub lat: f64,
+    /// Degrees.
+    pub lon: f64,
+    /// The item's height above terrain, metres.
+    pub alt_terrain: f64,
+    /// The vehicle's terrain AMSL there before the reference offset, metres.
+    pub vehicle_terrain: f64,
+    /// The reference offset, metres.
+    pub offset: f64,
+    /// The target AMSL: vehicle terrain + offset + height above terrain.
+    pub target_amsl: f64,
+    /// The exact ground AMSL there, metres.
+    pub ground_amsl: f64,
+}
+
+/// The targets of every positioned terrain-frame item of `raw`, over the
+/// vehicle's grid of `ground`'s heights every `spacing` metres placed by
+/// `placement`, for a vehicle armed at `anchor`'s home.
+pub fn terrain_targets(
+    raw: &crate::mission::raw::RawMission,
+    ground: &Ground,
+    anchor: &Anchor,
+    spacing: u16,
+    placement: Placement,
+) -> Result<Vec<TerrainTarget>, FlownError> {
+    let heights = GroundHeights::new(ground, *anchor);
+    let model = FlownTerrain::new(&heights, spacing, placement, anchor)?;
+    let mut out = Vec::new();
+    for (i, it) in raw.items.iter().enumerate() {
+        if !is_terrain_frame(it.frame) || (it.lat == 0.0 && it.lon == 0.0) {
+            continue;
+        }
+        let vehicle_terrain = model.vehicle().height_amsl(it.lat, it.lon)?;
+        let ground_amsl = heights
+            .height_amsl(it.lat, it.lon)
+            .ok_or(FlownError::NoGround {
+                lat: it.lat,
+                lon: it.lon,
+            })?;
+        let alt_terrain = f64::from(it.alt);
+        out.push(TerrainTarget {
+            item: i + 1,
+            lat: it.lat,
+            lon: it.lon,
+            alt_terrain,
+            vehicle_terrain,
+            offset: model.offset(),
+            target_amsl: vehicle_terrain + model.offset() + alt_terrain,
+            ground_amsl,
+        });
+    }
+    Ok(out)
+}
+
 /// Whether a raw item's frame is ArduPilot's terrain frame
 /// (MAV_FRAME_GLOBAL_TERRAIN_ALT, or its _INT twin).
 pub fn is_terrain_frame(frame: u8) -> bool {

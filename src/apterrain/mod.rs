@@ -42,8 +42,9 @@ pub const SPACING_Y: usize = (MUL_Y - 1) * SUBGRID;
 pub const SUBGRIDS: u32 = (MUL_X * MUL_Y) as u32;
 /// A mask with every sub-grid of a block.
 pub const FULL_MASK: u64 = (1u64 << SUBGRIDS) - 1;
-/// ArduPilot's TERRAIN_SPACING default, metres.
-pub const DEFAULT_SPACING_M: u16 = 100;
+/// ArduPilot's TERRAIN_SPACING default, metres (a mission's own is
+/// `[vehicle] terrain_spacing`).
+pub const DEFAULT_SPACING_M: u16 = crate::mission::limits::DEFAULT_TERRAIN_SPACING_M;
 
 // How a vehicle's firmware places the grid is a `[vehicle]` setting; its
 // arithmetic is here.

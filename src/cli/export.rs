@@ -1,5 +1,8 @@
 //! `dhole export PLAN.json --format plan|waypoints|geojson|kml
-//! [--firmware ardupilot|px4] [--alt-ref relative|amsl|terrain] -o FILE`.
+//! [--firmware ardupilot|px4] [--alt-ref relative|amsl|terrain] -o FILE`,
+//! or the vehicle's side of a terrain-frame mission: `--format
+//! ardupilot-terrain` (its terrain files) and `--format terrain-targets`
+//! (where it aims for each item).
 //! The mission as exported (for its firmware and altitude reference) is
 //! judged by the one verdict of `dhole check` first; one that fails it is
 //! refused (exit 1) and nothing is written.
@@ -41,6 +44,11 @@ pub enum ExportFormat {
     /// ArduPilot terrain files (per-degree .DAT of AP_Terrain) into the
     /// directory given by -o, for a vehicle's SD card `terrain/` folder.
     ArdupilotTerrain,
+    /// CSV of where an ArduPilot vehicle aims for each terrain-frame
+    /// item: its height above terrain on the vehicle's own terrain grid
+    /// (at --grid-spacing and --terrain-placement) shifted by the
+    /// reference offset of a vehicle armed at home.
+    TerrainTargets,
 }
 
 /// Autopilot the items are written for.
@@ -70,9 +78,10 @@ pub struct Args {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Grid spacing of ardupilot-terrain files, metres (the vehicle's
-    /// TERRAIN_SPACING; ArduPilot's default is 100).
-    #[arg(long, default_value_t = dhole::apterrain::DEFAULT_SPACING_M, value_parser = clap::value_parser!(u16).range(1..))]
-    pub grid_spacing: u16,
+    /// TERRAIN_SPACING). Default: the plan's `vehicle.terrain_spacing`,
+    /// else ArduPilot's 100.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=i64::from(dhole::mission::limits::MAX_TERRAIN_SPACING_M)))]
+    pub grid_spacing: Option<u16>,
     /// How the vehicle places its terrain grid, for ardupilot-terrain:
     /// "4.1" for ArduPilot 4.1 and later, "pre-4.1" for older firmware
     /// (a block placed the other way is not found by the vehicle).
@@ -157,6 +166,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if format == ExportFormat::ArdupilotTerrain {
         return write_terrain_files(&args, &plan, &mission, &rally, &fence);
     }
+    if format == ExportFormat::TerrainTargets {
+        return write_terrain_targets(&args, &plan, &mission, &raw);
+    }
     // The mission as it is written, for this firmware and altitude
     // reference, is held to the rules `dhole plan` and `dhole check` hold
     // it to (the vehicle's parameters are judged at check and upload).
@@ -212,7 +224,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             &rally,
         )
         .map_err(io)?,
-        ExportFormat::ArdupilotTerrain => unreachable!("written above"),
+        ExportFormat::ArdupilotTerrain | ExportFormat::TerrainTargets => {
+            unreachable!("written above")
+        }
     }
     write_file(&args.output, &bytes).map_err(CliError::bad_input)?;
     println!(
@@ -221,6 +235,84 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         raw.items.len(),
         firmware,
         alt_ref.name()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The vehicle's grid spacing: `--grid-spacing`, else the plan's
+/// `vehicle.terrain_spacing` (ArduPilot's default for a plan without it).
+fn grid_spacing(args: &Args, plan: &PlanRecord) -> u16 {
+    args.grid_spacing.unwrap_or_else(|| {
+        plan.vehicle
+            .as_ref()
+            .map_or(dhole::apterrain::DEFAULT_SPACING_M, |v| v.terrain_spacing)
+    })
+}
+
+/// `--format terrain-targets`: one CSV row per positioned terrain-frame
+/// item of the mission as exported, with the altitude AMSL the vehicle
+/// aims for ([`dhole::apterrain::flown::terrain_targets`]); `#` lines
+/// before the header say the grid it was computed on. A mission without
+/// terrain-frame items is bad input (export it with `--alt-ref terrain`).
+fn write_terrain_targets(
+    args: &Args,
+    plan: &PlanRecord,
+    mission: &Mission,
+    raw: &dhole::mission::raw::RawMission,
+) -> Result<ExitCode, CliError> {
+    use std::fmt::Write as _;
+    let named =
+        |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", args.plan.display()));
+    if raw.firmware != Firmware::ArduPilot {
+        return Err(named(
+            &"terrain targets are ArduPilot's (PX4 has no terrain frame); export with --firmware ardupilot",
+        ));
+    }
+    let ground = plan.ground().map_err(|e| named(&e))?;
+    let placement = super::shared::terrain::placement_for(args.terrain_placement, plan);
+    let spacing = grid_spacing(args, plan);
+    let targets = dhole::apterrain::flown::terrain_targets(
+        raw,
+        &ground,
+        &mission.anchor,
+        spacing,
+        placement,
+    )
+    .map_err(|e| named(&e))?;
+    if targets.is_empty() {
+        return Err(named(
+            &"the mission has no terrain-frame items (export with --alt-ref terrain)",
+        ));
+    }
+    let home = mission.anchor.home();
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "# terrain targets over the vehicle's {spacing} m grid placed as ArduPilot {placement}, for a vehicle armed at home ({:.7}, {:.7}, {:.2} m AMSL): reference offset {:+.3} m",
+        home.lat, home.lon, home.alt_amsl, targets[0].offset
+    );
+    text.push_str(
+        "item,lat,lon,alt_terrain_m,vehicle_terrain_amsl_m,reference_offset_m,target_amsl_m,ground_amsl_m\n",
+    );
+    for t in &targets {
+        let _ = writeln!(
+            text,
+            "{},{:.7},{:.7},{:.3},{:.3},{:.3},{:.3},{:.3}",
+            t.item,
+            t.lat,
+            t.lon,
+            t.alt_terrain,
+            t.vehicle_terrain,
+            t.offset,
+            t.target_amsl,
+            t.ground_amsl
+        );
+    }
+    write_file(&args.output, text.as_bytes()).map_err(CliError::bad_input)?;
+    println!(
+        "wrote {} ({} terrain-frame items, targets over a {spacing} m grid placed as ArduPilot {placement})",
+        args.output.display(),
+        targets.len()
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -264,7 +356,8 @@ fn write_terrain_files(
         .map_err(|e| CliError::bad_input(anyhow!("{}: {e}", args.plan.display())))?;
     let source = PlanHeights::of_ground(ground, mission.anchor);
     let placement = super::shared::terrain::placement_for(args.terrain_placement, plan);
-    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, args.grid_spacing, placement)
+    let spacing = grid_spacing(args, plan);
+    let blocks: Vec<dat::GridBlock> = dat::blocks_for(&positions, spacing, placement)
         .into_iter()
         .map(|id| dat::GridBlock::fill(id, &source))
         .collect();
@@ -287,7 +380,7 @@ fn write_terrain_files(
     println!(
         "terrain          {} blocks of 28 x 32 points at {} m spacing ({} complete), placed as ArduPilot {}, heights AMSL from {}",
         blocks.len(),
-        args.grid_spacing,
+        spacing,
         full,
         placement,
         source.describe()

@@ -235,8 +235,9 @@ fn sibling(path: &std::path::Path, suffix: &str) -> PathBuf {
 }
 
 /// The plan's terrain-frame legs as the vehicle flies them (none for a
-/// mission in another frame), over the vehicle's grid at TERRAIN_SPACING's
-/// default and the plan's `vehicle.terrain_placement`.
+/// mission in another frame), over the vehicle's grid at the plan's
+/// `vehicle.terrain_spacing` and `vehicle.terrain_placement` (ArduPilot's
+/// defaults for a plan without `vehicle`).
 fn flown_legs_of(
     plan: &PlanRecord,
     waypoints: &[dhole::mission::formats::plan_json::WaypointRecord],
@@ -257,18 +258,13 @@ fn flown_legs_of(
     };
     let mission =
         dhole::plan::pipeline::recorded_mission(plan, &raw, home).map_err(|e| e.to_string())?;
-    let placement = plan
-        .vehicle
-        .as_ref()
-        .map_or(dhole::apterrain::Placement::Current, |v| {
-            v.terrain_placement
-        });
+    let vehicle = plan.vehicle.clone().unwrap_or_default();
     dhole::apterrain::flown::flown_polylines(
         &mission,
         &raw,
         ground,
-        dhole::apterrain::DEFAULT_SPACING_M,
-        placement,
+        vehicle.terrain_spacing,
+        vehicle.terrain_placement,
     )
     .map_err(|e| format!("the terrain-frame legs cannot be placed as flown: {e}"))
 }

@@ -17,6 +17,57 @@ use serde::{Deserialize, Serialize};
 /// the largest `mission_capacity` there can be.
 pub(crate) const MAVLINK_MAX_COUNT: u16 = 65_534;
 
+/// ArduPilot's TERRAIN_SPACING default, metres.
+pub const DEFAULT_TERRAIN_SPACING_M: u16 = 100;
+/// The largest TERRAIN_SPACING ArduPilot holds, metres (an int16
+/// parameter; 0 and below leave the vehicle without a terrain grid).
+pub const MAX_TERRAIN_SPACING_M: u16 = i16::MAX as u16;
+
+/// Why a TERRAIN_SPACING is refused: the one message for a mission file,
+/// a plan.json and a parameter file.
+pub(crate) fn terrain_spacing_reason(got: &str) -> String {
+    format!(
+        "must be a whole number of metres in [1, {MAX_TERRAIN_SPACING_M}] (ArduPilot's TERRAIN_SPACING), got {got}"
+    )
+}
+
+/// A TERRAIN_SPACING in metres from a number, refused (naming the range)
+/// unless it is a whole number ArduPilot holds.
+pub(crate) fn terrain_spacing_of(v: f64) -> Result<u16, String> {
+    if v.fract() == 0.0 && (1.0..=f64::from(MAX_TERRAIN_SPACING_M)).contains(&v) {
+        Ok(v as u16)
+    } else {
+        Err(terrain_spacing_reason(&crate::mission::validate::show(v)))
+    }
+}
+
+/// `terrain_spacing` as written: any number, whole and in range.
+fn terrain_spacing_from<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u16, D::Error> {
+    struct Spacing;
+    impl serde::de::Visitor<'_> for Spacing {
+        type Value = u16;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "a whole number of metres in [1, {MAX_TERRAIN_SPACING_M}]")
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u16, E> {
+            u16::try_from(v)
+                .ok()
+                .filter(|s| (1..=MAX_TERRAIN_SPACING_M).contains(s))
+                .ok_or_else(|| E::custom(terrain_spacing_reason(&v.to_string())))
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u16, E> {
+            u16::try_from(v)
+                .ok()
+                .filter(|s| (1..=MAX_TERRAIN_SPACING_M).contains(s))
+                .ok_or_else(|| E::custom(terrain_spacing_reason(&v.to_string())))
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<u16, E> {
+            terrain_spacing_of(v).map_err(E::custom)
+        }
+    }
+    d.deserialize_any(Spacing)
+}
+
 /// How the mission ends after reaching the goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -105,6 +156,16 @@ pub struct VehicleConfig {
     /// ardupilot-terrain`, `dhole terrain-server` and `dhole upload
     /// --serve-terrain` lie; their `--terrain-placement` overrides it.
     pub terrain_placement: Placement,
+    /// The vehicle's terrain grid spacing, metres (ArduPilot
+    /// TERRAIN_SPACING, a whole number in [1, 32767]; ArduPilot's default
+    /// 100). Terrain-frame legs are judged and repaired as flown over a
+    /// grid this fine, `dhole track` draws them so, and `dhole export
+    /// --format ardupilot-terrain` writes blocks at it unless
+    /// `--grid-spacing` says otherwise. A parameter file's or the
+    /// vehicle's own TERRAIN_SPACING (`--params`, upload) takes its place
+    /// where it is known.
+    #[serde(deserialize_with = "terrain_spacing_from")]
+    pub terrain_spacing: u16,
     /// Flight time the vehicle has, seconds (battery to landing); a
     /// mission whose estimate leaves less than the reserve
     /// (`mission::flight_time::ENDURANCE_RESERVE`) is refused. Unset = not
@@ -140,6 +201,7 @@ impl Default for VehicleConfig {
             firmware: Firmware::ArduPilot,
             alt_ref: AltitudeReference::Relative,
             terrain_placement: Placement::Current,
+            terrain_spacing: DEFAULT_TERRAIN_SPACING_M,
             endurance_s: None,
             mission_capacity: None,
         }
@@ -301,6 +363,18 @@ impl VehicleConfig {
             return bad(
                 "terrain_placement",
                 "PX4 has no ArduPilot terrain grid to place; remove the key or set firmware = \"ardupilot\"".into(),
+            );
+        }
+        if !(1..=MAX_TERRAIN_SPACING_M).contains(&self.terrain_spacing) {
+            return bad(
+                "terrain_spacing",
+                terrain_spacing_reason(&self.terrain_spacing.to_string()),
+            );
+        }
+        if self.firmware == Firmware::Px4 && self.terrain_spacing != DEFAULT_TERRAIN_SPACING_M {
+            return bad(
+                "terrain_spacing",
+                "PX4 has no ArduPilot terrain grid (no TERRAIN_SPACING); remove the key or set firmware = \"ardupilot\"".into(),
             );
         }
         if let Some(c) = self.mission_capacity {

@@ -11,7 +11,8 @@
 //!   100 cm/s/s, WPNAV_JERK 1 m/s/s/s, WPNAV_RADIUS 200 cm, LAND_SPEED 50 cm/s,
 //!   LAND_SPEED_HIGH 0 cm/s (= WPNAV_SPEED_DN), LAND_ALT_LOW 1000 cm,
 //!   WP_YAW_BEHAVIOR 2, FENCE_ENABLE 0, FENCE_TYPE 7, FENCE_ALT_MAX 100 m,
-//!   FENCE_RADIUS 300 m, FENCE_MARGIN 2 m, TERRAIN_ENABLE 1, PILOT_TKOFF_ALT 0 cm.
+//!   FENCE_RADIUS 300 m, FENCE_MARGIN 2 m, TERRAIN_ENABLE 1, TERRAIN_SPACING
+//!   100 m, PILOT_TKOFF_ALT 0 cm.
 //! - PX4 (mc_pos_control, navigator, land_detector), all in SI already:
 //!   MPC_XY_CRUISE 5 m/s, MPC_Z_V_AUTO_UP 3 m/s, MPC_Z_V_AUTO_DN 1.5 m/s,
 //!   MPC_Z_VEL_MAX_UP 3 m/s, MPC_Z_VEL_MAX_DN 1.5 m/s, MPC_ACC_HOR 3 m/s/s,
@@ -248,6 +249,11 @@ pub struct FlightParams {
     /// The vehicle can fly terrain-frame items (ArduPilot TERRAIN_ENABLE;
     /// PX4 never does).
     pub terrain_enabled: bool,
+    /// The vehicle's terrain grid spacing, metres (ArduPilot
+    /// TERRAIN_SPACING), when the parameters give it; `None` (a file
+    /// without it, the firmware's defaults, PX4) leaves the mission
+    /// file's `vehicle.terrain_spacing` in force.
+    pub terrain_spacing: Option<u16>,
 }
 
 /// One parameter's name, its unit scale to SI and its default, for one
@@ -268,7 +274,7 @@ const fn spec(name: &'static str, scale: f64, default: f64) -> Spec {
 }
 
 /// The names `FlightParams` reads, per firmware, in `FlightParams` order.
-const ARDUPILOT: [Spec; 19] = [
+const ARDUPILOT: [Spec; 20] = [
     spec("WPNAV_SPEED", 0.01, 1000.0),
     spec("WPNAV_SPEED_UP", 0.01, 250.0),
     spec("WPNAV_SPEED_DN", 0.01, 150.0),
@@ -286,6 +292,7 @@ const ARDUPILOT: [Spec; 19] = [
     spec("FENCE_RADIUS", 1.0, 300.0),
     spec("FENCE_MARGIN", 1.0, 2.0),
     spec("TERRAIN_ENABLE", 1.0, 1.0),
+    spec("TERRAIN_SPACING", 1.0, 100.0),
     spec("PILOT_TKOFF_ALT", 0.01, 0.0),
     spec("AUTO_OPTIONS", 1.0, 0.0),
 ];
@@ -435,6 +442,7 @@ impl FlightParams {
                         margin_m: 0.0,
                     },
                     terrain_enabled: false,
+                    terrain_spacing: None,
                 })
             }
             _ => {
@@ -467,9 +475,16 @@ impl FlightParams {
                         margin_m: at_least_zero("FENCE_MARGIN")?,
                     },
                     terrain_enabled: raw("TERRAIN_ENABLE").0 != 0.0,
+                    terrain_spacing: terrain_spacing(params)?,
                 })
             }
         }
+    }
+
+    /// The TERRAIN_SPACING the terrain-frame legs are flown at: the
+    /// parameters' when they give it, else the mission file's.
+    pub fn terrain_spacing_or(&self, mission: u16) -> u16 {
+        self.terrain_spacing.unwrap_or(mission)
     }
 
     /// Whether `params` names any parameter this firmware's model reads
@@ -479,6 +494,23 @@ impl FlightParams {
             .iter()
             .any(|n| params.get(n).is_some())
     }
+}
+
+/// TERRAIN_SPACING when `params` holds it: a whole number of metres the
+/// firmware keeps a grid at, else refused by name.
+fn terrain_spacing(params: &ParamSet) -> Result<Option<u16>, ParamValueError> {
+    const NAME: &str = "TERRAIN_SPACING";
+    let Some(v) = params.get(NAME) else {
+        return Ok(None);
+    };
+    super::limits::terrain_spacing_of(v)
+        .map(Some)
+        .map_err(|reason| ParamValueError {
+            name: NAME,
+            value: v,
+            origin: params.origin(NAME).unwrap_or("given").to_string(),
+            reason,
+        })
 }
 
 impl fmt::Display for FlightParams {

@@ -66,6 +66,10 @@ pub struct PlannedMission {
     pub verdict: Verdict,
     /// Altitude reference of `raw`.
     pub alt_ref: AltitudeReference,
+    /// The TERRAIN_SPACING, metres, terrain-frame legs were repaired and
+    /// judged at as flown: the parameters' when they give it, else
+    /// `vehicle.terrain_spacing`.
+    pub terrain_spacing: u16,
 }
 
 /// The anchor of a plan's map: `home` is the ground point below the start.
@@ -143,6 +147,7 @@ pub fn plan_mission_with(
         ..surroundings_of(&terrain)
     };
     let mut repair = repair(&mut mission, &repair_world, rules.h_safe, vehicle);
+    let terrain_spacing = super::verdict::terrain_spacing(vehicle, Some(params));
     if alt_ref == AltitudeReference::Terrain && firmware == Firmware::ArduPilot {
         repair_terrain_frame(
             &mut mission,
@@ -150,6 +155,7 @@ pub fn plan_mission_with(
             &repair_world,
             &rules,
             plan.settings.max_agl_m,
+            terrain_spacing,
             &mut repair,
         );
     }
@@ -186,6 +192,7 @@ pub fn plan_mission_with(
         slowed,
         verdict,
         alt_ref,
+        terrain_spacing,
     })
 }
 
@@ -216,11 +223,16 @@ impl PlannedMission {
     }
 
     /// Record the mission in `plan` (home, firmware, vehicle, waypoints,
-    /// check summary).
+    /// check summary). The vehicle is recorded with the TERRAIN_SPACING
+    /// the mission was made for, so that plan.json is judged, drawn and
+    /// exported again at the grid it was judged at.
     pub fn record_in(&self, plan: &mut PlanRecord, vehicle: &VehicleConfig) {
         plan.home = Some(self.mission.anchor.home());
         plan.firmware = Some(self.raw.firmware);
-        plan.vehicle = Some(vehicle.clone());
+        plan.vehicle = Some(VehicleConfig {
+            terrain_spacing: self.terrain_spacing,
+            ..vehicle.clone()
+        });
         plan.waypoints = Some(self.records.clone());
         plan.mission_check = Some(self.summary());
     }
@@ -228,8 +240,8 @@ impl PlannedMission {
 
 /// Repair a terrain-frame ArduPilot mission against its legs as the
 /// vehicle flies them ([`crate::apterrain::flown::repair_flown`], over the
-/// vehicle's grid at TERRAIN_SPACING's default and the vehicle's
-/// placement), after the straight-leg repair; what is raised joins
+/// vehicle's grid at `spacing` metres and the vehicle's placement), after
+/// the straight-leg repair; what is raised joins
 /// `report`, what cannot be fixed is left in it for the verdict to fail.
 fn repair_terrain_frame(
     mission: &mut Mission,
@@ -237,6 +249,7 @@ fn repair_terrain_frame(
     world: &Surroundings<'_>,
     rules: &Rules,
     max_agl: Option<f64>,
+    spacing: u16,
     report: &mut RepairReport,
 ) {
     use crate::apterrain::flown::{repair_flown, FlownTerrain, GroundHeights};
@@ -244,7 +257,7 @@ fn repair_terrain_frame(
     let heights = GroundHeights::new(terrain, anchor);
     let repaired = FlownTerrain::new(
         &heights,
-        crate::apterrain::DEFAULT_SPACING_M,
+        spacing,
         rules.vehicle.terrain_placement,
         &anchor,
     )

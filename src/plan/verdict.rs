@@ -71,31 +71,43 @@ impl Verdict {
     }
 }
 
+/// The TERRAIN_SPACING a mission's terrain-frame legs are flown at: the
+/// vehicle's parameters' when they give it, else `vehicle.terrain_spacing`.
+pub fn terrain_spacing(vehicle: &VehicleConfig, params: Option<&FlightParams>) -> u16 {
+    params.map_or(vehicle.terrain_spacing, |p| {
+        p.terrain_spacing_or(vehicle.terrain_spacing)
+    })
+}
+
+/// Whether a mission has legs the vehicle flies over its terrain grid:
+/// an ArduPilot mission with an item in the terrain frame.
+fn has_flown_legs(mission: &Mission, raw: &RawMission) -> bool {
+    use crate::apterrain::flown::is_terrain_frame;
+    raw.firmware == Firmware::ArduPilot
+        && raw.items.len() == mission.items.len()
+        && raw.items.iter().any(|i| is_terrain_frame(i.frame))
+}
+
 /// The terrain-frame legs of an ArduPilot mission judged as the vehicle
-/// flies them ([`crate::apterrain::flown`]): their clearance above the
-/// ground and obstacles and their AGL ceiling replace the straight-leg
-/// ones in `report` (those judge a line the vehicle does not fly). The
-/// vehicle's grid is taken at TERRAIN_SPACING's default and
-/// `vehicle.terrain_placement`. A mission whose flown legs cannot be
-/// judged (no ground where the vehicle's grid needs it) fails.
-fn judge_flown(
+/// flies them ([`crate::apterrain::flown`]) over its grid at `spacing`
+/// metres placed by `vehicle.terrain_placement`; `None` for a mission
+/// without such legs. A mission whose flown legs cannot be judged (no
+/// ground where the vehicle's grid needs it) gets a violation saying so.
+fn flown_check(
     mission: &Mission,
     raw: &RawMission,
     against: &Against<'_>,
-    world: &crate::mission::check::Surroundings<'_>,
-    report: &mut CheckReport,
-) {
+    world: &Surroundings<'_>,
+    spacing: u16,
+) -> Option<Result<crate::apterrain::flown::FlownCheck, Violation>> {
     use crate::apterrain::flown::{check_flown, flown_legs, is_terrain_frame, FlownTerrain};
-    if raw.firmware != Firmware::ArduPilot
-        || raw.items.len() != mission.items.len()
-        || !raw.items.iter().any(|i| is_terrain_frame(i.frame))
-    {
-        return;
+    if !has_flown_legs(mission, raw) {
+        return None;
     }
     let heights = crate::apterrain::flown::GroundHeights::new(against.ground, mission.anchor);
     let judged = FlownTerrain::new(
         &heights,
-        crate::apterrain::DEFAULT_SPACING_M,
+        spacing,
         against.rules.vehicle.terrain_placement,
         &mission.anchor,
     )
@@ -112,8 +124,32 @@ fn judge_flown(
             &model,
         ))
     });
-    match judged {
-        Ok(flown) => {
+    Some(judged.map_err(|e| Violation {
+        item: 1,
+        rule: Rule::VehicleParameter,
+        measured: 0.0,
+        limit: 0.0,
+        detail: format!(
+            "the terrain-frame legs cannot be judged as the vehicle flies them over its {spacing} m grid: {e}"
+        ),
+    }))
+}
+
+/// The terrain-frame legs judged as flown at `spacing` ([`flown_check`]):
+/// their clearance above the ground and obstacles and their AGL ceiling
+/// replace the straight-leg ones in `report` (those judge a line the
+/// vehicle does not fly).
+fn judge_flown(
+    mission: &Mission,
+    raw: &RawMission,
+    against: &Against<'_>,
+    world: &Surroundings<'_>,
+    spacing: u16,
+    report: &mut CheckReport,
+) {
+    match flown_check(mission, raw, against, world, spacing) {
+        None => {}
+        Some(Ok(flown)) => {
             let replaced = |v: &Violation| {
                 flown.legs.contains(&v.item)
                     && (matches!(
@@ -135,15 +171,7 @@ fn judge_flown(
             }
             report.samples += flown.samples;
         }
-        Err(e) => report.violations.push(Violation {
-            item: 1,
-            rule: Rule::VehicleParameter,
-            measured: 0.0,
-            limit: 0.0,
-            detail: format!(
-                "the terrain-frame legs cannot be judged as the vehicle flies them: {e}"
-            ),
-        }),
+        Some(Err(v)) => report.violations.push(v),
     }
 }
 
@@ -157,6 +185,10 @@ pub struct AtParams {
     pub notes: Vec<String>,
     /// The estimated flight time, takeoff to landing.
     pub flight_time: FlightTime,
+    /// The TERRAIN_SPACING, metres, the terrain-frame legs were judged
+    /// at as flown, when the mission has such legs (an ArduPilot mission
+    /// with items in the terrain frame).
+    pub terrain_spacing: Option<u16>,
 }
 
 /// Judge `mission` (and `raw`, it as written for its firmware) against
@@ -176,7 +208,8 @@ pub fn judge(
     if let Some(h) = against.max_agl {
         report.violations.extend(check_band(mission, ground, h));
     }
-    judge_flown(mission, raw, against, &world, &mut report);
+    let spacing = terrain_spacing(&against.rules.vehicle, params);
+    judge_flown(mission, raw, against, &world, spacing, &mut report);
     report.violations.extend(check_firmware(raw));
     report
         .violations
@@ -185,7 +218,7 @@ pub fn judge(
             &against.rules.vehicle,
         ));
     let flight_time = params.map(|p| {
-        let at = judge_at_params(mission, raw, &against.rules.vehicle, p);
+        let at = params_rules(mission, raw, &against.rules.vehicle, p);
         report.violations.extend(at.violations);
         report.notes.extend(at.notes);
         at.flight_time
@@ -210,10 +243,41 @@ pub fn judge(
 }
 
 /// The rules of a mission at the vehicle's parameters alone: the flight
-/// time and `vehicle.endurance_s` on it, and the rules of
-/// [`crate::mission::vehicle_check`] (heights above terrain known).
-/// What upload judges once it has read the vehicle's parameters.
+/// time and `vehicle.endurance_s` on it, the rules of
+/// [`crate::mission::vehicle_check`] (heights above terrain known), and,
+/// when the parameters give a TERRAIN_SPACING other than the mission
+/// file's, the terrain-frame legs as flown over the vehicle's grid at it
+/// (at the mission file's they are judged by [`judge`] already). What
+/// upload judges once it has read the vehicle's parameters.
 pub fn judge_at_params(
+    mission: &Mission,
+    raw: &RawMission,
+    against: &Against<'_>,
+    params: &FlightParams,
+) -> AtParams {
+    let mut at = params_rules(mission, raw, &against.rules.vehicle, params);
+    let mission_spacing = against.rules.vehicle.terrain_spacing;
+    let spacing = terrain_spacing(&against.rules.vehicle, Some(params));
+    if spacing != mission_spacing {
+        let world = surroundings_of(against.ground);
+        match flown_check(mission, raw, against, &world, spacing) {
+            None => {}
+            Some(Ok(flown)) => {
+                at.notes.push(format!(
+                    "the terrain-frame legs are judged as flown at the vehicle's TERRAIN_SPACING {spacing} m, not the mission file's {mission_spacing} m"
+                ));
+                at.violations.extend(flown.violations);
+            }
+            Some(Err(v)) => at.violations.push(v),
+        }
+        at.violations.sort_by_key(|v| v.item);
+    }
+    at
+}
+
+/// [`judge_at_params`] but for the terrain-frame legs as flown, which
+/// [`judge`] judges at the spacing in force itself.
+fn params_rules(
     mission: &Mission,
     raw: &RawMission,
     vehicle: &VehicleConfig,
@@ -231,6 +295,7 @@ pub fn judge_at_params(
         violations,
         notes: v.notes,
         flight_time,
+        terrain_spacing: has_flown_legs(mission, raw).then(|| terrain_spacing(vehicle, Some(params))),
     }
 }
 

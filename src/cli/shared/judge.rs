@@ -191,11 +191,19 @@ pub(crate) fn judge_params_against_plan(
     let plan = read_plan_file(plan_json)?;
     let ctx = from_plan(&plan, plan_json.display().to_string())?;
     let (mission, _) = mission_in(file, raw, &ctx)?;
-    let at = verdict::judge_at_params(&mission, raw, &ctx.rules.vehicle, params);
+    let against = Against {
+        ground: &ctx.terrain,
+        rules: &ctx.rules,
+        max_agl: ctx.max_agl,
+        fence: ctx.fence.as_ref(),
+        rally: &ctx.rally,
+    };
+    let at = verdict::judge_at_params(&mission, raw, &against, params);
     Ok(ParamsJudgment {
         failures: at.violations.iter().map(|v| v.to_string()).collect(),
         notes: at.notes,
         flight_time: Some(at.flight_time),
+        terrain_spacing: at.terrain_spacing,
     })
 }
 
@@ -207,6 +215,9 @@ pub(crate) struct ParamsJudgment {
     pub(crate) notes: Vec<String>,
     /// The estimate, when the terrain under the mission is known.
     pub(crate) flight_time: Option<dhole::mission::flight_time::FlightTime>,
+    /// The TERRAIN_SPACING, metres, the terrain-frame legs were judged at
+    /// as flown (none: no such legs, or no terrain to judge them over).
+    pub(crate) terrain_spacing: Option<u16>,
 }
 
 /// `raw`, read from `file`, placed on `ctx`'s terrain: home checked (its

@@ -16,8 +16,11 @@
 //! Once the link is open, the mission is judged again at the vehicle's own
 //! parameters, read from it ([`params_gate`]): the flight time against
 //! `vehicle.endurance_s`, terrain-frame items against TERRAIN_ENABLE, the
-//! highest and farthest points against the vehicle's fence, and notes
-//! where it climbs, descends or cruises slower than the file assumes.
+//! highest and farthest points against the vehicle's fence, the
+//! terrain-frame legs as flown over the vehicle's grid at its own
+//! TERRAIN_SPACING when that is not the mission file's
+//! `vehicle.terrain_spacing`, and notes where it climbs, descends or
+//! cruises slower than the file assumes.
 
 use super::judge::{judge_against_plan, judge_params_against_plan, ParamsJudgment};
 use super::lists::{ListKind, Lists};
@@ -226,6 +229,7 @@ fn judge_params(
                 failures,
                 notes: Vec::new(),
                 flight_time: None,
+                terrain_spacing: None,
             },
         ));
     };
@@ -244,6 +248,7 @@ fn judge_params(
             failures: v.violations.iter().map(|v| v.to_string()).collect(),
             notes: v.notes,
             flight_time: None,
+            terrain_spacing: None,
         },
     ))
 }
@@ -267,6 +272,14 @@ pub(crate) fn params_gate(
             t.total_s() / 60.0,
             t.total_s()
         );
+    }
+    if let Some(s) = j.terrain_spacing {
+        let whose = if params.terrain_spacing.is_some() {
+            "the vehicle's TERRAIN_SPACING"
+        } else {
+            "the mission file's vehicle.terrain_spacing (the parameters do not give TERRAIN_SPACING)"
+        };
+        eprintln!("terrain-frame legs judged as flown over a {s} m grid: {whose}");
     }
     for n in &j.notes {
         eprintln!("note: {n}");

@@ -115,9 +115,15 @@ mod tests {
             // back exactly its defaults but for the override.
             let mut back = got.values.clone();
             back.insert(name, default_value(firmware, name).unwrap(), "x");
+            // (A vehicle answers TERRAIN_SPACING, which the defaults leave
+            // to the mission file.)
+            let terrain_spacing = back.get("TERRAIN_SPACING").map(|s| s as u16);
             assert_eq!(
                 FlightParams::from_params(firmware, &back).unwrap(),
-                FlightParams::defaults(firmware),
+                FlightParams {
+                    terrain_spacing,
+                    ..FlightParams::defaults(firmware)
+                },
                 "{p:?}"
             );
         }
