@@ -1,8 +1,10 @@
 //! Terrain-frame missions judged and planned as ArduPilot flies them:
-//! each leg at the vehicle's terrain (whole-metre heights on its 100 m
-//! grid, interpolated, shifted by the reference offset that puts the
-//! terrain at home on home's altitude) plus the height above terrain
-//! interpolated between the leg's ends.
+//! each leg at the vehicle's terrain (whole-metre heights on its grid of
+//! TERRAIN_SPACING metres, interpolated, shifted by the reference offset
+//! that puts the terrain at home on home's altitude) plus the height
+//! above terrain interpolated between the leg's ends. The spacing is the
+//! mission file's `vehicle.terrain_spacing` (100 by default), a parameter
+//! file's TERRAIN_SPACING, or the vehicle's own at upload.
 //!
 //! The flown legs are recomputed here from the GeoTIFF and the grid
 //! arithmetic of `sitl_terrain::reference` (checked against ArduCopter
@@ -95,7 +97,12 @@ type Lowest = (f64, f64, f64);
 /// to (1-based). Samples every metre; the take-off is the leg's start at
 /// home with the take-off's height above terrain.
 fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
-    flown_extremes(wpl, ground)
+    flown_clearances_at(wpl, ground, 100.0)
+}
+
+/// [`flown_clearances`] over the vehicle's grid every `spacing` metres.
+fn flown_clearances_at(wpl: &Path, ground: &Ground, spacing: f64) -> Vec<(usize, Lowest)> {
+    flown_extremes_at(wpl, ground, spacing)
         .into_iter()
         .map(|(i, lowest, _)| (i, lowest))
         .collect()
@@ -104,12 +111,17 @@ fn flown_clearances(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest)> {
 /// [`flown_clearances`] with each leg's greatest height above the DEM as
 /// flown beside its least.
 fn flown_extremes(wpl: &Path, ground: &Ground) -> Vec<(usize, Lowest, f64)> {
+    flown_extremes_at(wpl, ground, 100.0)
+}
+
+/// [`flown_extremes`] over the vehicle's grid every `spacing` metres.
+fn flown_extremes_at(wpl: &Path, ground: &Ground, spacing: f64) -> Vec<(usize, Lowest, f64)> {
     let rows = rows(wpl);
     let f = |r: &[String], k: usize| r[k].parse::<f64>().unwrap();
     let home = (f(&rows[0], 8), f(&rows[0], 9), f(&rows[0], 10));
     let e7 = |d: f64| (d * 1e7).round() as i64;
     let g = |lat: f64, lon: f64| ground.at(lat, lon);
-    let vehicle = |lat: f64, lon: f64| reference::height(e7(lat), e7(lon), 100.0, &g);
+    let vehicle = |lat: f64, lon: f64| reference::height(e7(lat), e7(lon), spacing, &g);
     let offset = (home.2 - vehicle(home.0, home.1)).clamp(-30.0, 30.0);
     let mut out = Vec::new();
     let mut prev: Option<(f64, f64, f64)> = None;
@@ -355,4 +367,221 @@ fn plan_in_the_terrain_frame_keeps_under_the_ceiling_as_flown() {
     eprintln!("flown between {lowest:.2} and {highest:.2} m above the DEM");
     assert!(lowest >= 30.0 - 0.05, "{lowest}");
     assert!(highest <= 120.0 + 0.05, "{highest}");
+}
+
+/// The least flown clearance of the legs of `wpl` over a grid of
+/// `spacing` metres by the independent reference: (item, clearance).
+fn least_at(wpl: &Path, ground: &Ground, spacing: f64) -> (usize, f64) {
+    flown_clearances_at(wpl, ground, spacing)
+        .into_iter()
+        .map(|(i, l)| (i, l.0))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap()
+}
+
+/// Whether the reference finds a leg short of h_safe (30 m) by more than
+/// the metre sampling can differ by (`Some(true)`), every leg keeping it
+/// (`Some(false)`), or a leg within that band (`None`: no verdict asserted).
+fn short_at(wpl: &Path, ground: &Ground, spacing: f64) -> Option<bool> {
+    let (_, least) = least_at(wpl, ground, spacing);
+    if least < 30.0 - 0.1 {
+        Some(true)
+    } else if least >= 30.0 - 0.05 {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// [`run_in`] killed after a minute: a link that hangs fails the test.
+fn run_timed(args: &[&str], dir: &Path) -> std::process::Output {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let limit = Duration::from_secs(60);
+    let mut child = crate::common::dhole()
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run dhole");
+    let deadline = Instant::now() + limit;
+    while child.try_wait().expect("wait").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("dhole {args:?} did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+/// A parameter file giving TERRAIN_SPACING `spacing`.
+fn spacing_params(dir: &Path, spacing: u16) -> PathBuf {
+    let p = dir.join(format!("spacing-{spacing}.param"));
+    std::fs::write(&p, format!("TERRAIN_SPACING,{spacing}\n")).unwrap();
+    p
+}
+
+/// A terrain-frame plan made at TERRAIN_SPACING 100 passes at 100; judged
+/// at a parameter file's TERRAIN_SPACING the same mission passes or fails
+/// as the independent reference over the DEM says, naming the short legs
+/// and the grid; and over this DEM a finer and a coarser grid are not
+/// both harmless.
+#[test]
+fn check_judges_terrain_frame_legs_at_the_parameter_files_terrain_spacing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let toml = jacksboro(d, true);
+    let out = run_in(
+        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let wpl = d.join("t/mission.waypoints");
+    let ground = Ground::of(&d.join("t/plan.json"));
+    assert_eq!(short_at(&wpl, &ground, 100.0), Some(false));
+    let c = run_in(&["check", wpl.to_str().unwrap()], d);
+    assert!(c.status.success(), "{}", text(&c));
+    let mut failed = Vec::new();
+    for spacing in [30u16, 200] {
+        let params = spacing_params(d, spacing);
+        let c = run_in(
+            &[
+                "check",
+                wpl.to_str().unwrap(),
+                "--params",
+                params.to_str().unwrap(),
+            ],
+            d,
+        );
+        let t = text(&c);
+        let (item, least) = least_at(&wpl, &ground, f64::from(spacing));
+        eprintln!("at {spacing} m: least flown clearance {least:.2} m on the leg to item {item}");
+        match short_at(&wpl, &ground, f64::from(spacing)) {
+            Some(true) => {
+                failed.push(spacing);
+                assert_eq!(c.status.code(), Some(1), "{spacing} m:\n{t}");
+                assert!(t.contains(&format!("vehicle's {spacing} m grid")), "{t}");
+                let line = t
+                    .lines()
+                    .find(|l| l.starts_with(&format!("item {item}: clearance above terrain")))
+                    .unwrap_or_else(|| panic!("leg to item {item} ({least:.2} m) not named:\n{t}"));
+                assert!(line.contains("short at lat "), "{line}");
+            }
+            Some(false) => assert!(c.status.success(), "{spacing} m:\n{t}"),
+            None => {}
+        }
+    }
+    assert!(
+        !failed.is_empty(),
+        "neither a 30 m nor a 200 m grid breaks the 100 m plan over this DEM"
+    );
+}
+
+/// `[vehicle] terrain_spacing = 30`: the plan is repaired as flown over a
+/// 30 m grid and then keeps h_safe there by the independent reference;
+/// plan.json records the spacing, so `dhole check`, and export's terrain
+/// files, follow it.
+#[test]
+fn plan_at_terrain_spacing_30_repairs_at_30_and_passes_at_30() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let toml = jacksboro(d, true);
+    let text30 = std::fs::read_to_string(&toml)
+        .unwrap()
+        .replace("[vehicle]\n", "[vehicle]\nterrain_spacing = 30\n");
+    std::fs::write(&toml, text30).unwrap();
+    let out = run_in(
+        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let wpl = d.join("t/mission.waypoints");
+    let ground = Ground::of(&d.join("t/plan.json"));
+    let (item, least) = least_at(&wpl, &ground, 30.0);
+    eprintln!("at 30 m: least flown clearance {least:.3} m on the leg to item {item}");
+    assert!(least >= 30.0 - 0.05, "{item}: {least}");
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("t/plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["vehicle"]["terrain_spacing"], 30);
+    assert_eq!(plan["mission_check"]["passed"], true);
+    let c = run_in(&["check", wpl.to_str().unwrap()], d);
+    assert!(c.status.success(), "{}", text(&c));
+    let e = run_in(
+        &[
+            "export",
+            d.join("t/plan.json").to_str().unwrap(),
+            "--format",
+            "ardupilot-terrain",
+            "-o",
+            "sd",
+        ],
+        d,
+    );
+    assert!(e.status.success(), "{}", text(&e));
+    assert!(text(&e).contains("at 30 m spacing"), "{}", text(&e));
+}
+
+/// The vehicle's own TERRAIN_SPACING at upload: a mock holding one at which
+/// the 100 m plan fails as flown is refused before anything is sent (exit
+/// 1, naming the spacing), `--force` sends it, and a mock at 100 takes it.
+#[test]
+fn upload_judges_terrain_frame_legs_at_the_vehicles_terrain_spacing() {
+    use crate::common::link as link_common;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let toml = jacksboro(d, true);
+    let out = run_in(
+        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let wpl = d.join("t/mission.waypoints");
+    let ground = Ground::of(&d.join("t/plan.json"));
+    let spacing = [30u16, 200]
+        .into_iter()
+        .find(|&s| short_at(&wpl, &ground, f64::from(s)) == Some(true))
+        .expect("a spacing at which the 100 m plan is short as flown");
+    let file = d.join("t/mission.plan");
+    let store = d.join("held.plan");
+    let upload = |param: &str, extra: &[&str]| {
+        let _ = std::fs::remove_file(&store);
+        let mock = link_common::mock(&[
+            "--listen",
+            "tcpin:127.0.0.1:0",
+            "--store",
+            store.to_str().unwrap(),
+            "--param",
+            param,
+        ]);
+        let mut args = vec!["upload", file.to_str().unwrap(), "--connect", &mock.connect];
+        args.extend_from_slice(extra);
+        let out = run_timed(&args, d);
+        drop(mock);
+        (out, store.exists())
+    };
+    let (out, sent) = upload(&format!("TERRAIN_SPACING={spacing}"), &[]);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(!sent, "nothing may reach the vehicle:\n{t}");
+    assert!(
+        t.contains(&format!(
+            "judged as flown over a {spacing} m grid: the vehicle's TERRAIN_SPACING"
+        )),
+        "{t}"
+    );
+    assert!(t.contains(&format!("vehicle's {spacing} m grid")), "{t}");
+    assert!(t.contains("refused"), "{t}");
+    let (out, sent) = upload(&format!("TERRAIN_SPACING={spacing}"), &["--force"]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(sent && text(&out).contains("--force"), "{}", text(&out));
+    let (out, sent) = upload("TERRAIN_SPACING=100", &[]);
+    let t = text(&out);
+    assert!(out.status.success(), "{t}");
+    assert!(sent, "{t}");
+    assert!(
+        t.contains("judged as flown over a 100 m grid: the vehicle's TERRAIN_SPACING"),
+        "{t}"
+    );
 }

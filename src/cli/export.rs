@@ -271,14 +271,9 @@ fn write_terrain_targets(
     let ground = plan.ground().map_err(|e| named(&e))?;
     let placement = super::shared::terrain::placement_for(args.terrain_placement, plan);
     let spacing = grid_spacing(args, plan);
-    let targets = dhole::apterrain::flown::terrain_targets(
-        raw,
-        &ground,
-        &mission.anchor,
-        spacing,
-        placement,
-    )
-    .map_err(|e| named(&e))?;
+    let targets =
+        dhole::apterrain::flown::terrain_targets(raw, &ground, &mission.anchor, spacing, placement)
+            .map_err(|e| named(&e))?;
     if targets.is_empty() {
         return Err(named(
             &"the mission has no terrain-frame items (export with --alt-ref terrain)",

@@ -47,7 +47,10 @@ fn terrain_spacing_from<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u16, D
     impl serde::de::Visitor<'_> for Spacing {
         type Value = u16;
         fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            write!(f, "a whole number of metres in [1, {MAX_TERRAIN_SPACING_M}]")
+            write!(
+                f,
+                "a whole number of metres in [1, {MAX_TERRAIN_SPACING_M}]"
+            )
         }
         fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u16, E> {
             u16::try_from(v)
@@ -488,5 +491,49 @@ mod tests {
             ..Default::default()
         };
         assert!(v.validate().unwrap_err().reason.contains("PX4"));
+    }
+
+    #[test]
+    fn terrain_spacing_is_ardupilots_range_and_none_on_px4() {
+        assert_eq!(VehicleConfig::default().terrain_spacing, 100);
+        let v: VehicleConfig = toml::from_str("terrain_spacing = 30\n").unwrap();
+        assert_eq!(v.terrain_spacing, 30);
+        v.validate().unwrap();
+        let v: VehicleConfig = toml::from_str("terrain_spacing = 32767\n").unwrap();
+        v.validate().unwrap();
+        for bad in ["0", "-5", "30.5", "40000", "32768", "nan"] {
+            let e = toml::from_str::<VehicleConfig>(&format!("terrain_spacing = {bad}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("[1, 32767]"), "{bad}: {e}");
+        }
+        // A plan.json written before the key reads as ArduPilot's default;
+        // one written with it gives it back.
+        let old: VehicleConfig = serde_json::from_str("{\"cruise_speed\": 4.0}").unwrap();
+        assert_eq!(old.terrain_spacing, 100);
+        let v = VehicleConfig {
+            terrain_spacing: 30,
+            ..Default::default()
+        };
+        let back: VehicleConfig =
+            serde_json::from_str(&serde_json::to_string(&v).unwrap()).unwrap();
+        assert_eq!(back, v);
+        // Whole floats as JSON writes them are whole metres.
+        let f: VehicleConfig = serde_json::from_str("{\"terrain_spacing\": 30.0}").unwrap();
+        assert_eq!(f.terrain_spacing, 30);
+        let px4 = VehicleConfig {
+            firmware: Firmware::Px4,
+            terrain_spacing: 30,
+            ..Default::default()
+        };
+        let e = px4.validate().unwrap_err();
+        assert_eq!(e.key, "terrain_spacing");
+        assert!(e.reason.contains("PX4"), "{e}");
+        VehicleConfig {
+            firmware: Firmware::Px4,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap();
     }
 }

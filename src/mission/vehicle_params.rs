@@ -594,4 +594,28 @@ mod tests {
         assert!(FlightParams::recognises_any(Firmware::Px4, &set));
         assert!(!FlightParams::recognises_any(Firmware::ArduPilot, &set));
     }
+
+    #[test]
+    fn terrain_spacing_is_read_when_given_and_refused_by_name() {
+        assert!(parameter_names(Firmware::ArduPilot).contains(&"TERRAIN_SPACING"));
+        assert!(!parameter_names(Firmware::Px4).contains(&"TERRAIN_SPACING"));
+        assert_eq!(
+            default_value(Firmware::ArduPilot, "TERRAIN_SPACING"),
+            Some(100.0)
+        );
+        let set = parse_param_file("TERRAIN_SPACING,30\n", "v.param").unwrap();
+        assert!(FlightParams::recognises_any(Firmware::ArduPilot, &set));
+        let p = FlightParams::from_params(Firmware::ArduPilot, &set).unwrap();
+        assert_eq!(p.terrain_spacing, Some(30));
+        assert_eq!(p.terrain_spacing_or(100), 30);
+        // Not given: the mission file's stands.
+        let d = FlightParams::defaults(Firmware::ArduPilot);
+        assert_eq!((d.terrain_spacing, d.terrain_spacing_or(50)), (None, 50));
+        for bad in ["0", "-100", "30.5", "40000"] {
+            let set = parse_param_file(&format!("TERRAIN_SPACING {bad}\n"), "v.param").unwrap();
+            let e = FlightParams::from_params(Firmware::ArduPilot, &set).unwrap_err();
+            assert_eq!(e.name, "TERRAIN_SPACING", "{bad}");
+            assert!(e.to_string().contains("v.param line 1"), "{e}");
+        }
+    }
 }

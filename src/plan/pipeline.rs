@@ -255,24 +255,19 @@ fn repair_terrain_frame(
     use crate::apterrain::flown::{repair_flown, FlownTerrain, GroundHeights};
     let anchor = mission.anchor;
     let heights = GroundHeights::new(terrain, anchor);
-    let repaired = FlownTerrain::new(
-        &heights,
-        spacing,
-        rules.vehicle.terrain_placement,
-        &anchor,
-    )
-    .and_then(|model| {
-        repair_flown(
-            mission,
-            world,
-            terrain.shapes(),
-            rules.h_safe,
-            max_agl,
-            &rules.vehicle,
-            rules.d_min,
-            &model,
-        )
-    });
+    let repaired = FlownTerrain::new(&heights, spacing, rules.vehicle.terrain_placement, &anchor)
+        .and_then(|model| {
+            repair_flown(
+                mission,
+                world,
+                terrain.shapes(),
+                rules.h_safe,
+                max_agl,
+                &rules.vehicle,
+                rules.d_min,
+                &model,
+            )
+        });
     match repaired {
         Ok((flown, slopes)) => {
             report.lifted.extend(flown.lifted);

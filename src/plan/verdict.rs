@@ -295,7 +295,8 @@ fn params_rules(
         violations,
         notes: v.notes,
         flight_time,
-        terrain_spacing: has_flown_legs(mission, raw).then(|| terrain_spacing(vehicle, Some(params))),
+        terrain_spacing: has_flown_legs(mission, raw)
+            .then(|| terrain_spacing(vehicle, Some(params))),
     }
 }
 
