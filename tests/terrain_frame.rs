@@ -479,19 +479,19 @@ fn check_judges_terrain_frame_legs_at_the_parameter_files_terrain_spacing() {
     );
 }
 
-/// `[vehicle] terrain_spacing = 30`: the plan is repaired as flown over a
-/// 30 m grid and then keeps h_safe there by the independent reference;
-/// plan.json records the spacing, so `dhole check`, and export's terrain
-/// files, follow it.
-#[test]
-fn plan_at_terrain_spacing_30_repairs_at_30_and_passes_at_30() {
+/// `[vehicle] terrain_spacing = SPACING`: the plan is repaired as flown
+/// over a grid that fine and then keeps h_safe there by the independent
+/// reference; plan.json records the spacing, so `dhole check`, and
+/// export's terrain files, follow it.
+fn plan_at_terrain_spacing(spacing: u16) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let toml = jacksboro(d, true);
-    let text30 = std::fs::read_to_string(&toml)
-        .unwrap()
-        .replace("[vehicle]\n", "[vehicle]\nterrain_spacing = 30\n");
-    std::fs::write(&toml, text30).unwrap();
+    let with = std::fs::read_to_string(&toml).unwrap().replace(
+        "[vehicle]\n",
+        &format!("[vehicle]\nterrain_spacing = {spacing}\n"),
+    );
+    std::fs::write(&toml, with).unwrap();
     let out = run_in(
         &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
         d,
@@ -499,12 +499,12 @@ fn plan_at_terrain_spacing_30_repairs_at_30_and_passes_at_30() {
     assert!(out.status.success(), "{}", text(&out));
     let wpl = d.join("t/mission.waypoints");
     let ground = Ground::of(&d.join("t/plan.json"));
-    let (item, least) = least_at(&wpl, &ground, 30.0);
-    eprintln!("at 30 m: least flown clearance {least:.3} m on the leg to item {item}");
+    let (item, least) = least_at(&wpl, &ground, f64::from(spacing));
+    eprintln!("at {spacing} m: least flown clearance {least:.3} m on the leg to item {item}");
     assert!(least >= 30.0 - 0.05, "{item}: {least}");
     let plan: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join("t/plan.json")).unwrap()).unwrap();
-    assert_eq!(plan["vehicle"]["terrain_spacing"], 30);
+    assert_eq!(plan["vehicle"]["terrain_spacing"], spacing);
     assert_eq!(plan["mission_check"]["passed"], true);
     let c = run_in(&["check", wpl.to_str().unwrap()], d);
     assert!(c.status.success(), "{}", text(&c));
@@ -520,7 +520,23 @@ fn plan_at_terrain_spacing_30_repairs_at_30_and_passes_at_30() {
         d,
     );
     assert!(e.status.success(), "{}", text(&e));
-    assert!(text(&e).contains("at 30 m spacing"), "{}", text(&e));
+    assert!(
+        text(&e).contains(&format!("at {spacing} m spacing")),
+        "{}",
+        text(&e)
+    );
+}
+
+#[test]
+fn plan_at_terrain_spacing_30_repairs_at_30_and_passes_at_30() {
+    plan_at_terrain_spacing(30);
+}
+
+/// Over this DEM the 100 m plan falls short as flown over a 200 m grid
+/// (see above): planned for one, it keeps h_safe over it.
+#[test]
+fn plan_at_terrain_spacing_200_repairs_at_200_and_passes_at_200() {
+    plan_at_terrain_spacing(200);
 }
 
 /// The vehicle's own TERRAIN_SPACING at upload: a mock holding one at which
