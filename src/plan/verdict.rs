@@ -210,6 +210,12 @@ pub fn judge(
     }
     let spacing = terrain_spacing(&against.rules.vehicle, params);
     judge_flown(mission, raw, against, &world, spacing, &mut report);
+    let stated = against.rules.vehicle.terrain_spacing;
+    if spacing != stated && has_flown_legs(mission, raw) {
+        report.notes.push(format!(
+            "the terrain-frame legs are judged as flown at the parameters' TERRAIN_SPACING {spacing} m, not the mission file's vehicle.terrain_spacing {stated} m"
+        ));
+    }
     report.violations.extend(check_firmware(raw));
     report
         .violations
