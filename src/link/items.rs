@@ -118,11 +118,7 @@ pub fn to_wire(
         ..Default::default()
     };
     if with_home {
-        let home = mission.home.unwrap_or(RawHome {
-            lat: 0.0,
-            lon: 0.0,
-            alt_amsl: 0.0,
-        });
+        let home = mission.home_row();
         check_position(usize::MAX, home.lat, home.lon)?;
         out.push(MISSION_ITEM_INT_DATA {
             seq: 0,

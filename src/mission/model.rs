@@ -28,6 +28,14 @@ pub struct MapPoint {
 }
 
 impl MapPoint {
+    /// The map's origin: x, y and z all zero. An [`Anchor`] that puts home
+    /// here makes the map the ENU tangent plane at home itself.
+    pub const ORIGIN: MapPoint = MapPoint {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
+
     /// A map point from an `[x, y, z]` array (plan.json's form).
     pub fn from_array(p: [f64; 3]) -> MapPoint {
         MapPoint {

@@ -84,3 +84,16 @@ pub struct RawMission {
     /// Items in flight order; seq 0 here is the first real item.
     pub items: Vec<RawItem>,
 }
+
+impl RawMission {
+    /// The home a writer puts in row 0 (files) or seq 0 (upload): the
+    /// planned home, else all zeros, which the .waypoints and .plan readers
+    /// here (and QGroundControl) read back as no home.
+    pub fn home_row(&self) -> RawHome {
+        self.home.unwrap_or(RawHome {
+            lat: 0.0,
+            lon: 0.0,
+            alt_amsl: 0.0,
+        })
+    }
+}

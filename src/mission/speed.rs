@@ -99,15 +99,7 @@ mod tests {
             lon: 8.0,
             alt_amsl: 400.0,
         };
-        let anchor = Anchor::new(
-            home,
-            MapPoint {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            },
-        )
-        .unwrap();
+        let anchor = Anchor::new(home, MapPoint::ORIGIN).unwrap();
         let pos = |p: &[f64; 3]| {
             Position::new(
                 MapPoint {

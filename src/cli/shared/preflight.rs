@@ -180,15 +180,7 @@ fn on_flat_ground(
     home: RawHome,
 ) -> Result<(Anchor, Mission), CliError> {
     let named = |e: &dyn std::fmt::Display| CliError::bad_input(anyhow!("{}: {e}", file.display()));
-    let anchor = Anchor::new(
-        home,
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
-    )
-    .map_err(|e| named(&e))?;
+    let anchor = Anchor::new(home, MapPoint::ORIGIN).map_err(|e| named(&e))?;
     let flat = |_: f64, _: f64| 0.0;
     let mission = Mission::from_raw(&lists.mission, anchor, &flat).map_err(|e| named(&e))?;
     Ok((anchor, mission))

@@ -130,15 +130,7 @@ fn check_inside(
     rally: &[RawRally],
 ) -> Result<(), FenceUploadError> {
     let home = mission.home.ok_or(FenceUploadError::NoHome)?;
-    let anchor = Anchor::new(
-        home,
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
-    )
-    .map_err(|_| FenceUploadError::NoHome)?;
+    let anchor = Anchor::new(home, MapPoint::ORIGIN).map_err(|_| FenceUploadError::NoHome)?;
     let map = fence.to_fence(&anchor, 0.0, None);
     let xy = |lat: f64, lon: f64| {
         let m = anchor.to_map(Geodetic {

@@ -271,11 +271,7 @@ fn nan_to_zero(v: f64) -> f64 {
 /// firmware. NaN params are written `NaN`, which Python, Qt and .NET parse.
 pub fn write_wpl(w: &mut dyn Write, m: &RawMission) -> io::Result<()> {
     writeln!(w, "QGC WPL 110")?;
-    let home = m.home.unwrap_or(RawHome {
-        lat: 0.0,
-        lon: 0.0,
-        alt_amsl: 0.0,
-    });
+    let home = m.home_row();
     writeln!(
         w,
         "0\t1\t0\t16\t0\t0\t0\t0\t{:.8}\t{:.8}\t{:.6}\t1",

@@ -177,11 +177,7 @@ fn turn_backs_are_cut_keeping_start_goal_and_spacing() {
 #[test]
 fn the_fast_tolerance_test_agrees_with_the_distance() {
     let (a, b) = (
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
+        MapPoint::ORIGIN,
         MapPoint {
             x: 10.0,
             y: 3.0,
@@ -310,11 +306,7 @@ fn mission_structure_per_ending() {
             lon: 149.165237,
             alt_amsl: 584.0,
         },
-        MapPoint {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
+        MapPoint::ORIGIN,
     )
     .unwrap();
     let pts = [

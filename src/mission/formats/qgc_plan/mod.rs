@@ -190,11 +190,7 @@ pub fn write_plan_with(
     fence: &RawFence,
     rally: &[RawRally],
 ) -> Result<(), QgcPlanError> {
-    let home = m.home.unwrap_or(RawHome {
-        lat: 0.0,
-        lon: 0.0,
-        alt_amsl: 0.0,
-    });
+    let home = m.home_row();
     let items: Vec<Value> = m
         .items
         .iter()
