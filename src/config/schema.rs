@@ -103,41 +103,46 @@ pub enum TerrainModel {
 
 /// Terrain generation rules: paper Eq. 1, with the counts, ranges and
 /// clear zones that make a scenario.
+///
+/// The generator's rules are [`PeakRules`]; this table repeats its fields
+/// flat, because the file writes them flat in `[terrain]` and serde's
+/// `flatten` does not combine with `deny_unknown_fields` (a misspelt key
+/// would then pass unseen). The rules are documented once, on
+/// [`PeakRules`]; [`TerrainConfig::peak_rules`] and `Default` convert each
+/// way naming every field, so a rule added there and not here does not
+/// compile.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerrainConfig {
-    /// Seed of the terrain generator.
+    /// [`PeakRules::seed`].
     pub seed: u64,
     /// Surface the optimizer uses.
     pub model: TerrainModel,
-    /// Fewest main peaks.
+    /// [`PeakRules::peaks_min`].
     pub peaks_min: usize,
-    /// Most main peaks.
+    /// [`PeakRules::peaks_max`].
     pub peaks_max: usize,
-    /// Main-peak height range [min, max], metres.
+    /// [`PeakRules::peak_height`].
     pub peak_height: [f64; 2],
-    /// Main-peak radius range [min, max], metres.
+    /// [`PeakRules::peak_radius`].
     pub peak_radius: [f64; 2],
-    /// Number of small hills.
+    /// [`PeakRules::hills`].
     pub hills: usize,
-    /// Hill height range, metres.
+    /// [`PeakRules::hill_height`].
     pub hill_height: [f64; 2],
-    /// Hill sigma_x / sigma_y range, metres.
+    /// [`PeakRules::hill_sigma`].
     pub hill_sigma: [f64; 2],
-    /// Least horizontal distance between main-peak centres, metres.
+    /// [`PeakRules::peak_spacing`].
     pub peak_spacing: f64,
-    /// Least horizontal distance of any peak centre from start and goal, metres.
+    /// [`PeakRules::clear_radius`].
     pub clear_radius: f64,
-    /// Highest the summed surface may be anywhere, metres (else regenerate).
+    /// [`PeakRules::max_height`].
     pub max_height: f64,
-    /// Highest the surface may be under start and goal, metres (else regenerate).
+    /// [`PeakRules::clear_height`].
     pub clear_height: f64,
-    /// Regenerations allowed before giving up with an error.
+    /// [`PeakRules::max_retries`].
     pub max_retries: usize,
-    /// Mirror the generated terrain east-west (x -> size_x - x). With start
-    /// and goal mirrored too, this is the same scenario seen in a mirror:
-    /// an optimizer without a bias towards the origin scores the same on
-    /// both (see missions/paper-mirrored.toml).
+    /// [`PeakRules::mirror_x`].
     pub mirror_x: bool,
     /// Explicit Gaussian terms (`[[terrain.peaks]]`, the fields plan.json
     /// writes); when given, the generator is not used.
@@ -154,26 +159,63 @@ pub struct TerrainConfig {
     pub margin: f64,
 }
 
+impl TerrainConfig {
+    /// The rules the generator draws this table's peaks under.
+    pub fn peak_rules(&self) -> PeakRules {
+        PeakRules {
+            seed: self.seed,
+            peaks_min: self.peaks_min,
+            peaks_max: self.peaks_max,
+            peak_height: self.peak_height,
+            peak_radius: self.peak_radius,
+            hills: self.hills,
+            hill_height: self.hill_height,
+            hill_sigma: self.hill_sigma,
+            peak_spacing: self.peak_spacing,
+            clear_radius: self.clear_radius,
+            max_height: self.max_height,
+            clear_height: self.clear_height,
+            max_retries: self.max_retries,
+            mirror_x: self.mirror_x,
+        }
+    }
+}
+
 impl Default for TerrainConfig {
     /// The generator's own defaults (the paper's), no DEM.
     fn default() -> Self {
-        let r = PeakRules::default();
+        let PeakRules {
+            seed,
+            peaks_min,
+            peaks_max,
+            peak_height,
+            peak_radius,
+            hills,
+            hill_height,
+            hill_sigma,
+            peak_spacing,
+            clear_radius,
+            max_height,
+            clear_height,
+            max_retries,
+            mirror_x,
+        } = PeakRules::default();
         TerrainConfig {
-            seed: r.seed,
+            seed,
             model: TerrainModel::Grid,
-            peaks_min: r.peaks_min,
-            peaks_max: r.peaks_max,
-            peak_height: r.peak_height,
-            peak_radius: r.peak_radius,
-            hills: r.hills,
-            hill_height: r.hill_height,
-            hill_sigma: r.hill_sigma,
-            peak_spacing: r.peak_spacing,
-            clear_radius: r.clear_radius,
-            max_height: r.max_height,
-            clear_height: r.clear_height,
-            max_retries: r.max_retries,
-            mirror_x: r.mirror_x,
+            peaks_min,
+            peaks_max,
+            peak_height,
+            peak_radius,
+            hills,
+            hill_height,
+            hill_sigma,
+            peak_spacing,
+            clear_radius,
+            max_height,
+            clear_height,
+            max_retries,
+            mirror_x,
             peaks: Vec::new(),
             dem: None,
             datum: VerticalDatum::Egm96,
@@ -297,22 +339,7 @@ impl MissionConfig {
             grid_step: self.map.grid_step,
             start: self.start,
             goal: self.goal,
-            rules: PeakRules {
-                seed: t.seed,
-                peaks_min: t.peaks_min,
-                peaks_max: t.peaks_max,
-                peak_height: t.peak_height,
-                peak_radius: t.peak_radius,
-                hills: t.hills,
-                hill_height: t.hill_height,
-                hill_sigma: t.hill_sigma,
-                peak_spacing: t.peak_spacing,
-                clear_radius: t.clear_radius,
-                max_height: t.max_height,
-                clear_height: t.clear_height,
-                max_retries: t.max_retries,
-                mirror_x: t.mirror_x,
-            },
+            rules: t.peak_rules(),
             peaks: t.peaks.clone(),
         }
     }

@@ -169,14 +169,17 @@ pub struct PeakRules {
     pub peak_spacing: f64,
     /// Least horizontal distance of any peak centre from start and goal, metres.
     pub clear_radius: f64,
-    /// Highest the summed surface may be anywhere, metres.
+    /// Highest the summed surface may be anywhere, metres (else draw again).
     pub max_height: f64,
-    /// Highest the surface may be under start and goal, metres.
+    /// Highest the surface may be under start and goal, metres (else draw
+    /// again).
     pub clear_height: f64,
     /// Draws allowed before giving up with [`TerrainError::Exhausted`].
     pub max_retries: usize,
     /// Mirror the drawn terrain east-west (x -> size_x - x), start and
-    /// goal being given mirrored.
+    /// goal being given mirrored. This is the same scenario seen in a
+    /// mirror: an optimizer without a bias towards the origin scores the
+    /// same on both (missions/paper-mirrored.toml).
     pub mirror_x: bool,
 }
 
