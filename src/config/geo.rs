@@ -48,7 +48,7 @@ pub(crate) const HEADROOM_M: f64 = 300.0;
 /// A start or goal: local map coordinates, or a geodetic position.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
-pub enum PointSpec {
+pub(crate) enum PointSpec {
     /// [x, y, z] in metres in the map frame (x east, y north, z up).
     Local([f64; 3]),
     /// Latitude, longitude and a height (needs `terrain.dem`).
@@ -94,7 +94,7 @@ impl Default for PointSpec {
 /// A geodetic start or goal: exactly one of `agl` and `amsl`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GeoPoint {
+pub(crate) struct GeoPoint {
     /// Latitude, degrees (WGS84).
     pub lat: f64,
     /// Longitude, degrees (WGS84).
@@ -115,9 +115,9 @@ pub struct GeoMission {
     /// Grid spacing, metres.
     pub grid_step: f64,
     /// The DEM file as opened.
-    pub dem_file: PathBuf,
+    pub(crate) dem_file: PathBuf,
     /// The obstacle file as opened.
-    pub obstacle_file: Option<PathBuf>,
+    pub(crate) obstacle_file: Option<PathBuf>,
     /// The tiles read when `dem_file` is a tile folder (south-west
     /// corners, whole degrees); empty for a single file.
     pub tiles: Vec<[i32; 2]>,

@@ -46,7 +46,7 @@ pub enum ConfigError {
 
 /// Largest mission file read, bytes. A real one is a few kilobytes;
 /// anything bigger is refused before it is read into memory.
-pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
+pub(crate) const MAX_FILE_BYTES: u64 = 1024 * 1024;
 
 /// Read and validate a mission file. A leading UTF-8 byte-order mark (as
 /// Windows Notepad writes) is dropped; text that is not UTF-8 is refused

@@ -33,13 +33,10 @@ mod profile;
 mod schema;
 mod validate;
 
-pub use geo::{GeoMission, GeoPoint, PointSpec};
-pub use load::{load, parse, ConfigError, MAX_FILE_BYTES};
-pub use profile::{
-    Algorithm, Profile, FLIGHT_ALGORITHM, FLIGHT_BUDGET, FLIGHT_POLISH, FLIGHT_RESTARTS,
-};
-pub use schema::{
-    HomeConfig, MapConfig, MissionConfig, PlannerConfig, TerrainConfig, TerrainModel,
-    DEM_MAX_AGL_M, MIN_AGL_BAND_M,
-};
-pub use validate::{MAX_BUDGET, MAX_H_SAFE_M, MAX_MAGNITUDE, MAX_TERRAIN_RETRIES};
+pub use geo::GeoMission;
+pub use load::{load, parse, ConfigError};
+pub(crate) use profile::FLIGHT_POLISH;
+pub use profile::{Algorithm, Profile, FLIGHT_BUDGET};
+pub use schema::{HomeConfig, MapConfig, MissionConfig, PlannerConfig, TerrainConfig};
+pub(crate) use schema::{TerrainModel, MIN_AGL_BAND_M};
+pub use validate::MAX_BUDGET;

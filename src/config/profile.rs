@@ -33,15 +33,15 @@ impl Profile {
 }
 
 /// The flight profile's default optimizer.
-pub const FLIGHT_ALGORITHM: Algorithm = Algorithm::Pso;
+pub(crate) const FLIGHT_ALGORITHM: Algorithm = Algorithm::Pso;
 /// Evaluations the flight profile's optimizer gets when `planner.budget`
 /// is 0 (see docs/planner.md for the measurement that chose it).
 pub const FLIGHT_BUDGET: u64 = 20_000;
 /// Independent optimizer runs of the flight profile (see
 /// [`PlannerConfig::restarts`]).
-pub const FLIGHT_RESTARTS: usize = 2;
+pub(crate) const FLIGHT_RESTARTS: usize = 2;
 /// Evaluations of the flight profile's local polish after the optimizer.
-pub const FLIGHT_POLISH: u64 = 4_000;
+pub(crate) const FLIGHT_POLISH: u64 = 4_000;
 
 /// Optimizer choice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

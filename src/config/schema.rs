@@ -23,10 +23,10 @@ pub struct MissionConfig {
     /// Start as the file gives it: local [x, y, z] metres, or
     /// { lat, lon, agl } / { lat, lon, amsl } over a DEM.
     #[serde(rename = "start")]
-    pub start_at: PointSpec,
+    pub(crate) start_at: PointSpec,
     /// Goal as the file gives it (as `start`).
     #[serde(rename = "goal")]
-    pub goal_at: PointSpec,
+    pub(crate) goal_at: PointSpec,
     /// Local start point [x, y, z] in metres (x east, y north, z up above
     /// the map datum), resolved from `start_at`.
     #[serde(skip)]
@@ -94,7 +94,7 @@ impl Default for MapConfig {
 /// Which surface the fitness reads heights from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum TerrainModel {
+pub(crate) enum TerrainModel {
     /// Bilinear interpolation of Eq. 1 sampled on a grid (the paper's "interpolation").
     Grid,
     /// Eq. 1 evaluated exactly.
@@ -108,7 +108,7 @@ pub enum TerrainModel {
 /// flat, because the file writes them flat in `[terrain]` and serde's
 /// `flatten` does not combine with `deny_unknown_fields` (a misspelt key
 /// would then pass unseen). The rules are documented once, on
-/// [`PeakRules`]; [`TerrainConfig::peak_rules`] and `Default` convert each
+/// [`PeakRules`]; `peak_rules` and `Default` convert each
 /// way naming every field, so a rule added there and not here does not
 /// compile.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -117,7 +117,7 @@ pub struct TerrainConfig {
     /// [`PeakRules::seed`].
     pub seed: u64,
     /// Surface the optimizer uses.
-    pub model: TerrainModel,
+    pub(crate) model: TerrainModel,
     /// [`PeakRules::peaks_min`].
     pub peaks_min: usize,
     /// [`PeakRules::peaks_max`].
@@ -141,9 +141,9 @@ pub struct TerrainConfig {
     /// [`PeakRules::clear_height`].
     pub clear_height: f64,
     /// [`PeakRules::max_retries`].
-    pub max_retries: usize,
+    pub(crate) max_retries: usize,
     /// [`PeakRules::mirror_x`].
-    pub mirror_x: bool,
+    pub(crate) mirror_x: bool,
     /// Explicit Gaussian terms (`[[terrain.peaks]]`, the fields plan.json
     /// writes); when given, the generator is not used.
     pub peaks: Vec<Peak>,
@@ -161,7 +161,7 @@ pub struct TerrainConfig {
 
 impl TerrainConfig {
     /// The rules the generator draws this table's peaks under.
-    pub fn peak_rules(&self) -> PeakRules {
+    pub(crate) fn peak_rules(&self) -> PeakRules {
         PeakRules {
             seed: self.seed,
             peaks_min: self.peaks_min,
@@ -279,13 +279,13 @@ pub struct PlannerConfig {
     /// Least distance between adjacent control points, metres.
     pub d_min: f64,
     /// Path-length ratio L / D above which a path counts as a loop.
-    pub r_max: f64,
+    pub(crate) r_max: f64,
     /// Width of the proximity band around an obstacle cylinder (Eq. 9), metres.
     pub obstacle_band: f64,
     /// IDOA chaotic-perturbation amplitude alpha0.
-    pub alpha0: f64,
+    pub(crate) alpha0: f64,
     /// IDOA perturbation decay lambda per iteration.
-    pub lambda: f64,
+    pub(crate) lambda: f64,
 }
 
 impl Default for PlannerConfig {
@@ -315,11 +315,11 @@ impl Default for PlannerConfig {
 /// The height ceiling above the ground a mission over a DEM keeps unless
 /// `planner.max_agl` says otherwise, metres: the EU and UK limit (the US
 /// Part 107 limit, 400 ft, is 121.9 m).
-pub const DEM_MAX_AGL_M: f64 = 120.0;
+pub(crate) const DEM_MAX_AGL_M: f64 = 120.0;
 
 /// Least room between h_safe and the AGL ceiling, metres: a narrower band
 /// leaves the curve no room for the waypoints' straight legs.
-pub const MIN_AGL_BAND_M: f64 = 10.0;
+pub(crate) const MIN_AGL_BAND_M: f64 = 10.0;
 
 impl MissionConfig {
     /// The ceiling above the ground, metres, if the mission has one:

@@ -14,15 +14,15 @@ pub const MAX_BUDGET: u64 = 100_000_000;
 /// Largest magnitude of any number in a mission file, metres or plain
 /// (home latitude and longitude have their own ranges): a 1000 km map is
 /// far beyond what the planner is for.
-pub const MAX_MAGNITUDE: f64 = 1.0e6;
+pub(crate) const MAX_MAGNITUDE: f64 = 1.0e6;
 
 /// Highest planner.h_safe, metres.
-pub const MAX_H_SAFE_M: f64 = 10_000.0;
+pub(crate) const MAX_H_SAFE_M: f64 = 10_000.0;
 
 /// Most terrain regenerations (`terrain.max_retries`): a few seconds of
 /// draws at the paper's settings before a scenario that cannot be met is
 /// reported.
-pub const MAX_TERRAIN_RETRIES: usize = 100_000;
+pub(crate) const MAX_TERRAIN_RETRIES: usize = 100_000;
 
 impl MissionConfig {
     /// Check every value and every cross-key rule; terrain-dependent rules

@@ -35,7 +35,7 @@ pub struct BenchSpec {
     /// Worker threads (0 = one per core).
     pub jobs: usize,
     /// IDOA's lambda (Table 1: 0.96).
-    pub lambda: f64,
+    pub(crate) lambda: f64,
 }
 
 impl BenchSpec {
@@ -95,7 +95,7 @@ pub struct BenchRow {
     /// Shifted form or not.
     pub shifted: bool,
     /// f* of the instance.
-    pub f_star: f64,
+    pub(crate) f_star: f64,
     /// Optimizer name.
     pub algorithm: String,
     /// f - f* over the runs.
@@ -118,7 +118,7 @@ pub struct BenchSummary {
     /// Seeds used: first_seed .. first_seed + runs - 1.
     pub first_seed: u64,
     /// IDOA's lambda.
-    pub lambda: f64,
+    pub(crate) lambda: f64,
     /// Rows, function by function, algorithm by algorithm.
     pub rows: Vec<BenchRow>,
 }

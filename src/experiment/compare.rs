@@ -61,7 +61,7 @@ pub struct RunRecord {
     /// The full plan (fitness terms, metrics, runtime, path).
     pub plan: PlanRecord,
     /// Best-so-far at each of the comparison's checkpoints.
-    pub checkpoints: Vec<f64>,
+    pub(crate) checkpoints: Vec<f64>,
 }
 
 impl RunRecord {
@@ -97,15 +97,15 @@ pub struct AlgorithmSummary {
     /// Share of runs whose path keeps the h_safe margin, in [0, 1].
     pub margin_ok_rate: f64,
     /// Median of path length / straight-line distance.
-    pub median_length_ratio: f64,
+    pub(crate) median_length_ratio: f64,
     /// Share of runs whose mission needed at most [`CLEAN_LIFT_M`] of lift
     /// and no cut turn-back, in [0, 1] (absent without a home to build
     /// missions from).
-    pub clean_mission_rate: Option<f64>,
+    pub(crate) clean_mission_rate: Option<f64>,
     /// Mean optimizer wall-clock time per run, seconds.
     pub mean_runtime_s: f64,
     /// Mean evaluations per run.
-    pub mean_evaluations: f64,
+    pub(crate) mean_evaluations: f64,
     /// Wilcoxon rank-sum test of this algorithm's fitness against IDOA's
     /// (absent for IDOA itself or when IDOA was not run).
     pub vs_idoa: Option<stats::RankSum>,
@@ -117,24 +117,24 @@ pub struct IdoaVsDoa {
     /// Reduction of the best fitness (the paper's "optimal fitness"), percent.
     pub fitness_best_pct: f64,
     /// Reduction of the mean fitness, percent.
-    pub fitness_mean_pct: f64,
+    pub(crate) fitness_mean_pct: f64,
     /// Reduction of the median fitness, percent (robust to a few failed runs).
-    pub fitness_median_pct: f64,
+    pub(crate) fitness_median_pct: f64,
     /// Reduction of the best run's path length, percent.
-    pub length_best_run_pct: f64,
+    pub(crate) length_best_run_pct: f64,
     /// Reduction of the mean path length, percent.
-    pub length_mean_pct: f64,
+    pub(crate) length_mean_pct: f64,
     /// Reduction of the best run's mean curvature, percent.
-    pub curvature_best_run_pct: f64,
+    pub(crate) curvature_best_run_pct: f64,
     /// Reduction of the mean of mean curvatures, percent.
-    pub curvature_mean_pct: f64,
+    pub(crate) curvature_mean_pct: f64,
     /// The paper's claims [fitness, length, curvature], percent.
     pub paper_pct: [f64; 3],
 }
 
 /// The best run of one algorithm on the first terrain seed.
 #[derive(Debug, Clone, Serialize)]
-pub struct BestRun {
+pub(crate) struct BestRun {
     /// Optimizer name.
     pub algorithm: String,
     /// Terrain seed.
@@ -166,7 +166,7 @@ pub struct CompareSummary {
     pub algorithms: Vec<AlgorithmSummary>,
     /// The best run of each algorithm on the first terrain seed (written
     /// as best/ALGO.plan.json).
-    pub best_runs: Vec<BestRun>,
+    pub(crate) best_runs: Vec<BestRun>,
     /// IDOA against DOA, when both ran.
     pub idoa_vs_doa: Option<IdoaVsDoa>,
 }

@@ -111,7 +111,7 @@ pub struct FitnessParams {
     /// Proximity band width of Eq. 9, metres.
     pub band: f64,
     /// R_max of Eq. 14.
-    pub r_max: f64,
+    pub(crate) r_max: f64,
     /// d_min between adjacent control points, metres.
     pub d_min: f64,
     /// Map extent [x, y], metres.
@@ -198,7 +198,7 @@ impl<S: Surface> PathProblem<S> {
     }
 
     /// The problem with a geofence the whole curve must keep to.
-    pub fn with_fence(
+    pub(crate) fn with_fence(
         mut self,
         fence: Option<crate::mission::fence::penalty::FencePenalty>,
     ) -> Self {

@@ -21,8 +21,10 @@ const OBSTACLE_RUN: usize = 16;
 const RUN_GROUP: usize = 8;
 
 impl<S: Surface> PathProblem<S> {
-    /// Safety penalty of one sample: Eqs. 4-9 and the boundary penalty.
-    pub fn point_penalty(&self, p: [f64; 3]) -> f64 {
+    /// Safety penalty of one sample: Eqs. 4-9 and the boundary penalty;
+    /// the one-sample form the batched passes are tested against.
+    #[cfg(test)]
+    pub(crate) fn point_penalty(&self, p: [f64; 3]) -> f64 {
         let ground = self.surface.height(p[0], p[1]);
         self.add_obstacle_penalties(p, self.terrain_penalty(p, ground))
     }
@@ -48,7 +50,7 @@ impl<S: Surface> PathProblem<S> {
     }
 
     /// `pen` plus Eqs. 7-9 for each obstacle in turn.
-    #[inline(always)]
+    #[cfg(test)]
     fn add_obstacle_penalties(&self, p: [f64; 3], pen: f64) -> f64 {
         self.obstacles
             .iter()

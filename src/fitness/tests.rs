@@ -255,7 +255,7 @@ impl PaperWorld {
 fn paper_world() -> (MissionConfig, PaperWorld) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/paper.toml");
     let cfg = crate::config::load(std::path::Path::new(path)).unwrap();
-    let terrain = crate::terrain::generate(&cfg.scenario()).unwrap();
+    let terrain = crate::terrain::gaussian::generate(&cfg.scenario()).unwrap();
     let grid = terrain.grid(cfg.map.grid_step);
     (cfg, PaperWorld { terrain, grid })
 }

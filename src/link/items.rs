@@ -80,7 +80,7 @@ pub(crate) fn normalise_frame(frame: u8) -> u8 {
     }
 }
 
-pub use crate::mission::validate::has_position;
+pub(crate) use crate::mission::validate::has_position;
 
 fn check_position(index: usize, lat: f64, lon: f64) -> Result<(), ItemError> {
     for (field, value, limit) in [("lat", lat, 90.0), ("lon", lon, 180.0)] {

@@ -116,7 +116,7 @@ fn hex_value(c: u8) -> Option<u8> {
 
 impl SigningKey {
     /// Parse the contents of a key file (see the module docs for the format).
-    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<SigningKey, SigningError> {
+    pub(crate) fn from_bytes(path: &Path, bytes: &[u8]) -> Result<SigningKey, SigningError> {
         if bytes.len() == 32 {
             let mut k = [0u8; 32];
             k.copy_from_slice(bytes);
@@ -193,7 +193,7 @@ const MAX_STATE_BYTES: u64 = 1024 * 1024;
 impl SignerState {
     /// The state file's text: a header line, `own T`, and one
     /// `stream LINK SYSTEM COMPONENT T` line per stream.
-    pub fn to_text(&self) -> String {
+    pub(crate) fn to_text(&self) -> String {
         let mut s = format!("# dhole signing state 1\nown {}\n", self.own);
         for ((l, sys, c), t) in &self.streams {
             s.push_str(&format!("stream {l} {sys} {c} {t}\n"));
@@ -205,13 +205,17 @@ impl SignerState {
     /// Every timestamp must fit MAVLink's 48 bits and be no more than
     /// [`MAX_AHEAD_10US`] ahead of our clock: a state from the future
     /// would make every honest frame look like a replay.
-    pub fn from_text(path: &Path, text: &str) -> Result<SignerState, SigningError> {
+    pub(crate) fn from_text(path: &Path, text: &str) -> Result<SignerState, SigningError> {
         SignerState::from_text_at(path, text, clock_10us())
     }
 
     /// [`SignerState::from_text`] with our clock reading `now` (10 us
     /// units since 2015-01-01).
-    pub fn from_text_at(path: &Path, text: &str, now: u64) -> Result<SignerState, SigningError> {
+    pub(crate) fn from_text_at(
+        path: &Path,
+        text: &str,
+        now: u64,
+    ) -> Result<SignerState, SigningError> {
         let bad = |line: usize, reason: &str| SigningError::State {
             path: path.to_path_buf(),
             reason: format!("line {line}: {reason}"),
@@ -433,7 +437,7 @@ impl Signer {
     }
 
     /// The state now, if it changed since the last call (for persisting).
-    pub fn take_changed(&self) -> Option<SignerState> {
+    pub(crate) fn take_changed(&self) -> Option<SignerState> {
         let mut inner = self.lock();
         if inner.changed {
             inner.changed = false;

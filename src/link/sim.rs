@@ -111,9 +111,9 @@ fn brief(msg: &MavMessage) -> String {
 
 impl Sim {
     /// One-way latency of ground-station messages.
-    pub const GCS_LATENCY: Duration = Duration::from_millis(2);
+    pub(crate) const GCS_LATENCY: Duration = Duration::from_millis(2);
     /// How often the vehicle's `on_tick` runs.
-    pub const TICK: Duration = Duration::from_millis(50);
+    pub(crate) const TICK: Duration = Duration::from_millis(50);
 
     /// A link with `vehicle` on it, at virtual time zero.
     pub fn new(vehicle: MockVehicle) -> Self {
@@ -275,37 +275,5 @@ impl Sim {
                 Ev::Timer { .. } => {}
             }
         }
-    }
-
-    /// Deliver a message from a ground station to the vehicle now, outside
-    /// any transaction (for scripting a second GCS).
-    pub fn inject(&mut self, peer: PeerId, from: (u8, u8), msg: MavMessage) {
-        let outs = self.vehicle.on_message(self.now, peer, from, &msg);
-        self.schedule(outs);
-    }
-
-    /// Let virtual time pass with no transaction running.
-    pub fn advance(&mut self, d: Duration) {
-        let end = self.now + d;
-        while let Some(Reverse(q)) = self.queue.pop() {
-            if q.at > end {
-                self.queue.push(Reverse(q));
-                break;
-            }
-            self.now = q.at;
-            match q.ev {
-                Ev::Tick => {
-                    let outs = self.vehicle.on_tick(self.now);
-                    self.schedule(outs);
-                    self.push(self.now + Self::TICK, Ev::Tick);
-                }
-                Ev::ToVehicle { peer, from, msg } => {
-                    let outs = self.vehicle.on_message(self.now, peer, from, &msg);
-                    self.schedule(outs);
-                }
-                Ev::ToGcs { .. } | Ev::Timer { .. } => {}
-            }
-        }
-        self.now = end;
     }
 }

@@ -29,7 +29,7 @@ mod legs;
 #[cfg(test)]
 mod tests;
 
-pub use band::check_band;
+pub(crate) use band::check_band;
 
 pub(crate) use legs::{
     ceiling, clearance, flight_points, heading_change_deg, leg_cylinder_crossings, leg_intervals,
@@ -59,7 +59,7 @@ pub struct Surroundings<'a> {
     /// Obstacle cylinders standing on the datum.
     pub obstacles: &'a [Cylinder],
     /// Map extent [x, y], metres.
-    pub map_size: [f64; 2],
+    pub(crate) map_size: [f64; 2],
 }
 
 /// What is being enforced.
@@ -174,7 +174,7 @@ pub struct Violation {
     /// The limit it breaks.
     pub limit: f64,
     /// Where, in words (leg, map point).
-    pub detail: String,
+    pub(crate) detail: String,
 }
 
 impl fmt::Display for Violation {
@@ -221,7 +221,7 @@ pub struct CheckReport {
     /// Least clearance (above terrain or obstacle top) over all judged legs, metres.
     pub min_clearance_m: f64,
     /// The item whose leg has that least clearance.
-    pub min_clearance_item: usize,
+    pub(crate) min_clearance_item: usize,
     /// Legs judged.
     pub legs: usize,
     /// Clearance samples taken.

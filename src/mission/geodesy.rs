@@ -18,9 +18,9 @@ pub struct GeodesicLeg {
     /// Item number the leg ends at.
     pub to: usize,
     /// Length along the ellipsoid, metres.
-    pub distance_m: f64,
+    pub(crate) distance_m: f64,
     /// Initial bearing, degrees clockwise from north in [0, 360).
-    pub bearing_deg: f64,
+    pub(crate) bearing_deg: f64,
 }
 
 /// The legs between consecutive items that carry a position (items at

@@ -40,7 +40,7 @@ use std::path::{Path, PathBuf};
 /// Largest mission file read from disk, bytes. A real mission of
 /// [`MAX_ITEMS`] items takes well under this; anything bigger is not a
 /// mission and is refused before it is parsed.
-pub const MAX_FILE_BYTES: u64 = 32 * 1024 * 1024;
+pub(crate) const MAX_FILE_BYTES: u64 = 32 * 1024 * 1024;
 
 /// Most items a mission may hold. MISSION_COUNT carries a u16 and
 /// ArduPilot spends seq 0 on home, so 65 534 real items is the ceiling any

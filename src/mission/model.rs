@@ -51,7 +51,7 @@ impl MapPoint {
     }
 
     /// Horizontal distance to `other`, metres.
-    pub fn horizontal_distance(self, other: MapPoint) -> f64 {
+    pub(crate) fn horizontal_distance(self, other: MapPoint) -> f64 {
         (other.x - self.x).hypot(other.y - self.y)
     }
 
@@ -87,7 +87,7 @@ impl Position {
     }
 
     /// Height above the terrain below, metres.
-    pub fn above_terrain(&self) -> f64 {
+    pub(crate) fn above_terrain(&self) -> f64 {
         self.map.z - self.ground
     }
 }
@@ -133,12 +133,12 @@ impl Anchor {
     }
 
     /// Home as a map point.
-    pub fn home_map(&self) -> MapPoint {
+    pub(crate) fn home_map(&self) -> MapPoint {
         self.home_map
     }
 
     /// Local ENU offset of a map point from home.
-    pub fn to_enu(&self, p: MapPoint) -> Enu {
+    pub(crate) fn to_enu(self, p: MapPoint) -> Enu {
         Enu {
             east: p.x - self.home_map.x,
             north: p.y - self.home_map.y,

@@ -33,7 +33,7 @@ impl Firmware {
     }
 
     /// Inverse of [`Firmware::mav_autopilot`]; unknown numbers are Generic.
-    pub fn from_mav_autopilot(n: u8) -> Firmware {
+    pub(crate) fn from_mav_autopilot(n: u8) -> Firmware {
         match n {
             3 => Firmware::ArduPilot,
             12 => Firmware::Px4,
@@ -89,7 +89,7 @@ impl RawMission {
     /// The home a writer puts in row 0 (files) or seq 0 (upload): the
     /// planned home, else all zeros, which the .waypoints and .plan readers
     /// here (and QGroundControl) read back as no home.
-    pub fn home_row(&self) -> RawHome {
+    pub(crate) fn home_row(&self) -> RawHome {
         self.home.unwrap_or(RawHome {
             lat: 0.0,
             lon: 0.0,

@@ -72,7 +72,7 @@ pub enum ValidationError {
 
 /// Does this command carry a position in x/y/z? (NAV commands that fly to or
 /// act at a place, and DO_SET_HOME.) RTL, DO_CHANGE_SPEED and friends do not.
-pub fn has_position(command: u16) -> bool {
+pub(crate) fn has_position(command: u16) -> bool {
     matches!(command, 16..=19 | 21 | 22 | 31 | 82 | 84 | 85 | 179)
 }
 

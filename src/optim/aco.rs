@@ -43,7 +43,7 @@ pub struct AcoOptions {
     /// Locality of the search q (A2).
     pub q: f64,
     /// Speed of convergence xi (A4).
-    pub xi: f64,
+    pub(crate) xi: f64,
 }
 
 impl Default for AcoOptions {

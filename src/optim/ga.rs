@@ -31,11 +31,11 @@ pub struct GaOptions {
     /// Population size N (>= 2).
     pub population: usize,
     /// Crossover probability p_c (G2).
-    pub crossover: f64,
+    pub(crate) crossover: f64,
     /// Per-gene mutation probability p_m (G3).
-    pub mutation: f64,
+    pub(crate) mutation: f64,
     /// Tournament size (G1); 2 is the binary tournament.
-    pub tournament: usize,
+    pub(crate) tournament: usize,
 }
 
 impl Default for GaOptions {

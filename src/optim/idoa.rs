@@ -73,24 +73,24 @@ pub struct IdoaOptions {
     /// Population size N.
     pub population: usize,
     /// Chaotic perturbation amplitude alpha0 (Table 3: 0.05).
-    pub alpha0: f64,
+    pub(crate) alpha0: f64,
     /// Its decay per iteration lambda (Table 3: 0.98; Table 1 says 0.96).
-    pub lambda: f64,
+    pub(crate) lambda: f64,
     /// Probability of moving towards the prey when exploring (0.6).
-    pub toward_prey: f64,
+    pub(crate) toward_prey: f64,
     /// Exploration probability per quarter of the run (Eq. 32).
-    pub stages: [f64; 4],
+    pub(crate) stages: [f64; 4],
     /// Exploitation step for small prey.
     pub small_prey: SmallPrey,
     /// Exploration move.
     pub explore_move: ExploreMove,
     /// Initialise with the logistic map (true, Eq. 30) or uniformly (false).
-    pub chaotic_init: bool,
+    pub(crate) chaotic_init: bool,
     /// X_L is drawn from the last `archive_window` per-iteration bests
     /// (0: the whole history).
-    pub archive_window: usize,
+    pub(crate) archive_window: usize,
     /// Logistic-map iterations discarded before use (500).
-    pub burn_in: usize,
+    pub(crate) burn_in: usize,
 }
 
 impl Default for IdoaOptions {

@@ -37,7 +37,7 @@ pub struct Workspace(Vec<f64>);
 impl Workspace {
     /// The first `len` numbers, holding whatever the last evaluation left
     /// there (zeros on first use).
-    pub fn scratch(&mut self, len: usize) -> &mut [f64] {
+    pub(crate) fn scratch(&mut self, len: usize) -> &mut [f64] {
         if self.0.len() < len {
             self.0.resize(len, 0.0);
         }
@@ -130,7 +130,7 @@ impl<'a> Evaluator<'a> {
 
     /// Repair x in place and return its cost; None once the budget is spent
     /// (x is then left as it was).
-    pub fn eval(&mut self, x: &mut [f64]) -> Option<f64> {
+    pub(crate) fn eval(&mut self, x: &mut [f64]) -> Option<f64> {
         self.eval_below(x, f64::INFINITY)
     }
 
@@ -139,7 +139,7 @@ impl<'a> Evaluator<'a> {
     /// value from `bound` up (see [`Problem::cost_below`]). Such an
     /// evaluation counts like any other. The bound is raised to the best
     /// cost so far, so a cost cut short can never pass for a new best.
-    pub fn eval_below(&mut self, x: &mut [f64], bound: f64) -> Option<f64> {
+    pub(crate) fn eval_below(&mut self, x: &mut [f64], bound: f64) -> Option<f64> {
         if self.evals >= self.budget {
             return None;
         }
@@ -299,12 +299,12 @@ pub(crate) mod testing {
 
     /// Sphere function sum (x - shift)^2 on [-lim, lim]^n.
     #[derive(Clone)]
-    pub struct Sphere {
+    pub(crate) struct Sphere {
         pub shift: f64,
         pub lower: Vec<f64>,
         pub upper: Vec<f64>,
         /// Whether `cost_below` stops summing once the sum reaches the bound.
-        pub stops_early: bool,
+        pub(crate) stops_early: bool,
     }
 
     impl Sphere {
@@ -350,7 +350,7 @@ pub(crate) mod testing {
     /// costing a point once it is sure to lose, and checks that the
     /// traces, best points and generator states agree to the bit (odd
     /// budgets end runs part way through an iteration).
-    pub fn check_early_stops_change_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
+    pub(crate) fn check_early_stops_change_nothing(make: impl Fn() -> Box<dyn super::Optimizer>) {
         use rand::RngCore;
         let exact = Sphere::new(6, 23.7, 100.0);
         let stopping = Sphere {
@@ -388,7 +388,7 @@ pub(crate) mod testing {
     }
 
     /// Runs `make()` on the sphere (shifted and not) and checks budget, bounds, tolerance.
-    pub fn check_on_spheres(
+    pub(crate) fn check_on_spheres(
         make: impl Fn() -> Box<dyn super::Optimizer>,
         tol_2d: f64,
         tol_10d: f64,

@@ -31,15 +31,15 @@ pub struct PsoOptions {
     /// Swarm size N.
     pub population: usize,
     /// Inertia weight at the start (P1).
-    pub w_start: f64,
+    pub(crate) w_start: f64,
     /// Inertia weight at the end of the budget (P1).
-    pub w_end: f64,
+    pub(crate) w_end: f64,
     /// Cognitive coefficient c1 (P2).
-    pub c1: f64,
+    pub(crate) c1: f64,
     /// Social coefficient c2 (P2).
-    pub c2: f64,
+    pub(crate) c2: f64,
     /// v_max as a share of each variable's range (P3).
-    pub v_max: f64,
+    pub(crate) v_max: f64,
 }
 
 impl Default for PsoOptions {
@@ -92,7 +92,7 @@ impl Pso {
     }
 
     /// (P1): the inertia weight at run progress p in [0, 1].
-    pub fn inertia(&self, p: f64) -> f64 {
+    pub(crate) fn inertia(&self, p: f64) -> f64 {
         self.opts.w_start - (self.opts.w_start - self.opts.w_end) * p.clamp(0.0, 1.0)
     }
 }

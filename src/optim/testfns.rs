@@ -52,7 +52,7 @@ impl Family {
     }
 
     /// Half-width of the symmetric domain [-a, a]^n.
-    pub fn half_width(self) -> f64 {
+    pub(crate) fn half_width(self) -> f64 {
         match self {
             Family::Schwefel => 500.0,
             Family::Schaffer => 100.0,
@@ -61,12 +61,12 @@ impl Family {
     }
 
     /// The unshifted function.
-    pub fn eval(self, x: &[f64]) -> f64 {
+    pub(crate) fn eval(self, x: &[f64]) -> f64 {
         self.eval_shifted(x, &vec![0.0; x.len()])
     }
 
     /// f(x - o), without allocating.
-    pub fn eval_shifted(self, x: &[f64], o: &[f64]) -> f64 {
+    pub(crate) fn eval_shifted(self, x: &[f64], o: &[f64]) -> f64 {
         let z = x.iter().zip(o).map(|(x, o)| x - o);
         match self {
             Family::Schwefel => {
@@ -78,7 +78,7 @@ impl Family {
     }
 
     /// One unshifted minimiser.
-    pub fn argmin(self, n: usize) -> Vec<f64> {
+    pub(crate) fn argmin(self, n: usize) -> Vec<f64> {
         match self {
             Family::Schwefel => vec![SCHWEFEL_X; n],
             Family::Schaffer => vec![0.0, 1.253_131_828_792_882],
@@ -171,7 +171,8 @@ impl Function {
     }
 
     /// A minimiser of this instance.
-    pub fn argmin(&self) -> Vec<f64> {
+    #[cfg(test)]
+    pub(crate) fn argmin(&self) -> Vec<f64> {
         self.family
             .argmin(self.dim)
             .iter()

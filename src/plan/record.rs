@@ -64,7 +64,7 @@ pub struct TerrainRecord {
     /// Map extent [x, y], metres.
     pub size: [f64; 2],
     /// The surface the fitness read: "grid" or "analytic".
-    pub model: TerrainModel,
+    pub(crate) model: TerrainModel,
     /// Grid spacing used by the grid model, metres.
     pub grid_step: f64,
     /// Every Gaussian term of Eq. 1.
@@ -85,19 +85,19 @@ pub struct FitnessSettings {
     /// d_min, metres.
     pub d_min: f64,
     /// R_max.
-    pub r_max: f64,
+    pub(crate) r_max: f64,
     /// Eq. 9 proximity band, metres.
     pub obstacle_band: f64,
     /// Samples m.
     pub samples: usize,
     /// Altitude search bounds [z_min, z_max], metres.
-    pub z_bounds: [f64; 2],
+    pub(crate) z_bounds: [f64; 2],
     /// Flight profile: arc spacing of the objective's samples, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing_m: Option<f64>,
     /// Flight profile: clearance asked for above h_safe, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub buffer_m: Option<f64>,
+    pub(crate) buffer_m: Option<f64>,
     /// The ceiling above the ground the mission's legs keep to, metres
     /// (`planner.max_agl`; absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -138,7 +138,7 @@ pub struct PlanRecord {
     /// Flight profile: evaluations of the local polish after the optimizer
     /// (not in `evaluations`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub polish_evaluations: Option<u64>,
+    pub(crate) polish_evaluations: Option<u64>,
     /// Flight profile: largest raise of a control point by the final lift
     /// to full clearance, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -23,10 +23,7 @@ mod terrain3d;
 mod top;
 
 pub use output::{render, render_to_file, Format};
-pub use scene::{
-    load, load_plan, read_convergence_csv, ConvergenceCurve, Run, Scene, Source, Waypoint,
-    MAX_PLAN_BYTES,
-};
+pub use scene::{load, Run, Scene, Source, Waypoint};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;

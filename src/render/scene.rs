@@ -35,7 +35,7 @@ pub struct Run {
 
 /// A best-fitness curve.
 #[derive(Debug, Clone)]
-pub struct ConvergenceCurve {
+pub(crate) struct ConvergenceCurve {
     /// Legend text: the algorithm.
     pub label: String,
     /// Fitness evaluations at each point.
@@ -81,7 +81,7 @@ pub struct Scene {
     /// The paths, one per algorithm; empty for a mission file.
     pub runs: Vec<Run>,
     /// Convergence curves, one per algorithm.
-    pub curves: Vec<ConvergenceCurve>,
+    pub(crate) curves: Vec<ConvergenceCurve>,
     /// Set when a compare folder's best runs flew over different terrains.
     pub terrain_note: Option<String>,
     /// A flown track drawn over the plan (`dhole track`): map points
@@ -123,22 +123,6 @@ impl Scene {
         let curve = plan_curve(&run.plan, &run.label);
         scene_of_runs(file, Source::Plan, vec![run], vec![curve])
     }
-
-    /// A compare folder's scene from best plans in memory, each with its
-    /// convergence curve (same order, same labels).
-    pub fn of_compare(
-        dir: &Path,
-        runs: Vec<Run>,
-        curves: Vec<ConvergenceCurve>,
-    ) -> Result<Scene, RenderError> {
-        if runs.is_empty() {
-            return Err(RenderError::Input {
-                file: dir.to_path_buf(),
-                reason: "no best runs to draw".into(),
-            });
-        }
-        Ok(scene_of_runs(dir, Source::Compare, runs, curves))
-    }
 }
 
 fn load_mission(input: &Path) -> Result<Scene, RenderError> {
@@ -174,7 +158,7 @@ fn strip_prefix(msg: &str, file: &Path) -> String {
 
 /// Read one plan.json; its `waypoints` (when the mission step wrote them)
 /// come along.
-pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
+pub(crate) fn load_plan(file: &Path) -> Result<Run, RenderError> {
     let text = read_bounded(file)?;
     let bad = |reason: String| RenderError::Input {
         file: file.to_path_buf(),
@@ -191,7 +175,7 @@ pub fn load_plan(file: &Path) -> Result<Run, RenderError> {
 
 /// Largest plan.json rendered, bytes: a plan of the most samples and
 /// control points a mission file allows takes a few megabytes.
-pub const MAX_PLAN_BYTES: u64 = 32 * 1024 * 1024;
+pub(crate) const MAX_PLAN_BYTES: u64 = 32 * 1024 * 1024;
 
 /// A plan.json's bytes, refusing one over [`MAX_PLAN_BYTES`] before
 /// reading it.
@@ -345,7 +329,7 @@ fn load_compare(dir: &Path) -> Result<Scene, RenderError> {
 /// Parse convergence.csv (`algorithm,evaluations,mean_best,std_best,
 /// min_best,max_best`, columns found by header name) into one curve per
 /// algorithm, in order of first appearance.
-pub fn read_convergence_csv(file: &Path) -> Result<Vec<ConvergenceCurve>, RenderError> {
+pub(crate) fn read_convergence_csv(file: &Path) -> Result<Vec<ConvergenceCurve>, RenderError> {
     let bad = |reason: String| RenderError::Input {
         file: file.to_path_buf(),
         reason,

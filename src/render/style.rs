@@ -32,7 +32,7 @@ pub(crate) fn register_font() {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ink {
     /// Panel caption height, pixels.
-    pub caption: f64,
+    pub(crate) caption: f64,
     /// Axis description height, pixels.
     pub label: f64,
     /// Tick label height, pixels.

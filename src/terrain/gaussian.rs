@@ -56,7 +56,7 @@ impl Peak {
     /// Every number finite and both spreads positive: a term
     /// [`Peak::at`] can evaluate. Mission files and plan.json records
     /// are refused otherwise.
-    pub fn is_well_formed(&self) -> bool {
+    pub(crate) fn is_well_formed(&self) -> bool {
         [self.x, self.y, self.height, self.sigma_x, self.sigma_y]
             .iter()
             .all(|v| v.is_finite())
@@ -106,7 +106,7 @@ pub struct Terrain {
 
 impl Terrain {
     /// A terrain from explicit peaks (e.g. read back from plan.json).
-    pub fn from_peaks(size: [f64; 2], peaks: Vec<Peak>) -> Terrain {
+    pub(crate) fn from_peaks(size: [f64; 2], peaks: Vec<Peak>) -> Terrain {
         let obstacles = peaks.iter().map(Peak::cylinder).collect();
         Terrain {
             size,
@@ -175,12 +175,12 @@ pub struct PeakRules {
     /// again).
     pub clear_height: f64,
     /// Draws allowed before giving up with [`TerrainError::Exhausted`].
-    pub max_retries: usize,
+    pub(crate) max_retries: usize,
     /// Mirror the drawn terrain east-west (x -> size_x - x), start and
     /// goal being given mirrored. This is the same scenario seen in a
     /// mirror: an optimizer without a bias towards the origin scores the
     /// same on both (missions/paper-mirrored.toml).
-    pub mirror_x: bool,
+    pub(crate) mirror_x: bool,
 }
 
 impl Default for PeakRules {
@@ -226,13 +226,13 @@ pub struct Scenario {
 
 /// Generate the terrain of a scenario, honouring every placement rule
 /// (docs/paper-reading.md).
-pub fn generate(cfg: &Scenario) -> Result<Terrain, TerrainError> {
+pub(crate) fn generate(cfg: &Scenario) -> Result<Terrain, TerrainError> {
     generate_with_grid(cfg).map(|(terrain, _)| terrain)
 }
 
 /// [`generate`], and the terrain's grid every `map.grid_step` metres
 /// ([`Terrain::grid`]) when the height check has already built it.
-pub fn generate_with_grid(cfg: &Scenario) -> Result<(Terrain, Option<Grid>), TerrainError> {
+pub(crate) fn generate_with_grid(cfg: &Scenario) -> Result<(Terrain, Option<Grid>), TerrainError> {
     if !cfg.peaks.is_empty() {
         // Written down term by term: nothing to draw.
         return Ok((Terrain::from_peaks(cfg.size, cfg.peaks.clone()), None));

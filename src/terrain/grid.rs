@@ -74,7 +74,7 @@ impl Grid {
     ///
     /// # Panics
     /// When `z` does not hold (nx + 1) (ny + 1) heights.
-    pub fn from_nodes(size: [f64; 2], step: f64, z: &[f64]) -> Grid {
+    pub(crate) fn from_nodes(size: [f64; 2], step: f64, z: &[f64]) -> Grid {
         let [nx, ny] = dims(size, step);
         assert_eq!(z.len(), (nx + 1) * (ny + 1), "one height per grid node");
         let row = nx + 1;
@@ -87,7 +87,7 @@ impl Grid {
     /// `step` metres: `row(j, out)` writes the nx + 1 heights of node row
     /// j (y = j step) into `out`. Each row is asked for once and held only
     /// until the next one is in (no array of all the nodes).
-    pub fn from_rows(size: [f64; 2], step: f64, row: impl FnMut(usize, &mut [f64])) -> Grid {
+    pub(crate) fn from_rows(size: [f64; 2], step: f64, row: impl FnMut(usize, &mut [f64])) -> Grid {
         Grid::from_rows_n(dims(size, step), step, row)
     }
 
@@ -127,7 +127,7 @@ impl Grid {
     /// edge of the ring), so a path leaving the strip meets ground at
     /// `wall` within one step of it. `height` is asked once per node, on
     /// all cores; [`Grid::max`] is the highest node off the ring.
-    pub fn over_strip(
+    pub(crate) fn over_strip(
         strip: &Strip,
         step: f64,
         wall: f64,
@@ -178,7 +178,7 @@ impl Grid {
     }
 
     /// Whether any node is NaN (a height that could not be had).
-    pub fn has_nan(&self) -> bool {
+    pub(crate) fn has_nan(&self) -> bool {
         self.pairs.iter().any(|p| p[0].is_nan() || p[1].is_nan())
     }
 
@@ -213,7 +213,7 @@ impl Grid {
     /// are all within that many nodes of each other). A path that keeps a
     /// clearance over it keeps that clearance over this grid along any
     /// track within `radius` of its own.
-    pub fn dilated(&self, radius: f64) -> Grid {
+    pub(crate) fn dilated(&self, radius: f64) -> Grid {
         let nx = self.row - 1;
         let ny = self.pairs.len() / self.row;
         let k = if radius > 0.0 && radius.is_finite() {
@@ -279,7 +279,7 @@ impl Grid {
     /// when the two grids do not have the same nodes). A bilinear height is
     /// a weighted mean of its cell's corners, so no point of this grid
     /// stands higher above `base` than that (to rounding).
-    pub fn max_rise_over(&self, base: &Grid) -> f64 {
+    pub(crate) fn max_rise_over(&self, base: &Grid) -> f64 {
         if self.row != base.row || self.pairs.len() != base.pairs.len() {
             return f64::INFINITY;
         }

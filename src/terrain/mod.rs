@@ -3,7 +3,7 @@
 //! a bilinear grid the optimizer reads heights from whatever the source.
 
 pub mod dem;
-pub mod gaussian;
+pub(crate) mod gaussian;
 pub mod grid;
 pub(crate) mod obstacle_file;
 pub(crate) mod obstacle_index;
@@ -11,10 +11,8 @@ pub mod obstacles;
 pub mod source;
 pub mod strip;
 
-pub use gaussian::{
-    generate, generate_with_grid, Cylinder, Peak, PeakKind, PeakRules, Scenario, Terrain,
-    TerrainError,
-};
+pub(crate) use gaussian::generate_with_grid;
+pub use gaussian::{Cylinder, Peak, PeakKind, PeakRules, Scenario, Terrain, TerrainError};
 pub use grid::Grid;
 pub use source::Ground;
 

@@ -20,7 +20,7 @@ use serde_json::Value as Json;
 use std::path::{Path, PathBuf};
 
 /// Largest obstacle file read, bytes.
-pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
+pub(crate) const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
 /// An obstacle file could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -87,7 +87,7 @@ pub(crate) struct GeoObstacle {
     /// Name for messages.
     pub name: String,
     /// Footprint.
-    pub footprint: GeoFootprint,
+    pub(crate) footprint: GeoFootprint,
     /// Top.
     pub top: GeoTop,
 }

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 /// Where an obstacle stands: its ground footprint in the map frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Footprint {
+pub(crate) enum Footprint {
     /// A simple polygon, vertices in order (either sense), not repeating
     /// the first at the end, metres.
     Polygon(Vec<[f64; 2]>),
@@ -51,7 +51,7 @@ pub struct Obstacle {
     /// Name for messages (the GeoJSON feature's `name`, or its index).
     pub name: String,
     /// Ground footprint.
-    pub footprint: Footprint,
+    pub(crate) footprint: Footprint,
     /// Top.
     pub top: Top,
 }

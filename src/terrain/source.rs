@@ -63,7 +63,7 @@ impl DemWorld {
     /// disc around a polygon's corners, and for a no-fly zone a top
     /// `above` metres over the highest ground of the map, which no path
     /// in the search bounds can clear.
-    pub fn fitness_cylinders(&self, above: f64) -> Vec<Cylinder> {
+    pub(crate) fn fitness_cylinders(&self, above: f64) -> Vec<Cylinder> {
         self.obstacles
             .iter()
             .map(|o| {
@@ -132,7 +132,7 @@ impl Ground {
     /// The flat-topped polygons among [`Ground::shapes`] as the cylinders
     /// around them (what the mission repair lifts over; no-fly zones
     /// cannot be lifted over and are left out).
-    pub fn shape_cylinders(&self) -> Vec<Cylinder> {
+    pub(crate) fn shape_cylinders(&self) -> Vec<Cylinder> {
         match self {
             Ground::Peaks(_) => Vec::new(),
             Ground::Dem(d) => d

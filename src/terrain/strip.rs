@@ -23,7 +23,7 @@ pub struct Strip {
     /// Map (x, y) of the strip's corner at u = 0, v = 0, metres.
     pub origin: [f64; 2],
     /// Unit vector of the u axis (start towards goal) in the map.
-    pub axis: [f64; 2],
+    pub(crate) axis: [f64; 2],
     /// Extent along u and across (v), metres.
     pub size: [f64; 2],
 }
@@ -54,7 +54,7 @@ impl Strip {
 
     /// (u, v) of map point (x, y), metres.
     #[inline(always)]
-    pub fn to_uv(&self, x: f64, y: f64) -> (f64, f64) {
+    pub(crate) fn to_uv(self, x: f64, y: f64) -> (f64, f64) {
         let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
         (
             dx * self.axis[0] + dy * self.axis[1],
@@ -78,7 +78,7 @@ impl Strip {
     }
 
     /// This strip grown by `d` metres on every side.
-    pub fn grown(&self, d: f64) -> Strip {
+    pub(crate) fn grown(&self, d: f64) -> Strip {
         let perp = [-self.axis[1], self.axis[0]];
         Strip {
             origin: [

@@ -66,7 +66,7 @@ pub struct Download {
 impl Download {
     /// The same transaction on the list of `mission_type` (fence or
     /// rally points; the mission by default).
-    pub fn of_type(mut self, mission_type: MavMissionType) -> Self {
+    pub(crate) fn of_type(mut self, mission_type: MavMissionType) -> Self {
         self.mission_type = mission_type;
         self
     }

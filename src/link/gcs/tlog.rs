@@ -74,7 +74,7 @@ pub struct Position {
     /// Altitude above mean sea level, metres.
     pub alt_amsl_m: f64,
     /// Altitude above home, metres.
-    pub relative_alt_m: f64,
+    pub(crate) relative_alt_m: f64,
 }
 
 /// One HEARTBEAT from the vehicle.
@@ -98,10 +98,10 @@ pub struct Tlog {
     /// before its first fix; those are left out), in log order.
     pub positions: Vec<Position>,
     /// Its HEARTBEATs, in log order.
-    pub heartbeats: Vec<Heartbeat>,
+    pub(crate) heartbeats: Vec<Heartbeat>,
     /// Its EXTENDED_SYS_STATE.landed_state values (MAV_LANDED_STATE:
     /// 1 on ground, 2 in air, 3 taking off, 4 landing), with log times.
-    pub landed_states: Vec<(u64, u8)>,
+    pub(crate) landed_states: Vec<(u64, u8)>,
     /// Records read.
     pub records: usize,
     /// Frames skipped: bad checksum or a message the dialect does not know.

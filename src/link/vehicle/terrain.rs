@@ -109,7 +109,7 @@ impl TerrainRequester {
     }
 
     /// Whether there is anything to ask for at all.
-    pub fn wants_terrain(&self) -> bool {
+    pub(crate) fn wants_terrain(&self) -> bool {
         !self.blocks.is_empty()
     }
 

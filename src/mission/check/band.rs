@@ -15,7 +15,7 @@ use crate::terrain::Surface;
 
 /// The legs of `mission` that fly higher than `max_agl` metres above
 /// `surface`, one violation per leg, in item order.
-pub fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64) -> Vec<Violation> {
+pub(crate) fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64) -> Vec<Violation> {
     let pts = flight_points(mission);
     let agl = |p: crate::mission::model::MapPoint| p.z - surface.height(p.x, p.y);
     let mut out = Vec::new();

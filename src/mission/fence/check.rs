@@ -21,7 +21,7 @@ pub struct FenceViolation {
     /// Whether `item` numbers a rally point.
     pub rally: bool,
     /// What is wrong, with the zone and where.
-    pub detail: String,
+    pub(crate) detail: String,
 }
 
 impl fmt::Display for FenceViolation {

@@ -55,10 +55,10 @@ pub struct FenceConfig {
     pub inclusion_polygon: Option<Vec<[f64; 2]>>,
     /// Inclusion circle (default: the map).
     #[serde(default)]
-    pub inclusion_circle: Option<CircleConfig>,
+    pub(crate) inclusion_circle: Option<CircleConfig>,
     /// Fence the altitude at `vehicle.max_alt_above_home`.
     #[serde(default = "default_true")]
-    pub altitude_ceiling: bool,
+    pub(crate) altitude_ceiling: bool,
     /// No-fly zones.
     #[serde(default)]
     pub no_fly: Vec<ZoneConfig>,
@@ -136,7 +136,7 @@ impl Shape {
 
     /// Signed distance to the boundary, metres: positive outside,
     /// negative inside.
-    pub fn signed_distance(&self, p: P2) -> f64 {
+    pub(crate) fn signed_distance(&self, p: P2) -> f64 {
         match self {
             Shape::Polygon(v) => {
                 let d = plane::dist_to_boundary(p, v);
@@ -153,7 +153,7 @@ impl Shape {
     /// Least distance of the segment `a`-`b` from the outside of the
     /// shape, metres, when the whole segment is inside; otherwise zero or
     /// less (minus how far the farther end is outside).
-    pub fn inside_clearance(&self, a: P2, b: P2) -> f64 {
+    pub(crate) fn inside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
             // The point of a segment farthest from a centre is an end.
             Shape::Circle { centre, radius } => {
@@ -175,7 +175,7 @@ impl Shape {
     /// Least distance of the segment `a`-`b` from the shape, metres, when
     /// the segment misses it; otherwise zero or less (minus how far the
     /// deeper end is inside).
-    pub fn outside_clearance(&self, a: P2, b: P2) -> f64 {
+    pub(crate) fn outside_clearance(&self, a: P2, b: P2) -> f64 {
         match self {
             Shape::Circle { centre, radius } => plane::dist_point_segment(*centre, a, b) - radius,
             Shape::Polygon(v) => {
@@ -273,7 +273,7 @@ impl Fence {
     }
 
     /// [`Fence::segment_clearance`] of a single point.
-    pub fn point_clearance(&self, p: P2) -> Option<Nearest<'_>> {
+    pub(crate) fn point_clearance(&self, p: P2) -> Option<Nearest<'_>> {
         self.segment_clearance(p, p)
     }
 

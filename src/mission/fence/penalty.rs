@@ -84,7 +84,7 @@ impl FencePenalty {
 
     /// Penalty of the segment from `a` to `b` (map metres): zero when it
     /// keeps the margin from every zone.
-    pub fn segment(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+    pub(crate) fn segment(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
         self.penalty(self.nearest(a, b).map_or(f64::INFINITY, |n| n.clearance))
     }
 
@@ -194,7 +194,7 @@ impl FencePenalty {
     /// tested against each zone by their bounding box first, so a run far
     /// from a zone costs one test, not one per chord; a zone a run's box
     /// clears adds nothing to any of its chords. Allocates nothing.
-    pub fn chords(&self, xs: &[f64], ys: &[f64]) -> f64 {
+    pub(crate) fn chords(&self, xs: &[f64], ys: &[f64]) -> f64 {
         let m = xs.len().min(ys.len());
         let mut total = 0.0;
         let mut from = 0;
@@ -235,7 +235,7 @@ impl FencePenalty {
     /// Add to `pen[i]` the penalty of the segment from sample i - 1 to
     /// sample i (sample 0 alone for i = 0). `xs`, `ys`: the samples' map
     /// coordinates, metres, as long as `pen`.
-    pub fn add_to(&self, [xs, ys]: [&[f64]; 2], pen: &mut [f64]) {
+    pub(crate) fn add_to(&self, [xs, ys]: [&[f64]; 2], pen: &mut [f64]) {
         for i in 0..pen.len().min(xs.len()).min(ys.len()) {
             let j = i.saturating_sub(1);
             pen[i] += self.segment([xs[j], ys[j]], [xs[i], ys[i]]);

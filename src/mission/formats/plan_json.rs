@@ -150,11 +150,11 @@ pub struct CheckSummary {
     /// (`null` when there is no leg to judge).
     pub min_clearance_m: Option<f64>,
     /// Item whose leg has that clearance.
-    pub min_clearance_item: usize,
+    pub(crate) min_clearance_item: usize,
     /// Legs judged.
     pub legs: usize,
     /// Largest distance of a leg from the spline, metres.
-    pub max_chord_error_m: f64,
+    pub(crate) max_chord_error_m: f64,
     /// Waypoints cut where the sampled path turned back by more than the
     /// turn limit.
     #[serde(default)]
@@ -163,9 +163,9 @@ pub struct CheckSummary {
     #[serde(default)]
     pub slowed_legs: Vec<SlowedLeg>,
     /// Sum of the repair lifts, metres.
-    pub total_lift_m: f64,
+    pub(crate) total_lift_m: f64,
     /// Largest single repair lift, metres.
-    pub max_lift_m: f64,
+    pub(crate) max_lift_m: f64,
     /// What repair could not fix.
     pub unresolved: Vec<String>,
     /// Altitude reference of the exported items.

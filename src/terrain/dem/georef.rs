@@ -102,19 +102,19 @@ pub enum GeorefError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct GeoKeys {
     /// GTModelTypeGeoKey.
-    pub model_type: Option<u16>,
+    pub(crate) model_type: Option<u16>,
     /// GTRasterTypeGeoKey.
-    pub raster_type: Option<u16>,
+    pub(crate) raster_type: Option<u16>,
     /// GeographicTypeGeoKey.
-    pub geographic_type: Option<u16>,
+    pub(crate) geographic_type: Option<u16>,
     /// ProjectedCSTypeGeoKey.
-    pub projected_type: Option<u16>,
+    pub(crate) projected_type: Option<u16>,
     /// VerticalCSTypeGeoKey.
-    pub vertical_type: Option<u16>,
+    pub(crate) vertical_type: Option<u16>,
     /// VerticalUnitsGeoKey.
-    pub vertical_units: Option<u16>,
+    pub(crate) vertical_units: Option<u16>,
     /// GeogAngularUnitsGeoKey.
-    pub angular_units: Option<u16>,
+    pub(crate) angular_units: Option<u16>,
 }
 
 impl GeoKeys {

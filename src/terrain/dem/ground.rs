@@ -243,7 +243,7 @@ impl DemGround {
     }
 
     /// Home as a map point.
-    pub fn home_map(&self) -> [f64; 3] {
+    pub(crate) fn home_map(&self) -> [f64; 3] {
         self.home_map
     }
 
@@ -257,7 +257,7 @@ impl DemGround {
     }
 
     /// Map point of a WGS84 position (height: AMSL altitude), exactly.
-    pub fn map_point(&self, g: Geodetic) -> [f64; 3] {
+    pub(crate) fn map_point(&self, g: Geodetic) -> [f64; 3] {
         let e = self.frame.to_enu(g);
         [
             e.east + self.home_map[0],
@@ -301,7 +301,7 @@ impl DemGround {
     /// [`DemGround::ground`] through the exact transform instead of the
     /// lattice: slower, but defined over the whole map (where the DEM has
     /// data), for the rare point beyond the planned area.
-    pub fn ground_exact(&self, x: f64, y: f64) -> Result<f64, GroundError> {
+    pub(crate) fn ground_exact(&self, x: f64, y: f64) -> Result<f64, GroundError> {
         let mut z = self.home_map[2];
         for _ in 0..3 {
             let g = self.geodetic_exact([x, y, z]);
@@ -315,7 +315,7 @@ impl DemGround {
     }
 
     /// Map altitude of AMSL altitude `amsl` above map (x, y).
-    pub fn z_of_amsl(&self, x: f64, y: f64, amsl: f64) -> Option<f64> {
+    pub(crate) fn z_of_amsl(&self, x: f64, y: f64, amsl: f64) -> Option<f64> {
         let mut z = amsl;
         for _ in 0..3 {
             let g = self.geodetic(x, y, z)?;
@@ -347,7 +347,7 @@ impl DemGround {
     /// the strip is room for detours only, and a node without ground (the
     /// DEM ends, or a void) is a wall at `wall` metres like the strip's
     /// edge, so a route near a DEM's edge plans on the side that has data.
-    pub fn strip_grid(
+    pub(crate) fn strip_grid(
         &self,
         strip: &Strip,
         needed: &Strip,

@@ -17,15 +17,15 @@ pub(crate) struct Layout {
     /// Image width and height, samples.
     pub size: [usize; 2],
     /// Chunk width and height, samples (a strip is `size[0]` wide).
-    pub chunk: [usize; 2],
+    pub(crate) chunk: [usize; 2],
     /// Whether the chunks are tiles (else strips).
-    pub tiled: bool,
+    pub(crate) tiled: bool,
     /// Bytes per sample: 2, 4 or 8.
     pub bytes: usize,
     /// TIFF Predictor tag: 1 none, 2 horizontal, 3 floating point.
-    pub predictor: u16,
+    pub(crate) predictor: u16,
     /// Whether the file is little-endian.
-    pub little_endian: bool,
+    pub(crate) little_endian: bool,
 }
 
 /// Decode every chunk and return the image's samples in file byte order

@@ -296,7 +296,7 @@ impl Dem {
     }
 
     /// Set the vertical datum (a mission file can say which one its DEM uses).
-    pub fn with_datum(mut self, datum: VerticalDatum) -> Dem {
+    pub(crate) fn with_datum(mut self, datum: VerticalDatum) -> Dem {
         self.datum = datum;
         self
     }

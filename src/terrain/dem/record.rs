@@ -22,13 +22,13 @@ pub struct DemRecord {
     /// Home [lat, lon, alt_amsl] (degrees, degrees, metres).
     pub home: [f64; 3],
     /// Home's map [x, y], metres.
-    pub home_map: [f64; 2],
+    pub(crate) home_map: [f64; 2],
     /// Metres added to every DEM height (home's altitude minus the DEM
     /// under the start).
     pub shift_m: f64,
     /// The obstacle file the obstacles were read from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub obstacle_file: Option<PathBuf>,
+    pub(crate) obstacle_file: Option<PathBuf>,
     /// The obstacles in the map frame.
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,

@@ -21,7 +21,7 @@ pub struct Faults {
 
 impl Faults {
     /// No faults at all.
-    pub const NONE: Faults = Faults {
+    pub(crate) const NONE: Faults = Faults {
         loss: 0.0,
         duplicate: 0.0,
         delay: Duration::ZERO,

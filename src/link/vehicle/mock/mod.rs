@@ -180,9 +180,9 @@ struct Finished {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct MockStats {
     /// Uploads that ended in MISSION_ACK ACCEPTED.
-    pub uploads_accepted: u32,
+    pub(crate) uploads_accepted: u32,
     /// Uploads that ended otherwise (rejected, cancelled).
-    pub uploads_failed: u32,
+    pub(crate) uploads_failed: u32,
     /// Uploads refused with DENIED because another GCS was uploading.
     pub denied: u32,
     /// Messages dropped by fault injection.
@@ -267,12 +267,14 @@ impl MockVehicle {
     }
 
     /// The stored fence items (mission_type 1), as raw items.
-    pub fn fence_list(&self) -> Vec<crate::mission::raw::RawItem> {
+    #[cfg(test)]
+    pub(crate) fn fence_list(&self) -> Vec<crate::mission::raw::RawItem> {
         from_wire(&self.fence, crate::mission::raw::Firmware::Generic).items
     }
 
     /// The stored rally items (mission_type 2), as raw items.
-    pub fn rally_list(&self) -> Vec<crate::mission::raw::RawItem> {
+    #[cfg(test)]
+    pub(crate) fn rally_list(&self) -> Vec<crate::mission::raw::RawItem> {
         from_wire(&self.rally, crate::mission::raw::Firmware::Generic).items
     }
 
@@ -291,7 +293,7 @@ impl MockVehicle {
 
     /// Did an upload complete or a clear happen since the last call? (The
     /// runner writes `--store` then.)
-    pub fn take_changed(&mut self) -> bool {
+    pub(crate) fn take_changed(&mut self) -> bool {
         std::mem::take(&mut self.changed)
     }
 
@@ -349,7 +351,7 @@ impl MockVehicle {
 
     /// A new peer appeared: greet it at once rather than at the next 1 Hz
     /// beat (a real autopilot streams plenty; this keeps tests quick).
-    pub fn on_new_peer(&mut self, peer: PeerId) -> Vec<Outgoing> {
+    pub(crate) fn on_new_peer(&mut self, peer: PeerId) -> Vec<Outgoing> {
         vec![Outgoing {
             to: Dest::Peer(peer),
             msg: self.heartbeat(),
