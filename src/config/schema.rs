@@ -23,10 +23,10 @@ pub struct MissionConfig {
     /// Start as the file gives it: local [x, y, z] metres, or
     /// { lat, lon, agl } / { lat, lon, amsl } over a DEM.
     #[serde(rename = "start")]
-    pub start_at: PointSpec,
+    pub(crate) start_at: PointSpec,
     /// Goal as the file gives it (as `start`).
     #[serde(rename = "goal")]
-    pub goal_at: PointSpec,
+    pub(crate) goal_at: PointSpec,
     /// Local start point [x, y, z] in metres (x east, y north, z up above
     /// the map datum), resolved from `start_at`.
     #[serde(skip)]
@@ -94,7 +94,7 @@ impl Default for MapConfig {
 /// Which surface the fitness reads heights from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum TerrainModel {
+pub(crate) enum TerrainModel {
     /// Bilinear interpolation of Eq. 1 sampled on a grid (the paper's "interpolation").
     Grid,
     /// Eq. 1 evaluated exactly.
@@ -103,42 +103,47 @@ pub enum TerrainModel {
 
 /// Terrain generation rules: paper Eq. 1, with the counts, ranges and
 /// clear zones that make a scenario.
+///
+/// The generator's rules are [`PeakRules`]; this table repeats its fields
+/// flat, because the file writes them flat in `[terrain]` and serde's
+/// `flatten` does not combine with `deny_unknown_fields` (a misspelt key
+/// would then pass unseen). The rules are documented once, on
+/// [`PeakRules`]; `peak_rules` and `Default` convert each
+/// way naming every field, so a rule added there and not here does not
+/// compile.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerrainConfig {
-    /// Seed of the terrain generator.
+    /// [`PeakRules::seed`].
     pub seed: u64,
     /// Surface the optimizer uses.
-    pub model: TerrainModel,
-    /// Fewest main peaks.
+    pub(crate) model: TerrainModel,
+    /// [`PeakRules::peaks_min`].
     pub peaks_min: usize,
-    /// Most main peaks.
+    /// [`PeakRules::peaks_max`].
     pub peaks_max: usize,
-    /// Main-peak height range [min, max], metres.
+    /// [`PeakRules::peak_height`].
     pub peak_height: [f64; 2],
-    /// Main-peak radius range [min, max], metres.
+    /// [`PeakRules::peak_radius`].
     pub peak_radius: [f64; 2],
-    /// Number of small hills.
+    /// [`PeakRules::hills`].
     pub hills: usize,
-    /// Hill height range, metres.
+    /// [`PeakRules::hill_height`].
     pub hill_height: [f64; 2],
-    /// Hill sigma_x / sigma_y range, metres.
+    /// [`PeakRules::hill_sigma`].
     pub hill_sigma: [f64; 2],
-    /// Least horizontal distance between main-peak centres, metres.
+    /// [`PeakRules::peak_spacing`].
     pub peak_spacing: f64,
-    /// Least horizontal distance of any peak centre from start and goal, metres.
+    /// [`PeakRules::clear_radius`].
     pub clear_radius: f64,
-    /// Highest the summed surface may be anywhere, metres (else regenerate).
+    /// [`PeakRules::max_height`].
     pub max_height: f64,
-    /// Highest the surface may be under start and goal, metres (else regenerate).
+    /// [`PeakRules::clear_height`].
     pub clear_height: f64,
-    /// Regenerations allowed before giving up with an error.
-    pub max_retries: usize,
-    /// Mirror the generated terrain east-west (x -> size_x - x). With start
-    /// and goal mirrored too, this is the same scenario seen in a mirror:
-    /// an optimizer without a bias towards the origin scores the same on
-    /// both (see missions/paper-mirrored.toml).
-    pub mirror_x: bool,
+    /// [`PeakRules::max_retries`].
+    pub(crate) max_retries: usize,
+    /// [`PeakRules::mirror_x`].
+    pub(crate) mirror_x: bool,
     /// Explicit Gaussian terms (`[[terrain.peaks]]`, the fields plan.json
     /// writes); when given, the generator is not used.
     pub peaks: Vec<Peak>,
@@ -154,26 +159,63 @@ pub struct TerrainConfig {
     pub margin: f64,
 }
 
+impl TerrainConfig {
+    /// The rules the generator draws this table's peaks under.
+    pub(crate) fn peak_rules(&self) -> PeakRules {
+        PeakRules {
+            seed: self.seed,
+            peaks_min: self.peaks_min,
+            peaks_max: self.peaks_max,
+            peak_height: self.peak_height,
+            peak_radius: self.peak_radius,
+            hills: self.hills,
+            hill_height: self.hill_height,
+            hill_sigma: self.hill_sigma,
+            peak_spacing: self.peak_spacing,
+            clear_radius: self.clear_radius,
+            max_height: self.max_height,
+            clear_height: self.clear_height,
+            max_retries: self.max_retries,
+            mirror_x: self.mirror_x,
+        }
+    }
+}
+
 impl Default for TerrainConfig {
     /// The generator's own defaults (the paper's), no DEM.
     fn default() -> Self {
-        let r = PeakRules::default();
+        let PeakRules {
+            seed,
+            peaks_min,
+            peaks_max,
+            peak_height,
+            peak_radius,
+            hills,
+            hill_height,
+            hill_sigma,
+            peak_spacing,
+            clear_radius,
+            max_height,
+            clear_height,
+            max_retries,
+            mirror_x,
+        } = PeakRules::default();
         TerrainConfig {
-            seed: r.seed,
+            seed,
             model: TerrainModel::Grid,
-            peaks_min: r.peaks_min,
-            peaks_max: r.peaks_max,
-            peak_height: r.peak_height,
-            peak_radius: r.peak_radius,
-            hills: r.hills,
-            hill_height: r.hill_height,
-            hill_sigma: r.hill_sigma,
-            peak_spacing: r.peak_spacing,
-            clear_radius: r.clear_radius,
-            max_height: r.max_height,
-            clear_height: r.clear_height,
-            max_retries: r.max_retries,
-            mirror_x: r.mirror_x,
+            peaks_min,
+            peaks_max,
+            peak_height,
+            peak_radius,
+            hills,
+            hill_height,
+            hill_sigma,
+            peak_spacing,
+            clear_radius,
+            max_height,
+            clear_height,
+            max_retries,
+            mirror_x,
             peaks: Vec::new(),
             dem: None,
             datum: VerticalDatum::Egm96,
@@ -237,13 +279,13 @@ pub struct PlannerConfig {
     /// Least distance between adjacent control points, metres.
     pub d_min: f64,
     /// Path-length ratio L / D above which a path counts as a loop.
-    pub r_max: f64,
+    pub(crate) r_max: f64,
     /// Width of the proximity band around an obstacle cylinder (Eq. 9), metres.
     pub obstacle_band: f64,
     /// IDOA chaotic-perturbation amplitude alpha0.
-    pub alpha0: f64,
+    pub(crate) alpha0: f64,
     /// IDOA perturbation decay lambda per iteration.
-    pub lambda: f64,
+    pub(crate) lambda: f64,
 }
 
 impl Default for PlannerConfig {
@@ -273,11 +315,11 @@ impl Default for PlannerConfig {
 /// The height ceiling above the ground a mission over a DEM keeps unless
 /// `planner.max_agl` says otherwise, metres: the EU and UK limit (the US
 /// Part 107 limit, 400 ft, is 121.9 m).
-pub const DEM_MAX_AGL_M: f64 = 120.0;
+pub(crate) const DEM_MAX_AGL_M: f64 = 120.0;
 
 /// Least room between h_safe and the AGL ceiling, metres: a narrower band
 /// leaves the curve no room for the waypoints' straight legs.
-pub const MIN_AGL_BAND_M: f64 = 10.0;
+pub(crate) const MIN_AGL_BAND_M: f64 = 10.0;
 
 impl MissionConfig {
     /// The ceiling above the ground, metres, if the mission has one:
@@ -297,22 +339,7 @@ impl MissionConfig {
             grid_step: self.map.grid_step,
             start: self.start,
             goal: self.goal,
-            rules: PeakRules {
-                seed: t.seed,
-                peaks_min: t.peaks_min,
-                peaks_max: t.peaks_max,
-                peak_height: t.peak_height,
-                peak_radius: t.peak_radius,
-                hills: t.hills,
-                hill_height: t.hill_height,
-                hill_sigma: t.hill_sigma,
-                peak_spacing: t.peak_spacing,
-                clear_radius: t.clear_radius,
-                max_height: t.max_height,
-                clear_height: t.clear_height,
-                max_retries: t.max_retries,
-                mirror_x: t.mirror_x,
-            },
+            rules: t.peak_rules(),
             peaks: t.peaks.clone(),
         }
     }

@@ -80,7 +80,7 @@ pub(crate) fn normalise_frame(frame: u8) -> u8 {
     }
 }
 
-pub use crate::mission::validate::has_position;
+pub(crate) use crate::mission::validate::has_position;
 
 fn check_position(index: usize, lat: f64, lon: f64) -> Result<(), ItemError> {
     for (field, value, limit) in [("lat", lat, 90.0), ("lon", lon, 180.0)] {
@@ -118,11 +118,7 @@ pub fn to_wire(
         ..Default::default()
     };
     if with_home {
-        let home = mission.home.unwrap_or(RawHome {
-            lat: 0.0,
-            lon: 0.0,
-            alt_amsl: 0.0,
-        });
+        let home = mission.home_row();
         check_position(usize::MAX, home.lat, home.lon)?;
         out.push(MISSION_ITEM_INT_DATA {
             seq: 0,

@@ -33,7 +33,7 @@ impl Firmware {
     }
 
     /// Inverse of [`Firmware::mav_autopilot`]; unknown numbers are Generic.
-    pub fn from_mav_autopilot(n: u8) -> Firmware {
+    pub(crate) fn from_mav_autopilot(n: u8) -> Firmware {
         match n {
             3 => Firmware::ArduPilot,
             12 => Firmware::Px4,
@@ -83,4 +83,17 @@ pub struct RawMission {
     pub home: Option<RawHome>,
     /// Items in flight order; seq 0 here is the first real item.
     pub items: Vec<RawItem>,
+}
+
+impl RawMission {
+    /// The home a writer puts in row 0 (files) or seq 0 (upload): the
+    /// planned home, else all zeros, which the .waypoints and .plan readers
+    /// here (and QGroundControl) read back as no home.
+    pub(crate) fn home_row(&self) -> RawHome {
+        self.home.unwrap_or(RawHome {
+            lat: 0.0,
+            lon: 0.0,
+            alt_amsl: 0.0,
+        })
+    }
 }
