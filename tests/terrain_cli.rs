@@ -492,3 +492,27 @@ fn the_mission_files_terrain_placement_places_exports_and_served_blocks_and_the_
         "the mock never had its terrain complete"
     );
 }
+
+#[test]
+fn a_mock_asking_terrain_at_another_grid_than_its_terrain_spacing_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_limited(
+        &[
+            "mock-autopilot",
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--request-terrain",
+            "100",
+            "--param",
+            "TERRAIN_SPACING=30",
+        ],
+        dir.path(),
+        Duration::from_secs(20),
+    );
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--request-terrain 100") && err.contains("TERRAIN_SPACING=30"),
+        "{err}"
+    );
+}

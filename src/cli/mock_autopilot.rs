@@ -85,6 +85,7 @@ pub struct Args {
     /// Terrain mode: once a terrain-frame mission is stored, ask for its
     /// terrain with TERRAIN_REQUEST at this grid spacing (metres), as
     /// ArduPilot does, and print `terrain complete: ...` when it has it all.
+    /// The mock's TERRAIN_SPACING parameter is this spacing.
     #[arg(long, value_name = "SPACING_M", value_parser = clap::value_parser!(u16).range(1..))]
     pub request_terrain: Option<u16>,
     /// File that keeps the signing timestamps across restarts, so a replay
@@ -138,6 +139,20 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 "--param {spec}: expected NAME=VALUE (a parameter name of 1 to 16 letters, digits and `_`, and a finite number)"
             ))
         })?);
+    }
+    // The grid the mock asks its terrain at is its TERRAIN_SPACING, as on
+    // the vehicle: --request-terrain sets the parameter unless --param
+    // gives it, and the two may not disagree.
+    if let Some(spacing) = args.request_terrain {
+        match params.iter().find(|(n, _)| n == "TERRAIN_SPACING") {
+            Some((_, v)) if *v != f32::from(spacing) => {
+                return Err(CliError::bad_input(anyhow::anyhow!(
+                    "--request-terrain {spacing} and --param TERRAIN_SPACING={v} disagree: the vehicle asks for its terrain at its TERRAIN_SPACING"
+                )));
+            }
+            Some(_) => {}
+            None => params.push(("TERRAIN_SPACING".to_string(), f32::from(spacing))),
+        }
     }
     if let Some(store) = &args.store {
         let ext = store.extension().and_then(|e| e.to_str()).unwrap_or("");

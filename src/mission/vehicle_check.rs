@@ -313,15 +313,7 @@ mod tests {
     }
 
     fn judged(raw: &RawMission, set: &ParamSet) -> ParamsVerdict {
-        let anchor = Anchor::new(
-            HOME,
-            MapPoint {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            },
-        )
-        .unwrap();
+        let anchor = Anchor::new(HOME, MapPoint::ORIGIN).unwrap();
         let flat = |_: f64, _: f64| 0.0;
         let m = Mission::from_raw(raw, anchor, &flat).unwrap();
         let p = FlightParams::from_params(raw.firmware, set).unwrap();
