@@ -25,15 +25,10 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
     let (lo, hi) = (problem.lower(), problem.upper());
     let mut work = Workspace::default();
     let mut evals = 0u64;
-    // `bound`: the cost above which the caller only needs to know that
-    // the point is no better (the problem may stop costing it there and
-    // return a lower bound of at least `bound`). Every comparison below
-    // is strict against the bound it passes, so the simplex takes the
-    // same steps as with every cost exact.
-    let mut cost = |x: &mut Vec<f64>, bound: f64, evals: &mut u64| -> f64 {
+    let mut cost = |x: &mut Vec<f64>, evals: &mut u64| -> f64 {
         clamp(x, lo, hi);
         *evals += 1;
-        let f = problem.cost_below_in(x, bound, &mut work);
+        let f = problem.cost_below_in(x, f64::INFINITY, &mut work);
         if f.is_nan() {
             f64::INFINITY
         } else {
@@ -56,7 +51,7 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
         let w = (hi[i] - lo[i]) * step;
         // Step away from the nearer bound, so the vertex differs from x0.
         x[i] += if x[i] + w <= hi[i] { w } else { -w };
-        let f = cost(&mut x, f64::INFINITY, &mut evals);
+        let f = cost(&mut x, &mut evals);
         simplex.push((x, f));
     }
     let mut centroid = vec![0.0; n];
@@ -77,11 +72,10 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
                 .collect()
         };
         let mut xr = along(alpha);
-        // At or above the worst vertex, only that it is there matters.
-        let fr = cost(&mut xr, worst.1, &mut evals);
+        let fr = cost(&mut xr, &mut evals);
         if fr < simplex[0].1 {
             let mut xe = along(alpha * beta);
-            let fe = cost(&mut xe, fr, &mut evals);
+            let fe = cost(&mut xe, &mut evals);
             simplex[n] = if fe < fr { (xe, fe) } else { (xr, fr) };
             continue;
         }
@@ -94,7 +88,7 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
         } else {
             (along(-gamma), worst.1)
         };
-        let fc = cost(&mut xc, fc_bound, &mut evals);
+        let fc = cost(&mut xc, &mut evals);
         if fc < fc_bound {
             simplex[n] = (xc, fc);
             continue;
@@ -108,7 +102,7 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
             for (v, b) in x.iter_mut().zip(&best) {
                 *v = b + delta * (*v - b);
             }
-            *f = cost(x, f64::INFINITY, &mut evals);
+            *f = cost(x, &mut evals);
         }
     }
     simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -140,27 +134,6 @@ mod tests {
         // Deterministic.
         let again = nelder_mead(&p, &x0, f0, 3000, 0.05);
         assert_eq!(r.x, again.x);
-    }
-
-    #[test]
-    fn early_stops_change_nothing() {
-        // The polish passes bounds to the problem; one that stops costing
-        // a point once it reaches its bound must give the same polish, to
-        // the bit, as one that costs every point in full.
-        let exact = Sphere::new(7, 2.5, 10.0);
-        let stopping = Sphere {
-            stops_early: true,
-            ..exact.clone()
-        };
-        for (budget, start) in [(60, 4.0), (500, -3.0), (2001, 9.0)] {
-            let x0 = vec![start; 7];
-            let f0 = exact.cost(&x0);
-            let a = nelder_mead(&exact, &x0, f0, budget, 0.05);
-            let b = nelder_mead(&stopping, &x0, f0, budget, 0.05);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&a.x), bits(&b.x), "budget {budget}");
-            assert_eq!((a.cost.to_bits(), a.evals), (b.cost.to_bits(), b.evals));
-        }
     }
 
     #[test]
