@@ -17,7 +17,7 @@ use dhole::link::items::deg_to_e7;
 use dhole::mission::read_raw_mission;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 struct Vehicle(Child);
 impl Drop for Vehicle {
@@ -38,22 +38,7 @@ fn mavsdk_available() -> bool {
 }
 
 fn dhole(args: &[&str], dir: &std::path::Path) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn dhole");
-    let start = Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > Duration::from_secs(60) {
-            let _ = child.kill();
-            panic!("dhole {args:?} took too long");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.wait_with_output().expect("output")
+    crate::common::run_limited(args, dir, Duration::from_secs(60))
 }
 
 /// f32 as MAVLink carries it: NaN equals NaN.

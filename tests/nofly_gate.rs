@@ -8,27 +8,10 @@ use crate::common::text;
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Output;
+use std::time::Duration;
 
-fn run(args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn");
-    let start = Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("{args:?} exceeded {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.wait_with_output().expect("output")
-}
+use crate::common::run_limited as run;
 
 /// A mission whose every path crosses the zone `wall`: it spans the map
 /// from west to east between start and goal.

@@ -20,8 +20,8 @@ use dhole::plan::PlanRecord;
 use mavlink::dialects::ardupilotmega::MavMessage;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Stdio;
+use std::time::Duration;
 
 /// A 5 km terrain-frame mission over scaled-up paper terrain, with a small
 /// planning budget (the terrain, not the path, is under test).
@@ -78,26 +78,7 @@ fn plan_with(dir: &Path, vehicle: &str, out: &str) {
     );
 }
 
-fn run_limited(args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("dhole {args:?} exceeded {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
+use crate::common::run_limited;
 
 /// A mock in terrain mode: (child, its stdout lines, the GCS address).
 fn terrain_mock() -> (

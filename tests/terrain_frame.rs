@@ -395,25 +395,7 @@ fn short_at(wpl: &Path, ground: &Ground, spacing: f64) -> Option<bool> {
 
 /// [`run_in`] killed after a minute: a link that hangs fails the test.
 fn run_timed(args: &[&str], dir: &Path) -> std::process::Output {
-    use std::process::Stdio;
-    use std::time::{Duration, Instant};
-    let limit = Duration::from_secs(60);
-    let mut child = crate::common::dhole()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run dhole");
-    let deadline = Instant::now() + limit;
-    while child.try_wait().expect("wait").is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("dhole {args:?} did not finish within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().expect("output")
+    crate::common::run_limited(args, dir, std::time::Duration::from_secs(60))
 }
 
 /// A parameter file giving TERRAIN_SPACING `spacing`.
