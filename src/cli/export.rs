@@ -25,7 +25,7 @@ use dhole::mission::validate::validate_mission;
 use dhole::mission::{read_bounded_text, write_file};
 use dhole::plan::pipeline::{geo_of, plan_mission, recorded_mission};
 use dhole::plan::validate_plan_record;
-use dhole::plan::verdict::{self, Against};
+use dhole::plan::verdict;
 use dhole::plan::PlanRecord;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -173,14 +173,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // reference, is held to the rules `dhole plan` and `dhole check` hold
     // it to (the vehicle's parameters are judged at check and upload).
     let ctx = from_plan(&plan, args.plan.display().to_string())?;
-    let against = Against {
-        ground: &ctx.terrain,
-        rules: &ctx.rules,
-        max_agl: ctx.max_agl,
-        fence: ctx.fence.as_ref(),
-        rally: &ctx.rally,
-    };
-    let verdict = verdict::judge(&mission, &raw, &against, None);
+    let verdict = verdict::judge(&mission, &raw, &ctx.against(), None);
     if !verdict.passed() {
         let failures = verdict.failures();
         eprintln!(

@@ -38,6 +38,20 @@ pub(crate) struct Context {
     pub(crate) max_agl: Option<f64>,
 }
 
+impl Context {
+    /// What the one verdict holds a mission to: this context's ground,
+    /// rules, band, fence and rally points.
+    pub(crate) fn against(&self) -> Against<'_> {
+        Against {
+            ground: &self.terrain,
+            rules: &self.rules,
+            max_agl: self.max_agl,
+            fence: self.fence.as_ref(),
+            rally: &self.rally,
+        }
+    }
+}
+
 /// The context of a plan.json: its terrain, home, rules, fence and rally
 /// points; `source` names it in messages.
 pub(crate) fn from_plan(plan: &PlanRecord, source: String) -> Result<Context, CliError> {
@@ -191,14 +205,7 @@ pub(crate) fn judge_params_against_plan(
     let plan = read_plan_file(plan_json)?;
     let ctx = from_plan(&plan, plan_json.display().to_string())?;
     let (mission, _) = mission_in(file, raw, &ctx)?;
-    let against = Against {
-        ground: &ctx.terrain,
-        rules: &ctx.rules,
-        max_agl: ctx.max_agl,
-        fence: ctx.fence.as_ref(),
-        rally: &ctx.rally,
-    };
-    let at = verdict::judge_at_params(&mission, raw, &against, params);
+    let at = verdict::judge_at_params(&mission, raw, &ctx.against(), params);
     Ok(ParamsJudgment {
         failures: at.violations.iter().map(|v| v.to_string()).collect(),
         notes: at.notes,
