@@ -23,23 +23,7 @@ fn mock(args: &[&str]) -> Mock {
 
 /// Run `dhole ARGS` to completion within LIMIT.
 fn dhole(args: &[&str]) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn dhole");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if start.elapsed() > LIMIT {
-            let _ = child.kill();
-            panic!("dhole {args:?} exceeded {LIMIT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    crate::common::output_within(crate::common::dhole().args(args), LIMIT)
 }
 
 fn code(o: &Output) -> i32 {

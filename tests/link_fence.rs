@@ -14,7 +14,7 @@ use link_common::Mock;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn mock(args: &[&str]) -> Mock {
     let listen = ["--listen", "udpin:127.0.0.1:0"];
@@ -32,22 +32,7 @@ fn run_program(args: &[&str], dir: &Path, limit: Duration) -> Output {
 }
 
 fn run_command(mut cmd: Command, args: &[&str], dir: &Path, limit: Duration) -> Output {
-    let mut child = cmd
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn");
-    let start = Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("{args:?} exceeded {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.wait_with_output().expect("output")
+    crate::common::output_within(cmd.args(args).current_dir(dir), limit)
 }
 
 fn plan(dir: &Path) {

@@ -5,27 +5,11 @@
 
 use crate::common::link as link_common;
 
-use std::process::{Output, Stdio};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
 fn run(args: &[&str], limit: Duration) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run dhole");
-    let deadline = Instant::now() + limit;
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("dhole {args:?} did not finish within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    crate::common::output_within(crate::common::dhole().args(args), limit)
 }
 
 fn mission_file(dir: &std::path::Path) -> std::path::PathBuf {

@@ -9,28 +9,11 @@ use crate::common::link as link_common;
 
 use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Output;
+use std::time::Duration;
 
 fn run(args: &[&str]) -> Output {
-    let limit = Duration::from_secs(60);
-    let mut child = crate::common::dhole()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run dhole");
-    let deadline = Instant::now() + limit;
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("dhole {args:?} did not finish within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    crate::common::output_within(crate::common::dhole().args(args), Duration::from_secs(60))
 }
 
 /// Takeoff to 30 m, two waypoints at `alt` in `frame`, land.

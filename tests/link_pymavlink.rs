@@ -12,7 +12,7 @@ use dhole::mission::raw::{Firmware, RawHome, RawItem, RawMission};
 use dhole::mission::{read_raw_mission, write_raw_mission};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 struct Vehicle(Child);
 impl Drop for Vehicle {
@@ -33,21 +33,7 @@ fn pymavlink_available() -> bool {
 }
 
 fn dhole(args: &[&str]) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn dhole");
-    let start = Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > Duration::from_secs(30) {
-            let _ = child.kill();
-            panic!("dhole {args:?} took too long");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.wait_with_output().expect("output")
+    crate::common::output_within(crate::common::dhole().args(args), Duration::from_secs(30))
 }
 
 fn held(path: &std::path::Path) -> Vec<(u16, u8, i32, i32, f32)> {

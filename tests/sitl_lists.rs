@@ -24,23 +24,7 @@ use std::time::{Duration, Instant};
 
 /// Run `dhole ARGS` under a bound (a link command that hangs is a failure).
 fn dhole(args: &[&str]) -> Output {
-    let mut child = crate::common::dhole()
-        .args(args)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("run dhole");
-    let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        if child.try_wait().expect("wait dhole").is_some() {
-            return child.wait_with_output().expect("dhole output");
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("dhole {args:?} did not finish within 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    crate::common::output_within(crate::common::dhole().args(args), Duration::from_secs(120))
 }
 
 fn ok(args: &[&str]) -> Output {

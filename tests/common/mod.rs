@@ -38,30 +38,35 @@ pub fn run_in(args: &[&str], dir: &std::path::Path) -> std::process::Output {
         .expect("run dhole")
 }
 
-/// [`run_in`], killed after `limit`: a run that hangs (a link that never
-/// answers) fails the test instead of holding it up.
+/// `cmd` run to completion with its standard output and error captured,
+/// killed after `limit`: a run that hangs (a link that never answers)
+/// fails the test instead of holding it up.
+pub fn output_within(cmd: &mut Command, limit: std::time::Duration) -> std::process::Output {
+    use std::process::Stdio;
+    let what = format!("{cmd:?}");
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("run {what}: {e}"));
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what} did not finish within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.wait_with_output().expect("output")
+}
+
+/// [`run_in`], killed after `limit` ([`output_within`]).
 pub fn run_limited(
     args: &[&str],
     dir: &std::path::Path,
     limit: std::time::Duration,
 ) -> std::process::Output {
-    use std::process::Stdio;
-    let mut child = dhole()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run dhole");
-    let start = std::time::Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("dhole {args:?} did not finish within {limit:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    child.wait_with_output().expect("output")
+    output_within(dhole().args(args).current_dir(dir), limit)
 }
 
 /// A finished command's standard output then standard error, as text.
