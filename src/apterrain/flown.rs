@@ -414,11 +414,7 @@ pub fn check_flown(
             if c < margin - EPS {
                 out.violations.push(Violation {
                     item: l.to_item,
-                    rule: if obstacle {
-                        Rule::ObstacleClearance
-                    } else {
-                        Rule::TerrainClearance
-                    },
+                    rule: Rule::clearance(obstacle),
                     measured: c,
                     limit: margin,
                     detail: format!(
@@ -447,6 +443,14 @@ pub fn check_flown(
         }
     }
     out
+}
+
+/// The (t, amount) pair of `v` with the largest positive amount, the
+/// first of equals; (0, 0) when none is positive.
+fn largest(v: &[(f64, f64)]) -> (f64, f64) {
+    v.iter()
+        .copied()
+        .fold((0.0, 0.0), |w, d| if d.1 > w.1 { d } else { w })
 }
 
 /// The sample nearest fraction `t`.
@@ -568,10 +572,7 @@ pub fn repair_flown(
                     (s.t, top + margin + slack - l.z_at(s, za, zb))
                 })
                 .collect();
-            let worst = deficits
-                .iter()
-                .copied()
-                .fold((0.0, 0.0), |w, d| if d.1 > w.1 { d } else { w });
+            let worst = largest(&deficits);
             if worst.1 <= EPS {
                 // Clear as flown; over the ceiling where the vehicle's
                 // terrain lies above the ground? Then lower the ends by
@@ -585,10 +586,7 @@ pub fn repair_flown(
                     .iter()
                     .map(|s| (s.t, l.z_at(s, za, zb) - s.ground - (limit - SLACK_M)))
                     .collect();
-                let over = excess
-                    .iter()
-                    .copied()
-                    .fold((0.0, 0.0), |w, d| if d.1 > w.1 { d } else { w });
+                let over = largest(&excess);
                 if over.1 <= EPS {
                     continue;
                 }

@@ -120,6 +120,16 @@ pub enum Rule {
 }
 
 impl Rule {
+    /// The clearance rule a shortfall breaks: above an obstacle's top when
+    /// the obstacle is what the leg must clear there, else above terrain.
+    pub(crate) fn clearance(over_obstacle: bool) -> Rule {
+        if over_obstacle {
+            Rule::ObstacleClearance
+        } else {
+            Rule::TerrainClearance
+        }
+    }
+
     fn what(self) -> &'static str {
         match self {
             Rule::Spacing => "spacing to the previous waypoint",
@@ -506,11 +516,7 @@ pub fn check(mission: &Mission, world: &Surroundings<'_>, rules: &Rules) -> Chec
                 };
                 out.push(Violation {
                     item: b.item,
-                    rule: if is_obstacle {
-                        Rule::ObstacleClearance
-                    } else {
-                        Rule::TerrainClearance
-                    },
+                    rule: Rule::clearance(is_obstacle),
                     measured: c,
                     limit: margin,
                     detail: format!(
