@@ -253,18 +253,31 @@ fn check_fails_terrain_frame_legs_that_dip_under_h_safe_as_flown() {
     assert!(!d.join("t.waypoints").exists());
 }
 
-#[test]
-fn plan_in_the_terrain_frame_keeps_h_safe_as_flown() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// The Jacksboro mission in the terrain frame, with `vehicle` added to
+/// its `[vehicle]` table, planned into `d/t`: its .waypoints, and the
+/// ground its plan.json was planned over.
+fn planned_in_terrain_frame(d: &Path, vehicle: &str) -> (PathBuf, Ground) {
     let toml = jacksboro(d, true);
+    let with = std::fs::read_to_string(&toml)
+        .unwrap()
+        .replace("[vehicle]\n", &format!("[vehicle]\n{vehicle}"));
+    std::fs::write(&toml, with).unwrap();
     let out = run_in(
         &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
         d,
     );
     assert!(out.status.success(), "{}", text(&out));
-    let wpl = d.join("t/mission.waypoints");
-    let ground = Ground::of(&d.join("t/plan.json"));
+    (
+        d.join("t/mission.waypoints"),
+        Ground::of(&d.join("t/plan.json")),
+    )
+}
+
+#[test]
+fn plan_in_the_terrain_frame_keeps_h_safe_as_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (wpl, ground) = planned_in_terrain_frame(d, "");
     let flown = flown_clearances(&wpl, &ground);
     assert!(flown.len() > 100, "{}", flown.len());
     let (item, lowest) = flown
@@ -414,14 +427,7 @@ fn spacing_params(dir: &Path, spacing: u16) -> PathBuf {
 fn check_judges_terrain_frame_legs_at_the_parameter_files_terrain_spacing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let toml = jacksboro(d, true);
-    let out = run_in(
-        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
-        d,
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let wpl = d.join("t/mission.waypoints");
-    let ground = Ground::of(&d.join("t/plan.json"));
+    let (wpl, ground) = planned_in_terrain_frame(d, "");
     assert_eq!(short_at(&wpl, &ground, 100.0), Some(false));
     let c = run_in(&["check", wpl.to_str().unwrap()], d);
     assert!(c.status.success(), "{}", text(&c));
@@ -468,19 +474,7 @@ fn check_judges_terrain_frame_legs_at_the_parameter_files_terrain_spacing() {
 fn plan_at_terrain_spacing(spacing: u16) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let toml = jacksboro(d, true);
-    let with = std::fs::read_to_string(&toml).unwrap().replace(
-        "[vehicle]\n",
-        &format!("[vehicle]\nterrain_spacing = {spacing}\n"),
-    );
-    std::fs::write(&toml, with).unwrap();
-    let out = run_in(
-        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
-        d,
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let wpl = d.join("t/mission.waypoints");
-    let ground = Ground::of(&d.join("t/plan.json"));
+    let (wpl, ground) = planned_in_terrain_frame(d, &format!("terrain_spacing = {spacing}\n"));
     let (item, least) = least_at(&wpl, &ground, f64::from(spacing));
     eprintln!("at {spacing} m: least flown clearance {least:.3} m on the leg to item {item}");
     assert!(least >= 30.0 - 0.05, "{item}: {least}");
@@ -529,14 +523,7 @@ fn upload_judges_terrain_frame_legs_at_the_vehicles_terrain_spacing() {
     use crate::common::link as link_common;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let toml = jacksboro(d, true);
-    let out = run_in(
-        &["plan", toml.to_str().unwrap(), "--out", "t", "--no-render"],
-        d,
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let wpl = d.join("t/mission.waypoints");
-    let ground = Ground::of(&d.join("t/plan.json"));
+    let (wpl, ground) = planned_in_terrain_frame(d, "");
     let spacing = [30u16, 200]
         .into_iter()
         .find(|&s| short_at(&wpl, &ground, f64::from(s)) == Some(true))
