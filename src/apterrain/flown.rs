@@ -244,7 +244,7 @@ pub fn flown_legs(
     mission: &Mission,
     surface: &dyn Surface,
     model: &FlownTerrain<'_>,
-    terrain_frame: &dyn Fn(usize) -> bool,
+    terrain_frame: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<Vec<FlownLeg>, FlownError> {
     let pts = flight_points(mission);
     let anchor = &mission.anchor;
@@ -252,15 +252,16 @@ pub fn flown_legs(
         let g = anchor.to_geodetic(MapPoint { x, y, z });
         (g.lat_deg, g.lon_deg)
     };
-    let mut out = Vec::new();
-    for (leg, w) in pts.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
+    // Each leg on its own, on the cores there are; in leg order, the
+    // first leg that cannot be sampled is the one named.
+    let leg_of = |leg: usize| -> Result<Option<FlownLeg>, FlownError> {
+        let (a, b) = (pts[leg], pts[leg + 1]);
         let flies_terrain = matches!(
             mission.items[b.index],
             Item::Waypoint { .. } | Item::LoiterTime { .. }
         ) && terrain_frame(b.index);
         if !flies_terrain {
-            continue;
+            return Ok(None);
         }
         let base_of = |p: &FlightPoint| -> Result<f64, FlownError> {
             let pos: Option<Position> = mission.items[p.index].position();
@@ -305,15 +306,20 @@ pub fn flown_legs(
                 error,
             });
         }
-        out.push(FlownLeg {
+        Ok(Some(FlownLeg {
             leg,
             from_item: a.item,
             to_item: b.item,
             base,
             samples,
-        });
-    }
-    Ok(out)
+        }))
+    };
+    use rayon::prelude::*;
+    let legs: Vec<_> = (0..pts.len().saturating_sub(1))
+        .into_par_iter()
+        .map(leg_of)
+        .collect();
+    legs.into_iter().filter_map(Result::transpose).collect()
 }
 
 /// The surface a flown point must keep its clearance over at (x, y): the

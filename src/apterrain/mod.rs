@@ -290,13 +290,15 @@ impl BlockId {
 /// points are not sent or written, and the vehicle keeps asking).
 ///
 /// Any `Fn(lat, lon) -> Option<f64>` is a source, so a DEM, the paper's
-/// generator or a test's closure plug in alike.
-pub trait HeightSource {
+/// generator or a test's closure plug in alike. A source is read from
+/// several threads at once (the legs of a mission are judged in
+/// parallel), so it is `Sync`.
+pub trait HeightSource: Sync {
     /// Terrain height AMSL, metres, at (lat, lon) degrees.
     fn height_amsl(&self, lat_deg: f64, lon_deg: f64) -> Option<f64>;
 }
 
-impl<F: Fn(f64, f64) -> Option<f64>> HeightSource for F {
+impl<F: Fn(f64, f64) -> Option<f64> + Sync> HeightSource for F {
     fn height_amsl(&self, lat_deg: f64, lon_deg: f64) -> Option<f64> {
         self(lat_deg, lon_deg)
     }

@@ -33,11 +33,11 @@ pub(crate) use band::check_band;
 
 pub(crate) use legs::{
     ceiling, clearance, flight_points, heading_change_deg, leg_cylinder_crossings, leg_intervals,
-    leg_margin, leg_over_cylinders, leg_speeds, FlightPoint,
+    leg_margin, leg_over_cylinders, leg_speeds, lowest_on_legs, FlightPoint,
 };
 
 use super::limits::VehicleConfig;
-use super::model::{Item, MapPoint, Mission};
+use super::model::{Item, Mission};
 use super::raw::{Firmware, RawMission};
 use crate::terrain::{Cylinder, Surface};
 use std::fmt;
@@ -419,6 +419,7 @@ pub fn check(mission: &Mission, world: &Surroundings<'_>, rules: &Rules) -> Chec
         }
     }
 
+    let lowest = lowest_on_legs(world, &pts);
     for (leg, w) in pts.windows(2).enumerate() {
         let (a, b) = (w[0], w[1]);
         let from = format!("leg from item {}", a.item);
@@ -482,21 +483,13 @@ pub fn check(mission: &Mission, world: &Surroundings<'_>, rules: &Rules) -> Chec
         }
 
         let margin = leg_margin(world, rules.h_safe, &pts, leg);
-        let n = leg_intervals(a.at, b.at, SAMPLE_STEP_M);
-        let mut worst: Option<(f64, MapPoint, bool)> = None;
-        for k in 0..=n {
-            let p = a.at.lerp(b.at, k as f64 / n as f64);
-            let (top, is_obstacle) = ceiling(world, p.x, p.y);
-            let c = p.z - top;
-            samples += 1;
-            if c < min_clear {
-                min_clear = c;
-                min_item = b.item;
-            }
-            if worst.is_none_or(|(wc, _, _)| c < wc) {
-                worst = Some((c, p, is_obstacle));
-            }
+        let (count, lowest) = lowest[leg];
+        samples += count;
+        if lowest.0 < min_clear {
+            min_clear = lowest.0;
+            min_item = b.item;
         }
+        let mut worst = Some(lowest);
         for (c, p) in leg_over_cylinders(world, a.at, b.at) {
             samples += 1;
             if c < min_clear {

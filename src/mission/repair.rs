@@ -28,6 +28,7 @@ use super::check::{
 };
 use super::limits::VehicleConfig;
 use super::model::{Item, Mission};
+use rayon::prelude::*;
 
 /// Extra height repaired legs get above the bare requirement, metres, so
 /// the check (which samples the raised legs afresh, from files that keep
@@ -193,7 +194,11 @@ pub fn repair(
     let mut z: Vec<f64> = pts0.iter().map(|p| p.at.z).collect();
     // Obstacle-surface heights along each leg depend only on (x, y), which
     // never change; sample each leg at the repair step.
+    // The legs are sampled on the cores there are. The first n + 1 of a
+    // leg's samples are the check's own every SAMPLE_STEP_M while the leg
+    // keeps its number of them (see the rounds below).
     let ceilings: Vec<Vec<(f64, f64)>> = (0..last)
+        .into_par_iter()
         .map(|leg| {
             let (a, b) = (pts0[leg].at, pts0[leg + 1].at);
             let n = leg_intervals(a, b, REPAIR_STEP_M);
@@ -249,11 +254,16 @@ pub fn repair(
             let now_a = super::model::MapPoint { z: z[leg], ..a };
             let now_b = super::model::MapPoint { z: z[leg + 1], ..b };
             let n = leg_intervals(now_a, now_b, SAMPLE_STEP_M);
-            samples.extend((0..=n).map(|k| {
-                let t = k as f64 / n as f64;
-                let p = a.lerp(b, t);
-                (t, ceiling(world, p.x, p.y).0 + margins[leg])
-            }));
+            if n == leg_intervals(a, b, REPAIR_STEP_M) {
+                // The same points as the leg's own samples above.
+                samples.extend_from_within(..=n);
+            } else {
+                samples.extend((0..=n).map(|k| {
+                    let t = k as f64 / n as f64;
+                    let p = a.lerp(b, t);
+                    (t, ceiling(world, p.x, p.y).0 + margins[leg])
+                }));
+            }
             let deficits: Vec<(f64, f64)> = samples
                 .iter()
                 .map(|&(t, req)| {

@@ -20,21 +20,15 @@ pub struct Polished {
 
 /// Refine `x0` (cost `f0`) with at most `budget` evaluations. The initial
 /// simplex steps each variable by `step` times its box width.
+///
+/// The evaluations of the initial simplex, and of a shrink, do not depend
+/// on each other and run on the cores there are; the result is that of
+/// evaluating them one after another, bit for bit.
 pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step: f64) -> Polished {
     let n = x0.len();
     let (lo, hi) = (problem.lower(), problem.upper());
     let mut work = Workspace::default();
     let mut evals = 0u64;
-    let mut cost = |x: &mut Vec<f64>, evals: &mut u64| -> f64 {
-        clamp(x, lo, hi);
-        *evals += 1;
-        let f = problem.cost_below_in(x, f64::INFINITY, &mut work);
-        if f.is_nan() {
-            f64::INFINITY
-        } else {
-            f
-        }
-    };
     if n == 0 || budget < (n as u64 + 2) {
         return Polished {
             x: x0.to_vec(),
@@ -44,69 +38,83 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
     }
     let nf = n as f64;
     let (alpha, beta, gamma, delta) = (1.0, 1.0 + 2.0 / nf, 0.75 - 0.5 / nf, 1.0 - 1.0 / nf);
-    let mut simplex: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n + 1);
-    simplex.push((x0.to_vec(), f0));
-    for i in 0..n {
-        let mut x = x0.to_vec();
-        let w = (hi[i] - lo[i]) * step;
-        // Step away from the nearer bound, so the vertex differs from x0.
-        x[i] += if x[i] + w <= hi[i] { w } else { -w };
-        let f = cost(&mut x, &mut evals);
-        simplex.push((x, f));
-    }
+    let mut simplex: Vec<Vertex> = Vec::with_capacity(n + 1);
+    simplex.push(Vertex::new(x0.to_vec(), f0, nf));
+    let around: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut x = x0.to_vec();
+            let w = (hi[i] - lo[i]) * step;
+            // Step away from the nearer bound, so the vertex differs from x0.
+            x[i] += if x[i] + w <= hi[i] { w } else { -w };
+            x
+        })
+        .collect();
+    simplex.extend(vertices(problem, around, nf, &mut evals));
+    let avx2 = crate::util::cpu::avx2();
     let mut centroid = vec![0.0; n];
     while evals + 2 <= budget {
-        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        simplex.sort_by(|a, b| a.f.total_cmp(&b.f));
         centroid.iter_mut().for_each(|c| *c = 0.0);
-        for (x, _) in &simplex[..n] {
-            for (c, v) in centroid.iter_mut().zip(x) {
-                *c += v / nf;
-            }
+        for v in &simplex[..n] {
+            add_assign(&mut centroid, &v.share, avx2);
         }
-        let worst = simplex[n].clone();
+        let (worst, worst_f) = (&simplex[n].x, simplex[n].f);
         let along = |t: f64| -> Vec<f64> {
             centroid
                 .iter()
-                .zip(&worst.0)
+                .zip(worst)
                 .map(|(c, w)| c + t * (c - w))
                 .collect()
         };
         let mut xr = along(alpha);
-        let fr = cost(&mut xr, &mut evals);
-        if fr < simplex[0].1 {
+        let fr = evaluate(problem, &mut xr, &mut work);
+        evals += 1;
+        if fr < simplex[0].f {
             let mut xe = along(alpha * beta);
-            let fe = cost(&mut xe, &mut evals);
-            simplex[n] = if fe < fr { (xe, fe) } else { (xr, fr) };
+            let fe = evaluate(problem, &mut xe, &mut work);
+            evals += 1;
+            simplex[n] = if fe < fr {
+                Vertex::new(xe, fe, nf)
+            } else {
+                Vertex::new(xr, fr, nf)
+            };
             continue;
         }
-        if fr < simplex[n - 1].1 {
-            simplex[n] = (xr, fr);
+        if fr < simplex[n - 1].f {
+            simplex[n] = Vertex::new(xr, fr, nf);
             continue;
         }
-        let (mut xc, fc_bound) = if fr < worst.1 {
+        let (mut xc, fc_bound) = if fr < worst_f {
             (along(alpha * gamma), fr)
         } else {
-            (along(-gamma), worst.1)
+            (along(-gamma), worst_f)
         };
-        let fc = cost(&mut xc, &mut evals);
+        let fc = evaluate(problem, &mut xc, &mut work);
+        evals += 1;
         if fc < fc_bound {
-            simplex[n] = (xc, fc);
+            simplex[n] = Vertex::new(xc, fc, nf);
             continue;
         }
         // Shrink towards the best vertex.
         if evals + n as u64 > budget {
             break;
         }
-        let best = simplex[0].0.clone();
-        for (x, f) in simplex.iter_mut().skip(1) {
-            for (v, b) in x.iter_mut().zip(&best) {
-                *v = b + delta * (*v - b);
-            }
-            *f = cost(x, &mut evals);
-        }
+        let best = &simplex[0].x;
+        let shrunk: Vec<Vec<f64>> = simplex[1..]
+            .iter()
+            .map(|v| {
+                v.x.iter()
+                    .zip(best)
+                    .map(|(x, b)| b + delta * (x - b))
+                    .collect()
+            })
+            .collect();
+        let shrunk = vertices(problem, shrunk, nf, &mut evals);
+        simplex.truncate(1);
+        simplex.extend(shrunk);
     }
-    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let (x, c) = simplex.swap_remove(0);
+    simplex.sort_by(|a, b| a.f.total_cmp(&b.f));
+    let Vertex { x, f: c, .. } = simplex.swap_remove(0);
     if c < f0 {
         Polished { x, cost: c, evals }
     } else {
@@ -115,6 +123,74 @@ pub fn nelder_mead(problem: &dyn Problem, x0: &[f64], f0: f64, budget: u64, step
             cost: f0,
             evals,
         }
+    }
+}
+
+/// The cost of `x` once clamped into the box (kept clamped); NaN counts
+/// as infinitely bad.
+fn evaluate(problem: &dyn Problem, x: &mut [f64], work: &mut Workspace) -> f64 {
+    clamp(x, problem.lower(), problem.upper());
+    let f = problem.cost_below_in(x, f64::INFINITY, work);
+    if f.is_nan() {
+        f64::INFINITY
+    } else {
+        f
+    }
+}
+
+/// `points` evaluated as vertices, in their order, spread over the cores.
+fn vertices(problem: &dyn Problem, points: Vec<Vec<f64>>, nf: f64, evals: &mut u64) -> Vec<Vertex> {
+    use rayon::prelude::*;
+    *evals += points.len() as u64;
+    points
+        .into_par_iter()
+        .map_init(Workspace::default, |work, mut x| {
+            let f = evaluate(problem, &mut x, work);
+            Vertex::new(x, f, nf)
+        })
+        .collect()
+}
+
+/// A vertex of the simplex: its point, its cost, and the point divided
+/// by the dimension, its terms of the centroid (kept, so that the
+/// centroid of each iteration is sums alone, in the order of the sorted
+/// vertices).
+struct Vertex {
+    x: Vec<f64>,
+    f: f64,
+    share: Vec<f64>,
+}
+
+impl Vertex {
+    fn new(x: Vec<f64>, f: f64, nf: f64) -> Self {
+        let share = x.iter().map(|v| v / nf).collect();
+        Vertex { x, f, share }
+    }
+}
+
+/// `acc[i] += add[i]` for every i, in the AVX2 build when `avx2` (the
+/// same sums lane by lane, so the same result to the bit).
+fn add_assign(acc: &mut [f64], add: &[f64], avx2: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `cpu::avx2`, true only when the CPU
+        // reported AVX2, the one feature the call needs.
+        return unsafe { add_assign_avx2(acc, add) };
+    }
+    let _ = avx2;
+    add_assign_in(acc, add);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_assign_avx2(acc: &mut [f64], add: &[f64]) {
+    add_assign_in(acc, add);
+}
+
+#[inline(always)]
+fn add_assign_in(acc: &mut [f64], add: &[f64]) {
+    for (a, b) in acc.iter_mut().zip(add) {
+        *a += b;
     }
 }
 

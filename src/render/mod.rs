@@ -140,6 +140,21 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for DrawE
 
 pub(crate) type Drawn = Result<(), DrawError>;
 
+/// `f(0), ..., f(n - 1)`, in order, computed on the cores there are: a
+/// picture reads the terrain at tens of thousands of points, and over a
+/// DEM each read is the exact ground, not the planner's grid.
+pub(crate) fn par_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    use rayon::prelude::*;
+    /// Fewest points a thread takes: below this, spreading the work costs
+    /// more than it saves.
+    const MIN_PER_THREAD: usize = 256;
+    (0..n)
+        .into_par_iter()
+        .with_min_len(MIN_PER_THREAD)
+        .map(f)
+        .collect()
+}
+
 /// Draw one view onto an area; `raster` is true for the bitmap back-end
 /// (finer surface meshes cost nothing there but bloat an SVG).
 pub(crate) fn draw<DB: DrawingBackend>(

@@ -78,7 +78,7 @@ fn track(terrain: &Ground, run: &Run) -> Track {
         .map(|p| [p.x, p.y, p.z])
         .collect();
     let d = distances(&pts);
-    let ground = pts.iter().map(|p| terrain.height(p[0], p[1])).collect();
+    let ground = super::par_map(pts.len(), |k| terrain.height(pts[k][0], pts[k][1]));
     let cylinder = pts
         .iter()
         .map(|&[x, y, _]| {

@@ -108,29 +108,33 @@ pub(crate) fn draw<DB: DrawingBackend>(
     let mut quads = Vec::with_capacity(n * n);
     {
         let coord = chart.as_coord_spec();
-        for i in 0..n {
-            for j in 0..n {
-                let (x0, y0) = (i as f64 * step.0, j as f64 * step.1);
-                let (x1, y1) = (x0 + step.0, y0 + step.1);
-                let corners = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
-                    .map(|[x, y]| [x, y, terrain.height(x, y)]);
-                let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-                let ch = terrain.height(cx, cy);
-                let gx = (terrain.height(x1, cy) - terrain.height(x0, cy)) / step.0;
-                let gy = (terrain.height(cx, y1) - terrain.height(cx, y0)) / step.1;
-                let nrm = normalise([-gx, -gy, 1.0]);
-                let lambert = (nrm[0] * light[0] + nrm[1] * light[1] + nrm[2] * light[2]).max(0.0);
-                let base = terrain_colour(ch / hmax);
-                let f = 0.55 + 0.45 * lambert;
-                let shade = RGBColor(
-                    (base.0 as f64 * f) as u8,
-                    (base.1 as f64 * f) as u8,
-                    (base.2 as f64 * f) as u8,
-                );
-                let (a, b, c) = p3([cx, cy, ch]);
-                let depth = coord.projected_depth(&a, &b, &c);
-                quads.push((depth, corners, shade));
-            }
+        // The terrain under each quad: its corners, its centre and the
+        // slope there.
+        let cells = super::par_map(n * n, |k| {
+            let (i, j) = (k / n, k % n);
+            let (x0, y0) = (i as f64 * step.0, j as f64 * step.1);
+            let (x1, y1) = (x0 + step.0, y0 + step.1);
+            let corners =
+                [[x0, y0], [x1, y0], [x1, y1], [x0, y1]].map(|[x, y]| [x, y, terrain.height(x, y)]);
+            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+            let ch = terrain.height(cx, cy);
+            let gx = (terrain.height(x1, cy) - terrain.height(x0, cy)) / step.0;
+            let gy = (terrain.height(cx, y1) - terrain.height(cx, y0)) / step.1;
+            (corners, [cx, cy, ch], [gx, gy])
+        });
+        for (corners, [cx, cy, ch], [gx, gy]) in cells {
+            let nrm = normalise([-gx, -gy, 1.0]);
+            let lambert = (nrm[0] * light[0] + nrm[1] * light[1] + nrm[2] * light[2]).max(0.0);
+            let base = terrain_colour(ch / hmax);
+            let f = 0.55 + 0.45 * lambert;
+            let shade = RGBColor(
+                (base.0 as f64 * f) as u8,
+                (base.1 as f64 * f) as u8,
+                (base.2 as f64 * f) as u8,
+            );
+            let (a, b, c) = p3([cx, cy, ch]);
+            let depth = coord.projected_depth(&a, &b, &c);
+            quads.push((depth, corners, shade));
         }
     }
     quads.sort_by_key(|q| std::cmp::Reverse(q.0));

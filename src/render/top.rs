@@ -101,18 +101,23 @@ pub(crate) fn draw<DB: DrawingBackend>(
     // Real ground is hillshaded; the paper's smooth peaks read well as
     // they are (and its pictures stay as they were).
     let shaded = matches!(terrain, Ground::Dem(_));
-    chart.draw_series((0..n).flat_map(|i| {
-        (0..n).map(move |j| {
-            let (x0, y0) = (i as f64 * cw, j as f64 * ch);
-            let (x, y) = (x0 + cw / 2.0, y0 + ch / 2.0);
-            let base = terrain_colour(terrain.height(x, y) / hmax);
-            let colour = if shaded {
-                hillshade(base, terrain, [x, y], [cw, ch], [sx, sy])
-            } else {
-                base
-            };
-            Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], colour.filled())
-        })
+    let cell = |k: usize| {
+        let (i, j) = (k / n, k % n);
+        [i as f64 * cw, j as f64 * ch]
+    };
+    let colours = super::par_map(n * n, |k| {
+        let [x0, y0] = cell(k);
+        let (x, y) = (x0 + cw / 2.0, y0 + ch / 2.0);
+        let base = terrain_colour(terrain.height(x, y) / hmax);
+        if shaded {
+            hillshade(base, terrain, [x, y], [cw, ch], [sx, sy])
+        } else {
+            base
+        }
+    });
+    chart.draw_series(colours.iter().enumerate().map(|(k, colour)| {
+        let [x0, y0] = cell(k);
+        Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], colour.filled())
     }))?;
     // About eight contour levels at a round interval (10 m on the paper's map).
     let interval = nice_ceil(hmax / 8.0);
@@ -413,13 +418,11 @@ fn hillshade(c: RGBColor, t: &Ground, p: [f64; 2], cell: [f64; 2], size: [f64; 2
 fn contours(terrain: &Ground, n: usize, interval: f64, hmax: f64) -> Vec<((f64, f64), (f64, f64))> {
     let [sx, sy] = terrain.size();
     let (dx, dy) = (sx / n as f64, sy / n as f64);
-    let h: Vec<Vec<f64>> = (0..=n)
-        .map(|i| {
-            (0..=n)
-                .map(|j| terrain.height(i as f64 * dx, j as f64 * dy))
-                .collect()
-        })
-        .collect();
+    let heights = super::par_map((n + 1) * (n + 1), |k| {
+        let (i, j) = (k / (n + 1), k % (n + 1));
+        terrain.height(i as f64 * dx, j as f64 * dy)
+    });
+    let h: Vec<&[f64]> = heights.chunks(n + 1).collect();
     let mut out = Vec::new();
     let mut level = interval;
     while level < hmax {

@@ -17,8 +17,9 @@ pub use grid::Grid;
 pub use source::Ground;
 
 /// Anything that gives a terrain height (metres above the map datum) at a
-/// local point (x east, y north, metres).
-pub trait Surface {
+/// local point (x east, y north, metres). Reading heights changes nothing,
+/// so a surface is shared between threads.
+pub trait Surface: Sync {
     /// Terrain height at (x, y), metres.
     fn height(&self, x: f64, y: f64) -> f64;
 

@@ -18,10 +18,10 @@ use crate::terrain::Surface;
 pub(crate) fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64) -> Vec<Violation> {
     let pts = flight_points(mission);
     let agl = |p: crate::mission::model::MapPoint| p.z - surface.height(p.x, p.y);
-    let mut out = Vec::new();
     let last = pts.len().saturating_sub(2);
-    for (leg, w) in pts.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
+    // Each leg on its own, on the cores there are, in leg order.
+    let leg_of = |leg: usize| -> Option<Violation> {
+        let (a, b) = (pts[leg], pts[leg + 1]);
         let mut limit = max_agl;
         if leg == 0 {
             limit = limit.max(agl(a.at));
@@ -38,21 +38,25 @@ pub(crate) fn check_band(mission: &Mission, surface: &dyn Surface, max_agl: f64)
                 worst = Some((h, p));
             }
         }
-        if let Some((h, p)) = worst {
-            if h > limit + EPS {
-                let g = mission.anchor.to_geodetic(p);
-                out.push(Violation {
-                    item: b.item,
-                    rule: Rule::AglCeiling,
-                    measured: h,
-                    limit,
-                    detail: format!(
-                        "leg from item {}, highest at ({:.1}, {:.1}, {:.1}), lat {:.6}, lon {:.6}",
-                        a.item, p.x, p.y, p.z, g.lat_deg, g.lon_deg
-                    ),
-                });
-            }
+        let (h, p) = worst?;
+        if h <= limit + EPS {
+            return None;
         }
-    }
-    out
+        let g = mission.anchor.to_geodetic(p);
+        Some(Violation {
+            item: b.item,
+            rule: Rule::AglCeiling,
+            measured: h,
+            limit,
+            detail: format!(
+                "leg from item {}, highest at ({:.1}, {:.1}, {:.1}), lat {:.6}, lon {:.6}",
+                a.item, p.x, p.y, p.z, g.lat_deg, g.lon_deg
+            ),
+        })
+    };
+    use rayon::prelude::*;
+    (0..pts.len().saturating_sub(1))
+        .into_par_iter()
+        .filter_map(leg_of)
+        .collect()
 }

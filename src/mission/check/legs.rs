@@ -8,7 +8,7 @@
 //! Positions are map metres [x east, y north, z up above the datum];
 //! angles are degrees, speeds m/s.
 
-use super::Surroundings;
+use super::{Surroundings, SAMPLE_STEP_M};
 use crate::mission::model::{Item, MapPoint, Mission};
 
 /// A point the vehicle flies through, with the item it belongs to.
@@ -121,6 +121,34 @@ pub(crate) fn leg_cylinder_crossings(
         }
     }
     out
+}
+
+/// The lowest point of each leg between flight points `pts` over the
+/// obstacle surface, sampled every [`SAMPLE_STEP_M`] from end to end: the
+/// number of samples, and the first of the lowest (its clearance, the
+/// point, and whether an obstacle sets the surface there). The legs are
+/// sampled on the cores there are, and come in leg order.
+pub(crate) fn lowest_on_legs(
+    world: &Surroundings<'_>,
+    pts: &[FlightPoint],
+) -> Vec<(usize, (f64, MapPoint, bool))> {
+    use rayon::prelude::*;
+    (0..pts.len().saturating_sub(1))
+        .into_par_iter()
+        .map(|leg| {
+            let (a, b) = (pts[leg].at, pts[leg + 1].at);
+            let n = leg_intervals(a, b, SAMPLE_STEP_M);
+            let at = |k: usize| {
+                let p = a.lerp(b, k as f64 / n as f64);
+                let (top, is_obstacle) = ceiling(world, p.x, p.y);
+                (p.z - top, p, is_obstacle)
+            };
+            let lowest = (1..=n)
+                .map(at)
+                .fold(at(0), |low, s| if s.0 < low.0 { s } else { low });
+            (n + 1, lowest)
+        })
+        .collect()
 }
 
 /// Clearance of a point: height above the obstacle surface, metres.

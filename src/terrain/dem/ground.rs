@@ -123,6 +123,12 @@ impl Lattice {
 
     /// [lat, lon, height] of map point (x, y, z), interpolated.
     fn geodetic(&self, x: f64, y: f64, z: f64) -> Option<[f64; 3]> {
+        self.column(x, y).map(|c| c.at(z))
+    }
+
+    /// The lattice cell over map point (x, y), weighted for the point: what
+    /// [`Lattice::geodetic`] finds there at any altitude.
+    fn column(&self, x: f64, y: f64) -> Option<Column> {
         let l = self;
         let (u, v) = l.frame.to_uv(x, y);
         let fx = (u - l.origin[0]) / l.step;
@@ -133,21 +139,42 @@ impl Lattice {
         let i = (fx.floor() as usize).min(l.n[0] - 1);
         let j = (fy.floor() as usize).min(l.n[1] - 1);
         let (tx, ty) = (fx - i as f64, fy - j as f64);
-        let tz = (z - l.z[0]) / (l.z[1] - l.z[0]);
         let row = l.n[0] + 1;
-        let mut out = [0.0; 3];
-        for (w, k) in [
+        let corners = [
             ((1.0 - tx) * (1.0 - ty), j * row + i),
             (tx * (1.0 - ty), j * row + i + 1),
             ((1.0 - tx) * ty, (j + 1) * row + i),
             (tx * ty, (j + 1) * row + i + 1),
-        ] {
+        ]
+        .map(|(w, k)| {
             let [lo, hi] = l.nodes[k];
+            (w, lo, [0, 1, 2].map(|c| hi[c] - lo[c]))
+        });
+        Some(Column { z: l.z, corners })
+    }
+}
+
+/// A lattice cell's four corners over one map point, with their weights
+/// there: the geodetic coordinates of the point at any altitude, each
+/// altitude at the price of the vertical interpolation alone.
+struct Column {
+    z: [f64; 2],
+    /// Per corner: its weight, [lat, lon, h] at the lower altitude, and
+    /// their change to the upper one.
+    corners: [(f64, [f64; 3], [f64; 3]); 4],
+}
+
+impl Column {
+    /// [lat, lon, height] at map altitude `z`.
+    fn at(&self, z: f64) -> [f64; 3] {
+        let tz = (z - self.z[0]) / (self.z[1] - self.z[0]);
+        let mut out = [0.0; 3];
+        for (w, lo, d) in &self.corners {
             for c in 0..3 {
-                out[c] += w * (lo[c] + tz * (hi[c] - lo[c]));
+                out[c] += w * (lo[c] + tz * d[c]);
             }
         }
-        Some(out)
+        out
     }
 }
 
@@ -284,9 +311,10 @@ impl DemGround {
         // Start at home's altitude; each step moves z by the height error,
         // which shrinks by the tilt between the verticals at home and here
         // (below 1e-3 within 6 km), so three steps leave it at rounding.
+        let column = lattice.column(x, y).ok_or(off)?;
         let mut z = self.home_map[2];
         for _ in 0..3 {
-            let g = lattice.geodetic(x, y, z).ok_or(off)?;
+            let g = column.at(z);
             z += dem_at(g)? - g[2];
         }
         Ok(z)
