@@ -261,7 +261,7 @@ impl<S: Surface> PathProblem<S> {
     }
 }
 
-impl<S: Surface + Sync> Problem for PathProblem<S> {
+impl<S: Surface> Problem for PathProblem<S> {
     fn dim(&self) -> usize {
         3 * self.n_free
     }

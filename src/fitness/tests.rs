@@ -320,7 +320,7 @@ fn staged_evaluation_equals_one_pass_bit_for_bit() {
 
 /// `n` random points in the box, every third bunched near the start
 /// (zero-length segments, sharp turns, loops).
-fn random_paths<S: Surface + Sync>(
+fn random_paths<S: Surface>(
     p: &PathProblem<S>,
     rng: &mut rand::rngs::StdRng,
     n: usize,

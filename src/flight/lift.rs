@@ -17,6 +17,7 @@
 use super::curve;
 use crate::path::bspline::{cubic_point, SpanPolynomials};
 use crate::terrain::{Cylinder, Surface};
+use rayon::prelude::*;
 
 /// Arc spacing at which the lift looks for shortfalls, metres.
 const LOOK_SPACING: f64 = 0.2;
@@ -104,15 +105,17 @@ pub fn lift(
             }
             pieces.push((c, steps));
         }
-        for (s, (c, steps)) in pieces.iter().enumerate() {
-            let mut w: Option<(f64, f64)> = None;
-            let mut high: Option<(f64, f64)> = None;
-            let at_end = |k: usize| (s == 0 && k == 0) || (s + 1 == pieces.len() && k == *steps);
-            if under[s].0 != *steps {
-                let mut last = cubic_point(c, 0.0);
-                let read = (0..=*steps).map(|k| {
+        // The spans whose step count changed are read again, each on its
+        // own, on the cores there are.
+        let at_end =
+            |s: usize, k: usize| (s == 0 && k == 0) || (s + 1 == pieces.len() && k == pieces[s].1);
+        let read = |s: usize| -> Vec<[f64; 2]> {
+            let (c, steps) = &pieces[s];
+            let mut last = cubic_point(c, 0.0);
+            (0..=*steps)
+                .map(|k| {
                     let p = cubic_point(c, k as f64 / *steps as f64);
-                    if at_end(k) {
+                    if at_end(s, k) {
                         last = p;
                         return [f64::NAN; 2];
                     }
@@ -130,15 +133,25 @@ pub fn lift(
                     }
                     last = p;
                     [ground, top]
-                });
-                under[s] = (*steps, read.collect());
-            }
+                })
+                .collect()
+        };
+        let stale: Vec<usize> = (0..pieces.len())
+            .filter(|&s| under[s].0 != pieces[s].1)
+            .collect();
+        let fresh: Vec<Vec<[f64; 2]>> = stale.par_iter().map(|&s| read(s)).collect();
+        for (s, r) in stale.into_iter().zip(fresh) {
+            under[s] = (pieces[s].1, r);
+        }
+        for (s, (c, steps)) in pieces.iter().enumerate() {
+            let mut w: Option<(f64, f64)> = None;
+            let mut high: Option<(f64, f64)> = None;
             for (k, &[ground, top]) in under[s].1.iter().enumerate() {
                 let t = k as f64 / *steps as f64;
                 let p = cubic_point(c, t);
                 arc += dist(prev, p);
                 prev = p;
-                if at_end(k) {
+                if at_end(s, k) {
                     continue;
                 }
                 let over = p[2] - ground - ceiling;
@@ -245,10 +258,10 @@ mod tests {
         // 600 m of curve of which only the first hundred cross the hill:
         // the lift needs several rounds there, and the spans it does not
         // move are not read again.
-        struct Counting(std::cell::Cell<usize>);
+        struct Counting(std::sync::atomic::AtomicUsize);
         impl Surface for Counting {
             fn height(&self, x: f64, y: f64) -> f64 {
-                self.0.set(self.0.get() + 1);
+                self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 Hill.height(x, y)
             }
         }
@@ -258,12 +271,12 @@ mod tests {
                 .collect()
         };
         let mut poly = line();
-        let counting = Counting(std::cell::Cell::new(0));
+        let counting = Counting(std::sync::atomic::AtomicUsize::new(0));
         let l = lift(&mut poly, &counting, &[], 10.0, 0.0, 100.0, f64::INFINITY);
         assert!(l.cleared && l.rounds >= 3, "{l:?}");
         // Without the memory every round reads every look sample.
         let samples = (600.0 / LOOK_SPACING) as usize;
-        let reads = counting.0.get();
+        let reads = counting.0.into_inner();
         assert!(reads < samples * 3 / 2, "{reads} reads, {l:?}");
         // The same curve as the surface gives when read every time.
         let mut again = line();

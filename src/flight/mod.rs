@@ -595,7 +595,7 @@ impl<S> Coarse<'_, S> {
     }
 }
 
-impl<S: Surface + Sync> Problem for Coarse<'_, S> {
+impl<S: Surface> Problem for Coarse<'_, S> {
     fn dim(&self) -> usize {
         self.problem.dim()
     }
@@ -623,7 +623,7 @@ impl<S: Surface + Sync> Problem for Coarse<'_, S> {
     }
 }
 
-impl<S: Surface + Sync> Problem for FlightProblem<S> {
+impl<S: Surface> Problem for FlightProblem<S> {
     fn dim(&self) -> usize {
         self.enc.dim()
     }

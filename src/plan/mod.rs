@@ -502,7 +502,7 @@ pub fn plan_run(
 /// the polish runs there first, at half the price of an evaluation, and
 /// then refines at the full spacing for [`FLIGHT_POLISH_FINE`] more
 /// evaluations; otherwise it runs at the full spacing alone.
-fn polish_flight<S: Surface + Sync>(
+fn polish_flight<S: Surface>(
     problem: &FlightProblem<S>,
     swarm: &flight::Coarse<'_, S>,
     x: &[f64],

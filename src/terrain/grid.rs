@@ -63,7 +63,7 @@ pub(crate) fn node_heights(
 impl Grid {
     /// Sample `surface` every `step` metres over the map (the last row and
     /// column sit on or just beyond the far edge).
-    pub fn sample(surface: &(impl Surface + Sync), size: [f64; 2], step: f64) -> Grid {
+    pub fn sample(surface: &impl Surface, size: [f64; 2], step: f64) -> Grid {
         let n = dims(size, step);
         let z = node_heights(&|x, y| surface.height(x, y), n, step, [f64::INFINITY; 2]);
         Grid::from_nodes(size, step, &z)
@@ -371,7 +371,7 @@ mod dilation_tests {
         let hill =
             |x: f64, y: f64| 10.0 * (-((x - 8.0) / 2.0).powi(2) - ((y - 5.0) / 1.5).powi(2)).exp();
         struct F<G>(G);
-        impl<G: Fn(f64, f64) -> f64> Surface for F<G> {
+        impl<G: Fn(f64, f64) -> f64 + Sync> Surface for F<G> {
             fn height(&self, x: f64, y: f64) -> f64 {
                 (self.0)(x, y)
             }

@@ -2,7 +2,7 @@
 //! that each break one rule, or none, and the firmware's own rules.
 
 use super::*;
-use crate::mission::model::{Anchor, Position};
+use crate::mission::model::{Anchor, MapPoint, Position};
 use crate::mission::raw::RawHome;
 
 /// A single round hill of height 30 at (50, 50) on flat ground at 0.
