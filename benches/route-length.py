@@ -3,6 +3,7 @@
 
     cargo build --release
     benches/route-length.py [--set tiles|jacksboro] [--km 2,10,30,60] [--runs 3]
+                            [--bearing DEG] [--alt-ref relative|amsl|terrain]
 
 --set tiles (the default): routes over a folder of two SYNTHETIC SRTM 3"
 tiles (N36W085 and N36W084, written by missions/dem/make_tiles_3s.py with
@@ -49,6 +50,7 @@ cruise_speed = 12.0
 max_climb_rate = 5.0
 max_descent_rate = 3.0
 max_alt_above_home = 1500.0
+alt_ref = "{alt_ref}"
 """
 
 
@@ -93,6 +95,8 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--bearing", type=float, default=60.0)
     ap.add_argument("--seed", type=int, default=1, help="optimizer seed")
+    ap.add_argument("--alt-ref", choices=["relative", "amsl", "terrain"], default="relative",
+                    help="the mission's altitude frame ([vehicle] alt_ref)")
     ap.add_argument("--tile-seed", type=int, default=7)
     ap.add_argument("--tiles-dir", default=os.path.join(tempfile.gettempdir(), "dhole-tiles-3s"))
     ap.add_argument("--dhole", default=os.path.join(ROOT, "target", "release", "dhole"))
@@ -110,7 +114,7 @@ def main():
     else:
         dem, mid = os.path.join(ROOT, "missions", "dem", "jacksboro.tif"), (36.5895, -84.2458)
 
-    print(f"set {args.set}, bearing {args.bearing} deg, optimizer seed {args.seed}, "
+    print(f"set {args.set}, bearing {args.bearing} deg, optimizer seed {args.seed}, alt_ref {args.alt_ref}, "
           f"{args.runs} timed runs each (medians), {args.dhole}")
     print()
     print("| route | exit | control points | samples | mission items | path | CPU | wall | peak memory |")
@@ -121,7 +125,7 @@ def main():
             mission = os.path.join(tmp, f"r{km:g}.toml")
             with open(mission, "w") as f:
                 f.write(MISSION.format(km=f"{km:g}", lat0=lat0, lon0=lon0, lat1=lat1, lon1=lon1,
-                                       dem=dem, seed=args.seed))
+                                       dem=dem, seed=args.seed, alt_ref=args.alt_ref))
             out = os.path.join(tmp, f"o{km:g}")
             cmd = [args.dhole, "plan", mission, "--quiet", "--out", out]
             r = subprocess.run(cmd, capture_output=True, text=True)
