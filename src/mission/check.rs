@@ -483,13 +483,13 @@ pub fn check(mission: &Mission, world: &Surroundings<'_>, rules: &Rules) -> Chec
         }
 
         let margin = leg_margin(world, rules.h_safe, &pts, leg);
-        let (count, lowest) = lowest[leg];
-        samples += count;
-        if lowest.0 < min_clear {
-            min_clear = lowest.0;
+        let low = lowest[leg];
+        samples += low.samples;
+        if low.least < min_clear {
+            min_clear = low.least;
             min_item = b.item;
         }
-        let mut worst = Some(lowest);
+        let mut worst = Some(low.worst);
         for (c, p) in leg_over_cylinders(world, a.at, b.at) {
             samples += 1;
             if c < min_clear {

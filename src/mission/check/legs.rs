@@ -124,14 +124,9 @@ pub(crate) fn leg_cylinder_crossings(
 }
 
 /// The lowest point of each leg between flight points `pts` over the
-/// obstacle surface, sampled every [`SAMPLE_STEP_M`] from end to end: the
-/// number of samples, and the first of the lowest (its clearance, the
-/// point, and whether an obstacle sets the surface there). The legs are
-/// sampled on the cores there are, and come in leg order.
-pub(crate) fn lowest_on_legs(
-    world: &Surroundings<'_>,
-    pts: &[FlightPoint],
-) -> Vec<(usize, (f64, MapPoint, bool))> {
+/// obstacle surface, sampled every [`SAMPLE_STEP_M`] from end to end.
+/// The legs are sampled on the cores there are, and come in leg order.
+pub(crate) fn lowest_on_legs(world: &Surroundings<'_>, pts: &[FlightPoint]) -> Vec<LegLowest> {
     use rayon::prelude::*;
     (0..pts.len().saturating_sub(1))
         .into_par_iter()
@@ -143,12 +138,37 @@ pub(crate) fn lowest_on_legs(
                 let (top, is_obstacle) = ceiling(world, p.x, p.y);
                 (p.z - top, p, is_obstacle)
             };
-            let lowest = (1..=n)
-                .map(at)
-                .fold(at(0), |low, s| if s.0 < low.0 { s } else { low });
-            (n + 1, lowest)
+            // The same comparisons as one sample after another: `worst`
+            // starts at the first sample, `least` at infinity (a NaN
+            // clearance never replaces either).
+            let first = at(0);
+            let lower = |low: f64, c: f64| if c < low { c } else { low };
+            let (worst, least) = (1..=n).map(at).fold(
+                (first, lower(f64::INFINITY, first.0)),
+                |(worst, least), s| (if s.0 < worst.0 { s } else { worst }, lower(least, s.0)),
+            );
+            LegLowest {
+                samples: n + 1,
+                worst,
+                least,
+            }
         })
         .collect()
+}
+
+/// A leg's samples over the obstacle surface, as [`lowest_on_legs`] finds
+/// them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LegLowest {
+    /// How many.
+    pub samples: usize,
+    /// The first of the lowest, starting from the first sample: its
+    /// clearance, the point, and whether an obstacle sets the surface
+    /// there.
+    pub worst: (f64, MapPoint, bool),
+    /// The least clearance of any sample that has one (infinite when none
+    /// has: NaN is no clearance).
+    pub least: f64,
 }
 
 /// Clearance of a point: height above the obstacle surface, metres.
