@@ -193,10 +193,10 @@ pub fn repair(
         .collect();
     let mut z: Vec<f64> = pts0.iter().map(|p| p.at.z).collect();
     // Obstacle-surface heights along each leg depend only on (x, y), which
-    // never change; sample each leg at the repair step.
-    // The legs are sampled on the cores there are. The first n + 1 of a
-    // leg's samples are the check's own every SAMPLE_STEP_M while the leg
-    // keeps its number of them (see the rounds below).
+    // never change; sample each leg at the repair step, the legs on the
+    // cores there are. A leg's first n + 1 samples are also the check's
+    // own every SAMPLE_STEP_M while the leg keeps that number of them
+    // (see the rounds below).
     let ceilings: Vec<Vec<(f64, f64)>> = (0..last)
         .into_par_iter()
         .map(|leg| {
